@@ -1,0 +1,158 @@
+//! The [`Plant`] trait and the data that crosses it: [`Observation`] in, [`Command`] out.
+//!
+//! Symbols follow the thesis (Keo 2010, chapter 2): roll `alpha` (frame from vertical,
+//! positive to the right seen from behind, as in Fig. 2.7), balancer angle `beta` relative
+//! to the frame, virtual steering `sigma = tan(phi) / b` (the curvature of the rear
+//! contact's path, 1/m), yaw `theta`, rear contact position `x, y`, rear wheel speed
+//! `v_r`. Inputs: rear wheel force `F_r`, balancer torque `tau_b`, steering generalised
+//! torque `tau_sigma` (the force conjugate to `sigma`, N·m²·… per (2.26); see sim's docs).
+
+/// State of one CiA 402 drive as the engine sees it (the simulator reports
+/// [`DriveState::OperationEnabled`] unless a fault is injected).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum DriveState {
+    /// Not reported yet (before the first status word).
+    #[default]
+    Unknown,
+    /// Powered but not enabled: no torque.
+    Disabled,
+    /// Enabled and following commands.
+    OperationEnabled,
+    /// Quick stop active.
+    QuickStop,
+    /// Fault: no torque until reset.
+    Fault,
+}
+
+/// Health of the plant's sensors and actuators. Every flag is named so that `false`
+/// (or zero) means "no failure", after PX4's failsafe flags.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Health {
+    /// Age of the newest IMU sample at the observation time, s.
+    pub imu_age_s: f64,
+    /// Age of the newest wheel/joint encoder sample, s.
+    pub encoder_age_s: f64,
+    /// Drive states: balancer, steering, rear wheel, linear motor (shift), second
+    /// balancer axis, in that order ([`Health::DRIVE_NAMES`]).
+    pub drives: [DriveState; 5],
+    /// A heartbeat from a bus node was missed (robot only).
+    pub heartbeat_lost: bool,
+    /// Bus errors (error frames, bus-off) since the start.
+    pub bus_errors: u32,
+    /// Malformed frames counted and ignored since the start.
+    pub malformed_frames: u32,
+}
+
+impl Health {
+    /// Names of the entries of [`Health::drives`], in order.
+    pub const DRIVE_NAMES: [&'static str; 5] = [
+        "balancer",
+        "steering",
+        "rear_wheel",
+        "shift",
+        "balancer_pitch",
+    ];
+
+    /// True when any drive reports [`DriveState::Fault`].
+    pub fn any_drive_fault(&self) -> bool {
+        self.drives.contains(&DriveState::Fault)
+    }
+}
+
+/// What the engine knows of the robot at one instant: the estimated state and health.
+///
+/// Time comes in with the observation: nothing in a tick reads a clock.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Observation {
+    /// Time since the start of the run, s.
+    pub t_s: f64,
+    /// Roll `alpha`, rad.
+    pub alpha: f64,
+    /// Roll rate `alpha_dot`, rad/s.
+    pub alpha_dot: f64,
+    /// Balancer angle `beta` relative to the frame, rad (may pass ±π in flywheel mode).
+    pub beta: f64,
+    /// Balancer rate `beta_dot`, rad/s.
+    pub beta_dot: f64,
+    /// Virtual steering `sigma = tan(phi)/b`, 1/m.
+    pub sigma: f64,
+    /// Virtual steering rate, 1/(m·s).
+    pub sigma_dot: f64,
+    /// Rear wheel speed `v_r`, m/s.
+    pub v_r: f64,
+    /// Yaw `theta`, rad.
+    pub theta: f64,
+    /// Rear contact position, m.
+    pub x: f64,
+    /// Rear contact position, m.
+    pub y: f64,
+    /// Pitch about the rear contact (wheelie), rad; 0 with both wheels down.
+    pub pitch: f64,
+    /// Pitch rate, rad/s.
+    pub pitch_dot: f64,
+    /// Second (sagittal) balancer axis angle, rad.
+    pub beta2: f64,
+    /// Second balancer axis rate, rad/s.
+    pub beta2_dot: f64,
+    /// Linear motor position: the balancer mass's distance from the joint, m
+    /// (the flywheel balancer's `h_b`; the nominal `h_b` when there is no linear motor).
+    pub shift: f64,
+    /// The front wheel touches the ground.
+    pub front_contact: bool,
+    /// Sensor and actuator health.
+    pub health: Health,
+}
+
+/// What the engine asks of the actuators for one tick. The engine clamps every field to
+/// the robot's limits in one place before the plant sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Command {
+    /// Balancer torque `tau_b`, N·m.
+    pub tau_b: f64,
+    /// Steering generalised torque `tau_sigma` (the input of the `sigma` row of (2.26)).
+    pub tau_sigma: f64,
+    /// Rear wheel force `F_r`, N.
+    pub f_r: f64,
+    /// Second (sagittal) balancer axis torque, N·m.
+    pub tau_b2: f64,
+    /// Linear motor (balancer shift) position target, m from the balancer joint.
+    pub shift_target: f64,
+    /// Brake the rear wheel (safe stop).
+    pub brake: bool,
+}
+
+/// A plant failure that ends the run (not a fault the mission can react to: those are
+/// reported through [`Health`]).
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum PlantError {
+    /// The numerical integration failed (non-finite state, step size underflow).
+    #[error("simulation diverged at t = {t_s} s: {reason}")]
+    Diverged {
+        /// Time of the failure, s.
+        t_s: f64,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The robot's bus or drives failed in a way that ends the run.
+    #[error("robot I/O failed at t = {t_s} s: {reason}")]
+    Io {
+        /// Time of the failure, s.
+        t_s: f64,
+        /// What went wrong.
+        reason: String,
+    },
+}
+
+/// The thing the engine drives: the simulator or the robot.
+///
+/// One tick of the runtime calls `observe`, then `actuate` with the clamped command, then
+/// `advance` by the tick period. The simulator integrates its physics in `advance`; the
+/// robot waits for its next bus cycle there.
+pub trait Plant {
+    /// The current observation (estimated state and health) at the plant's current time.
+    fn observe(&mut self) -> Observation;
+    /// Apply a command; it holds until the next `actuate`.
+    fn actuate(&mut self, command: &Command);
+    /// Advance by `dt` seconds.
+    fn advance(&mut self, dt: f64) -> Result<(), PlantError>;
+}

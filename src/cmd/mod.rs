@@ -1,0 +1,10 @@
+//! One module per subcommand: argument types and the wiring of the crates.
+
+pub mod graph;
+pub mod model;
+pub mod plot;
+pub mod review;
+pub mod run;
+pub mod sim;
+pub mod sweep;
+pub mod validate;

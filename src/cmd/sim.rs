@@ -1,0 +1,16 @@
+//! `draisine sim` (not built yet: see its issue).
+
+use std::process::ExitCode;
+
+/// Arguments of `draisine sim`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Arguments (the command is not built yet).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    rest: Vec<String>,
+}
+
+/// Run the command.
+pub fn run(_args: Args) -> miette::Result<ExitCode> {
+    Err(miette::miette!("`draisine sim` is not built yet"))
+}
