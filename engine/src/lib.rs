@@ -15,6 +15,8 @@
 
 pub mod behaviour;
 pub mod plant;
+pub mod robot_bus;
+pub mod scenario;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 pub use plant::{Command, DriveState, Health, Observation, Plant, PlantError};
