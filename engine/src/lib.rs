@@ -14,9 +14,11 @@
 //! plots. Units are SI inside; degrees appear only where a person reads or writes.
 
 pub mod behaviour;
+pub mod estimate;
 pub mod plant;
 pub mod robot_bus;
 pub mod scenario;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
+pub use estimate::{Estimator, Measurement};
 pub use plant::{Command, DriveState, Health, Observation, Plant, PlantError};
