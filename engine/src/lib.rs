@@ -18,6 +18,7 @@ pub mod estimate;
 pub mod plant;
 pub mod robot_bus;
 pub mod scenario;
+pub mod source;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 pub use estimate::{Estimator, Measurement};
