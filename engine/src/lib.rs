@@ -15,6 +15,7 @@
 
 pub mod behaviour;
 pub mod estimate;
+pub mod log;
 pub mod plant;
 pub mod robot_bus;
 pub mod scenario;
