@@ -16,6 +16,7 @@
 pub mod behaviour;
 pub mod estimate;
 pub mod plant;
+pub mod robot;
 pub mod robot_bus;
 pub mod scenario;
 

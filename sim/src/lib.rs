@@ -2,3 +2,16 @@
 //!
 //! The built-in simulator of the thesis robot (Keo 2010, chapter 2): parameters, models,
 //! integrators, sensors, disturbances and faults. Implements `draisine_engine::Plant`.
+//!
+//! - [`case1`]: the bicycle with only a balancer, (2.30).
+//! - [`full`]: the full model (2.26) with joint locks (2.27)–(2.28).
+//! - [`ode`]: RK4 and Dormand–Prince 5(4) with events, generic over [`ode::OdeSystem`].
+
+pub mod case1;
+pub mod full;
+pub mod ode;
+pub mod params;
+pub mod trig;
+
+pub use ode::{Dopri5, Dopri5Options, OdeSystem};
+pub use params::ModelParams;

@@ -1,0 +1,657 @@
+//! The robot file: everything Draisine knows of one physical robot, in RON
+//! (`missions/robots/passol.ron` is the thesis robot).
+//!
+//! It lives in the engine because the engine's checks and its command clamping need the
+//! [`Limits`], and the drivers need the [`crate::robot_bus::BusSection`]; the simulator
+//! reads [`Params`], [`Sensors`] and [`Flywheel`].
+//!
+//! # Units
+//! SI everywhere, except angles, which a person writes: every angle field says its unit in
+//! its name (`eta_deg`, `phi_max_deg`, `gyro_noise_deg_s`). The methods ending in `_rad`
+//! convert. Inside the program everything is SI.
+//!
+//! # Parameter ranges
+//! Each model parameter of Table 2.1 is a [`Param`]: a nominal `value` and its adjustable
+//! `range`, written either `Rel(0.3)` (±30 % of the value, as Table 2.1 prints it) or
+//! `Abs(min: 40.0, max: 60.0)`. Sweeps draw from the range; the model uses the value.
+//!
+//! # Validation
+//! [`Robot::validate`] returns every impossible value as a [`Problem`]: the dotted path of the
+//! field (`params.m.value`) and the reason. [`load_str`] turns the first problem into a
+//! [`RobotError`] located at the field's line and column in the source text.
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot_bus::BusSection;
+
+/// A robot file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// Human name of the robot.
+    pub name: String,
+    /// The model parameters of Table 2.1 with their adjustable ranges.
+    pub params: Params,
+    /// Gravitational acceleration, m/s². 9.81 reproduces the printed (2.41) to all digits
+    /// (MODEL-NOTES.md).
+    pub g: f64,
+    /// Actuator limits: the engine clamps every command to these.
+    pub limits: Limits,
+    /// Sensor specifications (the simulator's sensor models use them).
+    pub sensors: Sensors,
+    /// The flywheel balancer of chapter 5 (linear motor that moves the balancer mass).
+    pub flywheel: Flywheel,
+    /// Rate of the control loop (the runtime's tick), Hz. The thesis robot ran at 1 kHz.
+    pub control_rate_hz: f64,
+    /// How the drives and sensors sit on the CAN bus (drivers only; the simulator ignores it).
+    #[serde(default)]
+    pub bus: Option<BusSection>,
+}
+
+/// The adjustable range of a parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Range {
+    /// ± this fraction of the nominal value (Table 2.1's "±30 %" is `Rel(0.3)`).
+    Rel(f64),
+    /// Explicit bounds, in the parameter's unit.
+    Abs {
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+}
+
+/// A model parameter: nominal value and adjustable range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Param {
+    /// Nominal value (the model uses it).
+    pub value: f64,
+    /// Adjustable range (parameter sweeps draw from it).
+    pub range: Range,
+}
+
+impl Param {
+    /// The range's bounds `(min, max)` in the parameter's unit.
+    pub fn bounds(&self) -> (f64, f64) {
+        match self.range {
+            Range::Rel(f) => {
+                let a = self.value * (1.0 - f);
+                let b = self.value * (1.0 + f);
+                (a.min(b), a.max(b))
+            }
+            Range::Abs { min, max } => (min, max),
+        }
+    }
+}
+
+/// The parameters of Table 2.1 (Keo 2010, p. 30). Values and ranges are the table's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    /// `m`: bicycle total mass, kg (Table 2.1: 51.2, ±30 %).
+    pub m: Param,
+    /// `h`: height of the bicycle's centre of mass, m (Table 2.1: 0.42, ±30 %).
+    pub h: Param,
+    /// `l`: ground to balancer joint, m (Table 2.1: 0.68, ±20 %).
+    pub l: Param,
+    /// `c`: rear contact to centre of mass, horizontal, m (Table 2.1: 0.35, ±30 %).
+    pub c: Param,
+    /// `b`: wheelbase, m (Table 2.1: 1.06, ±20 %).
+    pub b: Param,
+    /// `eta`: head angle, degrees (Table 2.1: 65°, ±20 %). Must lie in (0°, 90°].
+    pub eta_deg: Param,
+    /// `Delta`: trail, m (Table 2.1: 0.12, ±20 %).
+    pub delta: Param,
+    /// `J_s`: steering inertia, kg·m² (Table 2.1: 0.32, ±30 %).
+    pub j_s: Param,
+    /// `m_b`: balancer mass, kg (Table 2.1: 10.39, ±30 %).
+    pub m_b: Param,
+    /// `h_b`: balancer joint to balancer centre of mass, m (Table 2.1: 0.22, ±30 %), with the
+    /// flywheel balancer's mass "out" (see [`Flywheel`]).
+    pub h_b: Param,
+    /// `I_b`: balancer inertia about its centre of mass, kg·m² (Table 2.1: 0.18, ±30 %; the
+    /// printed unit "[m]" is a typo).
+    pub i_b: Param,
+}
+
+/// Actuator limits. Chapters 1–2 of the thesis give none of them: each value says how it
+/// was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Peak balancer torque `|tau_b|`, N·m.
+    pub tau_b_max: f64,
+    /// Peak steering generalised torque `|tau_sigma|` (the input of the `sigma` row of
+    /// (2.26), N·m²; a shaft torque `T` gives about `T b / sin(eta)`).
+    pub tau_sigma_max: f64,
+    /// Peak front-wheel steering rate `|phi_dot|`, degrees/s.
+    pub phi_dot_max_deg_s: f64,
+    /// Largest front-wheel direction `|phi|`, degrees (mechanical stop).
+    pub phi_max_deg: f64,
+    /// Largest path curvature the engine accepts in a mission (`1 / R_min`), 1/m.
+    pub sigma_max: f64,
+    /// Peak rear wheel force `|F_r|`, N.
+    pub f_r_max: f64,
+    /// Largest rear wheel speed `|v_r|`, m/s.
+    pub v_max: f64,
+    /// Largest rear wheel acceleration `|v_r_dot|` a mission may ask for, m/s².
+    pub a_max: f64,
+    /// Balancer travel `|beta|` in balancer mode, degrees (the flywheel mode has none).
+    pub beta_max_deg: f64,
+    /// Linear motor travel: the balancer mass's smallest distance from the joint, m.
+    pub shift_min: f64,
+    /// Linear motor travel: the largest distance, m.
+    pub shift_max: f64,
+    /// Linear motor peak speed, m/s.
+    pub shift_rate_max: f64,
+}
+
+/// Sensor specifications.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensors {
+    /// The IMU.
+    pub imu: Imu,
+    /// The encoders.
+    pub encoders: Encoders,
+}
+
+/// The inertial measurement unit (roll angle from its attitude filter, gyro rates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Imu {
+    /// Output rate, Hz.
+    pub rate_hz: f64,
+    /// Latency from motion to sample, s.
+    pub latency_s: f64,
+    /// Standard deviation of the roll angle's white noise, degrees.
+    pub angle_noise_deg: f64,
+    /// Constant roll angle bias, degrees.
+    pub angle_bias_deg: f64,
+    /// Standard deviation of the gyro's white noise, degrees/s.
+    pub gyro_noise_deg_s: f64,
+    /// Constant gyro bias, degrees/s.
+    pub gyro_bias_deg_s: f64,
+    /// Gyro full-scale range, degrees/s (readings saturate there).
+    pub gyro_range_deg_s: f64,
+}
+
+/// Joint and wheel encoders.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Encoders {
+    /// Sample rate of the encoder readings (drive PDOs), Hz.
+    pub rate_hz: f64,
+    /// Balancer joint encoder, counts per revolution of the joint.
+    pub balancer_counts_per_rev: f64,
+    /// Steering encoder, counts per revolution of the front wheel direction `phi`.
+    pub steering_counts_per_rev: f64,
+    /// Rear wheel encoder, counts per revolution of the wheel.
+    pub wheel_counts_per_rev: f64,
+    /// Rear wheel radius, m (turns wheel counts into distance).
+    pub wheel_radius_m: f64,
+    /// Linear motor position resolution, m.
+    pub shift_resolution_m: f64,
+}
+
+/// The flywheel balancer of chapter 5: the balancer arm turns freely (whole turns), and a
+/// linear motor moves a mass `moving_mass_kg` along it, between the joint's "centre"
+/// (gravity no longer depends on `beta`: a flywheel) and "out" (a balancer: Table 2.1).
+///
+/// Which parameters change with the shift: `h_b` and `I_b` (the first moment
+/// `m_b h_b = S0 + m_s r` and the inertia about the joint `I_b + m_b h_b² = J0 + m_s r²`,
+/// where `r` is the mass's distance from the joint); `m_b` does not. The fixed part
+/// (`S0`, `J0`) is derived so that at `shift_out_m` the balancer is Table 2.1's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Flywheel {
+    /// Mass moved by the linear motor, kg (part of `m_b`).
+    pub moving_mass_kg: f64,
+    /// Position of the moving mass in flywheel mode ("centre"), m from the joint.
+    pub shift_centre_m: f64,
+    /// Position of the moving mass in balancer mode ("out"), m from the joint: here the
+    /// balancer has Table 2.1's `h_b` and `I_b`.
+    pub shift_out_m: f64,
+    /// Natural frequency of the linear motor's position servo, Hz (critically damped).
+    pub servo_bandwidth_hz: f64,
+}
+
+/// One impossible value found by [`Robot::validate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// Dotted path of the field, e.g. `params.m.value`.
+    pub path: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+/// A robot file could not be loaded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {reason}")]
+    Io {
+        /// File.
+        path: String,
+        /// The operating system's reason.
+        reason: String,
+    },
+    /// The text is not a robot file (syntax, unknown or missing field, wrong type).
+    #[error("{path}:{line}:{col}: {message}")]
+    Syntax {
+        /// File.
+        path: String,
+        /// Line (1-based).
+        line: usize,
+        /// Column (1-based).
+        col: usize,
+        /// What was wrong.
+        message: String,
+    },
+    /// A value is impossible.
+    #[error("{path}:{line}:{col}: {field}: {reason}")]
+    Invalid {
+        /// File.
+        path: String,
+        /// Line (1-based) of the offending value.
+        line: usize,
+        /// Column (1-based).
+        col: usize,
+        /// Dotted path of the field.
+        field: String,
+        /// Why it is impossible.
+        reason: String,
+    },
+}
+
+impl RobotError {
+    /// `(line, col)` of the error, when it has a location.
+    pub fn location(&self) -> Option<(usize, usize)> {
+        match self {
+            RobotError::Io { .. } => None,
+            RobotError::Syntax { line, col, .. } | RobotError::Invalid { line, col, .. } => {
+                Some((*line, *col))
+            }
+        }
+    }
+}
+
+struct Check<'a> {
+    problems: &'a mut Vec<Problem>,
+}
+
+impl Check<'_> {
+    fn fail(&mut self, path: &str, reason: String) {
+        self.problems.push(Problem {
+            path: path.to_string(),
+            reason,
+        });
+    }
+    fn finite(&mut self, path: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.fail(path, format!("must be a finite number, got {v}"));
+            false
+        }
+    }
+    fn positive(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v <= 0.0 {
+            self.fail(path, format!("must be positive, got {v}"));
+        }
+    }
+    fn non_negative(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v < 0.0 {
+            self.fail(path, format!("must not be negative, got {v}"));
+        }
+    }
+    /// A Table 2.1 parameter whose value and whole range must lie in `(lo, hi]`
+    /// (`lo_open`: exclusive lower bound).
+    fn param(&mut self, name: &str, p: &Param, lo: f64, hi: f64, what: &str) {
+        let vpath = format!("params.{name}.value");
+        if !self.finite(&vpath, p.value) {
+            return;
+        }
+        if !(p.value > lo && p.value <= hi) {
+            self.fail(&vpath, format!("{what}, got {}", p.value));
+            return;
+        }
+        match p.range {
+            Range::Rel(f) => {
+                let rpath = format!("params.{name}.range");
+                if !self.finite(&rpath, f) {
+                    return;
+                }
+                if !(0.0..1.0).contains(&f) {
+                    self.fail(
+                        &rpath,
+                        format!("a relative range must be in [0, 1), got {f}"),
+                    );
+                    return;
+                }
+            }
+            Range::Abs { min, max } => {
+                let rpath = format!("params.{name}.range");
+                if !self.finite(&rpath, min) || !self.finite(&rpath, max) {
+                    return;
+                }
+                if min > max {
+                    self.fail(&rpath, format!("min {min} is above max {max}"));
+                    return;
+                }
+                if p.value < min || p.value > max {
+                    self.fail(
+                        &rpath,
+                        format!(
+                            "range [{min}, {max}] excludes the nominal value {}",
+                            p.value
+                        ),
+                    );
+                    return;
+                }
+            }
+        }
+        let (a, b) = p.bounds();
+        if !(a > lo && b <= hi) {
+            self.fail(
+                &format!("params.{name}.range"),
+                format!("the range [{a}, {b}] leaves the possible values: {what}"),
+            );
+        }
+    }
+}
+
+impl Robot {
+    /// Every impossible value, in the order of the file's sections. Empty when the robot
+    /// is usable.
+    pub fn validate(&self) -> Vec<Problem> {
+        let mut problems = Vec::new();
+        let mut c = Check {
+            problems: &mut problems,
+        };
+        let p = &self.params;
+        let inf = f64::INFINITY;
+        c.param("m", &p.m, 0.0, inf, "a mass must be positive");
+        c.param("h", &p.h, 0.0, inf, "a height must be positive");
+        c.param("l", &p.l, 0.0, inf, "a height must be positive");
+        c.param("c", &p.c, 0.0, inf, "a distance must be positive");
+        c.param("b", &p.b, 0.0, inf, "the wheelbase must be positive");
+        c.param(
+            "eta_deg",
+            &p.eta_deg,
+            0.0,
+            90.0,
+            "the head angle must lie in (0°, 90°]",
+        );
+        c.param("delta", &p.delta, 0.0, inf, "the trail must be positive");
+        c.param("j_s", &p.j_s, 0.0, inf, "an inertia must be positive");
+        c.param("m_b", &p.m_b, 0.0, inf, "a mass must be positive");
+        c.param("h_b", &p.h_b, 0.0, inf, "a length must be positive");
+        c.param("i_b", &p.i_b, 0.0, inf, "an inertia must be positive");
+        if c.finite("g", self.g) && !(self.g > 0.0 && self.g < 100.0) {
+            c.fail("g", format!("must be in (0, 100) m/s², got {}", self.g));
+        }
+        let l = &self.limits;
+        c.positive("limits.tau_b_max", l.tau_b_max);
+        c.positive("limits.tau_sigma_max", l.tau_sigma_max);
+        c.positive("limits.phi_dot_max_deg_s", l.phi_dot_max_deg_s);
+        if c.finite("limits.phi_max_deg", l.phi_max_deg)
+            && !(l.phi_max_deg > 0.0 && l.phi_max_deg < 90.0)
+        {
+            c.fail(
+                "limits.phi_max_deg",
+                format!("must lie in (0°, 90°), got {}", l.phi_max_deg),
+            );
+        }
+        c.positive("limits.sigma_max", l.sigma_max);
+        c.positive("limits.f_r_max", l.f_r_max);
+        c.positive("limits.v_max", l.v_max);
+        c.positive("limits.a_max", l.a_max);
+        if c.finite("limits.beta_max_deg", l.beta_max_deg)
+            && !(l.beta_max_deg > 0.0 && l.beta_max_deg <= 180.0)
+        {
+            c.fail(
+                "limits.beta_max_deg",
+                format!("must lie in (0°, 180°], got {}", l.beta_max_deg),
+            );
+        }
+        c.non_negative("limits.shift_min", l.shift_min);
+        if c.finite("limits.shift_max", l.shift_max) && l.shift_max <= l.shift_min {
+            c.fail(
+                "limits.shift_max",
+                format!(
+                    "must be above limits.shift_min ({}), got {}",
+                    l.shift_min, l.shift_max
+                ),
+            );
+        }
+        c.positive("limits.shift_rate_max", l.shift_rate_max);
+        let imu = &self.sensors.imu;
+        c.positive("sensors.imu.rate_hz", imu.rate_hz);
+        c.non_negative("sensors.imu.latency_s", imu.latency_s);
+        c.non_negative("sensors.imu.angle_noise_deg", imu.angle_noise_deg);
+        c.finite("sensors.imu.angle_bias_deg", imu.angle_bias_deg);
+        c.non_negative("sensors.imu.gyro_noise_deg_s", imu.gyro_noise_deg_s);
+        c.finite("sensors.imu.gyro_bias_deg_s", imu.gyro_bias_deg_s);
+        c.positive("sensors.imu.gyro_range_deg_s", imu.gyro_range_deg_s);
+        let e = &self.sensors.encoders;
+        c.positive("sensors.encoders.rate_hz", e.rate_hz);
+        c.positive(
+            "sensors.encoders.balancer_counts_per_rev",
+            e.balancer_counts_per_rev,
+        );
+        c.positive(
+            "sensors.encoders.steering_counts_per_rev",
+            e.steering_counts_per_rev,
+        );
+        c.positive(
+            "sensors.encoders.wheel_counts_per_rev",
+            e.wheel_counts_per_rev,
+        );
+        c.positive("sensors.encoders.wheel_radius_m", e.wheel_radius_m);
+        c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
+        let f = &self.flywheel;
+        c.positive("flywheel.moving_mass_kg", f.moving_mass_kg);
+        if f.moving_mass_kg.is_finite() && f.moving_mass_kg > p.m_b.value {
+            c.fail(
+                "flywheel.moving_mass_kg",
+                format!(
+                    "the moving mass ({} kg) is part of the balancer and cannot exceed m_b ({} kg)",
+                    f.moving_mass_kg, p.m_b.value
+                ),
+            );
+        }
+        for (path, v) in [
+            ("flywheel.shift_centre_m", f.shift_centre_m),
+            ("flywheel.shift_out_m", f.shift_out_m),
+        ] {
+            if c.finite(path, v) && (v < l.shift_min || v > l.shift_max) {
+                c.fail(
+                    path,
+                    format!(
+                        "{v} m is outside the linear motor's travel [{}, {}] m",
+                        l.shift_min, l.shift_max
+                    ),
+                );
+            }
+        }
+        // The fixed part of the balancer must keep a positive inertia about the joint.
+        let j_total = p.i_b.value + p.m_b.value * p.h_b.value * p.h_b.value;
+        let j0 = j_total - f.moving_mass_kg * f.shift_out_m * f.shift_out_m;
+        if j0.is_finite() && j0 <= 0.0 {
+            c.fail(
+                "flywheel.shift_out_m",
+                format!(
+                    "with the mass out at {} m the moving mass alone has more inertia about \
+                     the joint ({:.4} kg·m²) than the whole balancer of Table 2.1 ({j_total:.4} kg·m²)",
+                    f.shift_out_m,
+                    f.moving_mass_kg * f.shift_out_m * f.shift_out_m
+                ),
+            );
+        }
+        c.positive("flywheel.servo_bandwidth_hz", f.servo_bandwidth_hz);
+        if c.finite("control_rate_hz", self.control_rate_hz)
+            && !(self.control_rate_hz > 0.0 && self.control_rate_hz <= 100_000.0)
+        {
+            c.fail(
+                "control_rate_hz",
+                format!("must be in (0, 100000] Hz, got {}", self.control_rate_hz),
+            );
+        }
+        problems
+    }
+
+    /// Head angle `eta`, rad.
+    pub fn eta_rad(&self) -> f64 {
+        self.params.eta_deg.value.to_radians()
+    }
+}
+
+/// Parse and validate a robot file's text. `path` names the file in errors.
+pub fn load_str(text: &str, path: &str) -> Result<Robot, RobotError> {
+    let robot: Robot = ron::from_str(text).map_err(|e| RobotError::Syntax {
+        path: path.to_string(),
+        line: e.position.line,
+        col: e.position.col,
+        message: e.code.to_string(),
+    })?;
+    if let Some(problem) = robot.validate().into_iter().next() {
+        let (line, col) = locate(text, &problem.path).unwrap_or((1, 1));
+        return Err(RobotError::Invalid {
+            path: path.to_string(),
+            line,
+            col,
+            field: problem.path,
+            reason: problem.reason,
+        });
+    }
+    Ok(robot)
+}
+
+/// Read, parse and validate a robot file.
+pub fn load_file(path: &std::path::Path) -> Result<Robot, RobotError> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| RobotError::Io {
+        path: shown.clone(),
+        reason: e.to_string(),
+    })?;
+    load_str(&text, &shown)
+}
+
+/// Find the line and column (1-based) of the value of a dotted field path in RON text that
+/// has already parsed as a [`Robot`]: each path component is searched as `name:` at the
+/// nesting depth of the previous one, skipping comments and strings.
+fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    let bytes = text.as_bytes();
+    let mut start = 0usize;
+    let mut end = bytes.len();
+    let mut pos = None;
+    for name in path.split('.') {
+        let found = find_field(bytes, start, end, name)?;
+        // The value starts after `name:` and whitespace; it ends where its nesting closes.
+        let mut i = found + name.len();
+        while i < end && bytes[i] != b':' {
+            i += 1;
+        }
+        i += 1;
+        while i < end && (bytes[i] as char).is_whitespace() {
+            i += 1;
+        }
+        pos = Some(i);
+        start = i;
+        end = value_end(bytes, i, end);
+    }
+    let at = pos?;
+    let line = text[..at].matches('\n').count() + 1;
+    let col = at - text[..at].rfind('\n').map_or(0, |n| n + 1) + 1;
+    Some((line, col))
+}
+
+/// Offset of `name` followed by `:` at nesting depth 1 (inside the value that starts at
+/// `start`), or at depth 0 when `start` is the beginning of the top-level value.
+fn find_field(bytes: &[u8], start: usize, end: usize, name: &str) -> Option<usize> {
+    let mut depth = 0i32;
+    let mut i = start;
+    let n = name.as_bytes();
+    let mut seen_open = false;
+    while i < end {
+        let c = bytes[i];
+        match c {
+            b'/' if i + 1 < end && bytes[i + 1] == b'/' => {
+                while i < end && bytes[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'/' if i + 1 < end && bytes[i + 1] == b'*' => {
+                i += 2;
+                while i + 1 < end && !(bytes[i] == b'*' && bytes[i + 1] == b'/') {
+                    i += 1;
+                }
+                i += 2;
+                continue;
+            }
+            b'"' => {
+                i += 1;
+                while i < end && bytes[i] != b'"' {
+                    if bytes[i] == b'\\' {
+                        i += 1;
+                    }
+                    i += 1;
+                }
+            }
+            b'(' | b'[' | b'{' => {
+                depth += 1;
+                seen_open = true;
+            }
+            b')' | b']' | b'}' => depth -= 1,
+            _ if depth == 1
+                && seen_open
+                && bytes[i..].starts_with(n)
+                && (i == 0 || !is_ident(bytes[i - 1]))
+                && i + n.len() < end
+                && !is_ident(bytes[i + n.len()]) =>
+            {
+                let mut j = i + n.len();
+                while j < end && (bytes[j] as char).is_whitespace() {
+                    j += 1;
+                }
+                if j < end && bytes[j] == b':' {
+                    return Some(i);
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
+fn is_ident(c: u8) -> bool {
+    c.is_ascii_alphanumeric() || c == b'_'
+}
+
+/// End of the value starting at `start`: the matching close of its first bracket, or the
+/// next `,` / close at depth 0.
+fn value_end(bytes: &[u8], start: usize, end: usize) -> usize {
+    let mut depth = 0i32;
+    let mut i = start;
+    while i < end {
+        match bytes[i] {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => {
+                depth -= 1;
+                if depth <= 0 {
+                    return if depth == 0 { i + 1 } else { i };
+                }
+            }
+            b',' if depth == 0 => return i,
+            _ => {}
+        }
+        i += 1;
+    }
+    end
+}
