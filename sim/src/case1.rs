@@ -78,6 +78,26 @@ impl BalancerOnly {
         }
     }
 
+    /// Solve (2.30)'s mass matrix for a generalised force (or impulse) `(f_alpha, f_beta)`:
+    /// the accelerations (or velocity jumps), with the lock respected.
+    pub fn solve_mass(&self, x: &[f64; 4], f_alpha: f64, f_beta: f64) -> (f64, f64) {
+        let p = &self.p;
+        let cb = x[1].cos();
+        let mbhb = p.m_b * p.h_b;
+        let m22 = p.i_b + mbhb * p.h_b;
+        let m12 = m22 + mbhb * p.l * cb;
+        let m11 = p.m * p.h * p.h + p.m_b * p.l * p.l + m22 + 2.0 * mbhb * p.l * cb;
+        if self.balancer_locked {
+            (f_alpha / m11, 0.0)
+        } else {
+            let det = m11 * m22 - m12 * m12;
+            (
+                (m22 * f_alpha - m12 * f_beta) / det,
+                (m11 * f_beta - m12 * f_alpha) / det,
+            )
+        }
+    }
+
     /// Total energy `T + V` (MODEL-NOTES.md, case 1), J.
     pub fn energy(&self, x: &[f64; 4]) -> f64 {
         let p = &self.p;

@@ -211,8 +211,20 @@ impl FullModel {
     /// Accelerations and multipliers at state `x` (block solve of (2.26)/(2.28)).
     #[inline(always)]
     pub fn accelerations(&self, x: &[f64; 10]) -> Accelerations {
-        let MassAndForces { m, rhs: r } = self.mass_and_forces(x);
-        let [m11, m12, m13, m22, m33, m44] = m;
+        let MassAndForces { m, rhs } = self.mass_and_forces(x);
+        self.solve_locked(&m, &rhs)
+    }
+
+    /// Solve `M q_ddot = f` under the locks for a generalised force (or, for a velocity
+    /// jump, impulse) `f` in the rows `[alpha, v_r, beta, sigma]`.
+    pub fn solve_mass(&self, x: &[f64; 10], f: [f64; 4]) -> [f64; 4] {
+        let m = self.mass_and_forces(x).m;
+        self.solve_locked(&m, &f).q_ddot
+    }
+
+    #[inline(always)]
+    fn solve_locked(&self, m: &[f64; 6], r: &[f64; 4]) -> Accelerations {
+        let [m11, m12, m13, m22, m33, m44] = *m;
         let free_v = !self.locks.rear_speed;
         let free_b = !self.locks.balancer;
         // Schur complement of the arrow-shaped (alpha, v_r, beta) block onto alpha.

@@ -87,6 +87,19 @@ impl Default for Dopri5Options {
     }
 }
 
+impl Dopri5Options {
+    /// Tight tolerances for reference runs and conservation checks (`rtol` 1e-12,
+    /// `atol` 1e-13, steps of at most 10 ms).
+    pub fn reference() -> Self {
+        Dopri5Options {
+            rtol: 1e-12,
+            atol: 1e-13,
+            h_max: 0.01,
+            ..Dopri5Options::default()
+        }
+    }
+}
+
 /// Why an adaptive integration stopped early.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OdeError {

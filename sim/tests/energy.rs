@@ -9,15 +9,6 @@ use draisine_sim::ode::{Dopri5, Dopri5Options, rk4_step};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-fn tight() -> Dopri5Options {
-    Dopri5Options {
-        rtol: 1e-12,
-        atol: 1e-13,
-        h_max: 0.01,
-        ..Dopri5Options::default()
-    }
-}
-
 /// The zero-input initial condition of Figs 2.10–2.12: alpha = 170°, beta = -10°.
 fn case1_x0() -> [f64; 4] {
     [170.0 * DEG, -10.0 * DEG, 0.0, 0.0]
@@ -64,7 +55,7 @@ fn rel_drift_dopri<const N: usize>(
     t_end: f64,
 ) -> f64 {
     let e0 = energy(&x0);
-    let mut d = Dopri5::new(tight(), 0.0, x0);
+    let mut d = Dopri5::new(Dopri5Options::reference(), 0.0, x0);
     let mut worst = 0.0f64;
     d.advance_to(sys, t_end, |_, x| {
         worst = worst.max(((energy(x) - e0) / e0).abs())

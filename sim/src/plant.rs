@@ -1,0 +1,490 @@
+//! [`SimPlant`]: the simulator behind the engine's `Plant` trait.
+//!
+//! One `advance(dt)`:
+//! 1. the scenario's effects for the tick (pushes, wind, rough ground, faults);
+//! 2. the held [`Command`] through the actuator models: saturation at the robot's
+//!    [`Limits`], then faults (drive fault: zero; stuck: the output of the fault's start;
+//!    weak: scaled; saturated: capped); the brake is a rear-wheel force opposing the
+//!    motion, `-F_r_max clamp(v_r / 0.05 m/s, ±1)`;
+//! 3. pushes as velocity jumps through the model's mass matrix (see [`crate::disturb`]);
+//! 4. RK4 substeps of at most [`SimOptions::max_substep_s`] of the model of the current
+//!    [`Configuration`], inputs and disturbance torques held over the tick;
+//! 5. the sensors sample the new state ([`crate::sensors`]) and the observation is made:
+//!    from an [`Estimator`] or, for tests, the true state ([`ObservationSource::PerfectState`]).
+//!
+//! Nothing in `observe`, `actuate` or `advance` allocates (except the error message of a
+//! diverged run, which ends it).
+//!
+//! The linear motor (balancer shift) is always simulated as the servo of
+//! [`crate::flywheel`]. In [`Configuration::Flywheel`] its motion enters the dynamics
+//! exactly; in [`Configuration::Full`] and [`Configuration::BalancerOnly`] the current
+//! shift sets `h_b` and `I_b` at each tick (quasi-static: the shift's own reaction forces
+//! are left out there).
+
+use draisine_engine::plant::{DriveState, Health};
+use draisine_engine::robot::{Limits, Robot};
+use draisine_engine::scenario::Scenario;
+use draisine_engine::{Command, Estimator, Measurement, Observation, Plant, PlantError};
+
+use crate::case1::BalancerOnly;
+use crate::disturb::{Effects, ScenarioRun};
+use crate::flywheel::{FlywheelBalancer, ShiftParams};
+use crate::full::{FullInput, FullModel, Locks, ix};
+use crate::ode::{OdeSystem, rk4_substeps};
+use crate::params::ModelParams;
+use crate::sensors::{SensorModel, Truth};
+
+/// Which model the plant integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Configuration {
+    /// Case 1, (2.30): standing, steering locked straight (entering it sets `sigma`,
+    /// `sigma_dot` and `v_r` to zero).
+    BalancerOnly,
+    /// The full model (2.26) with these joint locks (2.27)–(2.28).
+    Full(Locks),
+    /// The flywheel balancer of chapter 5 in the frontal plane (standing, steering
+    /// straight; entering it sets `sigma`, `sigma_dot` and `v_r` to zero).
+    Flywheel,
+}
+
+/// Where the plant's [`Observation`] comes from.
+pub enum ObservationSource {
+    /// The true state, exactly (for tests and for controller design; health still comes
+    /// from the sensor models).
+    PerfectState,
+    /// An estimator fed with the sensor models' measurements (as on the robot).
+    Estimator(Box<dyn Estimator>),
+}
+
+impl std::fmt::Debug for ObservationSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ObservationSource::PerfectState => write!(f, "PerfectState"),
+            ObservationSource::Estimator(_) => write!(f, "Estimator(..)"),
+        }
+    }
+}
+
+/// Options of a [`SimPlant`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOptions {
+    /// Seed of every random stream (sensor noise, wind, ground).
+    pub seed: u64,
+    /// Longest RK4 substep, s (1 ms: one substep per tick at the 1 kHz control rate).
+    pub max_substep_s: f64,
+    /// The model to integrate.
+    pub configuration: Configuration,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            seed: 0,
+            max_substep_s: 1e-3,
+            configuration: Configuration::Full(Locks::default()),
+        }
+    }
+}
+
+/// The simulated robot.
+#[derive(Debug)]
+pub struct SimPlant {
+    p0: ModelParams,
+    shift_p: ShiftParams,
+    limits: Limits,
+    options: SimOptions,
+    t: f64,
+    x: [f64; 10],
+    shift: [f64; 2],
+    wheel_distance: f64,
+    travelled: f64,
+    command: Command,
+    applied: Command,
+    held: [f64; 5],
+    effects: Effects,
+    scenario: ScenarioRun,
+    sensors: SensorModel,
+    source: ObservationSource,
+    measurement: Measurement,
+    observation: Observation,
+}
+
+/// A servo-only system for the shift when the model does not carry it.
+struct Servo<'a> {
+    p: &'a ShiftParams,
+    target: f64,
+}
+
+impl OdeSystem<2> for Servo<'_> {
+    fn rhs(&self, _t: f64, x: &[f64; 2]) -> [f64; 2] {
+        [x[1], self.p.servo(self.target, x[0], x[1])]
+    }
+}
+
+impl SimPlant {
+    /// A plant for this robot and scenario, at rest upright, balancer mass "out".
+    pub fn new(
+        robot: &Robot,
+        scenario: &Scenario,
+        options: SimOptions,
+        source: ObservationSource,
+    ) -> Self {
+        let p0 = ModelParams::from_robot(robot);
+        let shift_p = ShiftParams::from_robot(robot, &p0);
+        let mut plant = SimPlant {
+            p0,
+            shift_p,
+            limits: robot.limits,
+            options,
+            t: 0.0,
+            x: [0.0; 10],
+            shift: [shift_p.r_out, 0.0],
+            wheel_distance: 0.0,
+            travelled: 0.0,
+            command: Command {
+                shift_target: shift_p.r_out,
+                ..Command::default()
+            },
+            applied: Command {
+                shift_target: shift_p.r_out,
+                ..Command::default()
+            },
+            held: [0.0; 5],
+            effects: Effects::default(),
+            scenario: ScenarioRun::new(scenario, options.seed),
+            sensors: SensorModel::new(robot.sensors, options.seed),
+            source,
+            measurement: Measurement::default(),
+            observation: Observation::default(),
+        };
+        plant.set_configuration(options.configuration);
+        plant.restart();
+        plant
+    }
+
+    /// Set the state (full-model layout, [`crate::full::ix`]) and the linear motor's
+    /// position, and restart the sensors and the estimator from there.
+    pub fn set_state(&mut self, x: [f64; 10], shift: f64) {
+        self.x = x;
+        self.shift = [shift.clamp(self.shift_p.r_min, self.shift_p.r_max), 0.0];
+        self.command.shift_target = self.shift[0];
+        self.set_configuration(self.options.configuration);
+        self.restart();
+    }
+
+    fn restart(&mut self) {
+        self.sensors.reset();
+        self.measurement =
+            self.sensors
+                .sample(self.truth_sample(), &self.effects.sensors, self.health());
+        if let ObservationSource::Estimator(e) = &mut self.source {
+            e.reset(&self.measurement);
+        }
+        self.observation = self.make_observation(0.0);
+    }
+
+    /// Switch the model (mode change of a mission). The state carries over.
+    pub fn set_configuration(&mut self, c: Configuration) {
+        if matches!(c, Configuration::BalancerOnly | Configuration::Flywheel) {
+            self.x[ix::SIGMA] = 0.0;
+            self.x[ix::SIGMA_DOT] = 0.0;
+            self.x[ix::V_R] = 0.0;
+        }
+        if let Configuration::Full(l) = c {
+            if l.balancer {
+                self.x[ix::BETA_DOT] = 0.0;
+            }
+            if l.steering {
+                self.x[ix::SIGMA_DOT] = 0.0;
+            }
+        }
+        self.options.configuration = c;
+    }
+
+    /// The current configuration.
+    pub fn configuration(&self) -> Configuration {
+        self.options.configuration
+    }
+
+    /// The true state (full-model layout, [`crate::full::ix`]).
+    pub fn state(&self) -> &[f64; 10] {
+        &self.x
+    }
+
+    /// The linear motor's position and speed, m and m/s.
+    pub fn shift(&self) -> [f64; 2] {
+        self.shift
+    }
+
+    /// Time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Distance travelled by the rear contact, m.
+    pub fn travelled(&self) -> f64 {
+        self.travelled
+    }
+
+    /// The latest sensor measurement.
+    pub fn measurement(&self) -> &Measurement {
+        &self.measurement
+    }
+
+    /// What the actuators delivered in the last tick (after limits and faults).
+    pub fn applied(&self) -> &Command {
+        &self.applied
+    }
+
+    /// The model parameters in effect (`h_b`, `I_b` at the current shift).
+    pub fn params(&self) -> ModelParams {
+        let (h_b, i_b) = self.shift_p.h_b_i_b(self.shift[0], self.p0.m_b);
+        ModelParams {
+            h_b,
+            i_b,
+            ..self.p0
+        }
+    }
+
+    /// The constrained energy of the current state in the current model, J.
+    pub fn energy(&self) -> f64 {
+        match self.options.configuration {
+            Configuration::Flywheel => {
+                FlywheelBalancer::new(self.p0, self.shift_p).energy(&self.flywheel_x())
+            }
+            _ => FullModel::new(self.params()).energy(&self.x),
+        }
+    }
+
+    /// The true state as an observation (with the sensors' health).
+    pub fn truth(&self) -> Observation {
+        let x = &self.x;
+        Observation {
+            t_s: self.t,
+            alpha: x[ix::ALPHA],
+            alpha_dot: x[ix::ALPHA_DOT],
+            beta: x[ix::BETA],
+            beta_dot: x[ix::BETA_DOT],
+            sigma: x[ix::SIGMA],
+            sigma_dot: x[ix::SIGMA_DOT],
+            v_r: x[ix::V_R],
+            theta: x[ix::THETA],
+            x: x[ix::X],
+            y: x[ix::Y],
+            pitch: 0.0,
+            pitch_dot: 0.0,
+            beta2: 0.0,
+            beta2_dot: 0.0,
+            shift: self.shift[0],
+            front_contact: true,
+            health: self.measurement.health,
+        }
+    }
+
+    /// `[alpha, beta, alpha_dot, beta_dot]`: the case-1 state.
+    fn frontal(&self) -> [f64; 4] {
+        let x = &self.x;
+        [x[ix::ALPHA], x[ix::BETA], x[ix::ALPHA_DOT], x[ix::BETA_DOT]]
+    }
+
+    fn set_frontal(&mut self, y: &[f64]) {
+        self.x[ix::ALPHA] = y[0];
+        self.x[ix::BETA] = y[1];
+        self.x[ix::ALPHA_DOT] = y[2];
+        self.x[ix::BETA_DOT] = y[3];
+    }
+
+    fn flywheel_x(&self) -> [f64; 6] {
+        let x = &self.x;
+        [
+            x[ix::ALPHA],
+            x[ix::BETA],
+            x[ix::ALPHA_DOT],
+            x[ix::BETA_DOT],
+            self.shift[0],
+            self.shift[1],
+        ]
+    }
+
+    fn health(&self) -> Health {
+        let mut h = Health::default();
+        for (i, d) in h.drives.iter_mut().enumerate() {
+            *d = if self.effects.actuators[i].drive_fault {
+                DriveState::Fault
+            } else {
+                DriveState::OperationEnabled
+            };
+        }
+        h
+    }
+
+    fn truth_sample(&self) -> Truth {
+        let x = &self.x;
+        Truth {
+            t_s: self.t,
+            alpha: x[ix::ALPHA],
+            alpha_dot: x[ix::ALPHA_DOT],
+            yaw_rate: x[ix::SIGMA] * x[ix::V_R],
+            beta: x[ix::BETA],
+            phi: (self.p0.b * x[ix::SIGMA]).atan(),
+            wheel_distance: self.wheel_distance,
+            shift: self.shift[0],
+        }
+    }
+
+    fn make_observation(&mut self, dt: f64) -> Observation {
+        match &mut self.source {
+            ObservationSource::PerfectState => self.truth(),
+            ObservationSource::Estimator(e) => e.update(&self.measurement, dt),
+        }
+    }
+
+    /// The actuator model: limits, then faults, for channel `i` of value `v` (limit `max`).
+    fn actuator(&mut self, i: usize, v: f64, max: f64) -> f64 {
+        let f = self.effects.actuators[i];
+        if f.drive_fault {
+            return 0.0;
+        }
+        if f.stuck {
+            // The output of the last tick before the fault began, held.
+            return self.held[i];
+        }
+        let out = (v.clamp(-max, max) * f.scale).clamp(-f.cap, f.cap);
+        self.held[i] = out;
+        out
+    }
+}
+
+impl Plant for SimPlant {
+    fn observe(&mut self) -> Observation {
+        self.observation
+    }
+
+    fn actuate(&mut self, command: &Command) {
+        self.command = *command;
+    }
+
+    fn advance(&mut self, dt: f64) -> Result<(), PlantError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(PlantError::Diverged {
+                t_s: self.t,
+                reason: format!("advance by {dt} s"),
+            });
+        }
+        self.effects = self.scenario.update(self.t, self.travelled, dt);
+        let c = self.command;
+        let lim = self.limits;
+        let v = self.x[ix::V_R];
+        let tau_b = self.actuator(0, c.tau_b, lim.tau_b_max);
+        let tau_sigma = self.actuator(1, c.tau_sigma, lim.tau_sigma_max);
+        let f_r_cmd = if c.brake {
+            -lim.f_r_max * (v / 0.05).clamp(-1.0, 1.0)
+        } else {
+            c.f_r
+        };
+        let f_r = self.actuator(2, f_r_cmd, lim.f_r_max);
+        let shift_target =
+            if self.effects.actuators[3].drive_fault || self.effects.actuators[3].stuck {
+                self.shift[0]
+            } else {
+                c.shift_target.clamp(lim.shift_min, lim.shift_max)
+            };
+        self.applied = Command {
+            tau_b,
+            tau_sigma,
+            f_r,
+            tau_b2: 0.0,
+            shift_target,
+            brake: c.brake,
+        };
+
+        let p = self.params();
+        let ca = self.x[ix::ALPHA].cos();
+        let cab = (self.x[ix::ALPHA] + self.x[ix::BETA]).cos();
+        // Rough ground: base acceleration v_r² y_g''(s) (crate::disturb).
+        let y_dd = v * v * self.effects.ground_curvature;
+        let tau_alpha = self.effects.wind_nm
+            - (p.m * p.h + p.m_b * p.l) * y_dd * ca
+            - p.m_b * p.h_b * y_dd * cab;
+        let push = self.effects.push_moment_n_m_s * ca;
+
+        let n = (dt / self.options.max_substep_s).ceil().max(1.0) as usize;
+        let v0 = self.x[ix::V_R];
+        match self.options.configuration {
+            Configuration::BalancerOnly => {
+                let mut sys = BalancerOnly::new(p);
+                sys.tau_b = tau_b;
+                sys.tau_alpha = tau_alpha;
+                let mut y = self.frontal();
+                if push != 0.0 {
+                    let (da, db) = sys.solve_mass(&y, push, 0.0);
+                    y[2] += da;
+                    y[3] += db;
+                }
+                rk4_substeps(&sys, self.t, &mut y, dt, n);
+                self.set_frontal(&y);
+            }
+            Configuration::Full(locks) => {
+                let mut sys = FullModel::new(p).with_locks(locks);
+                sys.u = FullInput {
+                    f_r,
+                    tau_b,
+                    tau_sigma,
+                    tau_alpha,
+                };
+                if push != 0.0 {
+                    let dq = sys.solve_mass(&self.x, [push, 0.0, 0.0, 0.0]);
+                    self.x[ix::ALPHA_DOT] += dq[0];
+                    self.x[ix::V_R] += dq[1];
+                    self.x[ix::BETA_DOT] += dq[2];
+                    self.x[ix::SIGMA_DOT] += dq[3];
+                }
+                rk4_substeps(&sys, self.t, &mut self.x, dt, n);
+            }
+            Configuration::Flywheel => {
+                let mut sys = FlywheelBalancer::new(self.p0, self.shift_p);
+                sys.tau_b = tau_b;
+                sys.tau_alpha = tau_alpha;
+                sys.shift_target = shift_target;
+                let mut y = self.flywheel_x();
+                if push != 0.0 {
+                    let (da, db) = BalancerOnly::new(p).solve_mass(&self.frontal(), push, 0.0);
+                    y[2] += da;
+                    y[3] += db;
+                }
+                rk4_substeps(&sys, self.t, &mut y, dt, n);
+                self.set_frontal(&y[..4]);
+                self.shift = [y[4], y[5]];
+            }
+        }
+        if !matches!(self.options.configuration, Configuration::Flywheel) {
+            let servo = Servo {
+                p: &self.shift_p,
+                target: shift_target,
+            };
+            rk4_substeps(&servo, self.t, &mut self.shift, dt, n);
+        }
+        let v1 = self.x[ix::V_R];
+        let ds = 0.5 * (v0 + v1) * dt;
+        self.wheel_distance += ds;
+        self.travelled += ds.abs();
+        self.t += dt;
+        if self
+            .x
+            .iter()
+            .chain(self.shift.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(PlantError::Diverged {
+                t_s: self.t,
+                reason: "non-finite state".to_string(),
+            });
+        }
+        let health = self.health();
+        self.measurement = self
+            .sensors
+            .sample(self.truth_sample(), &self.effects.sensors, health);
+        self.observation = self.make_observation(dt);
+        Ok(())
+    }
+}

@@ -1,0 +1,430 @@
+//! SimPlant: the plant behind the engine's `Plant` trait, with actuators, sensors,
+//! disturbances and faults. Numbers come from the model (Table 2.1), the robot file
+//! (`missions/robots/passol.ron`) or a derivation stated in each test.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use draisine_engine::plant::DriveState;
+use draisine_engine::robot::{Robot, load_str};
+use draisine_engine::scenario::{
+    Actuator, ActuatorFault, Scenario, ScenarioItem, Sensor, SensorFault, Trigger,
+};
+use draisine_engine::{Command, Estimator, Measurement, Observation, Plant};
+use draisine_sim::full::{Locks, ix};
+use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+fn passol() -> Robot {
+    load_str(
+        include_str!("../../missions/robots/passol.ron"),
+        "passol.ron",
+    )
+    .unwrap()
+}
+
+fn plant(config: Configuration, items: Vec<ScenarioItem>, seed: u64) -> SimPlant {
+    SimPlant::new(
+        &passol(),
+        &Scenario { items },
+        SimOptions {
+            seed,
+            configuration: config,
+            ..SimOptions::default()
+        },
+        ObservationSource::PerfectState,
+    )
+}
+
+/// A stand-in estimator that passes the IMU roll through (to see the sensors' output).
+struct ImuRoll;
+impl Estimator for ImuRoll {
+    fn reset(&mut self, _m: &Measurement) {}
+    fn update(&mut self, m: &Measurement, _dt: f64) -> Observation {
+        Observation {
+            t_s: m.t_s,
+            alpha: m.imu_roll,
+            alpha_dot: m.imu_roll_rate,
+            beta: m.beta,
+            health: m.health,
+            ..Observation::default()
+        }
+    }
+}
+
+fn hanging(p: &mut SimPlant) {
+    let mut x = [0.0; 10];
+    x[ix::ALPHA] = 170.0 * DEG;
+    x[ix::BETA] = -10.0 * DEG;
+    p.set_state(x, 0.25);
+}
+
+#[test]
+fn ticks_do_not_allocate() {
+    // Every scenario item kind active, an estimator in the loop, full model.
+    let items = vec![
+        ScenarioItem::Wind {
+            mean_nm: 1.0,
+            gust_std_nm: 0.5,
+            from_s: 0.0,
+            until_s: f64::INFINITY,
+        },
+        ScenarioItem::RoughGround {
+            amplitude_m: 0.005,
+            wavelength_m: 1.0,
+            from_m: 0.0,
+            until_m: 100.0,
+        },
+        ScenarioItem::Push {
+            at: Trigger::AtTime(0.1),
+            impulse_n_s: 2.0,
+            height_m: 1.0,
+        },
+        ScenarioItem::Sensor {
+            sensor: Sensor::Imu,
+            fault: SensorFault::Noise(0.01),
+            at: Trigger::AtTime(0.0),
+            duration_s: 1.0,
+        },
+        ScenarioItem::Actuator {
+            actuator: Actuator::Steering,
+            fault: ActuatorFault::Weak(0.5),
+            at: Trigger::AtDistance(0.1),
+            duration_s: 1.0,
+        },
+    ];
+    let mut p = SimPlant::new(
+        &passol(),
+        &Scenario { items },
+        SimOptions::default(),
+        ObservationSource::Estimator(Box::new(ImuRoll)),
+    );
+    let mut x = [0.0; 10];
+    x[ix::V_R] = 2.0;
+    p.set_state(x, 0.25);
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..500 {
+        let o = p.observe();
+        p.actuate(&Command {
+            tau_b: -50.0 * o.alpha,
+            f_r: 1.0,
+            shift_target: 0.25,
+            ..Command::default()
+        });
+        p.advance(1e-3).unwrap();
+        if k == 250 {
+            p.set_configuration(Configuration::Full(Locks {
+                balancer: true,
+                ..Locks::default()
+            }));
+        }
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed) - before,
+        0,
+        "allocations in 500 ticks"
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run_bit_for_bit() {
+    let items = || {
+        vec![ScenarioItem::Wind {
+            mean_nm: 0.0,
+            gust_std_nm: 2.0,
+            from_s: 0.0,
+            until_s: f64::INFINITY,
+        }]
+    };
+    let run = |seed| {
+        let mut p = SimPlant::new(
+            &passol(),
+            &Scenario { items: items() },
+            SimOptions {
+                seed,
+                ..SimOptions::default()
+            },
+            ObservationSource::Estimator(Box::new(ImuRoll)),
+        );
+        hanging(&mut p);
+        let mut out = Vec::new();
+        for _ in 0..300 {
+            p.advance(1e-3).unwrap();
+            out.push((p.observe().alpha.to_bits(), p.state()[ix::ALPHA].to_bits()));
+        }
+        out
+    };
+    assert_eq!(run(7), run(7));
+    assert_ne!(run(7), run(8));
+}
+
+#[test]
+fn balancer_only_plant_follows_the_case_1_model_and_conserves_energy() {
+    // Unforced from the Fig. 2.10 start: RK4 at 1 kHz, energy drift ≤ 1e-6 (issue 2).
+    let mut p = plant(Configuration::BalancerOnly, vec![], 0);
+    hanging(&mut p);
+    let e0 = p.energy();
+    for _ in 0..2000 {
+        p.advance(1e-3).unwrap();
+    }
+    assert!(((p.energy() - e0) / e0).abs() < 1e-6);
+    let o = p.observe();
+    assert_eq!(o.alpha, p.state()[ix::ALPHA]);
+    assert!((o.t_s - 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_push_changes_the_roll_rate_by_the_impulse_over_the_inertia() {
+    // Balancer locked, standing upright: a lateral impulse J at height z gives
+    // alpha_dot = J z / M11 with M11 = m h² + m_b (h_b² + l²) + I_b + 2 h_b l m_b (beta = 0)
+    // = 9.0317 + 10.39 (0.0484 + 0.4624) + 0.18 + 2·0.22·0.68·10.39 = 17.6352 kg·m² (Table 2.1).
+    let m11 =
+        51.2 * 0.42 * 0.42 + 10.39 * (0.22 * 0.22 + 0.68 * 0.68) + 0.18 + 2.0 * 0.22 * 0.68 * 10.39;
+    let items = vec![ScenarioItem::Push {
+        at: Trigger::AtTime(0.0),
+        impulse_n_s: 5.0,
+        height_m: 0.8,
+    }];
+    let mut p = plant(
+        Configuration::Full(Locks {
+            balancer: true,
+            steering: true,
+            rear_speed: true,
+        }),
+        items,
+        0,
+    );
+    p.advance(1e-6).unwrap();
+    let ad = p.state()[ix::ALPHA_DOT];
+    assert!(
+        (ad - 5.0 * 0.8 / m11).abs() < 1e-5,
+        "{ad} vs {}",
+        5.0 * 0.8 / m11
+    );
+}
+
+#[test]
+fn steady_wind_tilts_the_locked_bicycle_like_gravity_would() {
+    // A steady roll torque T on the hanging bicycle (balancer locked at 0, alpha near π) is
+    // balanced where (m h + m_b (l + h_b)) g sin(alpha) = -T: a pendulum's static deflection.
+    // Check the mean of the swing over whole periods is near that angle.
+    let t_nm = 20.0;
+    let items = vec![ScenarioItem::Wind {
+        mean_nm: t_nm,
+        gust_std_nm: 0.0,
+        from_s: 0.0,
+        until_s: f64::INFINITY,
+    }];
+    let mut p = plant(
+        Configuration::Full(Locks {
+            balancer: true,
+            steering: true,
+            rear_speed: true,
+        }),
+        items,
+        0,
+    );
+    let mut x = [0.0; 10];
+    x[ix::ALPHA] = std::f64::consts::PI;
+    p.set_state(x, 0.25);
+    let mut sum = 0.0;
+    let n = 20_000;
+    for _ in 0..n {
+        p.advance(1e-3).unwrap();
+        sum += p.state()[ix::ALPHA];
+    }
+    let gm = (51.2 * 0.42 + 10.39 * (0.68 + 0.22)) * 9.81;
+    let expect = std::f64::consts::PI + (t_nm / gm).asin();
+    let mean = sum / n as f64;
+    assert!((mean - expect).abs() < 0.002, "{mean} vs {expect}");
+}
+
+#[test]
+fn rough_ground_disturbs_only_when_moving() {
+    let items = || {
+        vec![ScenarioItem::RoughGround {
+            amplitude_m: 0.01,
+            wavelength_m: 1.0,
+            from_m: 0.0,
+            until_m: 1000.0,
+        }]
+    };
+    let locks = Locks {
+        balancer: true,
+        steering: true,
+        rear_speed: true,
+    };
+    let mut still = plant(Configuration::Full(locks), items(), 3);
+    let mut moving = plant(Configuration::Full(locks), items(), 3);
+    let mut x = [0.0; 10];
+    x[ix::ALPHA] = std::f64::consts::PI;
+    still.set_state(x, 0.25);
+    x[ix::V_R] = 3.0;
+    moving.set_state(x, 0.25);
+    for _ in 0..1000 {
+        still.advance(1e-3).unwrap();
+        moving.advance(1e-3).unwrap();
+    }
+    assert_eq!(still.state()[ix::ALPHA], std::f64::consts::PI);
+    assert!((moving.state()[ix::ALPHA] - std::f64::consts::PI).abs() > 1e-4);
+    assert!((moving.travelled() - 3.0).abs() < 1e-9);
+}
+
+#[test]
+fn imu_rate_latency_and_encoder_quantisation() {
+    // passol.ron: IMU 500 Hz, 2 ms latency; balancer encoder 200000 counts per turn.
+    let mut robot = passol();
+    robot.sensors.imu.angle_noise_deg = 0.0;
+    robot.sensors.imu.angle_bias_deg = 0.0;
+    robot.sensors.imu.gyro_noise_deg_s = 0.0;
+    robot.sensors.imu.gyro_bias_deg_s = 0.0;
+    let mut p = SimPlant::new(
+        &robot,
+        &Scenario::default(),
+        SimOptions {
+            configuration: Configuration::BalancerOnly,
+            ..SimOptions::default()
+        },
+        ObservationSource::PerfectState,
+    );
+    hanging(&mut p);
+    let mut history = vec![p.state()[ix::ALPHA]];
+    let mut new_samples = 0;
+    for k in 1..=100 {
+        p.advance(1e-3).unwrap();
+        history.push(p.state()[ix::ALPHA]);
+        let m = *p.measurement();
+        // A fresh sample is exactly the latency old.
+        if (m.health.imu_age_s - 0.002).abs() < 1e-9 {
+            new_samples += 1;
+            // The sample is the roll of 2 ms (two ticks) earlier.
+            assert_eq!(m.imu_roll, history[k.max(2) - 2], "tick {k}");
+        }
+        let step = std::f64::consts::TAU / 200_000.0;
+        assert!((m.beta - p.state()[ix::BETA]).abs() <= 0.5 * step + 1e-15);
+        assert!(((m.beta / step).round() * step - m.beta).abs() < 1e-15);
+    }
+    assert_eq!(new_samples, 50, "500 Hz over 100 ms");
+}
+
+#[test]
+fn imu_dropout_ages_and_freeze_holds() {
+    let items = vec![
+        ScenarioItem::Sensor {
+            sensor: Sensor::Imu,
+            fault: SensorFault::Dropout,
+            at: Trigger::AtTime(0.05),
+            duration_s: 0.05,
+        },
+        ScenarioItem::Sensor {
+            sensor: Sensor::BalancerEncoder,
+            fault: SensorFault::Freeze,
+            at: Trigger::AtTime(0.05),
+            duration_s: 0.05,
+        },
+    ];
+    let mut p = plant(Configuration::BalancerOnly, items, 0);
+    hanging(&mut p);
+    let mut worst_age: f64 = 0.0;
+    let mut beta_at_fault = None;
+    for k in 1..=150 {
+        p.advance(1e-3).unwrap();
+        let m = *p.measurement();
+        let t = k as f64 * 1e-3;
+        if (0.052..0.1).contains(&t) {
+            worst_age = worst_age.max(m.health.imu_age_s);
+            let b = *beta_at_fault.get_or_insert(m.beta);
+            assert_eq!(m.beta, b, "frozen encoder at {t}");
+        }
+        if t > 0.104 {
+            assert!(
+                m.health.imu_age_s < 0.005,
+                "recovered at {t}: {}",
+                m.health.imu_age_s
+            );
+        }
+    }
+    // 50 ms without samples plus the 2 ms latency.
+    assert!(worst_age > 0.045, "{worst_age}");
+}
+
+#[test]
+fn actuator_faults() {
+    let fault = |f| {
+        vec![ScenarioItem::Actuator {
+            actuator: Actuator::Balancer,
+            fault: f,
+            at: Trigger::AtTime(0.01),
+            duration_s: f64::INFINITY,
+        }]
+    };
+    let cases = [
+        (ActuatorFault::DriveFault, 0.0),
+        (ActuatorFault::Weak(0.25), 10.0),
+        (ActuatorFault::Saturated(5.0), 5.0),
+        (ActuatorFault::Stuck, 20.0), // held at the command before the fault
+    ];
+    for (f, expect) in cases {
+        let mut p = plant(Configuration::BalancerOnly, fault(f), 0);
+        for k in 0..20 {
+            let tau = if k < 10 { 20.0 } else { 40.0 };
+            p.actuate(&Command {
+                tau_b: tau,
+                ..Command::default()
+            });
+            p.advance(1e-3).unwrap();
+        }
+        assert_eq!(p.applied().tau_b, expect, "{f:?}");
+        let drive = p.observe().health.drives[0];
+        assert_eq!(
+            drive == DriveState::Fault,
+            f == ActuatorFault::DriveFault,
+            "{f:?}"
+        );
+    }
+    // And the limit of passol.ron (80 N m) without faults.
+    let mut p = plant(Configuration::BalancerOnly, vec![], 0);
+    p.actuate(&Command {
+        tau_b: 500.0,
+        ..Command::default()
+    });
+    p.advance(1e-3).unwrap();
+    assert_eq!(p.applied().tau_b, 80.0);
+}
+
+#[test]
+fn the_linear_motor_moves_at_its_rate_limit_and_settles() {
+    // passol.ron: 0.5 m/s, 10 Hz servo: from 0.25 m to 0 m the motor runs saturated for most
+    // of the way (about 0.5 s) and settles within a few servo time constants.
+    let mut p = plant(Configuration::Flywheel, vec![], 0);
+    p.actuate(&Command {
+        shift_target: 0.0,
+        ..Command::default()
+    });
+    let mut top_speed: f64 = 0.0;
+    for _ in 0..1000 {
+        p.advance(1e-3).unwrap();
+        top_speed = top_speed.max(p.shift()[1].abs());
+    }
+    assert!(top_speed <= 0.5 + 1e-9 && top_speed > 0.49, "{top_speed}");
+    assert!(p.shift()[0].abs() < 1e-4, "{:?}", p.shift());
+    assert!(
+        p.params().h_b.abs() < 1e-3,
+        "at the centre the balancer is balanced"
+    );
+}
