@@ -15,7 +15,9 @@
 
 pub mod behaviour;
 pub mod estimate;
+pub mod log;
 pub mod plant;
+pub mod robot;
 pub mod robot_bus;
 pub mod scenario;
 pub mod source;
