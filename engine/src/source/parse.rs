@@ -106,14 +106,14 @@ fn is_ws(c: char) -> bool {
     )
 }
 
-/// First character of an identifier (`_` or XID start; approximated by `is_alphabetic`).
+/// First character of an identifier: `_` or XID start, as in `ron`.
 fn is_ident_first(c: char) -> bool {
-    c == '_' || c.is_alphabetic()
+    c == '_' || unicode_ident::is_xid_start(c)
 }
 
-/// Further characters of an identifier (XID continue, approximated).
+/// Further characters of an identifier: XID continue.
 fn is_ident_continue(c: char) -> bool {
-    c == '_' || c.is_alphanumeric()
+    unicode_ident::is_xid_continue(c)
 }
 
 /// Characters of a raw identifier `r#...`, which may also hold `.`, `+` and `-`.
@@ -770,6 +770,11 @@ impl<'a> Parser<'a> {
                     .ok()
                     .and_then(|s| s.chars().next())
                     .ok_or_else(|| self.error(start..self.pos, "invalid character escape"))?
+            }
+            // `'''` is the character `'`, as `ron` reads it.
+            Some('\'') if self.rest().starts_with("''") => {
+                self.pos += 1;
+                '\''
             }
             Some('\'') => {
                 return Err(self

@@ -241,6 +241,24 @@ fn unknown_extension_is_located_with_suggestion() {
     );
 }
 
+#[test]
+fn corner_cases_found_by_comparing_with_ron() {
+    // `'''` is the character `'` to ron (found by `accepts_what_ron_accepts`).
+    assert_eq!(parse_ok("'''").kind, NodeKind::Char('\''));
+    // Identifiers are XID, as in ron: `¼` is numeric but not XID_Continue.
+    assert!(parse(&file("(ab¼: 1)")).is_err());
+    assert!(matches!(
+        parse_ok("(größe: 1)").kind,
+        NodeKind::Struct { .. }
+    ));
+    // Raw identifiers may hold `.`, `+` and `-`.
+    let node = parse_ok("(r#a.b-c: 1)");
+    assert_eq!(
+        node.field("a.b-c").map(|f| f.value.kind.clone()),
+        Some(NodeKind::Int(1))
+    );
+}
+
 // ---------------------------------------------------------------- syntax errors
 
 #[test]
@@ -795,6 +813,127 @@ mod never_panic {
             }
             let text: String = text.into_iter().collect();
             check(&text);
+        }
+    }
+}
+
+// ---------------------------------------------------------------- agreement with ron
+
+mod agree_with_ron {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Meters(f64);
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Doc {
+        robot: Robot,
+        pairs: Vec<(i32, char)>,
+        table: BTreeMap<String, Option<Meters>>,
+        unit: (),
+        flags: Vec<bool>,
+        bytes: Vec<u8>,
+        nested: Option<Option<u16>>,
+        modes: Vec<Mode>,
+    }
+
+    fn sample() -> Doc {
+        let mut table = BTreeMap::new();
+        table.insert("a b".to_string(), Some(Meters(-1.5e-3)));
+        table.insert("ü".to_string(), None);
+        Doc {
+            robot: Robot {
+                name: "Keo \"2010\"\n".into(),
+                mass: 12.5,
+                wheel: Wheel {
+                    radius: 0.25,
+                    spokes: 32,
+                },
+                mode: Mode::Balance { gain: 3.0 },
+                tags: vec!["x".into()],
+                limit: Some(0.5),
+            },
+            pairs: vec![(-1, 'α'), (7, '\'')],
+            table,
+            unit: (),
+            flags: vec![true, false],
+            bytes: vec![0, 255],
+            nested: Some(None),
+            modes: vec![Mode::Idle, Mode::Shift(1.0, -2.0), Mode::Hold(0.0)],
+        }
+    }
+
+    /// Written by `ron`, in compact and pretty form.
+    fn documents() -> Vec<String> {
+        let doc = sample();
+        vec![
+            ron::to_string(&doc).unwrap(),
+            ron::ser::to_string_pretty(&doc, ron::ser::PrettyConfig::new().struct_names(true))
+                .unwrap(),
+        ]
+    }
+
+    fn mutate(text: &str, edits: &[(prop::sample::Index, u8, char)]) -> String {
+        let mut chars: Vec<char> = text.chars().collect();
+        for (at, op, c) in edits {
+            let i = at.index(chars.len() + 1);
+            match op {
+                0 => chars.insert(i, *c),
+                1 if i < chars.len() => {
+                    chars.remove(i);
+                }
+                2 if i < chars.len() => chars[i] = *c,
+                _ => {
+                    let pick = ['(', ')', ',', ' ', '1', '-', '.', 'e', '"', 'S', '/', '_'];
+                    chars.insert(i, pick[usize::from(*c as u8) % pick.len()]);
+                }
+            }
+        }
+        chars.into_iter().collect()
+    }
+
+    #[test]
+    fn ron_written_documents_read_back() {
+        for text in documents() {
+            let ours: Doc = from_str("t", text.clone()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            assert_eq!(ours, sample());
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1000))]
+
+        /// Whatever `ron` reads from a mutated document, we read the same value from.
+        #[test]
+        fn accepts_what_ron_accepts(
+            pretty in any::<bool>(),
+            edits in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..4, any::<char>()), 1..4)
+        ) {
+            let docs = documents();
+            let text = mutate(&docs[usize::from(pretty)], &edits);
+            if let Ok(theirs) = ron::from_str::<Doc>(&text) {
+                let ours = from_str::<Doc>("t", text.clone());
+                prop_assert!(ours.is_ok(), "ron reads it, we do not: {}\n{text}", ours.unwrap_err());
+                // Compare as written by ron, so that NaN equals NaN.
+                let ours = ron::to_string(&ours.unwrap()).unwrap();
+                prop_assert_eq!(ours, ron::to_string(&theirs).unwrap(), "{}", text);
+            }
+        }
+
+        /// Strings, chars and floats of any kind survive ron's writer and our reader.
+        #[test]
+        fn round_trips_any_scalar(s in any::<String>(), c in any::<char>(), x in any::<f64>(), i in any::<i64>(), u in any::<u64>()) {
+            let value = (s, c, x, i, u);
+            let text = ron::to_string(&value).unwrap();
+            let back: (String, char, f64, i64, u64) = from_str("t", text.clone())
+                .map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+            prop_assert_eq!(&back.0, &value.0);
+            prop_assert_eq!(back.1, value.1);
+            prop_assert_eq!(back.2.to_bits(), value.2.to_bits(), "{}", text);
+            prop_assert_eq!(back.3, value.3);
+            prop_assert_eq!(back.4, value.4);
         }
     }
 }
