@@ -13,9 +13,11 @@ pub mod case1;
 pub mod disturb;
 pub mod flywheel;
 pub mod full;
+pub mod linear;
 pub mod ode;
 pub mod params;
 pub mod plant;
+pub mod response;
 pub mod sensors;
 pub mod trig;
 
