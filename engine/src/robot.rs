@@ -16,13 +16,15 @@
 //! `Abs(min: 40.0, max: 60.0)`. Sweeps draw from the range; the model uses the value.
 //!
 //! # Validation
-//! [`Robot::validate`] returns every impossible value as a [`Problem`]: the dotted path of the
-//! field (`params.m.value`) and the reason. [`load_str`] turns the first problem into a
-//! [`RobotError`] located at the field's line and column in the source text.
+//! Loading goes through [`crate::source`]: syntax errors, unknown or missing fields and
+//! wrong types are located at file:line:col. [`Robot::validate`] then returns every
+//! impossible value as a [`Problem`] (the dotted path of the field, `params.m.value`, and
+//! the reason), and [`load_source`] locates each at its value in the file.
 
 use serde::{Deserialize, Serialize};
 
 use crate::robot_bus::BusSection;
+use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
 
 /// A robot file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -228,56 +230,9 @@ pub struct Problem {
     pub reason: String,
 }
 
-/// A robot file could not be loaded.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RobotError {
-    /// The file could not be read.
-    #[error("{path}: cannot read: {reason}")]
-    Io {
-        /// File.
-        path: String,
-        /// The operating system's reason.
-        reason: String,
-    },
-    /// The text is not a robot file (syntax, unknown or missing field, wrong type).
-    #[error("{path}:{line}:{col}: {message}")]
-    Syntax {
-        /// File.
-        path: String,
-        /// Line (1-based).
-        line: usize,
-        /// Column (1-based).
-        col: usize,
-        /// What was wrong.
-        message: String,
-    },
-    /// A value is impossible.
-    #[error("{path}:{line}:{col}: {field}: {reason}")]
-    Invalid {
-        /// File.
-        path: String,
-        /// Line (1-based) of the offending value.
-        line: usize,
-        /// Column (1-based).
-        col: usize,
-        /// Dotted path of the field.
-        field: String,
-        /// Why it is impossible.
-        reason: String,
-    },
-}
-
-impl RobotError {
-    /// `(line, col)` of the error, when it has a location.
-    pub fn location(&self) -> Option<(usize, usize)> {
-        match self {
-            RobotError::Io { .. } => None,
-            RobotError::Syntax { line, col, .. } | RobotError::Invalid { line, col, .. } => {
-                Some((*line, *col))
-            }
-        }
-    }
-}
+/// A robot file could not be loaded: every problem found, each located at its file, line
+/// and column (`Display` prints one `path:line:col: message` line per problem).
+pub type RobotError = Diagnostics;
 
 struct Check<'a> {
     problems: &'a mut Vec<Problem>,
@@ -510,148 +465,34 @@ impl Robot {
     }
 }
 
-/// Parse and validate a robot file's text. `path` names the file in errors.
-pub fn load_str(text: &str, path: &str) -> Result<Robot, RobotError> {
-    let robot: Robot = ron::from_str(text).map_err(|e| RobotError::Syntax {
-        path: path.to_string(),
-        line: e.position.line,
-        col: e.position.col,
-        message: e.code.to_string(),
-    })?;
-    if let Some(problem) = robot.validate().into_iter().next() {
-        let (line, col) = locate(text, &problem.path).unwrap_or((1, 1));
-        return Err(RobotError::Invalid {
-            path: path.to_string(),
-            line,
-            col,
-            field: problem.path,
-            reason: problem.reason,
-        });
+/// Parse and validate a robot file. Syntax, type, unknown and missing fields stop at the
+/// first error; impossible values are all reported, each at its value.
+pub fn load_source(file: &SourceFile) -> Result<Robot, RobotError> {
+    let document = source::parse_document(file)?;
+    let robot: Robot = source::from_document(&document, file)?;
+    let problems = robot.validate();
+    if problems.is_empty() {
+        return Ok(robot);
     }
-    Ok(robot)
+    let root = &document.root;
+    Err(problems
+        .into_iter()
+        .map(|p| {
+            let span = root
+                .find(&p.path)
+                .or_else(|| root.find_field_name(&p.path))
+                .unwrap_or_else(|| root.head_span());
+            Diagnostic::at(file, span, format!("{}: {}", p.path, p.reason))
+        })
+        .collect())
+}
+
+/// Parse and validate a robot file's text; `name` names the file in errors.
+pub fn load_str(text: &str, name: &str) -> Result<Robot, RobotError> {
+    load_source(&SourceFile::new(name, text))
 }
 
 /// Read, parse and validate a robot file.
 pub fn load_file(path: &std::path::Path) -> Result<Robot, RobotError> {
-    let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| RobotError::Io {
-        path: shown.clone(),
-        reason: e.to_string(),
-    })?;
-    load_str(&text, &shown)
-}
-
-/// Find the line and column (1-based) of the value of a dotted field path in RON text that
-/// has already parsed as a [`Robot`]: each path component is searched as `name:` at the
-/// nesting depth of the previous one, skipping comments and strings.
-fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
-    let bytes = text.as_bytes();
-    let mut start = 0usize;
-    let mut end = bytes.len();
-    let mut pos = None;
-    for name in path.split('.') {
-        let found = find_field(bytes, start, end, name)?;
-        // The value starts after `name:` and whitespace; it ends where its nesting closes.
-        let mut i = found + name.len();
-        while i < end && bytes[i] != b':' {
-            i += 1;
-        }
-        i += 1;
-        while i < end && (bytes[i] as char).is_whitespace() {
-            i += 1;
-        }
-        pos = Some(i);
-        start = i;
-        end = value_end(bytes, i, end);
-    }
-    let at = pos?;
-    let line = text[..at].matches('\n').count() + 1;
-    let col = at - text[..at].rfind('\n').map_or(0, |n| n + 1) + 1;
-    Some((line, col))
-}
-
-/// Offset of `name` followed by `:` at nesting depth 1 (inside the value that starts at
-/// `start`), or at depth 0 when `start` is the beginning of the top-level value.
-fn find_field(bytes: &[u8], start: usize, end: usize, name: &str) -> Option<usize> {
-    let mut depth = 0i32;
-    let mut i = start;
-    let n = name.as_bytes();
-    let mut seen_open = false;
-    while i < end {
-        let c = bytes[i];
-        match c {
-            b'/' if i + 1 < end && bytes[i + 1] == b'/' => {
-                while i < end && bytes[i] != b'\n' {
-                    i += 1;
-                }
-                continue;
-            }
-            b'/' if i + 1 < end && bytes[i + 1] == b'*' => {
-                i += 2;
-                while i + 1 < end && !(bytes[i] == b'*' && bytes[i + 1] == b'/') {
-                    i += 1;
-                }
-                i += 2;
-                continue;
-            }
-            b'"' => {
-                i += 1;
-                while i < end && bytes[i] != b'"' {
-                    if bytes[i] == b'\\' {
-                        i += 1;
-                    }
-                    i += 1;
-                }
-            }
-            b'(' | b'[' | b'{' => {
-                depth += 1;
-                seen_open = true;
-            }
-            b')' | b']' | b'}' => depth -= 1,
-            _ if depth == 1
-                && seen_open
-                && bytes[i..].starts_with(n)
-                && (i == 0 || !is_ident(bytes[i - 1]))
-                && i + n.len() < end
-                && !is_ident(bytes[i + n.len()]) =>
-            {
-                let mut j = i + n.len();
-                while j < end && (bytes[j] as char).is_whitespace() {
-                    j += 1;
-                }
-                if j < end && bytes[j] == b':' {
-                    return Some(i);
-                }
-            }
-            _ => {}
-        }
-        i += 1;
-    }
-    None
-}
-
-fn is_ident(c: u8) -> bool {
-    c.is_ascii_alphanumeric() || c == b'_'
-}
-
-/// End of the value starting at `start`: the matching close of its first bracket, or the
-/// next `,` / close at depth 0.
-fn value_end(bytes: &[u8], start: usize, end: usize) -> usize {
-    let mut depth = 0i32;
-    let mut i = start;
-    while i < end {
-        match bytes[i] {
-            b'(' | b'[' | b'{' => depth += 1,
-            b')' | b']' | b'}' => {
-                depth -= 1;
-                if depth <= 0 {
-                    return if depth == 0 { i + 1 } else { i };
-                }
-            }
-            b',' if depth == 0 => return i,
-            _ => {}
-        }
-        i += 1;
-    }
-    end
+    load_source(&SourceFile::read(path)?)
 }

@@ -36,10 +36,15 @@ fn where_is(text: &str, needle: &str) -> (usize, usize) {
     (line, col)
 }
 
+/// Line and column of the first diagnostic.
+fn location(err: &RobotError) -> Option<(usize, usize)> {
+    err.iter().next()?.line_col()
+}
+
 fn assert_at(err: &RobotError, text_after: &str, needle: &str, mentions: &str) {
     let shown = err.to_string();
     let (line, col) = where_is(text_after, needle);
-    assert_eq!(err.location(), Some((line, col)), "{shown}");
+    assert_eq!(location(err), Some((line, col)), "{shown}");
     assert!(
         shown.starts_with(&format!("bad.ron:{line}:{col}: ")),
         "{shown}"
@@ -159,20 +164,64 @@ fn moving_mass_heavier_than_balancer() {
 
 #[test]
 fn unknown_field() {
-    let err = broken("    g: 9.81,", "    g: 9.81,\n    gravity: 9.8,");
-    let text = PASSOL.replacen("    g: 9.81,", "    g: 9.81,\n    gravity: 9.8,", 1);
-    let (line, _) = where_is(&text, "gravity");
-    let (l, _c) = err.location().unwrap();
-    assert_eq!(l, line, "{err}");
-    assert!(err.to_string().contains("gravity"), "{err}");
+    check(
+        "    g: 9.81,",
+        "    g: 9.81,\n    gravity: 9.8,",
+        "gravity",
+        "unknown field `gravity`",
+    );
 }
 
 #[test]
 fn syntax_error() {
-    let err = broken("h_b: (value: 0.22,", "h_b: (value: 0.22 0.1,");
-    let text = PASSOL.replacen("h_b: (value: 0.22,", "h_b: (value: 0.22 0.1,", 1);
-    let (line, _) = where_is(&text, "0.22 0.1");
-    assert_eq!(err.location().unwrap().0, line, "{err}");
+    check(
+        "h_b: (value: 0.22,",
+        "h_b: (value: 0.22 0.1,",
+        "0.1, range: Rel(0.30)),     // m, joint",
+        "expected `,` or `)`",
+    );
+}
+
+#[test]
+fn unknown_range_kind() {
+    check(
+        "l: (value: 0.68, range: Rel(0.20))",
+        "l: (value: 0.68, range: Percent(20))",
+        "Percent",
+        "Percent",
+    );
+}
+
+#[test]
+fn every_impossible_value_is_reported() {
+    // Two faults in one file: both located, in file order.
+    let text = PASSOL
+        .replacen("m: (value: 51.2,", "m: (value: -51.2,", 1)
+        .replacen("v_max: 5.0", "v_max: 0.0", 1);
+    let err = load_str(&text, "bad.ron").unwrap_err();
+    assert_eq!(err.len(), 2, "{err}");
+    let lines: Vec<usize> = err.iter().map(|d| d.line_col().unwrap().0).collect();
+    assert_eq!(
+        lines,
+        vec![where_is(&text, "-51.2").0, where_is(&text, "v_max: 0.0").0]
+    );
+}
+
+#[test]
+fn missing_field() {
+    let err = broken("    g: 9.81,\n", "");
+    assert!(err.to_string().contains("`g`"), "{err}");
+    assert!(location(&err).is_some(), "{err}");
+}
+
+#[test]
+fn wrong_type() {
+    check(
+        "control_rate_hz: 1000.0",
+        "control_rate_hz: \"fast\"",
+        "\"fast\"",
+        "",
+    );
 }
 
 #[test]

@@ -103,8 +103,8 @@ pub struct ResponseArgs {
 
 fn robot(path: &Option<PathBuf>) -> miette::Result<Robot> {
     match path {
-        Some(p) => load_file(p).map_err(|e| miette!("{e}")),
-        None => load_str(PASSOL, "passol.ron (built in)").map_err(|e| miette!("{e}")),
+        Some(p) => load_file(p).map_err(miette::Report::new),
+        None => load_str(PASSOL, "passol.ron (built in)").map_err(miette::Report::new),
     }
 }
 
