@@ -74,13 +74,8 @@ pub fn load_file<T: DeserializeOwned>(
     Ok((value, file))
 }
 
-/// The span to underline for an error about `node`: all of it when it fits on one
-/// line, else its head (name or opening bracket).
 fn short_span(node: &Node, src: &str) -> Range<usize> {
-    match src.get(node.span.clone()) {
-        Some(text) if !text.contains('\n') => node.span.clone(),
-        _ => node.head_span(),
-    }
+    node.short_span(src)
 }
 
 /// The deserializer's error: a message, its kind, and (once known) the span at fault.

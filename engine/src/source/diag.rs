@@ -8,6 +8,7 @@ use std::sync::Arc;
 use miette::{LabeledSpan, NamedSource, SourceSpan};
 
 use super::file::SourceFile;
+use super::node::Node;
 
 /// What kind of problem a [`Diagnostic`] reports; also its miette `code`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -110,6 +111,29 @@ impl Diagnostic {
             notes: Vec::new(),
             help: None,
         }))
+    }
+
+    /// A diagnostic at the value at dotted `path` below `root` (a node parsed from
+    /// `file`), e.g. `"params.m.value"` from a validation pass that reports paths. When
+    /// the file does not write that value (it took its default), the nearest written
+    /// parent is pointed at and the label says which part is missing.
+    pub fn at_path(file: &SourceFile, root: &Node, path: &str, message: impl Into<String>) -> Self {
+        let (node, matched) = root.find_nearest(path);
+        let total = if path.is_empty() {
+            0
+        } else {
+            path.split('.').count()
+        };
+        let d = Diagnostic::at(file, node.short_span(file.text()), message);
+        if matched < total {
+            let missing: Vec<&str> = path.split('.').skip(matched).collect();
+            d.with_label(format!(
+                "`{}` is not written here (default used)",
+                missing.join(".")
+            ))
+        } else {
+            d
+        }
     }
 
     /// A diagnostic about a whole file, with no position (an unreadable file).

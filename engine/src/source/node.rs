@@ -94,6 +94,37 @@ impl Node {
         }
     }
 
+    /// The span to underline for a message about this node: all of it when it fits on
+    /// one line of `text` (the file's text), else its [`head_span`](Self::head_span).
+    pub fn short_span(&self, text: &str) -> Range<usize> {
+        match text.get(self.span.clone()) {
+            Some(covered) if !covered.contains('\n') => self.span.clone(),
+            _ => self.head_span(),
+        }
+    }
+
+    /// The node at the longest prefix of the dotted `path` that exists below this one,
+    /// and the number of segments matched: `(node, n)` with `n` equal to the number of
+    /// segments when the whole path exists. For locating an error about a value that
+    /// the file leaves to its default: the nearest written parent is pointed at.
+    pub fn find_nearest(&self, path: &str) -> (&Node, usize) {
+        let mut node = self;
+        let mut matched = 0;
+        if path.is_empty() {
+            return (node, 0);
+        }
+        for segment in path.split('.') {
+            match node.child(segment) {
+                Some(child) => {
+                    node = child;
+                    matched += 1;
+                }
+                None => break,
+            }
+        }
+        (node, matched)
+    }
+
     /// The name written before the parenthesis (`Name(...)`) or the identifier itself.
     pub fn name(&self) -> Option<&Ident> {
         match &self.kind {

@@ -324,6 +324,25 @@ impl<'a> Parser<'a> {
         })
     }
 
+    /// Skips an identifier as [`ident`](Self::ident) reads it, without allocating.
+    fn skip_ident(&mut self) -> bool {
+        let rest = self.rest();
+        if let Some(raw) = rest.strip_prefix("r#") {
+            let len = raw.find(|c| !is_ident_raw(c)).unwrap_or(raw.len());
+            self.pos += if len == 0 { 0 } else { 2 + len };
+            return len > 0;
+        }
+        match rest.chars().next() {
+            Some(first) if is_ident_first(first) => {
+                let after = &rest[first.len_utf8()..];
+                let len = after.find(|c| !is_ident_continue(c)).unwrap_or(after.len());
+                self.pos += first.len_utf8() + len;
+                true
+            }
+            _ => false,
+        }
+    }
+
     fn enter(&mut self, open: usize) -> PResult<()> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
@@ -463,7 +482,7 @@ impl<'a> Parser<'a> {
     /// Whether `identifier :` follows (a struct field), consuming nothing.
     fn field_follows(&mut self) -> PResult<bool> {
         let save = self.pos;
-        let found = if self.ident().is_some() {
+        let found = if self.skip_ident() {
             self.skip_ws()?;
             self.peek() == Some(':')
         } else {

@@ -937,3 +937,85 @@ mod agree_with_ron {
         }
     }
 }
+
+// ---------------------------------------------------------------- later additions
+
+#[test]
+fn at_path_points_at_the_value_or_its_nearest_written_parent() {
+    let text = "(\n  params: (m: (value: -1.0)),\n)";
+    let f = file(text);
+    let root = parse(&f).unwrap();
+    // `-1.0` is at line 2, column 23.
+    let d = Diagnostic::at_path(&f, &root, "params.m.value", "mass must be positive");
+    assert_eq!(d.to_string(), "test.ron:2:23: mass must be positive");
+    assert_eq!(d.label(), None);
+    // `range` is not written: the struct `(value: -1.0)` holding it (column 15) is.
+    let d = Diagnostic::at_path(&f, &root, "params.m.range", "range too wide");
+    assert_eq!(d.line_col(), Some((2, 15)));
+    assert_eq!(
+        d.label(),
+        Some("`range` is not written here (default used)")
+    );
+    let (node, matched) = root.find_nearest("params.x.y");
+    assert_eq!(
+        (text_of(text, node.span.clone()), matched),
+        ("(m: (value: -1.0))", 1)
+    );
+}
+
+#[test]
+fn internally_tagged_and_adjacently_tagged_enums() {
+    #[derive(Debug, Deserialize, PartialEq)]
+    #[serde(tag = "kind")]
+    enum Step {
+        Go { speed: f64 },
+        Stop,
+    }
+    let steps: Vec<Step> = from_str("t", "[(kind: \"Go\", speed: 2), (kind: \"Stop\")]").unwrap();
+    assert_eq!(steps, [Step::Go { speed: 2.0 }, Step::Stop]);
+
+    #[derive(Debug, Deserialize, PartialEq)]
+    #[serde(tag = "t", content = "c")]
+    enum Adj {
+        A(u8),
+    }
+    // As in ron, an adjacent tag is written as a bare variant name, not a string.
+    let a: Adj = from_str("t", "(t: A, c: 3)").unwrap();
+    assert_eq!(a, Adj::A(3));
+    assert_eq!(ron::from_str::<Adj>("(t: A, c: 3)").ok(), Some(Adj::A(3)));
+    assert!(ron::from_str::<Adj>("(t: \"A\", c: 3)").is_err());
+    let e = de_err::<Adj>("(t: \"A\", c: 3)");
+    assert_eq!(e.help_text(), Some("write the variant without quotes: `A`"));
+}
+
+#[test]
+fn errors_are_send_sync_and_std_errors() {
+    fn assert_traits<T: Send + Sync + std::error::Error + miette::Diagnostic + 'static>() {}
+    assert_traits::<Diagnostic>();
+    assert_traits::<Diagnostics>();
+}
+
+#[test]
+fn type_errors_say_what_was_found_with_help() {
+    // An unquoted word where text is expected (column 8).
+    let e = de_err::<Robot>(&ROBOT.replace("\"Keo\"", "Keo"));
+    assert_eq!(
+        e.to_string(),
+        "test.ron:2:11: expected a string in double quotes, found the identifier `Keo`"
+    );
+    assert!(e.help_text().unwrap().contains("quote it"));
+    // A list where a struct is expected.
+    let e = de_err::<Wheel>("[0.1]");
+    assert!(
+        e.message()
+            .starts_with("expected struct `Wheel`, found a list"),
+        "{e}"
+    );
+    assert!(e.help_text().unwrap().contains("Wheel(radius: ...)"));
+    // A float where an integer is expected.
+    let e = de_err::<Wheel>("(radius: 1, spokes: 2.5)");
+    assert_eq!(e.message(), "expected an integer, found the number 2.5");
+    // A tuple where a list is expected.
+    let e = de_err::<Vec<u8>>("(1, 2)");
+    assert!(e.help_text().unwrap().contains("square brackets"));
+}
