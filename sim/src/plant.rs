@@ -6,6 +6,9 @@
 //!    [`Limits`], then faults (drive fault: zero; stuck: the output of the fault's start;
 //!    weak: scaled; saturated: capped); the brake is a rear-wheel force opposing the
 //!    motion, `-F_r_max clamp(v_r / 0.05 m/s, ±1)`;
+//!    the steering motor gives no torque that would drive it past its speed limit
+//!    (`phi_dot_max`), and the end stops ([`STOP_OMEGA`]) push back beyond `phi_max` and,
+//!    outside flywheel mode, `beta_max`;
 //! 3. pushes as velocity jumps through the model's mass matrix (see [`crate::disturb`]);
 //! 4. RK4 substeps of at most [`SimOptions::max_substep_s`] of the model of the current
 //!    [`Configuration`], inputs and disturbance torques held over the tick;
@@ -33,6 +36,12 @@ use crate::full::{FullInput, FullModel, Locks, ix};
 use crate::ode::{OdeSystem, rk4_substeps};
 use crate::params::ModelParams;
 use crate::sensors::{SensorModel, Truth};
+
+/// Natural frequency of the mechanical end stops (steering at `phi_max`, balancer at
+/// `beta_max` outside flywheel mode), rad/s: a critically damped spring-damper scaled by
+/// the joint's inertia, stiff enough to stop a joint within a few degrees and soft enough
+/// for RK4 at 1 ms (`omega h = 0.1`). A reasoned choice: the thesis gives no stops.
+pub const STOP_OMEGA: f64 = 100.0;
 
 /// Which model the plant integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -339,6 +348,33 @@ impl SimPlant {
         }
     }
 
+    /// The steering motor's speed limit and the mechanical end stops (module docs): the
+    /// torques `(tau_b, tau_sigma)` the joints feel.
+    fn stops(&self, p: &ModelParams, mut tau_b: f64, mut tau_sigma: f64) -> (f64, f64) {
+        let lim = &self.limits;
+        let w = STOP_OMEGA;
+        let (s, sd) = (self.x[ix::SIGMA], self.x[ix::SIGMA_DOT]);
+        let b2s2 = 1.0 + p.b * p.b * s * s;
+        let phi_dot = p.b * sd / b2s2;
+        if phi_dot.abs() >= lim.phi_dot_max_deg_s.to_radians() && tau_sigma * sd > 0.0 {
+            tau_sigma = 0.0;
+        }
+        let s_stop = lim.phi_max_deg.to_radians().tan() / p.b;
+        if s.abs() > s_stop {
+            let se = p.eta.sin();
+            let m44 = p.j_s * p.b * p.b / (se * se * b2s2 * b2s2);
+            tau_sigma -= m44 * (w * w * (s - s_stop.copysign(s)) + 2.0 * w * sd);
+        }
+        let beta_stop = lim.beta_max_deg.to_radians();
+        let beta = self.x[ix::BETA];
+        if !matches!(self.options.configuration, Configuration::Flywheel) && beta.abs() > beta_stop
+        {
+            let bd = self.x[ix::BETA_DOT];
+            tau_b -= p.j_joint() * (w * w * (beta - beta_stop.copysign(beta)) + 2.0 * w * bd);
+        }
+        (tau_b, tau_sigma)
+    }
+
     /// The actuator model: limits, then faults, for channel `i` of value `v` (limit `max`).
     fn actuator(&mut self, i: usize, v: f64, max: f64) -> f64 {
         let f = self.effects.actuators[i];
@@ -399,6 +435,7 @@ impl Plant for SimPlant {
         };
 
         let p = self.params();
+        let (tau_b, tau_sigma) = self.stops(&p, tau_b, tau_sigma);
         let ca = self.x[ix::ALPHA].cos();
         let cab = (self.x[ix::ALPHA] + self.x[ix::BETA]).cos();
         // Rough ground: base acceleration v_r² y_g''(s) (crate::disturb).

@@ -33,7 +33,9 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 /// `(sin x, cos x)`, to within a few ulp for |x| < 1e6 (see the module docs).
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    // Round to nearest by the 1.5·2^52 trick: `f64::round` is a libm call on baseline x86-64.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let k = (x * std::f64::consts::FRAC_2_PI + SHIFTER) - SHIFTER;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_2T;
     let z = r * r;
     let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));

@@ -428,3 +428,54 @@ fn the_linear_motor_moves_at_its_rate_limit_and_settles() {
         "at the centre the balancer is balanced"
     );
 }
+
+#[test]
+fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
+    // passol.ron: beta_max = 80°, phi_max = 45°. A steady 30 N m on the balancer (more than
+    // the 22.4 N m that gravity can hold at 90°) drives it into the stop; the stop holds it
+    // within a few degrees (STOP_OMEGA = 100 rad/s). In flywheel mode there is no stop.
+    let mut p = plant(Configuration::BalancerOnly, vec![], 0);
+    for _ in 0..3000 {
+        p.actuate(&Command {
+            tau_b: 30.0,
+            ..Command::default()
+        });
+        p.advance(1e-3).unwrap();
+    }
+    let beta = p.state()[ix::BETA].to_degrees();
+    assert!(beta > 79.0 && beta < 86.0, "beta {beta}");
+    let mut f = plant(Configuration::Flywheel, vec![], 0);
+    f.actuate(&Command {
+        tau_b: 5.0,
+        shift_target: 0.0,
+        ..Command::default()
+    });
+    for _ in 0..3000 {
+        f.advance(1e-3).unwrap();
+    }
+    assert!(
+        f.state()[ix::BETA] > std::f64::consts::TAU,
+        "whole turns: {}",
+        f.state()[ix::BETA]
+    );
+
+    // Free steering of a leaning bicycle at rest runs into the stop (the trail term of K4)
+    // and is held there instead of diverging as the bare model does.
+    let mut s = plant(
+        Configuration::Full(Locks {
+            balancer: true,
+            ..Locks::default()
+        }),
+        vec![],
+        0,
+    );
+    let mut x = [0.0; 10];
+    x[ix::ALPHA] = std::f64::consts::PI - 0.2;
+    s.set_state(x, 0.25);
+    let mut phi_max: f64 = 0.0;
+    for _ in 0..3000 {
+        s.advance(1e-3).unwrap();
+        phi_max = phi_max.max((1.06 * s.state()[ix::SIGMA]).atan().to_degrees().abs());
+    }
+    assert!(phi_max > 44.0 && phi_max < 50.0, "largest phi {phi_max}");
+}

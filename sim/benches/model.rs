@@ -1,0 +1,209 @@
+//! Speed of the plant (issue 2's targets on this machine: case-1 RK4 step ≤ 100 ns, full
+//! model RK4 step ≤ 300 ns, no heap allocation per step). `cargo bench -p draisine-sim`.
+//!
+//! Each benchmark is measured twice: in wall time (criterion's default) and, on Linux, in
+//! the thread's CPU time (`clock_gettime(CLOCK_THREAD_CPUTIME_ID)`, group `cpu/`), because
+//! the machine is shared by several builds at once and wall time then counts the time the
+//! benchmark waits for a core. (No allocation per step is tested in `tests/plant.rs`.)
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use draisine_engine::robot::load_str;
+use draisine_engine::scenario::Scenario;
+use draisine_engine::{Command, Plant};
+use draisine_sim::case1::BalancerOnly;
+use draisine_sim::flywheel::{FlywheelBalancer, ShiftParams};
+use draisine_sim::full::{FullModel, ix};
+use draisine_sim::ode::{OdeSystem, rk4_step};
+use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
+
+/// The calling thread's CPU time, as a criterion measurement.
+#[cfg(target_os = "linux")]
+mod cpu {
+    use criterion::Throughput;
+    use criterion::measurement::{Measurement, ValueFormatter};
+    use std::time::Duration;
+
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+    }
+
+    fn now() -> Duration {
+        let mut ts = Timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec; the clock id is Linux's.
+        let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+    }
+
+    /// Thread CPU time.
+    pub struct ThreadCpuTime;
+    struct Ns;
+
+    impl ValueFormatter for Ns {
+        fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+            let (f, unit) = if typical < 1e3 {
+                (1.0, "ns")
+            } else if typical < 1e6 {
+                (1e-3, "µs")
+            } else {
+                (1e-6, "ms")
+            };
+            values.iter_mut().for_each(|v| *v *= f);
+            unit
+        }
+        fn scale_throughputs(&self, _t: f64, th: &Throughput, values: &mut [f64]) -> &'static str {
+            let n = match *th {
+                Throughput::Elements(n)
+                | Throughput::Bytes(n)
+                | Throughput::BytesDecimal(n)
+                | Throughput::Bits(n) => n as f64,
+            };
+            values.iter_mut().for_each(|v| *v = n * 1e9 / *v);
+            "/s"
+        }
+        fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+            "ns"
+        }
+    }
+
+    impl Measurement for ThreadCpuTime {
+        type Intermediate = Duration;
+        type Value = Duration;
+        fn start(&self) -> Duration {
+            now()
+        }
+        fn end(&self, start: Duration) -> Duration {
+            now() - start
+        }
+        fn add(&self, a: &Duration, b: &Duration) -> Duration {
+            *a + *b
+        }
+        fn zero(&self) -> Duration {
+            Duration::ZERO
+        }
+        fn to_f64(&self, v: &Duration) -> f64 {
+            v.as_nanos() as f64
+        }
+        fn formatter(&self) -> &dyn ValueFormatter {
+            &Ns
+        }
+    }
+}
+
+fn bench_all<M: criterion::measurement::Measurement + 'static>(c: &mut Criterion<M>, prefix: &str) {
+    let p = ModelParams::thesis();
+    // The Fig. 2.10 start: a bounded swing, so stepping on and on stays representative.
+    let x1 = [170f64.to_radians(), -10f64.to_radians(), 0.0, 0.0];
+    let case1 = BalancerOnly::new(p);
+    c.bench_function(&format!("{prefix}case1 rhs"), |b| {
+        b.iter(|| case1.rhs(0.0, black_box(&x1)))
+    });
+    c.bench_function(&format!("{prefix}case1 rk4 step"), |b| {
+        let mut x = x1;
+        b.iter(|| rk4_step(&case1, 0.0, black_box(&mut x), 1e-3))
+    });
+
+    let mut xf = [0.0; 10];
+    xf[ix::ALPHA] = 0.05;
+    xf[ix::BETA] = -0.1;
+    xf[ix::SIGMA] = 0.05;
+    xf[ix::V_R] = 3.0;
+    let full = FullModel::new(p);
+    c.bench_function(&format!("{prefix}full rhs"), |b| {
+        b.iter(|| full.rhs(0.0, black_box(&xf)))
+    });
+    c.bench_function(&format!("{prefix}full rk4 step"), |b| {
+        b.iter(|| {
+            // From the same state each time (the unforced bicycle falls): copy, then step.
+            let mut x = black_box(xf);
+            rk4_step(&full, 0.0, &mut x, 1e-3);
+            x
+        })
+    });
+
+    let fw = FlywheelBalancer::new(p, ShiftParams::thesis());
+    c.bench_function(&format!("{prefix}flywheel rk4 step"), |b| {
+        let mut x = [x1[0], x1[1], 0.0, 0.0, 0.25, 0.0];
+        b.iter(|| rk4_step(&fw, 0.0, black_box(&mut x), 1e-3))
+    });
+
+    let robot = load_str(
+        include_str!("../../missions/robots/passol.ron"),
+        "passol.ron",
+    )
+    .unwrap();
+    let mut plant = SimPlant::new(
+        &robot,
+        &Scenario::default(),
+        SimOptions::default(),
+        ObservationSource::PerfectState,
+    );
+    let mut x0 = [0.0; 10];
+    x0[ix::ALPHA] = std::f64::consts::PI;
+    plant.set_state(x0, 0.25);
+    let mut ticks = 0u64;
+    c.bench_function(
+        &format!("{prefix}SimPlant tick (full model, sensors, 1 ms)"),
+        |b| {
+            b.iter(|| {
+                // Restart every simulated second: the free steering of the hanging bicycle
+                // drifts off over thousands of seconds.
+                ticks += 1;
+                if ticks.is_multiple_of(1000) {
+                    plant.set_state(x0, 0.25);
+                }
+                let o = plant.observe();
+                plant.actuate(&Command {
+                    tau_b: black_box(0.0 * o.alpha),
+                    shift_target: 0.25,
+                    ..Command::default()
+                });
+                plant.advance(1e-3).unwrap();
+            })
+        },
+    );
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .warm_up_time(std::time::Duration::from_secs(1))
+        .measurement_time(std::time::Duration::from_secs(3))
+}
+
+fn wall_bench(c: &mut Criterion) {
+    bench_all(c, "");
+}
+
+criterion_group! {
+    name = wall;
+    config = config();
+    targets = wall_bench
+}
+
+#[cfg(target_os = "linux")]
+fn cpu_bench(c: &mut Criterion<cpu::ThreadCpuTime>) {
+    bench_all(c, "cpu/");
+}
+
+#[cfg(target_os = "linux")]
+criterion_group! {
+    name = cpu_time;
+    config = config().with_measurement(cpu::ThreadCpuTime);
+    targets = cpu_bench
+}
+
+#[cfg(target_os = "linux")]
+criterion_main!(wall, cpu_time);
+#[cfg(not(target_os = "linux"))]
+criterion_main!(wall);
