@@ -13,10 +13,15 @@
 //! Vocabulary (ARCHITECTURE.md): one name for one thing, everywhere — code, RON, logs and
 //! plots. Units are SI inside; degrees appear only where a person reads or writes.
 
+pub mod automaton;
 pub mod behaviour;
 pub mod estimate;
+pub mod limits;
+pub mod mission;
 pub mod plant;
+pub mod registry;
 pub mod robot_bus;
+pub mod runtime;
 pub mod scenario;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};

@@ -1,0 +1,613 @@
+//! The runtime: ticks an [`Automaton`] at a fixed rate.
+//!
+//! # Semantics (each rule has a test in `engine/tests/runtime.rs`)
+//! 1. **Fixed-rate ticks, time passed in.** [`Runtime::tick`] takes the observation (which
+//!    carries the time) and uses the fixed period `dt` given at construction; it never
+//!    reads a clock, blocks or allocates.
+//! 2. **Signals** are computed once per tick, before any guard, from the observation, the
+//!    active behaviour's status as of its last update, and the runtime's clocks
+//!    (`time_in_mode`, `distance`, ...). `front_wheel_lifted` and `landed` are edges of
+//!    `front_contact` between two ticks; `segment_done` is latched from the behaviour's
+//!    status until the mode is left; `abort` is latched once [`Runtime::request_abort`]
+//!    is called.
+//! 3. **Order.** At each tick: the failsafes first, in the order written (a failsafe never
+//!    fires in its own target mode, and none fire in a terminal mode); then the active
+//!    mode's invariant (a failed invariant takes the robot to the safe stop: it is a
+//!    failsafe); then the mode's transitions by priority (lower first, ties in the order
+//!    written). The first guard that holds (for its dwell) is taken.
+//! 4. **Dwell.** A guard with `for D` fires when its condition has held at every tick
+//!    for at least `D` (measured from the first tick it held). A failsafe's dwell clock
+//!    runs in every mode; a transition's clock starts when its mode is entered.
+//! 5. **Bounded transitions.** After a transition, the new mode's guards are evaluated
+//!    again in the same tick (with `time_in_mode = 0`, `segment_done` cleared), so a
+//!    chain of instantly-true guards passes through; at most
+//!    [`MAX_TRANSITIONS_PER_TICK`] are taken per tick. Reaching the bound is
+//!    *chattering*: it is reported ([`Event::Chattering`]) and the runtime stays in the
+//!    mode it reached.
+//! 6. **Bumpless transfer.** On entry the new mode's behaviour is reset from the current
+//!    observation ([`Behaviour::reset`]) unless the transition says `Resume`.
+//! 7. **One clamp.** The command of the active behaviour (only the channels it drives)
+//!    goes through [`Limits::clamp`] — the single place where commands meet the robot's
+//!    limits; a mission cannot bypass it.
+//! 8. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
+//!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
+//!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
+//!    robot's fall angle ends it `fell`.
+
+use petgraph::graph::NodeIndex;
+
+use crate::automaton::{Automaton, Outcome, Reset, Terminal};
+use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
+use crate::limits::Limits;
+use crate::mission::signals::{Signal, SignalValues};
+use crate::plant::{Command, Observation};
+use crate::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
+
+/// Most transitions taken in one tick before the runtime reports chattering.
+pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
+/// Most events one tick can report.
+pub const MAX_EVENTS_PER_TICK: usize = 16;
+
+/// Something that happened at a tick. Mode numbers index [`RunHeader::modes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// A mode was entered (`via`: the transition, failsafe or invariant that caused it).
+    ModeChange {
+        /// Mode left.
+        from: u16,
+        /// Mode entered.
+        to: u16,
+        /// Why.
+        via: Cause,
+    },
+    /// The active mode's segment finished.
+    SegmentDone {
+        /// The mode.
+        mode: u16,
+    },
+    /// The front wheel left the ground.
+    FrontWheelLifted,
+    /// The front wheel came back down.
+    Landed,
+    /// The operator asked to abort.
+    AbortRequested,
+    /// The bound of transitions per tick was reached.
+    Chattering {
+        /// The mode the runtime stayed in.
+        mode: u16,
+    },
+    /// The clamp changed the command (first tick of a run of clamped ticks).
+    Clamped,
+    /// The run ended.
+    Finished(Outcome),
+}
+
+/// Why a mode was entered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cause {
+    /// A transition of the mode (its edge index).
+    Transition(u16),
+    /// A failsafe (its index in [`Automaton::failsafes`]).
+    Failsafe(u16),
+    /// The mode's invariant failed.
+    Invariant,
+}
+
+/// Written once before the first tick.
+#[derive(Debug, Clone)]
+pub struct RunHeader<'a> {
+    /// Mission name.
+    pub mission: &'a str,
+    /// Mode names, by mode number.
+    pub modes: &'a [String],
+    /// Failsafe names, by index.
+    pub failsafes: &'a [String],
+    /// Transition labels (guard text), by edge index.
+    pub transitions: &'a [String],
+    /// Tick period, s.
+    pub dt: f64,
+}
+
+/// What the runtime did in one tick: handed to the [`Recorder`].
+#[derive(Debug, Clone, Copy)]
+pub struct TickRecord<'a> {
+    /// The observation the tick started from.
+    pub observation: &'a Observation,
+    /// The reference given to the behaviour.
+    pub reference: &'a Reference,
+    /// The behaviour's command, before the clamp.
+    pub command_raw: &'a Command,
+    /// The command sent to the plant, after the clamp.
+    pub command: &'a Command,
+    /// The active mode after this tick's transitions.
+    pub mode: u16,
+    /// The behaviour's status after its update.
+    pub status: &'a BehaviourStatus,
+    /// The signal values the guards saw (before any transition of this tick).
+    pub signals: &'a SignalValues,
+    /// This tick's events.
+    pub events: &'a [Event],
+}
+
+/// Receives every tick (the MCAP writer in `log/`; summaries; tests). Implementations
+/// should not block or allocate per tick.
+pub trait Recorder {
+    /// Before the first tick.
+    fn start(&mut self, _header: &RunHeader<'_>) {}
+    /// After each tick.
+    fn record(&mut self, tick: &TickRecord<'_>);
+    /// After the last tick.
+    fn finish(&mut self, _outcome: Outcome, _t_s: f64) {}
+}
+
+/// A recorder that keeps nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NullRecorder;
+
+impl Recorder for NullRecorder {
+    fn record(&mut self, _tick: &TickRecord<'_>) {}
+}
+
+/// What one tick returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// The clamped command for the plant.
+    pub command: Command,
+    /// The active mode.
+    pub mode: u16,
+    /// Set when the run has ended.
+    pub finished: Option<Outcome>,
+}
+
+/// Why the runtime could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// The registry refused a spec.
+    #[error("mode `{mode}`: the behaviours registry cannot build a `{kind}` behaviour: {reason}")]
+    Registry {
+        /// Mode.
+        mode: String,
+        /// Kind of spec.
+        kind: &'static str,
+        /// The registry's message.
+        reason: String,
+    },
+    /// The tick period is not positive.
+    #[error("tick period must be positive, found {0} s")]
+    BadPeriod(f64),
+    /// Too many modes or transitions for the runtime's indices.
+    #[error("the automaton is too large ({0} modes or transitions; at most 65535)")]
+    TooLarge(usize),
+}
+
+struct EventBuf {
+    items: [Event; MAX_EVENTS_PER_TICK],
+    len: usize,
+}
+
+impl EventBuf {
+    fn push(&mut self, e: Event) {
+        if self.len < MAX_EVENTS_PER_TICK {
+            self.items[self.len] = e;
+            self.len += 1;
+        }
+    }
+}
+
+/// Ticks an automaton: see the module docs for the semantics.
+pub struct Runtime {
+    automaton: Automaton,
+    behaviours: Vec<Box<dyn Behaviour>>,
+    /// Outgoing transitions of each mode, by priority: (edge index, target).
+    out: Vec<Vec<(u16, u16)>>,
+    /// Transition dwell clocks (time the condition began to hold; NaN if not holding).
+    since_transition: Vec<f64>,
+    since_failsafe: Vec<f64>,
+    failsafe_targets: Vec<u16>,
+    limits: Limits,
+    dt: f64,
+    mode: u16,
+    entered_t: f64,
+    distance: f64,
+    distance_at_entry: f64,
+    front_contact_prev: Option<bool>,
+    segment_done: bool,
+    abort: bool,
+    abort_reported: bool,
+    end_cause: Outcome,
+    needs_reset: bool,
+    was_clamped: bool,
+    started: bool,
+    finished: Option<Outcome>,
+    status: BehaviourStatus,
+    signals: SignalValues,
+    events: EventBuf,
+    names: Vec<String>,
+    failsafe_names: Vec<String>,
+    transition_names: Vec<String>,
+}
+
+impl Runtime {
+    /// Build the behaviours of every mode through `registry` and prepare the run.
+    pub fn new(
+        automaton: Automaton,
+        registry: &dyn BehaviourRegistry,
+        limits: Limits,
+        dt: f64,
+    ) -> Result<Runtime, BuildError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(BuildError::BadPeriod(dt));
+        }
+        let g = &automaton.graph;
+        if g.node_count() > u16::MAX as usize || g.edge_count() > u16::MAX as usize {
+            return Err(BuildError::TooLarge(g.node_count().max(g.edge_count())));
+        }
+        let mut behaviours = Vec::with_capacity(g.node_count());
+        for n in g.node_indices() {
+            let m = &g[n];
+            let ctx = BuildContext {
+                mode: &m.name,
+                dt,
+                limits: &limits,
+            };
+            let b = registry
+                .build(&m.spec, &ctx)
+                .map_err(|reason| BuildError::Registry {
+                    mode: m.name.clone(),
+                    kind: m.spec.kind_name(),
+                    reason,
+                })?;
+            behaviours.push(b);
+        }
+        let out = g
+            .node_indices()
+            .map(|n| {
+                automaton
+                    .transitions_of(n)
+                    .into_iter()
+                    .map(|e| {
+                        let (_, to) = g.edge_endpoints(e).unwrap_or((n, n));
+                        (e.index() as u16, to.index() as u16)
+                    })
+                    .collect()
+            })
+            .collect();
+        let names = g.node_indices().map(|n| g[n].name.clone()).collect();
+        let transition_names = g
+            .edge_indices()
+            .map(|e| g[e].guard.guard.text.clone())
+            .collect();
+        let failsafe_names = automaton.failsafes.iter().map(|f| f.name.clone()).collect();
+        let failsafe_targets = automaton
+            .failsafes
+            .iter()
+            .map(|f| f.target.index() as u16)
+            .collect();
+        Ok(Runtime {
+            since_transition: vec![f64::NAN; g.edge_count()],
+            since_failsafe: vec![f64::NAN; automaton.failsafes.len()],
+            failsafe_targets,
+            mode: automaton.initial.index() as u16,
+            behaviours,
+            out,
+            limits,
+            dt,
+            entered_t: 0.0,
+            distance: 0.0,
+            distance_at_entry: 0.0,
+            front_contact_prev: None,
+            segment_done: false,
+            abort: false,
+            abort_reported: false,
+            end_cause: Outcome::Failsafe,
+            needs_reset: true,
+            was_clamped: false,
+            started: false,
+            finished: None,
+            status: BehaviourStatus::default(),
+            signals: SignalValues::default(),
+            events: EventBuf {
+                items: [Event::Clamped; MAX_EVENTS_PER_TICK],
+                len: 0,
+            },
+            names,
+            failsafe_names,
+            transition_names,
+            automaton,
+        })
+    }
+
+    /// The automaton being run.
+    pub fn automaton(&self) -> &Automaton {
+        &self.automaton
+    }
+
+    /// Mode names by mode number.
+    pub fn mode_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The header a recorder receives.
+    pub fn header(&self) -> RunHeader<'_> {
+        RunHeader {
+            mission: &self.automaton.name,
+            modes: &self.names,
+            failsafes: &self.failsafe_names,
+            transitions: &self.transition_names,
+            dt: self.dt,
+        }
+    }
+
+    /// The tick period, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The active mode's number.
+    pub fn mode(&self) -> u16 {
+        self.mode
+    }
+
+    /// The distance travelled so far, m.
+    pub fn distance(&self) -> f64 {
+        self.distance
+    }
+
+    /// Set when the run has ended.
+    pub fn finished(&self) -> Option<Outcome> {
+        self.finished
+    }
+
+    /// The limits commands are clamped to.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Ask for an abort: the `abort` signal holds from the next tick on.
+    pub fn request_abort(&mut self) {
+        self.abort = true;
+    }
+
+    /// End the run from outside (the plant failed): outcome `fell`.
+    pub fn end_fell(&mut self) {
+        self.finished = Some(Outcome::Fell);
+    }
+
+    fn compute_signals(&mut self, o: &Observation) {
+        let v = &mut self.signals;
+        let h = &o.health;
+        v.set(Signal::Time, o.t_s);
+        v.set(Signal::TimeInMode, (o.t_s - self.entered_t).max(0.0));
+        v.set(Signal::Roll, o.alpha);
+        v.set(Signal::RollRate, o.alpha_dot);
+        v.set(Signal::Balancer, o.beta);
+        v.set(Signal::BalancerRate, o.beta_dot);
+        v.set(Signal::Steering, o.sigma);
+        v.set(Signal::Speed, o.v_r);
+        v.set(Signal::Yaw, o.theta);
+        v.set(Signal::X, o.x);
+        v.set(Signal::Y, o.y);
+        v.set(Signal::Pitch, o.pitch);
+        v.set(Signal::PitchRate, o.pitch_dot);
+        v.set(Signal::Balancer2, o.beta2);
+        v.set(Signal::Shift, o.shift);
+        v.set(Signal::Distance, self.distance);
+        v.set(
+            Signal::DistanceInMode,
+            self.distance - self.distance_at_entry,
+        );
+        v.set(Signal::Progress, self.status.progress_m);
+        v.set(
+            Signal::PathError,
+            if self.status.tracks_path {
+                self.status.lateral_error_m.abs()
+            } else {
+                0.0
+            },
+        );
+        v.set(Signal::SensorAge, h.imu_age_s.max(h.encoder_age_s));
+        v.set_bool(Signal::DriveFault, h.any_drive_fault());
+        v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
+        v.set_bool(Signal::FrontContact, o.front_contact);
+        v.set_bool(Signal::SegmentDone, self.segment_done);
+        let prev = self.front_contact_prev.unwrap_or(o.front_contact);
+        v.set_bool(Signal::FrontWheelLifted, prev && !o.front_contact);
+        v.set_bool(Signal::Landed, !prev && o.front_contact);
+        v.set_bool(Signal::Abort, self.abort);
+    }
+
+    /// Dwell: has the condition held for its dwell? Updates the clock.
+    fn dwell(since: &mut f64, holds: bool, t: f64, dwell_s: f64) -> bool {
+        if !holds {
+            *since = f64::NAN;
+            return false;
+        }
+        if since.is_nan() {
+            *since = t;
+        }
+        t - *since >= dwell_s - 1e-9
+    }
+
+    fn enter(&mut self, to: u16, via: Cause, reset: Reset, o: &Observation) {
+        let from = self.mode;
+        // Clear the dwell clocks of the mode being left.
+        for &(e, _) in &self.out[from as usize] {
+            self.since_transition[e as usize] = f64::NAN;
+        }
+        self.mode = to;
+        self.entered_t = o.t_s;
+        self.distance_at_entry = self.distance;
+        self.segment_done = false;
+        self.needs_reset = reset == Reset::Restart;
+        if reset == Reset::Restart {
+            self.status = BehaviourStatus::default();
+        }
+        self.events.push(Event::ModeChange { from, to, via });
+        self.signals.set(Signal::TimeInMode, 0.0);
+        self.signals.set(Signal::DistanceInMode, 0.0);
+        self.signals.set_bool(Signal::SegmentDone, false);
+        if reset == Reset::Restart {
+            self.signals.set(Signal::Progress, 0.0);
+            self.signals.set(Signal::PathError, 0.0);
+        }
+    }
+
+    /// One decision step; returns true if a transition was taken.
+    fn step(&mut self, o: &Observation) -> bool {
+        let t = o.t_s;
+        let node = NodeIndex::new(self.mode as usize);
+        let terminal = self.automaton.graph[node].terminal;
+        if terminal != Terminal::No {
+            return false;
+        }
+        for i in 0..self.automaton.failsafes.len() {
+            let f = &self.automaton.failsafes[i];
+            let holds = f.guard.code.holds(&self.signals);
+            let (dwell_s, is_abort) = (f.guard.code.dwell_s, f.is_abort);
+            let fire = Self::dwell(&mut self.since_failsafe[i], holds, t, dwell_s);
+            let target = self.failsafe_targets[i];
+            if fire && target != self.mode {
+                if is_abort {
+                    self.end_cause = Outcome::Aborted;
+                } else if target as usize == self.automaton.safe_stop.index() {
+                    self.end_cause = Outcome::Failsafe;
+                }
+                self.enter(target, Cause::Failsafe(i as u16), Reset::Restart, o);
+                return true;
+            }
+        }
+        let m = &self.automaton.graph[node];
+        if let Some(inv) = &m.invariant
+            && !inv.code.holds(&self.signals)
+        {
+            self.end_cause = Outcome::Failsafe;
+            let to = self.automaton.safe_stop.index() as u16;
+            self.enter(to, Cause::Invariant, Reset::Restart, o);
+            return true;
+        }
+        let mode = self.mode as usize;
+        for k in 0..self.out[mode].len() {
+            let (e, to) = self.out[mode][k];
+            let tr = &self.automaton.graph[petgraph::graph::EdgeIndex::new(e as usize)];
+            let holds = tr.guard.code.holds(&self.signals);
+            let (dwell_s, reset) = (tr.guard.code.dwell_s, tr.reset);
+            if Self::dwell(&mut self.since_transition[e as usize], holds, t, dwell_s) {
+                if to as usize == self.automaton.safe_stop.index() {
+                    self.end_cause = Outcome::Failsafe;
+                }
+                self.enter(to, Cause::Transition(e), reset, o);
+                return true;
+            }
+        }
+        false
+    }
+
+    /// One tick: signals, failsafes, invariant, transitions, the behaviour, the clamp, the
+    /// recorder. Does not allocate, block or read a clock.
+    pub fn tick(&mut self, o: &Observation, recorder: &mut dyn Recorder) -> TickOutput {
+        self.events.len = 0;
+        if !self.started {
+            self.started = true;
+            self.entered_t = o.t_s;
+        } else {
+            self.distance += o.v_r.abs() * self.dt;
+        }
+        if self.abort && !self.abort_reported {
+            self.abort_reported = true;
+            self.events.push(Event::AbortRequested);
+        }
+        self.compute_signals(o);
+        let seen = self.signals;
+        if self.signals.is_set(Signal::FrontWheelLifted) {
+            self.events.push(Event::FrontWheelLifted);
+        }
+        if self.signals.is_set(Signal::Landed) {
+            self.events.push(Event::Landed);
+        }
+        self.front_contact_prev = Some(o.front_contact);
+
+        if self.finished.is_none() {
+            let mut taken = 0;
+            while self.step(o) {
+                taken += 1;
+                if taken >= MAX_TRANSITIONS_PER_TICK {
+                    self.events.push(Event::Chattering { mode: self.mode });
+                    break;
+                }
+            }
+        }
+
+        let mode = self.mode as usize;
+        let node = NodeIndex::new(mode);
+        let b = &mut self.behaviours[mode];
+        if self.needs_reset {
+            b.reset(o);
+            self.needs_reset = false;
+        }
+        let spec = &self.automaton.graph[node].spec;
+        let time_in_mode = (o.t_s - self.entered_t).max(0.0);
+        let reference = Reference {
+            time_in_mode_s: time_in_mode,
+            speed: match spec {
+                BehaviourSpec::Track { profile, .. } => profile.at(self.status.progress_m),
+                BehaviourSpec::Wheelie { speed_m_s, .. } => *speed_m_s,
+                _ => 0.0,
+            },
+            alpha_ref: 0.0,
+            gamma: spec.balance().gamma,
+        };
+        let raw = b.update(o, &reference, self.dt);
+        let mut owned = Command::default();
+        merge_channels(&mut owned, &raw, b.drives());
+        let (command, clamped) = self.limits.clamp(&owned);
+        if clamped && !self.was_clamped {
+            self.events.push(Event::Clamped);
+        }
+        self.was_clamped = clamped;
+        self.status = b.status();
+        if self.status.segment_done && !self.segment_done {
+            self.segment_done = true;
+            self.events.push(Event::SegmentDone { mode: self.mode });
+        }
+
+        if self.finished.is_none() {
+            let m = &self.automaton.graph[node];
+            if o.alpha.abs() > self.limits.fall_roll_rad || !o.alpha.is_finite() {
+                self.finished = Some(Outcome::Fell);
+            } else {
+                match m.terminal {
+                    Terminal::Done => self.finished = Some(Outcome::Completed),
+                    Terminal::SafeStop if self.segment_done && time_in_mode >= m.hold_s => {
+                        self.finished = Some(self.end_cause);
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(outcome) = self.finished {
+                self.events.push(Event::Finished(outcome));
+            }
+        }
+
+        let events = &self.events.items[..self.events.len];
+        recorder.record(&TickRecord {
+            observation: o,
+            reference: &reference,
+            command_raw: &owned,
+            command: &command,
+            mode: self.mode,
+            status: &self.status,
+            signals: &seen,
+            events,
+        });
+        TickOutput {
+            command,
+            mode: self.mode,
+            finished: self.finished,
+        }
+    }
+
+    /// This tick's events (valid until the next tick).
+    pub fn events(&self) -> &[Event] {
+        &self.events.items[..self.events.len]
+    }
+}
