@@ -20,6 +20,7 @@ pub mod limits;
 pub mod mission;
 pub mod plant;
 pub mod registry;
+pub mod robot;
 pub mod robot_bus;
 pub mod runtime;
 pub mod scenario;
