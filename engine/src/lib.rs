@@ -24,6 +24,7 @@ pub mod robot;
 pub mod robot_bus;
 pub mod runtime;
 pub mod scenario;
+pub mod source;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 pub use estimate::{Estimator, Measurement};
