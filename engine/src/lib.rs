@@ -22,6 +22,7 @@ pub mod plant;
 pub mod registry;
 pub mod robot;
 pub mod robot_bus;
+pub mod runner;
 pub mod runtime;
 pub mod scenario;
 pub mod source;

@@ -86,6 +86,24 @@ impl Default for Envelope {
 }
 
 impl Limits {
+    /// The limits of a robot file: its actuator bounds, speed, acceleration and path
+    /// curvature. The robot file does not (yet) give a wheelie speed, a fall angle, a
+    /// lean step or a second-axis torque: those keep [`Limits::default`]'s values.
+    pub fn from_robot(robot: &crate::robot::Robot) -> Limits {
+        let l = &robot.limits;
+        Limits {
+            max_speed_m_s: l.v_max,
+            max_accel_m_s2: l.a_max,
+            default_accel_m_s2: l.a_max / 2.0,
+            max_curvature_per_m: l.sigma_max,
+            max_tau_b_nm: l.tau_b_max,
+            max_tau_sigma: l.tau_sigma_max,
+            max_f_r_n: l.f_r_max,
+            shift_range_m: (l.shift_min, l.shift_max),
+            ..Limits::default()
+        }
+    }
+
     /// These limits narrowed by a controller envelope.
     pub fn within(mut self, e: &Envelope) -> Limits {
         self.max_speed_m_s = self.max_speed_m_s.min(e.max_speed_m_s);

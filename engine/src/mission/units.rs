@@ -38,6 +38,8 @@ impl Dim {
     pub const FORCE: Dim = Dim([1, -2, 0, 1]);
     /// Torque, N·m.
     pub const TORQUE: Dim = Dim([2, -2, 0, 1]);
+    /// Impulse, N·s.
+    pub const IMPULSE: Dim = Dim([1, -1, 0, 1]);
 
     /// The dimension of a product.
     pub fn times(self, other: Dim) -> Dim {
@@ -102,6 +104,7 @@ const NAMED_DIMS: &[(Dim, &str)] = &[
     (Dim::CURVATURE_RATE, "1/(m·s)"),
     (Dim::FORCE, "N"),
     (Dim::TORQUE, "N·m"),
+    (Dim::IMPULSE, "N·s"),
 ];
 
 impl fmt::Display for Dim {
@@ -121,6 +124,7 @@ impl fmt::Display for Dim {
                 Dim::CURVATURE => "a curvature",
                 Dim::CURVATURE_RATE => "a curvature rate",
                 Dim::FORCE => "a force",
+                Dim::IMPULSE => "an impulse",
                 _ => "a torque",
             });
         match name {

@@ -1,0 +1,353 @@
+//! The closed loop: a [`Plant`] (simulator or robot), the [`Runtime`], a [`Recorder`],
+//! and the [`Summary`] of a run.
+//!
+//! Each step of the loop observes the plant, ticks the runtime (which records), applies
+//! the clamped command and advances the plant by the tick period. A run ends when the
+//! runtime says so; a plant failure ends it as `fell`. Past `max_time_s` the runner asks
+//! for an abort (the robot safe-stops, outcome `aborted`), and gives up
+//! `ABORT_GRACE_S` later.
+//!
+//! The runner never reads a clock: the summary's `wall_time_s` is left at 0 for the
+//! caller (the CLI) to fill, so two runs of the same inputs give byte-identical
+//! summaries apart from that one field.
+
+use crate::automaton::Outcome;
+use crate::plant::{Plant, PlantError};
+use crate::runtime::{Cause, Event, Recorder, RunHeader, Runtime, TickRecord};
+
+/// Time given to the safe stop after a time-limit abort, s.
+pub const ABORT_GRACE_S: f64 = 30.0;
+
+/// Settings of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunConfig {
+    /// Simulated (or robot) time after which the runner aborts, s.
+    pub max_time_s: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig { max_time_s: 600.0 }
+    }
+}
+
+/// When a mode was active.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModeSpan {
+    /// Mode name.
+    pub name: String,
+    /// Entry time, s.
+    pub enter_s: f64,
+    /// Exit time, s (the run's end for the last mode).
+    pub exit_s: f64,
+}
+
+/// One event of a run, for summaries.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EventEntry {
+    /// Time, s.
+    pub t_s: f64,
+    /// Kind: `mode_change`, `failsafe`, `invariant`, `segment_done`, `front_wheel_lifted`,
+    /// `landed`, `abort`, `chattering`, `clamped`, `time_limit`, `plant_error`, `finished`.
+    pub kind: String,
+    /// Human detail.
+    pub detail: String,
+}
+
+/// The outcome summary of a run (the keys of `draisine sim --summary-json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// Mission name.
+    pub mission: String,
+    /// `completed`, `failsafe`, `aborted` or `fell`.
+    pub outcome: Outcome,
+    /// The mission declared this end as expected (`expect: SafeStop` and outcome
+    /// `failsafe`, or outcome `completed`).
+    pub expected: bool,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// Wall time, s (filled by the caller; 0 from the engine).
+    pub wall_time_s: f64,
+    /// Distance travelled by the rear contact, m.
+    pub distance_m: f64,
+    /// Largest |roll|, degrees.
+    pub max_abs_roll_deg: f64,
+    /// RMS of the path error over ticks that track a path, m.
+    pub path_error_rms_m: f64,
+    /// Largest path error, m.
+    pub path_error_max_m: f64,
+    /// Modes in the order entered.
+    pub modes: Vec<ModeSpan>,
+    /// Events in order.
+    pub events: Vec<EventEntry>,
+}
+
+/// A recorder that builds a [`Summary`] (and forwards every tick to another recorder).
+pub struct SummaryRecorder<'a> {
+    inner: &'a mut dyn Recorder,
+    modes: Vec<String>,
+    failsafes: Vec<String>,
+    summary: Summary,
+    sq_sum: f64,
+    tracked: u64,
+    last_t: f64,
+}
+
+impl<'a> SummaryRecorder<'a> {
+    /// Wrap `inner`.
+    pub fn new(inner: &'a mut dyn Recorder) -> Self {
+        SummaryRecorder {
+            inner,
+            modes: Vec::new(),
+            failsafes: Vec::new(),
+            summary: Summary {
+                mission: String::new(),
+                outcome: Outcome::Aborted,
+                expected: false,
+                sim_time_s: 0.0,
+                wall_time_s: 0.0,
+                distance_m: 0.0,
+                max_abs_roll_deg: 0.0,
+                path_error_rms_m: 0.0,
+                path_error_max_m: 0.0,
+                modes: Vec::with_capacity(64),
+                events: Vec::with_capacity(256),
+            },
+            sq_sum: 0.0,
+            tracked: 0,
+            last_t: 0.0,
+        }
+    }
+
+    fn event(&mut self, t_s: f64, kind: &str, detail: String) {
+        self.summary.events.push(EventEntry {
+            t_s,
+            kind: kind.to_string(),
+            detail,
+        });
+    }
+
+    fn mode_name(&self, m: u16) -> String {
+        self.modes
+            .get(m as usize)
+            .cloned()
+            .unwrap_or_else(|| format!("#{m}"))
+    }
+
+    /// Note something the runner saw (time limit, plant error).
+    pub fn note(&mut self, t_s: f64, kind: &str, detail: String) {
+        self.event(t_s, kind, detail);
+    }
+
+    /// The summary so far.
+    pub fn into_summary(
+        mut self,
+        outcome: Outcome,
+        expect_safe_stop: bool,
+        distance_m: f64,
+    ) -> Summary {
+        let s = &mut self.summary;
+        s.outcome = outcome;
+        s.expected =
+            outcome == Outcome::Completed || (expect_safe_stop && outcome == Outcome::Failsafe);
+        s.sim_time_s = self.last_t;
+        s.distance_m = distance_m;
+        s.path_error_rms_m = if self.tracked > 0 {
+            (self.sq_sum / self.tracked as f64).sqrt()
+        } else {
+            0.0
+        };
+        if let Some(m) = s.modes.last_mut() {
+            m.exit_s = self.last_t;
+        }
+        self.summary
+    }
+}
+
+impl Recorder for SummaryRecorder<'_> {
+    fn start(&mut self, header: &RunHeader<'_>) {
+        self.modes = header.modes.to_vec();
+        self.failsafes = header.failsafes.to_vec();
+        self.summary.mission = header.mission.to_string();
+        self.inner.start(header);
+    }
+
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        let t = tick.observation.t_s;
+        self.last_t = t;
+        if self.summary.modes.is_empty() {
+            let name = self.mode_name(tick.mode);
+            // The first mode is entered at the first tick (before any transition of it).
+            let first = tick
+                .events
+                .iter()
+                .find_map(|e| match e {
+                    Event::ModeChange { from, .. } => Some(*from),
+                    _ => None,
+                })
+                .map_or(name, |m| self.mode_name(m));
+            self.summary.modes.push(ModeSpan {
+                name: first,
+                enter_s: t,
+                exit_s: t,
+            });
+        }
+        let roll = tick.observation.alpha.abs().to_degrees();
+        if roll > self.summary.max_abs_roll_deg {
+            self.summary.max_abs_roll_deg = roll;
+        }
+        if tick.status.tracks_path {
+            let e = tick.status.lateral_error_m.abs();
+            self.sq_sum += e * e;
+            self.tracked += 1;
+            if e > self.summary.path_error_max_m {
+                self.summary.path_error_max_m = e;
+            }
+        }
+        for ev in tick.events {
+            match *ev {
+                Event::ModeChange { from, to, via } => {
+                    if let Some(m) = self.summary.modes.last_mut() {
+                        m.exit_s = t;
+                    }
+                    let (to_name, from_name) = (self.mode_name(to), self.mode_name(from));
+                    self.summary.modes.push(ModeSpan {
+                        name: to_name.clone(),
+                        enter_s: t,
+                        exit_s: t,
+                    });
+                    match via {
+                        Cause::Failsafe(i) => {
+                            let f = self.failsafes.get(i as usize).cloned().unwrap_or_default();
+                            self.event(t, "failsafe", format!("{f}: {from_name} -> {to_name}"));
+                        }
+                        Cause::Invariant => self.event(
+                            t,
+                            "invariant",
+                            format!("invariant of {from_name} failed -> {to_name}"),
+                        ),
+                        Cause::Transition(_) => {
+                            self.event(t, "mode_change", format!("{from_name} -> {to_name}"))
+                        }
+                    }
+                }
+                Event::SegmentDone { mode } => {
+                    let n = self.mode_name(mode);
+                    self.event(t, "segment_done", n);
+                }
+                Event::FrontWheelLifted => self.event(t, "front_wheel_lifted", String::new()),
+                Event::Landed => self.event(t, "landed", String::new()),
+                Event::AbortRequested => self.event(t, "abort", String::new()),
+                Event::Chattering { mode } => {
+                    let n = self.mode_name(mode);
+                    self.event(
+                        t,
+                        "chattering",
+                        format!("too many transitions in one tick; stayed in {n}"),
+                    );
+                }
+                Event::Clamped => self.event(
+                    t,
+                    "clamped",
+                    "a command was clamped to the robot's limits".into(),
+                ),
+                Event::Finished(o) => self.event(t, "finished", o.name().into()),
+            }
+        }
+        self.inner.record(tick);
+    }
+
+    fn finish(&mut self, outcome: Outcome, t_s: f64) {
+        self.inner.finish(outcome, t_s);
+    }
+}
+
+/// Run the mission to its end on `plant`, recording into `recorder`.
+pub fn run(
+    runtime: &mut Runtime,
+    plant: &mut dyn Plant,
+    recorder: &mut dyn Recorder,
+    config: &RunConfig,
+) -> Summary {
+    let dt = runtime.dt();
+    let expect = runtime.automaton().expect_safe_stop;
+    let mut rec = SummaryRecorder::new(recorder);
+    rec.start(&runtime.header());
+    let mut aborted_for_time = false;
+    let outcome;
+    loop {
+        let obs = plant.observe();
+        let out = runtime.tick(&obs, &mut rec);
+        if let Some(o) = out.finished {
+            outcome = o;
+            break;
+        }
+        if obs.t_s > config.max_time_s && !aborted_for_time {
+            aborted_for_time = true;
+            rec.note(
+                obs.t_s,
+                "time_limit",
+                format!("the run passed {} s: aborting", config.max_time_s),
+            );
+            runtime.request_abort();
+        }
+        if obs.t_s > config.max_time_s + ABORT_GRACE_S {
+            rec.note(
+                obs.t_s,
+                "time_limit",
+                "the safe stop did not finish in time".into(),
+            );
+            outcome = Outcome::Aborted;
+            break;
+        }
+        plant.actuate(&out.command);
+        if let Err(e) = plant.advance(dt) {
+            let t = match &e {
+                PlantError::Diverged { t_s, .. } | PlantError::Io { t_s, .. } => *t_s,
+            };
+            rec.note(t, "plant_error", e.to_string());
+            runtime.end_fell();
+            outcome = Outcome::Fell;
+            break;
+        }
+    }
+    let t_end = rec.last_t;
+    rec.finish(outcome, t_end);
+    rec.into_summary(outcome, expect, runtime.distance())
+}
+
+impl Summary {
+    /// The summary as people read it.
+    pub fn to_text(&self) -> String {
+        let mut s = format!(
+            "mission {}: {}{}\n  simulated {:.3} s in {:.3} s wall\n  distance {:.2} m, max |roll| {:.2} deg\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
+            self.mission,
+            self.outcome.name(),
+            if self.expected && self.outcome != Outcome::Completed {
+                " (the declared safe stop: expected)"
+            } else {
+                ""
+            },
+            self.sim_time_s,
+            self.wall_time_s,
+            self.distance_m,
+            self.max_abs_roll_deg,
+            self.path_error_rms_m,
+            self.path_error_max_m
+        );
+        for m in &self.modes {
+            s.push_str(&format!(
+                "    {:>9.3} – {:>9.3} s  {}\n",
+                m.enter_s, m.exit_s, m.name
+            ));
+        }
+        s.push_str("  events:\n");
+        for e in &self.events {
+            if e.kind == "segment_done" || e.kind == "mode_change" {
+                continue;
+            }
+            s.push_str(&format!("    {:>9.3} s  {} {}\n", e.t_s, e.kind, e.detail));
+        }
+        s
+    }
+}
