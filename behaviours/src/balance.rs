@@ -1,0 +1,367 @@
+//! Frontal balance with the balancer alone: the output-zeroing controller and the LQR
+//! baseline.
+//!
+//! ## Output zeroing (reconstructed; CONTROL-NOTES "Frontal balance by output zeroing")
+//! The thesis' chapter 3 is missing; the abstracts say an output-zeroing controller on the
+//! balancer keeps the bicycle up at zero speed. This is the reconstruction in
+//! Olfati-Saber's normal form for systems with a kinetic symmetry (TAC 2002):
+//! case 1, (2.30), has the momentum `p = M11 alpha_dot + M12 beta_dot` with `p_dot = G(alpha, beta)`
+//! and the position `chi = alpha + ∫_0^beta M12/M11` with `chi_dot = p / M11`. With
+//! `xi = M11 (chi - chi*)`, the coordinates `(xi, p, p_dot = G, p_ddot = G_dot)` form a chain of
+//! integrators (exactly, up to the slow `M11_dot (chi - chi*)` term), and `tau_b` enters
+//! its last link: `p_dddot = a(x) + b(beta) tau_b` with
+//! `a = G_alpha alpha_ddot0 + G_beta beta_ddot0 - G alpha_dot² - g m_b h_b sin(alpha + beta) (2 alpha_dot beta_dot + beta_dot²)`
+//! (`alpha_ddot0`, `beta_ddot0`: accelerations of (2.30) at `tau_b = 0`) and
+//! `b = (G_beta M11 - G_alpha M12) / det M`. The law is `tau_b = (v - a) / b` with the linear
+//! chain input `v = -k3 p_ddot - k2 p_dot - k1 p - k0 xi`, the poles at
+//! `(s + ω)³ (s + r ω)` (`omega`, `chi_pole_ratio` of the gain table). Driving the output
+//! `y = p_ddot + c2 p_dot + c1 p + c0 xi` to zero is the same law with one pole chosen by `y`'s
+//! own rate; placing all four is the variant used here. `b(beta)` is about −40 N⁻¹m⁻¹s⁻²·… at
+//! upright for Table 2.1 and does not cross zero for `|alpha| < 80°`; a guard keeps it
+//! away from zero anyway.
+//!
+//! **Internal equilibrium angle.** A roll set-point `alpha_ref` (a held lean) is reached at
+//! the static equilibrium `G(alpha_ref, beta_ref) = 0`, i.e.
+//! `sin(alpha_ref + beta_ref) = -(m h + m_b l) sin(alpha_ref) / (m_b h_b)`; the chain target is
+//! `chi* = chi(alpha_ref, beta_ref)`. The set-point is clamped inside the static limit
+//! `asin(m_b h_b / (m h + m_b l))` (4.6°) less a margin: no balancer can hold more.
+//! `beta_ref` is taken in the whole turn nearest the arm's angle, so an arm that has turned
+//! over is not unwound.
+//!
+//! **What was changed from the notes, and why.** The chain target is recomputed every tick
+//! from the current `h_b` (the flywheel balancer's linear motor moves it): `chi` depends on
+//! `h_b`, so a target kept from another `h_b` would ask for a different equilibrium.
+//! There is no integrator in the law, so `reset` has nothing to wind: the torque is a
+//! continuous function of the observation and the set-point (bumpless from any state).
+//!
+//! ## LQR baseline
+//! `tau_b = tau_e - K (x - x_e)` with `K` from the Riccati equation of (2.41) with the
+//! gain table's weights (solved once at construction), `x = [alpha, beta, alpha_dot, beta_dot]`,
+//! `x_e` the same static equilibrium as above and `tau_e = -m_b h_b g sin(alpha_ref + beta_ref)`
+//! its holding torque.
+
+use crate::gains::{LqrGains, OutputZeroingGains};
+use crate::lqr::{LqrError, lqr};
+use crate::model::{BalancerGeometry, Case1, DesignParams};
+use draisine_engine::{Behaviour, Channels, Command, Observation, Reference};
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+/// Coefficients `[k0, k1, k2, k3]` of `(s + ω)³ (s + r ω)`.
+pub fn chain_coefficients(omega: f64, ratio: f64) -> [f64; 4] {
+    let w = omega;
+    let r = ratio;
+    [
+        r * w.powi(4),
+        (1.0 + 3.0 * r) * w.powi(3),
+        (3.0 + 3.0 * r) * w * w,
+        (3.0 + r) * w,
+    ]
+}
+
+/// The frontal state the balance laws use: `[alpha, beta, alpha_dot, beta_dot]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrontalState {
+    /// Roll, rad.
+    pub alpha: f64,
+    /// Balancer angle relative to the frame, rad.
+    pub beta: f64,
+    /// Roll rate, rad/s.
+    pub alpha_dot: f64,
+    /// Balancer rate, rad/s.
+    pub beta_dot: f64,
+}
+
+impl FrontalState {
+    /// From an observation.
+    pub fn of(o: &Observation) -> FrontalState {
+        FrontalState {
+            alpha: o.alpha,
+            beta: o.beta,
+            alpha_dot: o.alpha_dot,
+            beta_dot: o.beta_dot,
+        }
+    }
+}
+
+/// The balancer angle equivalent to `beta_ref` in the whole turn nearest `beta`.
+#[inline]
+pub fn nearest_turn(beta_ref: f64, beta: f64) -> f64 {
+    beta_ref + 2.0 * PI * ((beta - beta_ref) / (2.0 * PI)).round()
+}
+
+/// The static equilibrium `(alpha_ref, beta_ref)` for a requested roll, clamped to what the
+/// balancer can hold (`limit` is the static lean limit less the margin).
+#[inline]
+pub fn static_target(model: &Case1, alpha_ref: f64, limit: f64, beta: f64) -> (f64, f64) {
+    let alpha_r = alpha_ref.clamp(-limit, limit);
+    let beta_r = model.static_beta(alpha_r).unwrap_or(0.0);
+    (alpha_r, nearest_turn(beta_r, beta))
+}
+
+/// The chain law: the balancer torque that makes `p_dddot = v(x)`, for the target
+/// `chi_star`, with chain coefficients `k = [k0, k1, k2, k3]`.
+#[inline]
+pub fn chain_torque(model: &Case1, x: &FrontalState, chi_star: f64, k: &[f64; 4]) -> f64 {
+    let FrontalState {
+        alpha,
+        beta,
+        alpha_dot,
+        beta_dot,
+    } = *x;
+    let m11 = model.m11(beta);
+    let m12 = model.m12(beta);
+    let det = m11 * model.m22() - m12 * m12;
+    let p = m11 * alpha_dot + m12 * beta_dot;
+    let g = model.gravity(alpha, beta);
+    let (g_a, g_b) = model.gravity_gradient(alpha, beta);
+    let g_dot = g_a * alpha_dot + g_b * beta_dot;
+    let xi = m11 * (model.chi(alpha, beta) - chi_star);
+    let (add0, bdd0) = model.accel(alpha, beta, alpha_dot, beta_dot, 0.0);
+    let g_ab = model.gravity_cross(alpha, beta);
+    let a = g_a * add0 + g_b * bdd0 - g * alpha_dot * alpha_dot
+        + g_ab * (2.0 * alpha_dot * beta_dot + beta_dot * beta_dot);
+    let b = (g_b * m11 - g_a * m12) / det;
+    let v = -k[3] * g_dot - k[2] * g - k[1] * p - k[0] * xi;
+    // b < 0 near upright; keep it at least 1 % of its upright value from zero.
+    let b_min = 0.01 * (model.gravity_gradient(0.0, 0.0).0 * model.m12(0.0)) / det;
+    let b = if b.abs() < b_min.abs() {
+        -b_min.abs()
+    } else {
+        b
+    };
+    (v - a) / b
+}
+
+/// Output-zeroing frontal balance with the balancer (module docs). Drives `tau_b` only.
+#[derive(Debug, Clone)]
+pub struct OutputZeroingBalance {
+    params: DesignParams,
+    geometry: BalancerGeometry,
+    k: [f64; 4],
+    lean_limit: f64,
+    chi_star: f64,
+    last_tau_b: f64,
+}
+
+impl OutputZeroingBalance {
+    /// Build from the nominal parameters and the gain table's section, for a balancer
+    /// whose mass does not move.
+    pub fn new(params: DesignParams, gains: &OutputZeroingGains) -> OutputZeroingBalance {
+        OutputZeroingBalance::with_geometry(params, BalancerGeometry::fixed(&params), gains)
+    }
+
+    /// Build for a balancer whose `h_b`, `I_b` follow the observed shift (the flywheel
+    /// balancer held in balancer mode by another behaviour or the mission).
+    pub fn with_geometry(
+        params: DesignParams,
+        geometry: BalancerGeometry,
+        gains: &OutputZeroingGains,
+    ) -> OutputZeroingBalance {
+        OutputZeroingBalance {
+            params,
+            geometry,
+            k: chain_coefficients(gains.omega, gains.chi_pole_ratio),
+            lean_limit: (params.static_lean_limit() - gains.lean_margin).max(0.0),
+            chi_star: 0.0,
+            last_tau_b: 0.0,
+        }
+    }
+
+    /// The chain target of the last update (`chi*`), rad.
+    pub fn chi_star(&self) -> f64 {
+        self.chi_star
+    }
+
+    /// The torque law for one observation and roll set-point (pure in the state).
+    pub fn torque(&mut self, o: &Observation, alpha_ref: f64) -> f64 {
+        let (h_b, i_b) = self.geometry.at(o.shift);
+        let model = self.params.case1_at(h_b, i_b);
+        let x = FrontalState::of(o);
+        let (alpha_r, beta_r) = static_target(&model, alpha_ref, self.lean_limit, x.beta);
+        self.chi_star = model.chi(alpha_r, beta_r);
+        let tau = chain_torque(&model, &x, self.chi_star, &self.k);
+        self.last_tau_b = tau;
+        tau
+    }
+}
+
+impl Behaviour for OutputZeroingBalance {
+    fn name(&self) -> &str {
+        "balance"
+    }
+    fn drives(&self) -> Channels {
+        Channels::TAU_B
+    }
+    fn reset(&mut self, _observation: &Observation) {
+        // No internal state beyond the last output: the law is bumpless from any state.
+        self.last_tau_b = 0.0;
+    }
+    fn update(&mut self, observation: &Observation, reference: &Reference, _dt: f64) -> Command {
+        Command {
+            tau_b: self.torque(observation, reference.alpha_ref),
+            ..Command::default()
+        }
+    }
+}
+
+/// LQR frontal balance on (2.41) (module docs). Drives `tau_b` only.
+#[derive(Debug, Clone)]
+pub struct LqrBalance {
+    params: DesignParams,
+    model: Case1,
+    k: [f64; 4],
+    lean_limit: f64,
+}
+
+impl LqrBalance {
+    /// Build: solves the Riccati equation of (2.41) with the table's weights.
+    pub fn new(params: DesignParams, gains: &LqrGains) -> Result<LqrBalance, LqrError> {
+        let model = params.case1();
+        let (a4, b4) = model.linear_upright();
+        let a = DMatrix::from_fn(4, 4, |i, j| a4[i][j]);
+        let b = DMatrix::from_fn(4, 1, |i, _| b4[i]);
+        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&gains.q));
+        let r = DMatrix::from_element(1, 1, gains.r);
+        let k = lqr(&a, &b, &q, &r)?;
+        Ok(LqrBalance {
+            params,
+            model,
+            k: [k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(0, 3)]],
+            lean_limit: params.static_lean_limit(),
+        })
+    }
+
+    /// The gain row `K` (`tau_b = -K x`).
+    pub fn gain(&self) -> [f64; 4] {
+        self.k
+    }
+}
+
+impl Behaviour for LqrBalance {
+    fn name(&self) -> &str {
+        "balance_lqr"
+    }
+    fn drives(&self) -> Channels {
+        Channels::TAU_B
+    }
+    fn reset(&mut self, _observation: &Observation) {}
+    fn update(&mut self, o: &Observation, reference: &Reference, _dt: f64) -> Command {
+        let (alpha_r, beta_r) =
+            static_target(&self.model, reference.alpha_ref, self.lean_limit, o.beta);
+        let tau_e = -self.params.m_b * self.params.h_b * self.params.g * (alpha_r + beta_r).sin();
+        let e = [o.alpha - alpha_r, o.beta - beta_r, o.alpha_dot, o.beta_dot];
+        let tau = tau_e - (0..4).map(|i| self.k[i] * e[i]).sum::<f64>();
+        Command {
+            tau_b: tau,
+            ..Command::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gains::GainTable;
+
+    /// RK4 of the controller's own case-1 model, 1 kHz, zero-order-hold torque limited to
+    /// `tau_max`; returns (max |alpha| after t_settle, max |tau|, final state, settle time).
+    pub(crate) fn run_own_model(
+        behaviour: &mut dyn Behaviour,
+        alpha0: f64,
+        tau_max: f64,
+        seconds: f64,
+    ) -> (Vec<(f64, FrontalState, f64)>, bool) {
+        let p = DesignParams::TABLE_2_1;
+        let model = p.case1();
+        let mut x = [alpha0, 0.0, 0.0, 0.0];
+        let dt = 1e-3;
+        let mut obs = Observation {
+            shift: p.h_b,
+            ..Observation::default()
+        };
+        let mut out = Vec::new();
+        let f = |x: &[f64; 4], tau: f64| {
+            let (a, b) = model.accel(x[0], x[1], x[2], x[3], tau);
+            [x[2], x[3], a, b]
+        };
+        obs.alpha = x[0];
+        behaviour.reset(&obs);
+        let n = (seconds / dt) as usize;
+        for i in 0..n {
+            obs.t_s = i as f64 * dt;
+            obs.alpha = x[0];
+            obs.beta = x[1];
+            obs.alpha_dot = x[2];
+            obs.beta_dot = x[3];
+            let cmd = behaviour.update(&obs, &Reference::default(), dt);
+            let tau = cmd.tau_b.clamp(-tau_max, tau_max);
+            out.push((obs.t_s, FrontalState::of(&obs), tau));
+            let k1 = f(&x, tau);
+            let add = |x: &[f64; 4], k: &[f64; 4], h: f64| {
+                [
+                    x[0] + h * k[0],
+                    x[1] + h * k[1],
+                    x[2] + h * k[2],
+                    x[3] + h * k[3],
+                ]
+            };
+            let k2 = f(&add(&x, &k1, dt / 2.0), tau);
+            let k3 = f(&add(&x, &k2, dt / 2.0), tau);
+            let k4 = f(&add(&x, &k3, dt), tau);
+            for j in 0..4 {
+                x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+            if x[0].abs() > 1.2 {
+                return (out, false);
+            }
+        }
+        (out, true)
+    }
+
+    #[test]
+    fn output_zeroing_balances_own_model() {
+        let g = GainTable::passol().expect("table");
+        let mut c = OutputZeroingBalance::new(DesignParams::TABLE_2_1, &g.output_zeroing);
+        let (trace, ok) = run_own_model(&mut c, 1f64.to_radians(), 1e9, 6.0);
+        assert!(ok);
+        let peak_tau = trace.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
+        let peak_alpha = trace.iter().map(|r| r.1.alpha.abs()).fold(0.0, f64::max);
+        let peak_beta = trace.iter().map(|r| r.1.beta.abs()).fold(0.0, f64::max);
+        let settle = trace
+            .iter()
+            .rev()
+            .find(|r| r.1.alpha.abs() > 0.2f64.to_radians())
+            .map(|r| r.0)
+            .unwrap_or(0.0);
+        eprintln!(
+            "own model 1°: peak tau {peak_tau:.2} N·m, peak alpha {:.2}°, peak beta {:.2}°, settle {settle:.2} s",
+            peak_alpha.to_degrees(),
+            peak_beta.to_degrees()
+        );
+        let last = trace.last().expect("trace").1;
+        assert!(
+            last.alpha.abs() < 1e-3 && last.beta.abs() < 1e-2,
+            "{last:?}"
+        );
+    }
+
+    #[test]
+    fn lqr_balances_own_model() {
+        let g = GainTable::passol().expect("table");
+        let mut c = LqrBalance::new(DesignParams::TABLE_2_1, &g.lqr).expect("lqr");
+        eprintln!("K = {:?}", c.gain());
+        let (trace, ok) = run_own_model(&mut c, 1f64.to_radians(), 1e9, 6.0);
+        assert!(ok);
+        let peak_tau = trace.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
+        let settle = trace
+            .iter()
+            .rev()
+            .find(|r| r.1.alpha.abs() > 0.2f64.to_radians())
+            .map(|r| r.0)
+            .unwrap_or(0.0);
+        eprintln!("lqr 1°: peak tau {peak_tau:.2}, settle {settle:.2}");
+        let last = trace.last().expect("trace").1;
+        assert!(last.alpha.abs() < 1e-3, "{last:?}");
+    }
+}

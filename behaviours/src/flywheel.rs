@@ -1,0 +1,196 @@
+//! The flywheel balancer (thesis chapter 5, reconstructed; CONTROL-NOTES "Flywheel mode and
+//! the switching law"): balancer mode, flywheel mode, and the switching law between them
+//! through the linear motor.
+//!
+//! **Both modes use the same chain law** ([`crate::balance::chain_torque`]) on the case-1
+//! model at the *measured* mass position: `h_b` and `I_b` follow the observation's `shift`
+//! through [`BalancerGeometry`]. With the mass at the centre gravity no longer depends on
+//! `beta` and the system is the reaction-wheel pendulum; `M11 alpha + M12 beta` (our `xi`) is then
+//! a flat output of relative degree four and the chain law linearises it exactly.
+//! - Balancer mode: the mass out, the chain target the static equilibrium of the roll
+//!   set-point (as [`crate::balance::OutputZeroingBalance`]).
+//! - Flywheel mode: the mass at the centre, roll target 0, the arm's target the nearest
+//!   whole turn (so the arm is upright when the mass goes out again); the chain gains of the
+//!   `flywheel` section, the position pole slow (the arm's final angle matters little).
+//!   While the mass moves, the chain gains are blended by how far out it is.
+//! - The switching law: the indicator `s = alpha + alpha_dot / omega0`, `omega0 = sqrt(G_alpha / M11)`
+//!   (about 4.1 rad/s, the falling pendulum's rate: `s` is where the roll is heading),
+//!   with hysteresis: to flywheel when `|s| > s_to_flywheel`, back to balancer once
+//!   `|s| < s_to_balancer`, the arm within `arm_to_balancer` of a whole turn and slower
+//!   than `arm_rate_to_balancer`, all for `dwell_s`.
+//!
+//! **Bumpless hand-over.** The chain target `chi*` is recomputed every tick with the current
+//! `h_b` (the integral `∫ M12/M11` depends on it), so neither a switch nor the mass's motion
+//! makes the target jump; there is no integrator to re-initialise, and `reset` picks the
+//! mode from the observation (the shift's position) so entering the behaviour mid-flight
+//! does not move the mass needlessly.
+//!
+//! **Changed from the notes:** the smooth (logistic) law of the notes with the thesis'
+//! gains `a1`, `a` is not used: its meaning is unconfirmed, and the hysteresis law with a
+//! dwell is simpler to reason about and to test.
+
+use crate::balance::{FrontalState, chain_coefficients, chain_torque, nearest_turn, static_target};
+use crate::gains::{FlywheelGains, OutputZeroingGains};
+use crate::model::{BalancerGeometry, DesignParams};
+use draisine_engine::{Behaviour, Channels, Command, Observation, Reference};
+
+/// Which mass position the behaviour asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShiftPolicy {
+    /// Always balancer mode (mass out).
+    Balancer,
+    /// Always flywheel mode (mass at the centre).
+    Flywheel,
+    /// The switching law.
+    Switching,
+}
+
+/// The current mode of the flywheel balancer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShiftMode {
+    /// Mass out: the balancer shifts the centre of gravity.
+    Balancer,
+    /// Mass at the centre: a reaction wheel.
+    Flywheel,
+}
+
+/// Frontal balance with the flywheel balancer (module docs). Drives `tau_b` and the
+/// linear motor (`SHIFT`).
+#[derive(Debug, Clone)]
+pub struct FlywheelBalance {
+    params: DesignParams,
+    geometry: BalancerGeometry,
+    k_balancer: [f64; 4],
+    k_flywheel: [f64; 4],
+    gains: FlywheelGains,
+    lean_limit: f64,
+    policy: ShiftPolicy,
+    mode: ShiftMode,
+    calm_s: f64,
+    switches: u32,
+}
+
+impl FlywheelBalance {
+    /// Build from the nominal parameters, the balancer geometry and the two gain sections.
+    pub fn new(
+        params: DesignParams,
+        geometry: BalancerGeometry,
+        balancer: &OutputZeroingGains,
+        flywheel: &FlywheelGains,
+        policy: ShiftPolicy,
+    ) -> FlywheelBalance {
+        FlywheelBalance {
+            params,
+            geometry,
+            k_balancer: chain_coefficients(balancer.omega, balancer.chi_pole_ratio),
+            k_flywheel: chain_coefficients(flywheel.omega, flywheel.chi_pole_ratio),
+            gains: *flywheel,
+            lean_limit: (params.static_lean_limit() - balancer.lean_margin).max(0.0),
+            policy,
+            mode: match policy {
+                ShiftPolicy::Flywheel => ShiftMode::Flywheel,
+                _ => ShiftMode::Balancer,
+            },
+            calm_s: 0.0,
+            switches: 0,
+        }
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> ShiftMode {
+        self.mode
+    }
+
+    /// Mode switches since the last reset.
+    pub fn switches(&self) -> u32 {
+        self.switches
+    }
+
+    /// The switching indicator `s = alpha + alpha_dot / omega0` at upright, rad.
+    pub fn indicator(&self, o: &Observation) -> f64 {
+        let (h_b, i_b) = self.geometry.at(o.shift);
+        let model = self.params.case1_at(h_b, i_b);
+        let omega0 = (model.gravity_gradient(0.0, 0.0).0 / model.m11(0.0)).sqrt();
+        o.alpha + o.alpha_dot / omega0
+    }
+
+    fn switching_law(&mut self, o: &Observation, dt: f64) {
+        let s = self.indicator(o).abs();
+        match self.mode {
+            ShiftMode::Balancer => {
+                if s > self.gains.s_to_flywheel {
+                    self.mode = ShiftMode::Flywheel;
+                    self.calm_s = 0.0;
+                    self.switches += 1;
+                }
+            }
+            ShiftMode::Flywheel => {
+                let arm = (o.beta - nearest_turn(0.0, o.beta)).abs();
+                let calm = s < self.gains.s_to_balancer
+                    && arm < self.gains.arm_to_balancer
+                    && o.beta_dot.abs() < self.gains.arm_rate_to_balancer;
+                self.calm_s = if calm { self.calm_s + dt } else { 0.0 };
+                if self.calm_s >= self.gains.dwell_s {
+                    self.mode = ShiftMode::Balancer;
+                    self.switches += 1;
+                }
+            }
+        }
+    }
+}
+
+impl Behaviour for FlywheelBalance {
+    fn name(&self) -> &str {
+        match self.policy {
+            ShiftPolicy::Balancer => "balancer_mode",
+            ShiftPolicy::Flywheel => "flywheel_mode",
+            ShiftPolicy::Switching => "flywheel_switching",
+        }
+    }
+    fn drives(&self) -> Channels {
+        Channels::TAU_B | Channels::SHIFT
+    }
+    fn reset(&mut self, o: &Observation) {
+        self.calm_s = 0.0;
+        self.switches = 0;
+        self.mode = match self.policy {
+            ShiftPolicy::Balancer => ShiftMode::Balancer,
+            ShiftPolicy::Flywheel => ShiftMode::Flywheel,
+            // Keep the mass where it is: out (more than half way) means balancer mode.
+            ShiftPolicy::Switching => {
+                if self.geometry.fraction_out(o.shift) >= 0.5 {
+                    ShiftMode::Balancer
+                } else {
+                    ShiftMode::Flywheel
+                }
+            }
+        };
+    }
+    fn update(&mut self, o: &Observation, reference: &Reference, dt: f64) -> Command {
+        if self.policy == ShiftPolicy::Switching {
+            self.switching_law(o, dt);
+        }
+        let (h_b, i_b) = self.geometry.at(o.shift);
+        let model = self.params.case1_at(h_b, i_b);
+        let x = FrontalState::of(o);
+        let lambda = self.geometry.fraction_out(o.shift);
+        let mut k = [0.0; 4];
+        for (i, ki) in k.iter_mut().enumerate() {
+            *ki = self.k_flywheel[i] + lambda * (self.k_balancer[i] - self.k_flywheel[i]);
+        }
+        let (target_alpha, shift_target) = match self.mode {
+            ShiftMode::Balancer => (reference.alpha_ref, self.geometry.shift_out),
+            ShiftMode::Flywheel => (0.0, self.gains.shift_flywheel_m),
+        };
+        // While the mass is still (partly) out the static target holds; at the centre the
+        // static limit is zero and the target is upright with the arm at a whole turn.
+        let limit = self.lean_limit * lambda;
+        let (alpha_r, beta_r) = static_target(&model, target_alpha, limit, x.beta);
+        let chi_star = model.chi(alpha_r, beta_r);
+        Command {
+            tau_b: chain_torque(&model, &x, chi_star, &k),
+            shift_target,
+            ..Command::default()
+        }
+    }
+}
