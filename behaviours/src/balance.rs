@@ -28,6 +28,17 @@
 //! `beta_ref` is taken in the whole turn nearest the arm's angle, so an arm that has turned
 //! over is not unwound.
 //!
+//! **Roll-bias observer.** The IMU's roll angle has a bias the estimator cannot see (0.1°
+//! in the robot file). The chain law is sensitive to it: `xi` carries the only position
+//! information and its gain `k0` is the smallest, so a roll offset `δ` moves the law's
+//! equilibrium by about `k2 G_alpha δ / (k0 M11)` along the manifold `G = 0`; on the plant
+//! (true state plus 0.1°) the robot settled at 1.2° of roll with the arm at −17°. Physics
+//! gives the fix: `p_dot = G` holds exactly, and `p` comes from the rates alone (unbiased once
+//! the estimator has removed the gyro bias), so a constant error in the `G` computed from
+//! the biased roll is observable. A two-state observer
+//! `p_hat_dot = G(alpha - δ_hat, beta) + L1 (p - p_hat)`, `δ_hat_dot = -L2 (p - p_hat)`, with
+//! `s² + L1 s + G_alpha L2 = (s + ω_o)²`, estimates `δ`; the law then uses `alpha - δ_hat`.
+//!
 //! **What was changed from the notes, and why.** The chain target is recomputed every tick
 //! from the current `h_b` (the flywheel balancer's linear motor moves it): `chi` depends on
 //! `h_b`, so a target kept from another `h_b` would ask for a different equilibrium.
@@ -42,7 +53,7 @@
 
 use crate::gains::{LqrGains, OutputZeroingGains};
 use crate::lqr::{LqrError, lqr};
-use crate::model::{BalancerGeometry, Case1, DesignParams};
+use crate::model::{BalancerGeometry, Case1, DesignModel, DesignParams};
 use draisine_engine::{Behaviour, Channels, Command, Observation, Reference};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
@@ -133,6 +144,58 @@ pub fn chain_torque(model: &Case1, x: &FrontalState, chi_star: f64, k: &[f64; 4]
     (v - a) / b
 }
 
+/// The roll-bias observer of the module docs: estimates a constant offset of the
+/// observed roll from `p_dot = G`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RollBiasObserver {
+    omega: f64,
+    limit: f64,
+    p_hat: f64,
+    bias: f64,
+}
+
+impl RollBiasObserver {
+    /// An observer with both poles at `-omega` (rad/s), its estimate clamped to `±limit` rad.
+    pub fn new(omega: f64, limit: f64) -> RollBiasObserver {
+        RollBiasObserver {
+            omega,
+            limit,
+            p_hat: 0.0,
+            bias: 0.0,
+        }
+    }
+
+    /// Restart from the current momentum (the bias estimate is kept: it is the sensor's).
+    pub fn reset(&mut self, model: &Case1, x: &FrontalState) {
+        self.p_hat = model.momentum(x.beta, x.alpha_dot, x.beta_dot);
+    }
+
+    /// The current estimate of the roll offset, rad.
+    pub fn bias(&self) -> f64 {
+        self.bias
+    }
+
+    /// Fold in one observation (`x` as observed), `dt` after the last; returns the state
+    /// with the roll corrected.
+    #[inline]
+    pub fn correct(&mut self, model: &Case1, x: &FrontalState, dt: f64) -> FrontalState {
+        if self.omega <= 0.0 {
+            return *x;
+        }
+        let corrected = FrontalState {
+            alpha: x.alpha - self.bias,
+            ..*x
+        };
+        let p = model.momentum(x.beta, x.alpha_dot, x.beta_dot);
+        let e = p - self.p_hat;
+        let g_alpha = model.gravity_gradient(0.0, 0.0).0.max(1e-9);
+        self.p_hat += dt * (model.gravity(corrected.alpha, x.beta) + 2.0 * self.omega * e);
+        self.bias =
+            (self.bias - dt * self.omega * self.omega / g_alpha * e).clamp(-self.limit, self.limit);
+        corrected
+    }
+}
+
 /// Output-zeroing frontal balance with the balancer (module docs). Drives `tau_b` only.
 #[derive(Debug, Clone)]
 pub struct OutputZeroingBalance {
@@ -141,7 +204,7 @@ pub struct OutputZeroingBalance {
     k: [f64; 4],
     lean_limit: f64,
     chi_star: f64,
-    last_tau_b: f64,
+    observer: RollBiasObserver,
 }
 
 impl OutputZeroingBalance {
@@ -164,7 +227,7 @@ impl OutputZeroingBalance {
             k: chain_coefficients(gains.omega, gains.chi_pole_ratio),
             lean_limit: (params.static_lean_limit() - gains.lean_margin).max(0.0),
             chi_star: 0.0,
-            last_tau_b: 0.0,
+            observer: RollBiasObserver::new(gains.bias_observer_omega, gains.bias_limit),
         }
     }
 
@@ -173,16 +236,19 @@ impl OutputZeroingBalance {
         self.chi_star
     }
 
-    /// The torque law for one observation and roll set-point (pure in the state).
-    pub fn torque(&mut self, o: &Observation, alpha_ref: f64) -> f64 {
+    /// The roll-bias estimate, rad (module docs).
+    pub fn roll_bias(&self) -> f64 {
+        self.observer.bias()
+    }
+
+    /// The torque law for one observation and roll set-point, `dt` after the last.
+    pub fn torque(&mut self, o: &Observation, alpha_ref: f64, dt: f64) -> f64 {
         let (h_b, i_b) = self.geometry.at(o.shift);
         let model = self.params.case1_at(h_b, i_b);
-        let x = FrontalState::of(o);
+        let x = self.observer.correct(&model, &FrontalState::of(o), dt);
         let (alpha_r, beta_r) = static_target(&model, alpha_ref, self.lean_limit, x.beta);
         self.chi_star = model.chi(alpha_r, beta_r);
-        let tau = chain_torque(&model, &x, self.chi_star, &self.k);
-        self.last_tau_b = tau;
-        tau
+        chain_torque(&model, &x, self.chi_star, &self.k)
     }
 }
 
@@ -193,13 +259,15 @@ impl Behaviour for OutputZeroingBalance {
     fn drives(&self) -> Channels {
         Channels::TAU_B
     }
-    fn reset(&mut self, _observation: &Observation) {
-        // No internal state beyond the last output: the law is bumpless from any state.
-        self.last_tau_b = 0.0;
+    fn reset(&mut self, o: &Observation) {
+        // The law is a function of the state: only the observer's momentum restarts.
+        let (h_b, i_b) = self.geometry.at(o.shift);
+        self.observer
+            .reset(&self.params.case1_at(h_b, i_b), &FrontalState::of(o));
     }
-    fn update(&mut self, observation: &Observation, reference: &Reference, _dt: f64) -> Command {
+    fn update(&mut self, observation: &Observation, reference: &Reference, dt: f64) -> Command {
         Command {
-            tau_b: self.torque(observation, reference.alpha_ref),
+            tau_b: self.torque(observation, reference.alpha_ref, dt),
             ..Command::default()
         }
     }
@@ -212,11 +280,17 @@ pub struct LqrBalance {
     model: Case1,
     k: [f64; 4],
     lean_limit: f64,
+    observer: RollBiasObserver,
 }
 
 impl LqrBalance {
-    /// Build: solves the Riccati equation of (2.41) with the table's weights.
-    pub fn new(params: DesignParams, gains: &LqrGains) -> Result<LqrBalance, LqrError> {
+    /// Build: solves the Riccati equation of (2.41) with the table's weights. The roll-bias
+    /// observer of the output-zeroing section is used too, so the comparison is fair.
+    pub fn new(
+        params: DesignParams,
+        gains: &LqrGains,
+        observer: &OutputZeroingGains,
+    ) -> Result<LqrBalance, LqrError> {
         let model = params.case1();
         let (a4, b4) = model.linear_upright();
         let a = DMatrix::from_fn(4, 4, |i, j| a4[i][j]);
@@ -229,6 +303,7 @@ impl LqrBalance {
             model,
             k: [k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(0, 3)]],
             lean_limit: params.static_lean_limit(),
+            observer: RollBiasObserver::new(observer.bias_observer_omega, observer.bias_limit),
         })
     }
 
@@ -245,12 +320,15 @@ impl Behaviour for LqrBalance {
     fn drives(&self) -> Channels {
         Channels::TAU_B
     }
-    fn reset(&mut self, _observation: &Observation) {}
-    fn update(&mut self, o: &Observation, reference: &Reference, _dt: f64) -> Command {
+    fn reset(&mut self, o: &Observation) {
+        self.observer.reset(&self.model, &FrontalState::of(o));
+    }
+    fn update(&mut self, o: &Observation, reference: &Reference, dt: f64) -> Command {
+        let x = self.observer.correct(&self.model, &FrontalState::of(o), dt);
         let (alpha_r, beta_r) =
-            static_target(&self.model, reference.alpha_ref, self.lean_limit, o.beta);
+            static_target(&self.model, reference.alpha_ref, self.lean_limit, x.beta);
         let tau_e = -self.params.m_b * self.params.h_b * self.params.g * (alpha_r + beta_r).sin();
-        let e = [o.alpha - alpha_r, o.beta - beta_r, o.alpha_dot, o.beta_dot];
+        let e = [x.alpha - alpha_r, x.beta - beta_r, x.alpha_dot, x.beta_dot];
         let tau = tau_e - (0..4).map(|i| self.k[i] * e[i]).sum::<f64>();
         Command {
             tau_b: tau,
@@ -272,7 +350,7 @@ mod tests {
         tau_max: f64,
         seconds: f64,
     ) -> (Vec<(f64, FrontalState, f64)>, bool) {
-        let p = DesignParams::TABLE_2_1;
+        let p = DesignParams::thesis();
         let model = p.case1();
         let mut x = [alpha0, 0.0, 0.0, 0.0];
         let dt = 1e-3;
@@ -322,7 +400,7 @@ mod tests {
     #[test]
     fn output_zeroing_balances_own_model() {
         let g = GainTable::passol().expect("table");
-        let mut c = OutputZeroingBalance::new(DesignParams::TABLE_2_1, &g.output_zeroing);
+        let mut c = OutputZeroingBalance::new(DesignParams::thesis(), &g.output_zeroing);
         let (trace, ok) = run_own_model(&mut c, 1f64.to_radians(), 1e9, 6.0);
         assert!(ok);
         let peak_tau = trace.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
@@ -349,7 +427,8 @@ mod tests {
     #[test]
     fn lqr_balances_own_model() {
         let g = GainTable::passol().expect("table");
-        let mut c = LqrBalance::new(DesignParams::TABLE_2_1, &g.lqr).expect("lqr");
+        let mut c =
+            LqrBalance::new(DesignParams::thesis(), &g.lqr, &g.output_zeroing).expect("lqr");
         eprintln!("K = {:?}", c.gain());
         let (trace, ok) = run_own_model(&mut c, 1f64.to_radians(), 1e9, 6.0);
         assert!(ok);

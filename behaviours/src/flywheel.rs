@@ -31,7 +31,7 @@
 
 use crate::balance::{FrontalState, chain_coefficients, chain_torque, nearest_turn, static_target};
 use crate::gains::{FlywheelGains, OutputZeroingGains};
-use crate::model::{BalancerGeometry, DesignParams};
+use crate::model::{BalancerGeometry, DesignModel, DesignParams};
 use draisine_engine::{Behaviour, Channels, Command, Observation, Reference};
 
 /// Which mass position the behaviour asks for.

@@ -20,6 +20,11 @@ pub struct OutputZeroingGains {
     pub chi_pole_ratio: f64,
     /// Margin kept inside the static lean limit when a lean `alpha_ref` is asked for, rad.
     pub lean_margin: f64,
+    /// Poles of the roll-bias observer, rad/s (0 turns it off): estimates the IMU's roll
+    /// bias from `p_dot = G`.
+    pub bias_observer_omega: f64,
+    /// Largest roll bias the observer may estimate, rad.
+    pub bias_limit: f64,
 }
 
 /// LQR on the linear model (2.41), the thesis' baseline (Table 3.2 analogue).
@@ -110,6 +115,8 @@ pub struct EstimatorGains {
     pub roll_tc_s: f64,
     /// Time constant of the low-pass on rates (gyro, drive velocities), s (0: none).
     pub rate_filter_s: f64,
+    /// Time constant of the low-pass on the rear wheel speed, s.
+    pub speed_filter_s: f64,
     /// Weight of the gyro's yaw rate against the kinematic `v_r sigma` in dead reckoning, 0..1.
     pub yaw_gyro_weight: f64,
     /// A sample older than this is not folded in (the estimate coasts), s.
@@ -224,6 +231,8 @@ impl GainTable {
         positive("output_zeroing.omega", oz.omega)?;
         positive("output_zeroing.chi_pole_ratio", oz.chi_pole_ratio)?;
         non_negative("output_zeroing.lean_margin", oz.lean_margin)?;
+        non_negative("output_zeroing.bias_observer_omega", oz.bias_observer_omega)?;
+        non_negative("output_zeroing.bias_limit", oz.bias_limit)?;
         check_len(origin, "lqr.q", &self.lqr.q, 4)?;
         for (i, q) in self.lqr.q.iter().enumerate() {
             non_negative(&format!("lqr.q[{i}]"), *q)?;
@@ -281,6 +290,7 @@ impl GainTable {
         let es = &self.estimator;
         positive("estimator.roll_tc_s", es.roll_tc_s)?;
         non_negative("estimator.rate_filter_s", es.rate_filter_s)?;
+        non_negative("estimator.speed_filter_s", es.speed_filter_s)?;
         if !(0.0..=1.0).contains(&es.yaw_gyro_weight) {
             return Err(bad(
                 "estimator.yaw_gyro_weight",

@@ -6,6 +6,8 @@
 //! `missions/robots/` ([`gains`]).
 
 pub mod balance;
+pub mod closed_loop;
+pub mod estimator;
 pub mod flywheel;
 pub mod gains;
 pub mod lqr;

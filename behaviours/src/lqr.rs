@@ -110,12 +110,12 @@ pub fn closed_loop_abscissa(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::DesignParams;
+    use crate::model::{DesignModel, DesignParams};
 
     /// The Riccati residual vanishes and the loop is stable on (2.41).
     #[test]
     fn solves_riccati_for_2_41() {
-        let (a4, b4) = DesignParams::TABLE_2_1.case1().linear_upright();
+        let (a4, b4) = DesignParams::thesis().case1().linear_upright();
         let a = DMatrix::from_fn(4, 4, |i, j| a4[i][j]);
         let b = DMatrix::from_fn(4, 1, |i, _| b4[i]);
         let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![100.0, 1.0, 1.0, 0.1]));

@@ -19,68 +19,33 @@
 //! `G = g ((m h + m_b l) sin(alpha) + m_b h_b sin(alpha + beta))` (CONTROL-NOTES; checked
 //! below by differentiating `p` along the model).
 
-use serde::{Deserialize, Serialize};
+use draisine_sim::flywheel::ShiftParams;
 
-/// Physical parameters the controllers are designed on: Table 2.1's symbols, SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct DesignParams {
-    /// Bicycle total mass `m`, kg.
-    pub m: f64,
-    /// Height of the bicycle's centre of mass `h`, m.
-    pub h: f64,
-    /// Ground to balancer joint `l`, m.
-    pub l: f64,
-    /// Rear contact to centre of mass, horizontal, `c`, m.
-    pub c: f64,
-    /// Wheelbase `b`, m.
-    pub b: f64,
-    /// Head angle `eta`, rad.
-    pub eta: f64,
-    /// Trail `Delta`, m.
-    pub delta: f64,
-    /// Steering inertia `J_s`, kg m².
-    pub j_s: f64,
-    /// Balancer mass `m_b`, kg.
-    pub m_b: f64,
-    /// Balancer joint to balancer centre of mass `h_b`, m (nominal position of the mass).
-    pub h_b: f64,
-    /// Balancer inertia `I_b`, kg m² (about its centre of mass, at the nominal `h_b`).
-    pub i_b: f64,
-    /// Gravity, m/s² (MODEL-NOTES: 9.81 reproduces (2.41)).
-    pub g: f64,
-}
+/// The physical parameters the controllers are designed on: the simulator's
+/// [`draisine_sim::ModelParams`] (Table 2.1 symbols, SI), read from the same robot file,
+/// with the nominal values.
+pub type DesignParams = draisine_sim::ModelParams;
 
-impl DesignParams {
-    /// The nominal values of Table 2.1 with `g = 9.81 m/s²`.
-    pub const TABLE_2_1: DesignParams = DesignParams {
-        m: 51.2,
-        h: 0.42,
-        l: 0.68,
-        c: 0.35,
-        b: 1.06,
-        eta: 65.0 * std::f64::consts::PI / 180.0,
-        delta: 0.12,
-        j_s: 0.32,
-        m_b: 10.39,
-        h_b: 0.22,
-        i_b: 0.18,
-        g: 9.81,
-    };
-
+/// What the controllers derive from the design parameters.
+pub trait DesignModel {
     /// The case-1 model with the balancer mass at distance `h_b` from the joint and the
     /// balancer's own inertia `i_b` (the flywheel balancer's linear motor changes both).
-    pub fn case1_at(&self, h_b: f64, i_b: f64) -> Case1 {
-        Case1::new(self.m, self.h, self.l, self.m_b, h_b, i_b, self.g)
-    }
-
+    fn case1_at(&self, h_b: f64, i_b: f64) -> Case1;
     /// The case-1 model at the nominal balancer geometry.
-    pub fn case1(&self) -> Case1 {
-        self.case1_at(self.h_b, self.i_b)
-    }
-
+    fn case1(&self) -> Case1;
     /// Largest roll the balancer can hold statically (CONTROL-NOTES):
     /// `asin(m_b h_b / (m h + m_b l))`, rad (about 4.6° for Table 2.1).
-    pub fn static_lean_limit(&self) -> f64 {
+    fn static_lean_limit(&self) -> f64;
+}
+
+impl DesignModel for DesignParams {
+    fn case1_at(&self, h_b: f64, i_b: f64) -> Case1 {
+        Case1::new(self.m, self.h, self.l, self.m_b, h_b, i_b, self.g)
+    }
+    fn case1(&self) -> Case1 {
+        self.case1_at(self.h_b, self.i_b)
+    }
+    fn static_lean_limit(&self) -> f64 {
         (self.m_b * self.h_b / (self.m * self.h + self.m_b * self.l))
             .clamp(-1.0, 1.0)
             .asin()
@@ -95,9 +60,7 @@ impl DesignParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BalancerGeometry {
     m_b: f64,
-    m_s: f64,
-    s0: f64,
-    j0: f64,
+    shift: ShiftParams,
     /// Position of the mass in balancer mode, m.
     pub shift_out: f64,
     /// Position of the mass in flywheel mode, m.
@@ -105,34 +68,40 @@ pub struct BalancerGeometry {
 }
 
 impl BalancerGeometry {
-    /// From the nominal balancer (`m_b`, `h_b`, `I_b` at `shift_out`) and the moving mass.
-    pub fn new(p: &DesignParams, moving_mass: f64, shift_centre: f64, shift_out: f64) -> Self {
+    /// From the simulator's description of the same robot file's flywheel section.
+    pub fn new(p: &DesignParams, shift: ShiftParams) -> Self {
         BalancerGeometry {
             m_b: p.m_b,
-            m_s: moving_mass,
-            s0: p.m_b * p.h_b - moving_mass * shift_out,
-            j0: p.i_b + p.m_b * p.h_b * p.h_b - moving_mass * shift_out * shift_out,
-            shift_out,
-            shift_centre,
+            shift,
+            shift_out: shift.r_out,
+            shift_centre: shift.r_centre,
         }
+    }
+
+    /// From a robot file.
+    pub fn from_robot(robot: &draisine_engine::robot::Robot, p: &DesignParams) -> Self {
+        BalancerGeometry::new(p, ShiftParams::from_robot(robot, p))
     }
 
     /// A balancer without a linear motor: `h_b`, `I_b` fixed whatever the shift says.
     pub fn fixed(p: &DesignParams) -> Self {
-        BalancerGeometry {
-            m_b: p.m_b,
+        let shift = ShiftParams {
             m_s: 0.0,
             s0: p.m_b * p.h_b,
-            j0: p.i_b + p.m_b * p.h_b * p.h_b,
-            shift_out: p.h_b,
-            shift_centre: p.h_b,
-        }
+            j0: p.j_joint(),
+            r_min: p.h_b,
+            r_max: p.h_b,
+            r_centre: p.h_b,
+            r_out: p.h_b,
+            ..ShiftParams::thesis()
+        };
+        BalancerGeometry::new(p, shift)
     }
 
     /// The thesis robot's flywheel balancer (`missions/robots/passol.ron`: 9.1432 kg moving
     /// between 0 and 0.25 m).
     pub fn passol() -> Self {
-        BalancerGeometry::new(&DesignParams::TABLE_2_1, 9.1432, 0.0, 0.25)
+        BalancerGeometry::new(&DesignParams::thesis(), ShiftParams::thesis())
     }
 
     /// `(h_b, I_b)` with the mass at `shift` (clamped to the travel between centre and out).
@@ -140,11 +109,7 @@ impl BalancerGeometry {
     pub fn at(&self, shift: f64) -> (f64, f64) {
         let lo = self.shift_centre.min(self.shift_out);
         let hi = self.shift_centre.max(self.shift_out);
-        let r = shift.clamp(lo, hi);
-        let first = self.s0 + self.m_s * r;
-        let h_b = first / self.m_b;
-        let j = self.j0 + self.m_s * r * r;
-        (h_b, j - self.m_b * h_b * h_b)
+        self.shift.h_b_i_b(shift.clamp(lo, hi), self.m_b)
     }
 
     /// How far the mass is out: 0 at the centre (flywheel), 1 out (balancer).
@@ -393,7 +358,7 @@ pub fn linear_at_speed(p: &DesignParams, v: f64) -> ([[f64; 6]; 6], [[f64; 2]; 6
 mod tests {
     use super::*;
 
-    const P: DesignParams = DesignParams::TABLE_2_1;
+    const P: DesignParams = DesignParams::thesis();
 
     /// MODEL-NOTES: (2.41) with Table 2.1 and g = 9.81.
     #[test]

@@ -1,0 +1,183 @@
+//! Standstill balance on the simulator (issue 3's "done means"): RK4 at 1 kHz, the robot
+//! file's torque limits, IMU noise and bias through the estimator.
+
+mod common;
+use common::*;
+use draisine_behaviours::balance::{LqrBalance, OutputZeroingBalance};
+use draisine_behaviours::closed_loop::{RunSetup, run};
+use draisine_behaviours::model::{BalancerGeometry, DesignParams};
+use draisine_engine::Reference;
+
+fn design() -> (
+    draisine_engine::robot::Robot,
+    DesignParams,
+    BalancerGeometry,
+) {
+    let r = robot();
+    let p = DesignParams::from_robot(&r);
+    let g = BalancerGeometry::from_robot(&r, &p);
+    (r, p, g)
+}
+
+/// Issue 3: from alpha0 = 1°, |alpha| < 0.2° within 3 s, balancer back within 2°,
+/// torques inside the limits.
+#[test]
+fn output_zeroing_from_one_degree() {
+    let (r, p, geo) = design();
+    let g = gains();
+    let mut b = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
+    let setup = RunSetup::standstill(&r, deg(1.0), 6.0);
+    let trace = run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+    assert!(trace.upright());
+    let settle = trace.settle_time(deg(0.2), |s| s.truth.alpha);
+    let peak_tau = trace.peak(0.0, |s| s.applied.tau_b);
+    let peak_alpha = trace.peak(0.0, |s| s.truth.alpha);
+    let peak_beta = trace.peak(0.0, |s| s.truth.beta);
+    let last = trace.last().expect("samples");
+    eprintln!(
+        "output zeroing 1°: settle {settle:.2} s, peak tau_b {peak_tau:.1} N·m, peak alpha {:.2}°, peak beta {:.1}°, final alpha {:.3}°, beta {:.3}°",
+        peak_alpha.to_degrees(),
+        peak_beta.to_degrees(),
+        last.alpha.to_degrees(),
+        last.beta.to_degrees()
+    );
+    assert!(settle <= 3.0, "settles in {settle} s");
+    assert!(last.beta.abs() < deg(2.0));
+    assert!(peak_tau <= r.limits.tau_b_max);
+}
+
+#[test]
+fn lqr_from_one_degree() {
+    let (r, p, _) = design();
+    let g = gains();
+    let mut b = LqrBalance::new(p, &g.lqr, &g.output_zeroing).expect("lqr");
+    let setup = RunSetup::standstill(&r, deg(1.0), 6.0);
+    let trace = run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+    assert!(trace.upright());
+    let settle = trace.settle_time(deg(0.2), |s| s.truth.alpha);
+    let peak_tau = trace.peak(0.0, |s| s.applied.tau_b);
+    let last = trace.last().expect("samples");
+    eprintln!(
+        "lqr 1°: settle {settle:.2} s, peak tau_b {peak_tau:.1} N·m, peak alpha {:.2}°, peak beta {:.1}°, final alpha {:.3}°",
+        trace.peak(0.0, |s| s.truth.alpha).to_degrees(),
+        trace.peak(0.0, |s| s.truth.beta).to_degrees(),
+        last.alpha.to_degrees()
+    );
+    assert!(settle <= 3.0);
+}
+
+#[test]
+#[ignore]
+fn sweep_output_zeroing() {
+    let (r, p, geo) = design();
+    let mut g = gains();
+    for omega in [4.0, 5.0] {
+        for ratio in [1.0, 1.5] {
+            g.output_zeroing.omega = omega;
+            g.output_zeroing.chi_pole_ratio = ratio;
+            g.output_zeroing.bias_observer_omega = std::env::var("OBS")
+                .map(|v| v.parse().unwrap_or(1.0))
+                .unwrap_or(1.0);
+            let mut b = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
+            let mut setup = RunSetup::standstill(&r, deg(1.0), 20.0);
+            setup.use_estimator = std::env::var("EST").is_ok();
+            let trace =
+                run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+            let l = trace.last().expect("s");
+            eprintln!(
+                "final a {:.3} b {:.3} trim {:.3}",
+                l.alpha.to_degrees(),
+                l.beta.to_degrees(),
+                b.roll_bias().to_degrees()
+            );
+            eprintln!(
+                "omega {omega} ratio {ratio}: up {} settle {:.2} tau {:.1} alpha {:.2} beta {:.1}",
+                trace.upright(),
+                trace.settle_time(deg(0.2), |s| s.truth.alpha),
+                trace.peak(0.0, |s| s.applied.tau_b),
+                trace.peak(0.0, |s| s.truth.alpha).to_degrees(),
+                trace.peak(0.0, |s| s.truth.beta).to_degrees()
+            );
+        }
+    }
+}
+
+struct Biased<B: draisine_engine::Behaviour>(B, f64, f64);
+impl<B: draisine_engine::Behaviour> draisine_engine::Behaviour for Biased<B> {
+    fn name(&self) -> &str {
+        "biased"
+    }
+    fn drives(&self) -> draisine_engine::Channels {
+        self.0.drives()
+    }
+    fn reset(&mut self, o: &draisine_engine::Observation) {
+        self.0.reset(o)
+    }
+    fn update(
+        &mut self,
+        o: &draisine_engine::Observation,
+        r: &Reference,
+        dt: f64,
+    ) -> draisine_engine::Command {
+        let mut o2 = *o;
+        o2.alpha += self.1;
+        o2.alpha_dot += self.2;
+        self.0.update(&o2, r, dt)
+    }
+}
+
+#[test]
+#[ignore]
+fn bias_experiment() {
+    let (r, p, geo) = design();
+    let g = gains();
+
+    for (da, dad) in [(0.0, 0.0), (0.1, 0.0), (0.0, 0.2)] {
+        let mut b = Biased(
+            OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing),
+            deg(da),
+            deg(dad),
+        );
+        let mut setup = RunSetup::standstill(&r, deg(1.0), 20.0);
+        setup.use_estimator = false;
+        let trace = run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+        let l = trace.last().expect("s");
+        let m = &trace.samples[trace.samples.len() / 4];
+        eprintln!(
+            "bias {da} {dad}: final a {:.3} b {:.3}; at 5 s a {:.3} b {:.3}",
+            l.alpha.to_degrees(),
+            l.beta.to_degrees(),
+            m.truth.alpha.to_degrees(),
+            m.truth.beta.to_degrees()
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn sweep_lqr() {
+    let (r, p, _) = design();
+    let mut g = gains();
+    for q0 in [100.0, 1000.0] {
+        for rr in [0.01, 0.1, 1.0] {
+            g.lqr.q = vec![q0, q0 / 10.0, 1.0, 0.1];
+            g.lqr.r = rr;
+            let mut b = LqrBalance::new(p, &g.lqr, &g.output_zeroing).expect("lqr");
+            let setup = RunSetup::standstill(&r, deg(1.0), 10.0);
+            let trace =
+                run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+            let l = trace.last().expect("s");
+            eprintln!(
+                "q0 {q0} r {rr}: K {:?} up {} settle {:.2} tau {:.1} alpha {:.2} beta {:.1} final {:.3} {:.3}",
+                b.gain(),
+                trace.upright(),
+                trace.settle_time(deg(0.2), |s| s.truth.alpha),
+                trace.peak(0.0, |s| s.applied.tau_b),
+                trace.peak(0.0, |s| s.truth.alpha).to_degrees(),
+                trace.peak(0.0, |s| s.truth.beta).to_degrees(),
+                l.alpha.to_degrees(),
+                l.beta.to_degrees()
+            );
+        }
+    }
+}
