@@ -13,8 +13,9 @@
 //!   whole turn (so the arm is upright when the mass goes out again); the chain gains of the
 //!   `flywheel` section, the position pole slow (the arm's final angle matters little).
 //!   While the mass moves, the chain gains are blended by how far out it is.
-//! - The switching law: the indicator `s = alpha + alpha_dot / omega0`, `omega0 = sqrt(G_alpha / M11)`
-//!   (about 4.1 rad/s, the falling pendulum's rate: `s` is where the roll is heading),
+//! - The switching law: the indicator `s = (chi - chi*) + p / (M11 omega0)`, `omega0 = sqrt(G_alpha / M11)`
+//!   (about 4.1 rad/s, the falling pendulum's rate; CONTROL-NOTES suggested `alpha + alpha_dot / omega0`,
+//!   which the balancer's own reaction swing trips: see [`FlywheelBalance::indicator`]),
 //!   with hysteresis: to flywheel when `|s| > s_to_flywheel`, back to balancer once
 //!   `|s| < s_to_balancer`, the arm within `arm_to_balancer` of a whole turn and slower
 //!   than `arm_rate_to_balancer`, all for `dwell_s`.
@@ -29,7 +30,9 @@
 //! gains `a1`, `a` is not used: its meaning is unconfirmed, and the hysteresis law with a
 //! dwell is simpler to reason about and to test.
 
-use crate::balance::{FrontalState, chain_coefficients, chain_torque, nearest_turn, static_target};
+use crate::balance::{
+    FrontalState, RollBiasObserver, chain_coefficients, chain_torque, nearest_turn, static_target,
+};
 use crate::gains::{FlywheelGains, OutputZeroingGains};
 use crate::model::{BalancerGeometry, DesignModel, DesignParams};
 use draisine_engine::{Behaviour, Channels, Command, Observation, Reference};
@@ -68,6 +71,7 @@ pub struct FlywheelBalance {
     mode: ShiftMode,
     calm_s: f64,
     switches: u32,
+    observer: RollBiasObserver,
 }
 
 impl FlywheelBalance {
@@ -93,6 +97,7 @@ impl FlywheelBalance {
             },
             calm_s: 0.0,
             switches: 0,
+            observer: RollBiasObserver::new(balancer.bias_observer_omega, balancer.bias_limit),
         }
     }
 
@@ -106,12 +111,18 @@ impl FlywheelBalance {
         self.switches
     }
 
-    /// The switching indicator `s = alpha + alpha_dot / omega0` at upright, rad.
+    /// The switching indicator `s = (chi - chi*) + p / (M11 omega0)`, rad: where the frame's
+    /// unstable mode is heading. `chi_dot = p / M11` and `p_dot = G` do not see `tau_b`, so the
+    /// balancer's own reaction swing does not trip the switch (an indicator on `alpha` did:
+    /// the output-zeroing law swings the roll 3× the initial roll on purpose).
     pub fn indicator(&self, o: &Observation) -> f64 {
         let (h_b, i_b) = self.geometry.at(o.shift);
         let model = self.params.case1_at(h_b, i_b);
         let omega0 = (model.gravity_gradient(0.0, 0.0).0 / model.m11(0.0)).sqrt();
-        o.alpha + o.alpha_dot / omega0
+        let alpha = o.alpha - self.observer.bias();
+        let beta_up = nearest_turn(0.0, o.beta);
+        let chi = model.chi(alpha, o.beta) - model.chi(0.0, beta_up);
+        chi + model.momentum(o.beta, o.alpha_dot, o.beta_dot) / (model.m11(o.beta) * omega0)
     }
 
     fn switching_law(&mut self, o: &Observation, dt: f64) {
@@ -151,6 +162,9 @@ impl Behaviour for FlywheelBalance {
         Channels::TAU_B | Channels::SHIFT
     }
     fn reset(&mut self, o: &Observation) {
+        let (h_b, i_b) = self.geometry.at(o.shift);
+        self.observer
+            .reset(&self.params.case1_at(h_b, i_b), &FrontalState::of(o));
         self.calm_s = 0.0;
         self.switches = 0;
         self.mode = match self.policy {
@@ -172,7 +186,7 @@ impl Behaviour for FlywheelBalance {
         }
         let (h_b, i_b) = self.geometry.at(o.shift);
         let model = self.params.case1_at(h_b, i_b);
-        let x = FrontalState::of(o);
+        let x = self.observer.correct(&model, &FrontalState::of(o), dt);
         let lambda = self.geometry.fraction_out(o.shift);
         let mut k = [0.0; 4];
         for (i, ki) in k.iter_mut().enumerate() {

@@ -364,7 +364,7 @@ mod tests {
 
     #[test]
     fn bad_value_is_named() {
-        let text = PASSOL_GAINS.replacen("        r: 0.01", "        r: -0.01", 1);
+        let text = PASSOL_GAINS.replacen("        r: 0.1,", "        r: -0.1,", 1);
         let err = GainTable::from_ron_str(&text, "g.ron").expect_err("must fail");
         assert!(err.to_string().contains("lqr.r"), "{err}");
     }

@@ -1,0 +1,172 @@
+//! The flywheel balancer on the simulator (issue 3): region of attraction at standstill of
+//! balancer mode, flywheel mode and the switching law, and the largest lateral push.
+//! RK4 at 1 kHz, torque limits, IMU noise and bias through the estimator.
+
+mod common;
+use common::*;
+use draisine_behaviours::closed_loop::{RunSetup, recovers, region_of_attraction};
+use draisine_behaviours::flywheel::{FlywheelBalance, ShiftPolicy};
+use draisine_behaviours::model::{BalancerGeometry, DesignParams};
+use draisine_engine::Behaviour;
+use draisine_engine::robot::Robot;
+use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
+use draisine_sim::Configuration;
+
+fn make(r: &Robot, policy: ShiftPolicy) -> Box<dyn Behaviour> {
+    let p = DesignParams::from_robot(r);
+    let geo = BalancerGeometry::from_robot(r, &p);
+    let g = gains();
+    Box::new(FlywheelBalance::new(
+        p,
+        geo,
+        &g.output_zeroing,
+        &g.flywheel,
+        policy,
+    ))
+}
+
+fn setup(r: &Robot, alpha0: f64) -> RunSetup {
+    let mut s = RunSetup::standstill(r, alpha0, 12.0);
+    s.configuration = Configuration::Flywheel;
+    s
+}
+
+fn ok_from(r: &Robot, policy: ShiftPolicy, alpha0_deg: f64) -> bool {
+    let mut b = make(r, policy);
+    recovers(
+        r,
+        &gains(),
+        &setup(r, deg(alpha0_deg)),
+        b.as_mut(),
+        deg(1.0),
+    )
+}
+
+/// Quick check of the thesis' claim at chosen angles: all three recover from 3°; from
+/// an angle beyond the balancer mode's region (found by the ignored search below) the
+/// flywheel and switching modes still recover.
+#[test]
+fn region_ordering_at_chosen_angles() {
+    let r = robot();
+    for policy in [
+        ShiftPolicy::Balancer,
+        ShiftPolicy::Flywheel,
+        ShiftPolicy::Switching,
+    ] {
+        assert!(ok_from(&r, policy, 3.0), "{policy:?} from 3°");
+    }
+    let beyond = 9.0;
+    assert!(
+        !ok_from(&r, ShiftPolicy::Balancer, beyond),
+        "balancer from {beyond}°"
+    );
+    assert!(
+        ok_from(&r, ShiftPolicy::Flywheel, beyond),
+        "flywheel from {beyond}°"
+    );
+    assert!(
+        ok_from(&r, ShiftPolicy::Switching, beyond),
+        "switching from {beyond}°"
+    );
+}
+
+/// The full search in 0.1° steps (issue 3). Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn region_of_attraction_search() {
+    let r = robot();
+    let g = gains();
+    let mut found = Vec::new();
+    for policy in [
+        ShiftPolicy::Balancer,
+        ShiftPolicy::Flywheel,
+        ShiftPolicy::Switching,
+    ] {
+        let roa = region_of_attraction(
+            &r,
+            &g,
+            &setup(&r, 0.0),
+            &mut || make(&r, policy),
+            deg(0.1),
+            deg(0.1),
+            deg(40.0),
+        );
+        eprintln!("region of attraction {policy:?}: {:.1}°", roa.to_degrees());
+        found.push(roa);
+    }
+    assert!(found[1] > found[0] && found[2] > found[0]);
+}
+
+fn survives_push(r: &Robot, policy: ShiftPolicy, impulse: f64) -> bool {
+    let mut s = setup(r, 0.0);
+    s.scenario = Scenario {
+        items: vec![ScenarioItem::Push {
+            at: Trigger::AtTime(1.0),
+            impulse_n_s: impulse,
+            height_m: 1.0,
+        }],
+    };
+    let mut b = make(r, policy);
+    recovers(r, &gains(), &s, b.as_mut(), deg(1.0))
+}
+
+/// Largest push (0.5 N·s steps, at 1 m height, 1 s into a standstill) survived.
+fn push_limit(r: &Robot, policy: ShiftPolicy) -> f64 {
+    let mut last = 0.0;
+    let mut j = 0.5;
+    while j < 200.0 && survives_push(r, policy, j) {
+        last = j;
+        j += 0.5;
+    }
+    last
+}
+
+#[test]
+#[ignore]
+fn push_limit_search() {
+    let r = robot();
+    let bal = push_limit(&r, ShiftPolicy::Balancer);
+    let sw = push_limit(&r, ShiftPolicy::Switching);
+    eprintln!(
+        "largest push survived: balancer {bal} N·s, switching {sw} N·s (ratio {:.2})",
+        sw / bal
+    );
+    assert!(sw >= 1.5 * bal);
+}
+
+#[test]
+#[ignore]
+fn debug_switching() {
+    let r = robot();
+    let p = DesignParams::from_robot(&r);
+    let geo = BalancerGeometry::from_robot(&r, &p);
+    let g = gains();
+    let mut b = FlywheelBalance::new(
+        p,
+        geo,
+        &g.output_zeroing,
+        &g.flywheel,
+        ShiftPolicy::Switching,
+    );
+    let a0: f64 = std::env::var("A0")
+        .map(|v| v.parse().unwrap_or(1.0))
+        .unwrap_or(1.0);
+    let s = setup(&r, deg(a0));
+    let t = draisine_behaviours::closed_loop::run(&r, &g, &s, &mut b, &mut |_, _| {
+        draisine_engine::Reference::default()
+    })
+    .expect("run");
+    for x in t.samples.iter().step_by(100) {
+        eprintln!(
+            "{:.1} a {:.2} b {:.1} ad {:.2} bd {:.2} shift {:.3} tau {:.1} tgt {:.2}",
+            x.truth.t_s,
+            x.truth.alpha.to_degrees(),
+            x.truth.beta.to_degrees(),
+            x.truth.alpha_dot,
+            x.truth.beta_dot,
+            x.truth.shift,
+            x.applied.tau_b,
+            x.applied.shift_target
+        );
+    }
+}
