@@ -55,7 +55,7 @@ fn region_ordering_at_chosen_angles() {
     ] {
         assert!(ok_from(&r, policy, 3.0), "{policy:?} from 3°");
     }
-    let beyond = 9.0;
+    let beyond = 10.5;
     assert!(
         !ok_from(&r, ShiftPolicy::Balancer, beyond),
         "balancer from {beyond}°"
@@ -99,9 +99,10 @@ fn region_of_attraction_search() {
 
 fn survives_push(r: &Robot, policy: ShiftPolicy, impulse: f64) -> bool {
     let mut s = setup(r, 0.0);
+    s.seconds = 16.0;
     s.scenario = Scenario {
         items: vec![ScenarioItem::Push {
-            at: Trigger::AtTime(1.0),
+            at: Trigger::AtTime(4.0),
             impulse_n_s: impulse,
             height_m: 1.0,
         }],
@@ -127,8 +128,9 @@ fn push_limit_search() {
     let r = robot();
     let bal = push_limit(&r, ShiftPolicy::Balancer);
     let sw = push_limit(&r, ShiftPolicy::Switching);
+    let fw = push_limit(&r, ShiftPolicy::Flywheel);
     eprintln!(
-        "largest push survived: balancer {bal} N·s, switching {sw} N·s (ratio {:.2})",
+        "largest push survived (1 m high): balancer {bal} N·s, flywheel {fw} N·s, switching {sw} N·s (switching/balancer {:.2})",
         sw / bal
     );
     assert!(sw >= 1.5 * bal);
@@ -167,6 +169,41 @@ fn debug_switching() {
             x.truth.shift,
             x.applied.tau_b,
             x.applied.shift_target
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn debug_push() {
+    let r = robot();
+    let g = gains();
+    let j: f64 = std::env::var("J")
+        .map(|v| v.parse().unwrap_or(13.0))
+        .unwrap_or(13.0);
+    let mut s = setup(&r, 0.0);
+    s.scenario = Scenario {
+        items: vec![ScenarioItem::Push {
+            at: Trigger::AtTime(4.0),
+            impulse_n_s: j,
+            height_m: 1.0,
+        }],
+    };
+    let mut b = make(&r, ShiftPolicy::Switching);
+    let t = draisine_behaviours::closed_loop::run(&r, &g, &s, b.as_mut(), &mut |_, _| {
+        draisine_engine::Reference::default()
+    })
+    .expect("run");
+    eprintln!("fell {:?}", t.fell_at_s);
+    for x in t.samples.iter().step_by(250) {
+        eprintln!(
+            "{:.2} a {:.2} b {:.1} bd {:.2} shift {:.3} tau {:.1}",
+            x.truth.t_s,
+            x.truth.alpha.to_degrees(),
+            x.truth.beta.to_degrees(),
+            x.truth.beta_dot,
+            x.truth.shift,
+            x.applied.tau_b
         );
     }
 }

@@ -1,0 +1,157 @@
+//! [`Registry`]: the engine's [`BehaviourRegistry`] for the thesis controllers. The CLI
+//! builds one from the robot file and its gain table and hands it to the compiler.
+//!
+//! | spec | behaviour |
+//! |---|---|
+//! | `Stationary`, balancer, output zeroing | [`FlywheelBalance`] with [`ShiftPolicy::Balancer`] (holds the mass out) |
+//! | `Stationary`, balancer, LQR | [`LqrBalance`] |
+//! | `Stationary`, flywheel / switching | [`FlywheelBalance`] with that policy |
+//! | `Stop` | [`StopAndBalance`]: the balance of the spec, the rear wheel decelerating at `decel`, then braked |
+//! | `Track` | not built yet: the trajectory tracker is not written (an error names it) |
+//! | `Wheelie` | not this crate's (the wheelie issue provides it) |
+//!
+//! γ > 0 at a standstill changes nothing (the steering cannot balance without speed: the
+//! balancer works alone, as CONTROL-NOTES says).
+
+use crate::balance::LqrBalance;
+use crate::flywheel::{FlywheelBalance, ShiftPolicy};
+use crate::gains::GainTable;
+use crate::model::{BalancerGeometry, DesignParams};
+use draisine_engine::registry::{
+    BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
+};
+use draisine_engine::robot::Robot;
+use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
+
+/// The behaviours of `draisine-behaviours`, for one robot and gain table.
+#[derive(Debug, Clone)]
+pub struct Registry {
+    params: DesignParams,
+    geometry: BalancerGeometry,
+    gains: GainTable,
+}
+
+impl Registry {
+    /// A registry for this robot (nominal parameters) with these gains.
+    pub fn new(robot: &Robot, gains: GainTable) -> Registry {
+        let params = DesignParams::from_robot(robot);
+        Registry {
+            params,
+            geometry: BalancerGeometry::from_robot(robot, &params),
+            gains,
+        }
+    }
+
+    /// The gain table in use.
+    pub fn gains(&self) -> &GainTable {
+        &self.gains
+    }
+
+    /// The frontal balance behaviour for a spec.
+    pub fn balance(&self, spec: &BalanceSpec) -> Result<Box<dyn Behaviour>, String> {
+        let g = &self.gains;
+        let policy = match spec.kind {
+            BalanceKind::Balancer => ShiftPolicy::Balancer,
+            BalanceKind::Flywheel => ShiftPolicy::Flywheel,
+            BalanceKind::Switching => ShiftPolicy::Switching,
+        };
+        match (spec.controller, spec.kind) {
+            (Controller::Lqr, BalanceKind::Balancer) => {
+                LqrBalance::new(self.params, &g.lqr, &g.output_zeroing)
+                    .map(|b| Box::new(b) as Box<dyn Behaviour>)
+                    .map_err(|e| format!("LQR balance: {e}"))
+            }
+            (Controller::Lqr, kind) => Err(format!(
+                "the LQR baseline is designed on (2.41), the balancer with the mass out; \
+                 it cannot run in {kind:?} mode (use controller: OutputZeroing)"
+            )),
+            (Controller::OutputZeroing, _) => Ok(Box::new(FlywheelBalance::new(
+                self.params,
+                self.geometry,
+                &g.output_zeroing,
+                &g.flywheel,
+                policy,
+            ))),
+        }
+    }
+}
+
+impl BehaviourRegistry for Registry {
+    fn build(
+        &self,
+        spec: &BehaviourSpec,
+        _ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Behaviour>, String> {
+        match spec {
+            BehaviourSpec::Stationary { balance } => self.balance(balance),
+            BehaviourSpec::Stop {
+                balance,
+                decel_m_s2,
+            } => Ok(Box::new(StopAndBalance {
+                balance: self.balance(balance)?,
+                mass_kg: self.params.m + self.params.m_b,
+                decel_m_s2: *decel_m_s2,
+                stopped: false,
+            })),
+            BehaviourSpec::Track { .. } => Err(
+                "draisine-behaviours has no trajectory tracker yet (issue 3, part 4): \
+                 track segments cannot be run"
+                    .to_string(),
+            ),
+            BehaviourSpec::Wheelie { .. } => {
+                Err("wheelie behaviours are not provided by draisine-behaviours".to_string())
+            }
+        }
+    }
+}
+
+/// Below this rear speed the robot counts as stopped, m/s.
+pub const STOPPED_SPEED_M_S: f64 = 0.05;
+
+/// Decelerate the rear wheel at a set rate, then hold it braked, while the balance
+/// behaviour keeps the robot up. `segment_done` once stopped.
+pub struct StopAndBalance {
+    balance: Box<dyn Behaviour>,
+    mass_kg: f64,
+    decel_m_s2: f64,
+    stopped: bool,
+}
+
+impl Behaviour for StopAndBalance {
+    fn name(&self) -> &str {
+        "stop"
+    }
+    fn drives(&self) -> Channels {
+        self.balance.drives() | Channels::F_R
+    }
+    fn reset(&mut self, o: &Observation) {
+        self.stopped = o.v_r.abs() < STOPPED_SPEED_M_S;
+        self.balance.reset(o);
+    }
+    fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
+        let upright = Reference {
+            alpha_ref: 0.0,
+            speed: 0.0,
+            ..*r
+        };
+        let mut c = self.balance.update(o, &upright, dt);
+        if o.v_r.abs() < STOPPED_SPEED_M_S {
+            self.stopped = true;
+        }
+        if self.stopped {
+            c.f_r = 0.0;
+            c.brake = true;
+        } else {
+            // (2.26)'s v_r row at small angles: (m + m_b) v_r_dot ≈ F_r.
+            c.f_r = -self.mass_kg * self.decel_m_s2 * o.v_r.signum();
+            c.brake = false;
+        }
+        c
+    }
+    fn status(&self) -> BehaviourStatus {
+        BehaviourStatus {
+            segment_done: self.stopped,
+            ..BehaviourStatus::default()
+        }
+    }
+}
