@@ -1,11 +1,12 @@
 //! One `update` of each controller and of the estimator (issue 3: ≤ 1 µs each).
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use draisine_behaviours::balance::{LqrBalance, OutputZeroingBalance};
 use draisine_behaviours::flywheel::{FlywheelBalance, ShiftPolicy};
 use draisine_behaviours::model::{BalancerGeometry, DesignParams};
 use draisine_behaviours::{GainTable, StateEstimator};
 use draisine_engine::{Behaviour, Estimator, Measurement, Observation, Reference};
+use std::hint::black_box;
 
 fn obs() -> Observation {
     Observation {
