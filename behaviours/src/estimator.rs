@@ -14,7 +14,8 @@
 //!   differences) low-passed with `rate_filter_s`. `sigma = tan(phi) / b` and
 //!   `sigma_dot = phi_dot (1 + tan²(phi)) / b`.
 //! - **Rear speed**: the wheel encoder's speed low-passed with `speed_filter_s` (a 1 kHz
-//!   difference of a 2000-count encoder is quantised to about 1 m/s: it needs averaging).
+//!   difference of a 2000-count encoder is quantised to about 1 m/s: it needs averaging);
+//!   after a reset the filter is the running mean until one time constant has passed.
 //! - **Dead reckoning** of `theta, x, y`: `theta_dot = w omega_yaw + (1 - w) v_r sigma` (gyro weight
 //!   `w`; the yaw gyro's bias is learned while standing still), then the rear contact moves
 //!   by `v_r (cos theta, sin theta)` (2.4), (2.19); midpoint rule.
@@ -39,6 +40,7 @@ pub struct StateEstimator {
     theta: f64,
     x: f64,
     y: f64,
+    since_reset_s: f64,
 }
 
 /// One step of a first-order low-pass with time constant `tc` (none when `tc` is 0).
@@ -67,6 +69,7 @@ impl StateEstimator {
             theta: 0.0,
             x: 0.0,
             y: 0.0,
+            since_reset_s: 0.0,
         }
     }
 
@@ -122,10 +125,12 @@ impl Estimator for StateEstimator {
         self.sigma_dot = m.phi_dot * ds;
         self.v_r = m.wheel_speed;
         self.yaw_bias = 0.0;
+        self.since_reset_s = 0.0;
     }
 
     fn update(&mut self, m: &Measurement, dt: f64) -> Observation {
         let g = self.gains;
+        self.since_reset_s += dt;
         let imu_fresh = m.health.imu_age_s <= g.stale_after_s;
         let enc_fresh = m.health.encoder_age_s <= g.stale_after_s;
         if imu_fresh {
@@ -142,7 +147,10 @@ impl Estimator for StateEstimator {
             self.beta_dot = low_pass(self.beta_dot, m.beta_dot, g.rate_filter_s, dt);
             let (_, ds) = self.sigma_of(m.phi);
             self.sigma_dot = low_pass(self.sigma_dot, m.phi_dot * ds, g.rate_filter_s, dt);
-            self.v_r = low_pass(self.v_r, m.wheel_speed, g.speed_filter_s, dt);
+            // Until one time constant has passed, the filter is the running mean of the
+            // samples since the reset (it does not start from a stale zero).
+            let tc = g.speed_filter_s.min(self.since_reset_s);
+            self.v_r = low_pass(self.v_r, m.wheel_speed, tc, dt);
         }
         let (sigma, _) = self.sigma_of(m.phi);
         let kinematic = self.v_r * sigma;

@@ -104,6 +104,10 @@ pub struct TrackerGains {
     pub sigma_filter_s: f64,
     /// Below this speed the tracker hands over to stationary balance, m/s.
     pub v_stationary: f64,
+    /// Curvature preview, s: the path's curvature this far ahead (at the current speed)
+    /// replaces the curvature at the projection in the feed-forward, to make up for the
+    /// lag of leaning into a turn (the non-minimum-phase roll response).
+    pub preview_s: f64,
 }
 
 /// State estimator: complementary filters and dead reckoning.
@@ -287,6 +291,7 @@ impl GainTable {
         positive("tracker.sigma_max", tr.sigma_max)?;
         non_negative("tracker.sigma_filter_s", tr.sigma_filter_s)?;
         positive("tracker.v_stationary", tr.v_stationary)?;
+        non_negative("tracker.preview_s", tr.preview_s)?;
         let es = &self.estimator;
         positive("estimator.roll_tc_s", es.roll_tc_s)?;
         non_negative("estimator.rate_filter_s", es.rate_filter_s)?;

@@ -20,12 +20,14 @@
 
 pub mod balance;
 pub mod closed_loop;
+pub mod cooperative;
 pub mod estimator;
 pub mod flywheel;
 pub mod gains;
 pub mod lqr;
 pub mod model;
 pub mod registry;
+pub mod track;
 
 pub use estimator::StateEstimator;
 pub use gains::GainTable;
