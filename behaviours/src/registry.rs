@@ -7,16 +7,20 @@
 //! | `Stationary`, balancer, LQR | [`LqrBalance`] |
 //! | `Stationary`, flywheel / switching | [`FlywheelBalance`] with that policy |
 //! | `Stop` | [`StopAndBalance`]: the balance of the spec, the rear wheel decelerating at `decel`, then braked |
-//! | `Track` | not built yet: the trajectory tracker is not written (an error names it) |
+//! | `Track`, balancer mode | [`Tracker`] with [`CooperativeBalance`] weighted by the spec's γ |
+//! | `Track`, flywheel / switching | refused: the tracker balances with the mass out |
 //! | `Wheelie` | not this crate's (the wheelie issue provides it) |
 //!
 //! γ > 0 at a standstill changes nothing (the steering cannot balance without speed: the
 //! balancer works alone, as CONTROL-NOTES says).
 
-use crate::balance::LqrBalance;
+use crate::balance::{LqrBalance, OutputZeroingBalance};
+use crate::cooperative::CooperativeBalance;
 use crate::flywheel::{FlywheelBalance, ShiftPolicy};
 use crate::gains::GainTable;
 use crate::model::{BalancerGeometry, DesignParams};
+use crate::track::Tracker;
+use draisine_engine::limits::Envelope;
 use draisine_engine::registry::{
     BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
 };
@@ -93,14 +97,53 @@ impl BehaviourRegistry for Registry {
                 decel_m_s2: *decel_m_s2,
                 stopped: false,
             })),
-            BehaviourSpec::Track { .. } => Err(
-                "draisine-behaviours has no trajectory tracker yet (issue 3, part 4): \
-                 track segments cannot be run"
-                    .to_string(),
-            ),
+            BehaviourSpec::Track {
+                balance,
+                path,
+                profile,
+            } => {
+                if balance.kind != BalanceKind::Balancer {
+                    return Err(format!(
+                        "the trajectory tracker balances with the balancer mass out; \
+                         {:?} mode is for standing still",
+                        balance.kind
+                    ));
+                }
+                let g = &self.gains;
+                let chain = OutputZeroingBalance::with_geometry(
+                    self.params,
+                    self.geometry,
+                    &g.output_zeroing,
+                );
+                let coop = CooperativeBalance::new(
+                    self.params,
+                    &g.cooperative,
+                    chain,
+                    self.geometry.shift_out,
+                )
+                .map_err(|e| format!("cooperative balance: {e}"))?;
+                Ok(Box::new(Tracker::new(
+                    path.clone(),
+                    *profile,
+                    coop,
+                    &g.tracker,
+                    balance.gamma,
+                    self.params.m + self.params.m_b,
+                )))
+            }
             BehaviourSpec::Wheelie { .. } => {
                 Err("wheelie behaviours are not provided by draisine-behaviours".to_string())
             }
+        }
+    }
+
+    fn envelope(&self) -> Envelope {
+        let g = &self.gains;
+        Envelope {
+            // The cooperative gains are scheduled up to the last grid speed.
+            max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
+            max_curvature_per_m: g.tracker.sigma_max,
+            ..Envelope::default()
         }
     }
 }

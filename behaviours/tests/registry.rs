@@ -57,3 +57,40 @@ fn stationary_specs_build_and_balance() {
     let err = reg.build(&lqr_flywheel, &ctx).err().expect("refused");
     assert!(err.contains("LQR"), "{err}");
 }
+
+#[test]
+fn track_spec_builds_and_tracks() {
+    use draisine_engine::mission::path::{Path, Pose, Shape, SpeedProfile};
+    use draisine_sim::Configuration;
+    use draisine_sim::full::{Locks, ix};
+    let r = robot();
+    let g = gains();
+    let reg = Registry::new(&r, g.clone());
+    let limits = ctx_limits();
+    let ctx = BuildContext {
+        mode: "go",
+        dt: 1e-3,
+        limits: &limits,
+    };
+    let path = std::sync::Arc::new(
+        Path::new(&Shape::Straight { length: 30.0 }, Pose::default()).expect("path"),
+    );
+    let spec = BehaviourSpec::Track {
+        balance: BalanceSpec {
+            kind: BalanceKind::Balancer,
+            controller: Controller::OutputZeroing,
+            gamma: 1.0,
+        },
+        path,
+        profile: SpeedProfile::constant(2.0, 30.0),
+    };
+    let mut b = reg.build(&spec, &ctx).expect("builds");
+    let mut setup = RunSetup::standstill(&r, 0.0, 16.0);
+    setup.configuration = Configuration::Full(Locks::default());
+    setup.x0[ix::V_R] = 2.0;
+    let t = run(&r, &g, &setup, b.as_mut(), &mut |_, _| Reference::default()).expect("runs");
+    assert!(t.upright());
+    // 30 m at 2 m/s: the segment is done within the 16 s.
+    assert!(b.status().segment_done, "{:?}", b.status());
+    assert!(reg.envelope().max_curvature_per_m <= 0.5);
+}

@@ -75,17 +75,13 @@ fn sweep_output_zeroing() {
         for ratio in [1.0, 1.5] {
             g.output_zeroing.omega = omega;
             g.output_zeroing.chi_pole_ratio = ratio;
-            g.output_zeroing.bias_observer_omega = std::env::var("OBS")
-                .map(|v| v.parse().unwrap_or(1.0))
-                .unwrap_or(1.0);
             let mut b = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
-            let mut setup = RunSetup::standstill(&r, deg(1.0), 20.0);
-            setup.use_estimator = std::env::var("EST").is_ok();
+            let setup = RunSetup::standstill(&r, deg(1.0), 20.0);
             let trace =
                 run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
             let l = trace.last().expect("s");
             eprintln!(
-                "final a {:.3} b {:.3} trim {:.3}",
+                "final alpha {:.3}° beta {:.3}° roll bias estimate {:.3}°",
                 l.alpha.to_degrees(),
                 l.beta.to_degrees(),
                 b.roll_bias().to_degrees()
@@ -102,7 +98,8 @@ fn sweep_output_zeroing() {
     }
 }
 
-struct Biased<B: draisine_engine::Behaviour>(B, f64, f64);
+/// A behaviour that sees the roll `offset` too high (an IMU roll bias).
+struct Biased<B: draisine_engine::Behaviour>(B, f64);
 impl<B: draisine_engine::Behaviour> draisine_engine::Behaviour for Biased<B> {
     fn name(&self) -> &str {
         "biased"
@@ -121,35 +118,7 @@ impl<B: draisine_engine::Behaviour> draisine_engine::Behaviour for Biased<B> {
     ) -> draisine_engine::Command {
         let mut o2 = *o;
         o2.alpha += self.1;
-        o2.alpha_dot += self.2;
         self.0.update(&o2, r, dt)
-    }
-}
-
-#[test]
-#[ignore]
-fn bias_experiment() {
-    let (r, p, geo) = design();
-    let g = gains();
-
-    for (da, dad) in [(0.0, 0.0), (0.1, 0.0), (0.0, 0.2)] {
-        let mut b = Biased(
-            OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing),
-            deg(da),
-            deg(dad),
-        );
-        let mut setup = RunSetup::standstill(&r, deg(1.0), 20.0);
-        setup.use_estimator = false;
-        let trace = run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
-        let l = trace.last().expect("s");
-        let m = &trace.samples[trace.samples.len() / 4];
-        eprintln!(
-            "bias {da} {dad}: final a {:.3} b {:.3}; at 5 s a {:.3} b {:.3}",
-            l.alpha.to_degrees(),
-            l.beta.to_degrees(),
-            m.truth.alpha.to_degrees(),
-            m.truth.beta.to_degrees()
-        );
     }
 }
 
@@ -179,5 +148,80 @@ fn sweep_lqr() {
                 l.beta.to_degrees()
             );
         }
+    }
+}
+
+/// The roll-bias observer (balance module docs): with the true state plus a 0.3° roll
+/// offset, the law without the observer settles off upright by about 10× the offset
+/// (k2 G_alpha / (k0 M11) along G = 0); with it the robot ends within 0.05° of upright.
+#[test]
+fn roll_bias_observer_removes_imu_bias() {
+    let (r, p, geo) = design();
+    let mut g = gains();
+    let mut finals = Vec::new();
+    for observer in [0.0, g.output_zeroing.bias_observer_omega] {
+        g.output_zeroing.bias_observer_omega = observer;
+        let inner = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
+        let mut b = Biased(inner, deg(0.3));
+        let mut setup = RunSetup::standstill(&r, deg(1.0), 10.0);
+        setup.use_estimator = false;
+        let t = run(&r, &g, &setup, &mut b, &mut |_, _| Reference::default()).expect("runs");
+        let a = t.last().expect("samples").alpha;
+        eprintln!(
+            "observer {observer} rad/s: final alpha {:.3}°",
+            a.to_degrees()
+        );
+        finals.push(a.abs());
+    }
+    assert!(
+        finals[0] > deg(1.0),
+        "without the observer: {}",
+        finals[0].to_degrees()
+    );
+    assert!(
+        finals[1] < deg(0.05),
+        "with the observer: {}",
+        finals[1].to_degrees()
+    );
+}
+
+/// LQR against output zeroing (issue 3's comparison): settling into 0.2° and peak torque
+/// from 1°, and the region of attraction (0.1° steps). Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn lqr_vs_output_zeroing() {
+    use draisine_behaviours::closed_loop::region_of_attraction;
+    let (r, p, geo) = design();
+    let g = gains();
+    let base = RunSetup::standstill(&r, 0.0, 8.0);
+    let mut make_oz = || {
+        Box::new(OutputZeroingBalance::with_geometry(
+            p,
+            geo,
+            &g.output_zeroing,
+        )) as Box<dyn draisine_engine::Behaviour>
+    };
+    let mut make_lqr = || {
+        Box::new(LqrBalance::new(p, &g.lqr, &g.output_zeroing).expect("lqr"))
+            as Box<dyn draisine_engine::Behaviour>
+    };
+    for (name, make) in [
+        (
+            "output zeroing",
+            &mut make_oz as &mut dyn FnMut() -> Box<dyn draisine_engine::Behaviour>,
+        ),
+        ("lqr", &mut make_lqr),
+    ] {
+        let mut b = make();
+        let setup = RunSetup::standstill(&r, deg(1.0), 6.0);
+        let t = run(&r, &g, &setup, b.as_mut(), &mut |_, _| Reference::default()).expect("runs");
+        let roa = region_of_attraction(&r, &g, &base, make, deg(0.1), deg(0.1), deg(20.0));
+        eprintln!(
+            "{name}: from 1° settles into 0.2° at {:.2} s, peak tau_b {:.1} N·m, peak beta {:.1}°; region of attraction {:.1}°",
+            t.settle_time(deg(0.2), |s| s.truth.alpha),
+            t.peak(0.0, |s| s.applied.tau_b),
+            t.peak(0.0, |s| s.truth.beta).to_degrees(),
+            roa.to_degrees()
+        );
     }
 }

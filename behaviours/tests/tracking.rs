@@ -193,37 +193,3 @@ fn track_figure_eight() {
         36.0,
     );
 }
-
-#[test]
-#[ignore]
-fn debug_gamma0() {
-    let r = robot();
-    let path =
-        Arc::new(Path::new(&Shape::Straight { length: 40.0 }, Pose::default()).expect("path"));
-    let gamma: f64 = std::env::var("G")
-        .map(|v| v.parse().unwrap_or(0.0))
-        .unwrap_or(0.0);
-    let t = follow(
-        &r,
-        path,
-        SpeedProfile::constant(2.0, 40.0),
-        gamma,
-        2.0,
-        deg(2.0),
-        3.0,
-    );
-    for s in t.samples.iter().step_by(50) {
-        eprintln!(
-            "{:.2} a {:.2} b {:.1} sig {:.3} v {:.2} tau_b {:.1} tau_s {:.2} obs a {:.2} sig {:.3}",
-            s.truth.t_s,
-            s.truth.alpha.to_degrees(),
-            s.truth.beta.to_degrees(),
-            s.truth.sigma,
-            s.truth.v_r,
-            s.applied.tau_b,
-            s.applied.tau_sigma,
-            s.observed.alpha.to_degrees(),
-            s.observed.sigma
-        );
-    }
-}
