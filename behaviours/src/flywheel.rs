@@ -12,7 +12,10 @@
 //! - Flywheel mode: the mass at the centre, roll target 0, the arm's target the nearest
 //!   whole turn (so the arm is upright when the mass goes out again); the chain gains of the
 //!   `flywheel` section, the position pole slow (the arm's final angle matters little).
-//!   While the mass moves, the chain gains are blended by how far out it is.
+//!   While the mass moves, the chain gains are blended by `λ^e`, `λ` the fraction of the
+//!   way out and `e = gain_blend_exponent`. A linear blend (`e = 1`) let the switching law
+//!   survive pushes only 1.47× the balancer mode's; keeping the balancer's gains for most
+//!   of the travel (`e = 0.25`) gave 1.65× (`push_limit_search`).
 //! - The switching law: the indicator `s = (chi - chi*) + p / (M11 omega0)`, `omega0 = sqrt(G_alpha / M11)`
 //!   (about 4.1 rad/s, the falling pendulum's rate; CONTROL-NOTES suggested `alpha + alpha_dot / omega0`,
 //!   which the balancer's own reaction swing trips: see [`FlywheelBalance::indicator`]),
@@ -188,9 +191,10 @@ impl Behaviour for FlywheelBalance {
         let model = self.params.case1_at(h_b, i_b);
         let x = self.observer.correct(&model, &FrontalState::of(o), dt);
         let lambda = self.geometry.fraction_out(o.shift);
+        let lambda_k = lambda.powf(self.gains.gain_blend_exponent);
         let mut k = [0.0; 4];
         for (i, ki) in k.iter_mut().enumerate() {
-            *ki = self.k_flywheel[i] + lambda * (self.k_balancer[i] - self.k_flywheel[i]);
+            *ki = self.k_flywheel[i] + lambda_k * (self.k_balancer[i] - self.k_flywheel[i]);
         }
         let (target_alpha, shift_target) = match self.mode {
             ShiftMode::Balancer => (reference.alpha_ref, self.geometry.shift_out),

@@ -58,6 +58,9 @@ pub struct FlywheelGains {
     pub arm_rate_to_balancer: f64,
     /// ... for at least this long, s.
     pub dwell_s: f64,
+    /// While the mass moves, the chain gains are `k_fly + λ^e (k_bal - k_fly)` with `λ` the
+    /// fraction of the way out; this is `e` (> 0; small keeps the balancer's gains longer).
+    pub gain_blend_exponent: f64,
 }
 
 /// Cooperative balance by steering and balancer at speed (gain-scheduled LQR on the
@@ -258,6 +261,7 @@ impl GainTable {
         positive("flywheel.arm_to_balancer", fw.arm_to_balancer)?;
         positive("flywheel.arm_rate_to_balancer", fw.arm_rate_to_balancer)?;
         non_negative("flywheel.dwell_s", fw.dwell_s)?;
+        positive("flywheel.gain_blend_exponent", fw.gain_blend_exponent)?;
         let co = &self.cooperative;
         check_len(origin, "cooperative.q", &co.q, 6)?;
         for (i, q) in co.q.iter().enumerate() {

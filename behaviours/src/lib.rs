@@ -13,10 +13,12 @@
 //! - [`GainTable::load`]: `missions/robots/passol-gains.ron` (RON; sections
 //!   `output_zeroing`, `lqr`, `flywheel`, `cooperative`, `tracker`, `estimator`).
 //!
-//! Modules: [`model`] (the design model, (2.30), (2.41)), [`lqr`] (Riccati solver),
-//! [`balance`] (output zeroing, LQR), [`flywheel`] (flywheel/balancer modes and the
-//! switching law), [`estimator`], [`closed_loop`] (runs on the simulator for tests and
-//! searches).
+//! Modules: [`model`] (the design model, (2.30), (2.41), (2.29) at speed), [`lqr`]
+//! (Riccati solver), [`balance`] (output zeroing, LQR), [`flywheel`] (flywheel/balancer
+//! modes and the switching law), [`cooperative`] (steering and balancer weighted by γ),
+//! [`track`] (the trajectory tracker, clothoid paths), [`estimator`], [`closed_loop`]
+//! (runs on the simulator for tests and searches). Reference paths and speed profiles are
+//! the engine's (`draisine_engine::mission::path`).
 
 pub mod balance;
 pub mod closed_loop;

@@ -135,3 +135,14 @@ fn push_limit_search() {
     );
     assert!(sw >= 1.5 * bal);
 }
+
+/// Quick check of the push claim at chosen impulses (1 m high, 4 s into a standstill): the
+/// balancer mode survives 8.5 N·s (its limit, found by `push_limit_search`) but not
+/// 13 N·s; the switching law survives 13 N·s, more than 1.5 × 8.5 = 12.75 N·s.
+#[test]
+fn push_ordering_at_chosen_impulses() {
+    let r = robot();
+    assert!(survives_push(&r, ShiftPolicy::Balancer, 8.5));
+    assert!(!survives_push(&r, ShiftPolicy::Balancer, 13.0));
+    assert!(survives_push(&r, ShiftPolicy::Switching, 13.0));
+}
