@@ -225,3 +225,37 @@ fn lqr_vs_output_zeroing() {
         );
     }
 }
+
+/// CONTROL-NOTES' hard limit: statically the balancer holds a lean only up to
+/// asin(m_b h_b / (m h + m_b l)) ≈ 4.6°. A 3° set-point is held (the arm at the static
+/// angle of `G = 0`); an 8° set-point is clamped inside the limit (less the table's margin).
+#[test]
+fn held_lean_respects_static_limit() {
+    use draisine_behaviours::model::DesignModel;
+    let (r, p, geo) = design();
+    let g = gains();
+    let limit = p.static_lean_limit();
+    assert!((limit.to_degrees() - 4.59).abs() < 0.01);
+    for (ask, expect) in [(3.0, deg(3.0)), (8.0, limit - g.output_zeroing.lean_margin)] {
+        let mut b = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
+        let setup = RunSetup::standstill(&r, 0.0, 10.0);
+        let reference = Reference {
+            alpha_ref: deg(ask),
+            ..Reference::default()
+        };
+        let t = run(&r, &g, &setup, &mut b, &mut |_, _| reference).expect("runs");
+        let last = t.last().expect("samples");
+        eprintln!(
+            "asked {ask}°: held {:.2}° with the arm at {:.1}°",
+            last.alpha.to_degrees(),
+            last.beta.to_degrees()
+        );
+        assert!(t.upright());
+        assert!(
+            (last.alpha - expect).abs() < deg(0.2),
+            "asked {ask}°: {:.2}°",
+            last.alpha.to_degrees()
+        );
+        assert!(last.alpha.abs() <= limit);
+    }
+}
