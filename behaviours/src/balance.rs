@@ -287,9 +287,18 @@ pub struct LqrBalance {
     k: [f64; 4],
     lean_limit: f64,
     observer: RollBiasObserver,
+    hold_shift: Option<f64>,
 }
 
 impl LqrBalance {
+    /// Also drive the linear motor, holding the balancer mass at `shift` (m): the LQR is
+    /// designed with the mass out, and the engine's runtime sends 0 (the centre) on a
+    /// channel no behaviour drives.
+    pub fn holding_shift(mut self, shift: f64) -> LqrBalance {
+        self.hold_shift = Some(shift);
+        self
+    }
+
     /// Build: solves the Riccati equation of (2.41) with the table's weights. The roll-bias
     /// observer of the output-zeroing section is used too, so the comparison is fair.
     pub fn new(
@@ -310,6 +319,7 @@ impl LqrBalance {
             k: [k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(0, 3)]],
             lean_limit: params.static_lean_limit(),
             observer: RollBiasObserver::new(observer.bias_observer_omega, observer.bias_limit),
+            hold_shift: None,
         })
     }
 
@@ -324,7 +334,10 @@ impl Behaviour for LqrBalance {
         "balance_lqr"
     }
     fn drives(&self) -> Channels {
-        Channels::TAU_B
+        match self.hold_shift {
+            Some(_) => Channels::TAU_B | Channels::SHIFT,
+            None => Channels::TAU_B,
+        }
     }
     fn reset(&mut self, o: &Observation) {
         self.observer.reset(&self.model, &FrontalState::of(o));
@@ -338,6 +351,7 @@ impl Behaviour for LqrBalance {
         let tau = tau_e - (0..4).map(|i| self.k[i] * e[i]).sum::<f64>();
         Command {
             tau_b: tau,
+            shift_target: self.hold_shift.unwrap_or(0.0),
             ..Command::default()
         }
     }

@@ -62,7 +62,9 @@ impl Registry {
         match (spec.controller, spec.kind) {
             (Controller::Lqr, BalanceKind::Balancer) => {
                 LqrBalance::new(self.params, &g.lqr, &g.output_zeroing)
-                    .map(|b| Box::new(b) as Box<dyn Behaviour>)
+                    .map(|b| {
+                        Box::new(b.holding_shift(self.geometry.shift_out)) as Box<dyn Behaviour>
+                    })
                     .map_err(|e| format!("LQR balance: {e}"))
             }
             (Controller::Lqr, kind) => Err(format!(

@@ -39,6 +39,12 @@ fn stationary_specs_build_and_balance() {
             },
         };
         let mut b = reg.build(&spec, &ctx).expect("builds");
+        // The engine's runtime sends 0 on channels no behaviour drives: every balance
+        // behaviour must hold the linear motor itself.
+        assert!(
+            b.drives().contains(draisine_engine::Channels::SHIFT),
+            "{kind:?} {controller:?}"
+        );
         let setup = RunSetup::standstill(&r, deg(1.0), 5.0);
         let t = run(&r, &g, &setup, b.as_mut(), &mut |_, _| Reference::default()).expect("runs");
         let last = t.last().expect("samples");
