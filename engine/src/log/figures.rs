@@ -1,0 +1,544 @@
+//! The review's figures (`draisine review --plots DIR`), in PNG and SVG, in the plain style
+//! of the thesis' figures: white ground, black frame, serif labels with units, light grid.
+//! Every time plot has the mode timeline shaded behind it, one colour per mode, as PX4's
+//! Flight Review shades flight modes.
+//!
+//! Text in the PNGs is drawn with DejaVu Serif, embedded by the `dejavu` crate (pure Rust:
+//! no fontconfig or freetype needed); the SVGs name the font family and leave rendering to
+//! the viewer.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::log::reader::{LogReader, SignalTable};
+use crate::log::review::{ModeSpan, mode_spans, planned_path};
+use crate::log::signals::{COMMAND, ESTIMATE, REFERENCE, STATE, TRACKING};
+use crate::log::writer::LogError;
+
+const FONT: &str = "serif";
+const SIZE: (u32, u32) = (1000, 560);
+/// Series longer than this are reduced to the minimum and maximum of each of this many
+/// buckets, which keeps every peak.
+const MAX_POINTS: usize = 2000;
+
+static FONT_ONCE: Once = Once::new();
+
+fn register_font() {
+    FONT_ONCE.call_once(|| {
+        // The embedded font is known good; a failure would only lose text, not plots.
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::serif::regular());
+        let _ = plotters::style::register_font(FONT, FontStyle::Bold, dejavu::serif::bold());
+    });
+}
+
+/// One line of a time plot.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Values, in the panel's unit.
+    pub y: Vec<f64>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Drawn thin and light (requested values behind applied ones).
+    pub faint: bool,
+}
+
+/// One panel of a time plot.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Axis label with unit.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+}
+
+/// A figure of the review.
+#[derive(Debug, Clone)]
+pub enum Figure {
+    /// Signals against time, panels stacked, mode bands behind.
+    Time {
+        /// Title.
+        title: String,
+        /// Panels, top to bottom.
+        panels: Vec<Panel>,
+        /// The mode timeline.
+        modes: Vec<ModeSpan>,
+    },
+    /// Paths in the plane, equal scales.
+    Plane {
+        /// Title.
+        title: String,
+        /// Lines: legend, points, colour.
+        paths: Vec<(String, Vec<[f64; 2]>, RGBColor)>,
+    },
+}
+
+const BLACK_: RGBColor = RGBColor(0, 0, 0);
+const RED_: RGBColor = RGBColor(200, 30, 30);
+const BLUE_: RGBColor = RGBColor(30, 70, 200);
+const GREEN_: RGBColor = RGBColor(20, 140, 60);
+const GREY_: RGBColor = RGBColor(120, 120, 120);
+
+/// Pastel fills for mode bands, in order of first appearance.
+const BAND: [RGBColor; 8] = [
+    RGBColor(200, 220, 255),
+    RGBColor(255, 220, 190),
+    RGBColor(210, 245, 210),
+    RGBColor(245, 210, 245),
+    RGBColor(255, 250, 190),
+    RGBColor(210, 240, 245),
+    RGBColor(235, 225, 205),
+    RGBColor(225, 225, 225),
+];
+
+fn band_colors(modes: &[ModeSpan]) -> Vec<RGBColor> {
+    let mut names: Vec<&str> = Vec::new();
+    modes
+        .iter()
+        .map(|m| {
+            let k = names.iter().position(|n| *n == m.name).unwrap_or_else(|| {
+                names.push(&m.name);
+                names.len() - 1
+            });
+            BAND[k % BAND.len()]
+        })
+        .collect()
+}
+
+/// Reduce a series to at most `2 * MAX_POINTS` points, keeping each bucket's extremes.
+fn reduce(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    let n = t.len().min(y.len());
+    if n <= 2 * MAX_POINTS {
+        return t.iter().zip(y).map(|(a, b)| (*a, *b)).collect();
+    }
+    let per = n.div_ceil(MAX_POINTS);
+    let mut out = Vec::with_capacity(2 * MAX_POINTS + 2);
+    for start in (0..n).step_by(per) {
+        let end = (start + per).min(n);
+        let (mut lo, mut hi) = (start, start);
+        for i in start..end {
+            if y[i] < y[lo] {
+                lo = i;
+            }
+            if y[i] > y[hi] {
+                hi = i;
+            }
+        }
+        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        if b != a {
+            out.push((t[b], y[b]));
+        }
+    }
+    out
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08)
+        .max(1e-6 * hi.abs().max(lo.abs()))
+        .max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+type DrawResult<E> = Result<(), DrawingAreaErrorKind<E>>;
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    modes: &[ModeSpan],
+    t_range: (f64, f64),
+    caption: Option<&str>,
+    x_label: bool,
+) -> DrawResult<DB::ErrorType> {
+    let reduced: Vec<Vec<(f64, f64)>> = panel.series.iter().map(|s| reduce(&s.t, &s.y)).collect();
+    let (y0, y1) = range(reduced.iter().flatten().map(|p| p.1));
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(8)
+        .x_label_area_size(if x_label { 42 } else { 22 })
+        .y_label_area_size(78);
+    if let Some(c) = caption {
+        builder.caption(c, (FONT, 22));
+    }
+    let mut chart = builder.build_cartesian_2d(t_range.0..t_range.1, y0..y1)?;
+    // Mode bands first, behind everything.
+    let colors = band_colors(modes);
+    chart.draw_series(
+        modes
+            .iter()
+            .zip(&colors)
+            .map(|(m, c)| Rectangle::new([(m.enter_s, y0), (m.exit_s, y1)], c.mix(0.6).filled())),
+    )?;
+    let span = t_range.1 - t_range.0;
+    chart.draw_series(
+        modes
+            .iter()
+            .filter(|m| m.duration_s > 0.07 * span)
+            .map(|m| {
+                Text::new(
+                    m.name.clone(),
+                    (m.enter_s + 0.005 * span, y1 - 0.02 * (y1 - y0)),
+                    (FONT, 13).into_font().color(&GREY_),
+                )
+            }),
+    )?;
+    let mut mesh = chart.configure_mesh();
+    mesh.y_desc(panel.y_label.as_str())
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 16))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(TRANSPARENT)
+        .axis_style(BLACK_);
+    if x_label {
+        mesh.x_desc("time [s]");
+    }
+    mesh.draw()?;
+    for (s, points) in panel.series.iter().zip(reduced) {
+        let style = if s.faint {
+            s.color.mix(0.35).stroke_width(1)
+        } else {
+            s.color.stroke_width(2)
+        };
+        let color = s.color;
+        chart
+            .draw_series(LineSeries::new(points, style))?
+            .label(s.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK_)
+        .draw()?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    fig: &Figure,
+) -> DrawResult<DB::ErrorType> {
+    register_font();
+    root.fill(&WHITE)?;
+    match fig {
+        Figure::Time {
+            title,
+            panels,
+            modes,
+        } => {
+            let t_range = range(
+                panels
+                    .iter()
+                    .flat_map(|p| p.series.iter())
+                    .flat_map(|s| s.t.iter().copied()),
+            );
+            let t_range = (t_range.0.max(0.0), t_range.1);
+            let areas = root.split_evenly((panels.len().max(1), 1));
+            for (k, (panel, area)) in panels.iter().zip(&areas).enumerate() {
+                let caption = (k == 0).then_some(title.as_str());
+                draw_panel(area, panel, modes, t_range, caption, k + 1 == panels.len())?;
+            }
+        }
+        Figure::Plane { title, paths } => {
+            let (x0, x1) = range(paths.iter().flat_map(|p| p.1.iter().map(|q| q[0])));
+            let (y0, y1) = range(paths.iter().flat_map(|p| p.1.iter().map(|q| q[1])));
+            // Equal scales: widen the narrower axis to the plot's aspect.
+            let (w, h) = root.dim_in_pixel();
+            let aspect =
+                f64::from(w.saturating_sub(100)) / f64::from(h.saturating_sub(90)).max(1.0);
+            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+            let half_w = ((x1 - x0) / 2.0).max((y1 - y0) / 2.0 * aspect);
+            let half_h = half_w / aspect;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title.as_str(), (FONT, 22))
+                .margin(10)
+                .x_label_area_size(42)
+                .y_label_area_size(60)
+                .build_cartesian_2d(cx - half_w..cx + half_w, cy - half_h..cy + half_h)?;
+            chart
+                .configure_mesh()
+                .x_desc("x [m]")
+                .y_desc("y [m]")
+                .label_style((FONT, 15))
+                .axis_desc_style((FONT, 16))
+                .bold_line_style(RGBColor(215, 215, 215))
+                .light_line_style(TRANSPARENT)
+                .draw()?;
+            for (label, points, color) in paths {
+                let color = *color;
+                let pts: Vec<(f64, f64)> = points.iter().map(|p| (p[0], p[1])).collect();
+                let t: Vec<f64> = pts.iter().map(|p| p.0).collect();
+                let y: Vec<f64> = pts.iter().map(|p| p.1).collect();
+                let pts = if pts.len() > 2 * MAX_POINTS {
+                    // Keep the path's shape: plain striding, not extremes.
+                    let step = pts.len().div_ceil(2 * MAX_POINTS);
+                    let mut v: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
+                    if let Some(last) = pts.last() {
+                        v.push(*last);
+                    }
+                    v
+                } else {
+                    t.into_iter().zip(y).collect()
+                };
+                if let Some(start) = pts.first().copied() {
+                    chart.draw_series(std::iter::once(Circle::new(start, 4, color.filled())))?;
+                }
+                chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font((FONT, 14))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK_)
+                .draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Write a figure as `BASE.png` and `BASE.svg`; returns both paths.
+pub fn write_figure(fig: &Figure, base: &Path) -> Result<[PathBuf; 2], LogError> {
+    let png = base.with_extension("png");
+    let svg = base.with_extension("svg");
+    let err = |path: &Path, e: String| LogError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e),
+    };
+    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), fig)
+        .map_err(|e| err(&png, e.to_string()))?;
+    draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), fig)
+        .map_err(|e| err(&svg, e.to_string()))?;
+    Ok([png, svg])
+}
+
+fn series(
+    table: &SignalTable,
+    field: &str,
+    label: &str,
+    scale: f64,
+    color: RGBColor,
+) -> Option<Series> {
+    let y = table.column(field)?.iter().map(|v| v * scale).collect();
+    Some(Series {
+        label: label.to_string(),
+        t: table.t_s.clone(),
+        y,
+        color,
+        faint: false,
+    })
+}
+
+fn faint(s: Option<Series>) -> Option<Series> {
+    s.map(|s| Series { faint: true, ..s })
+}
+
+/// The review's figures for a log, by file stem. Figures whose signals the log does not
+/// hold are left out (pitch when the front wheel never left the ground).
+pub fn figures(log: &LogReader) -> Vec<(String, Figure)> {
+    let end = log.recovery.last_message_s;
+    let modes = mode_spans(log.modes(), end);
+    let truth = log.signals(STATE.topic).filter(|s| !s.is_empty());
+    let (state, which) = match truth {
+        Some(s) => (Some(s), "true state"),
+        None => (log.signals(ESTIMATE.topic), "estimate"),
+    };
+    let deg = 1f64.to_degrees();
+    let time = |title: &str, panels: Vec<Panel>| Figure::Time {
+        title: title.to_string(),
+        panels,
+        modes: modes.clone(),
+    };
+    let panel = |y_label: &str, series: Vec<Option<Series>>| Panel {
+        y_label: y_label.to_string(),
+        series: series.into_iter().flatten().collect(),
+    };
+    let mut out = Vec::new();
+    if let Some(s) = state {
+        out.push((
+            "roll_balancer".to_string(),
+            time(
+                &format!("Roll and balancer angle ({which})"),
+                vec![panel(
+                    "angle [deg]",
+                    vec![
+                        series(s, "alpha", "roll α", deg, BLACK_),
+                        series(s, "beta", "balancer β", deg, RED_),
+                    ],
+                )],
+            ),
+        ));
+        out.push((
+            "angular_velocities".to_string(),
+            time(
+                &format!("Angular velocities ({which})"),
+                vec![panel(
+                    "rate [deg/s]",
+                    vec![
+                        series(s, "alpha_dot", "roll rate α̇", deg, BLACK_),
+                        series(s, "beta_dot", "balancer rate β̇", deg, RED_),
+                        series(s, "pitch_dot", "pitch rate", deg, GREEN_),
+                    ],
+                )],
+            ),
+        ));
+        let reference = log.signals(REFERENCE.topic);
+        out.push((
+            "speed".to_string(),
+            time(
+                "Rear wheel speed",
+                vec![panel(
+                    "speed [m/s]",
+                    vec![
+                        reference.and_then(|r| faint(series(r, "speed", "reference", 1.0, BLUE_))),
+                        series(s, "v_r", "v_r", 1.0, BLACK_),
+                    ],
+                )],
+            ),
+        ));
+        let pitch = s.column("pitch").unwrap_or(&[]);
+        if pitch.iter().any(|p| *p != 0.0) {
+            out.push((
+                "pitch".to_string(),
+                time(
+                    "Pitch (wheelie)",
+                    vec![panel(
+                        "pitch [deg]",
+                        vec![series(s, "pitch", "pitch", deg, BLACK_)],
+                    )],
+                ),
+            ));
+        }
+        let driven: Vec<[f64; 2]> = match (s.column("x"), s.column("y")) {
+            (Some(x), Some(y)) => x.iter().zip(y).map(|(a, b)| [*a, *b]).collect(),
+            _ => Vec::new(),
+        };
+        let mut paths = Vec::new();
+        let planned = planned_path(log);
+        if !planned.is_empty() {
+            paths.push(("planned".to_string(), planned, BLUE_));
+        }
+        paths.push(("driven".to_string(), driven, BLACK_));
+        out.push((
+            "path".to_string(),
+            Figure::Plane {
+                title: "Path of the rear contact".to_string(),
+                paths,
+            },
+        ));
+    }
+    if let Some(c) = log.signals(COMMAND.topic) {
+        out.push((
+            "torques_forces".to_string(),
+            time(
+                "Actuator commands (applied; requested faint)",
+                vec![
+                    panel(
+                        "torque [N m]",
+                        vec![
+                            faint(series(c, "tau_b_requested", "τ_b requested", 1.0, RED_)),
+                            faint(series(
+                                c,
+                                "tau_sigma_requested",
+                                "τ_σ requested",
+                                1.0,
+                                BLUE_,
+                            )),
+                            series(c, "tau_b", "τ_b", 1.0, RED_),
+                            series(c, "tau_sigma", "τ_σ", 1.0, BLUE_),
+                            series(c, "tau_b2", "τ_b2", 1.0, GREEN_),
+                        ],
+                    ),
+                    panel(
+                        "force [N]",
+                        vec![
+                            faint(series(c, "f_r_requested", "F_r requested", 1.0, BLACK_)),
+                            series(c, "f_r", "F_r", 1.0, BLACK_),
+                        ],
+                    ),
+                ],
+            ),
+        ));
+    }
+    if let Some(t) = log.signals(TRACKING.topic) {
+        out.push((
+            "tracking_error".to_string(),
+            time(
+                "Lateral path error",
+                vec![panel(
+                    "error [m]",
+                    vec![series(t, "lateral_error_m", "lateral error", 1.0, BLACK_)],
+                )],
+            ),
+        ));
+    }
+    out
+}
+
+/// Write every figure of a log into `dir` (PNG and SVG); returns the files written.
+pub fn write_figures(log: &LogReader, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
+    std::fs::create_dir_all(dir).map_err(|source| LogError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let mut written = Vec::new();
+    for (stem, fig) in figures(log) {
+        written.extend(write_figure(&fig, &dir.join(stem))?);
+    }
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reduction_keeps_extremes_and_order() {
+        let t: Vec<f64> = (0..100_000).map(|i| i as f64 * 1e-3).collect();
+        let mut y: Vec<f64> = t.iter().map(|t| t.sin()).collect();
+        y[54_321] = 10.0;
+        y[7] = -10.0;
+        let r = reduce(&t, &y);
+        assert!(r.len() <= 2 * MAX_POINTS + 2);
+        assert!(r.iter().any(|p| p.1 == 10.0));
+        assert!(r.iter().any(|p| p.1 == -10.0));
+        assert!(r.windows(2).all(|w| w[0].0 <= w[1].0));
+    }
+
+    #[test]
+    fn band_colours_follow_mode_names() {
+        let span = |name: &str| ModeSpan {
+            name: name.into(),
+            enter_s: 0.0,
+            exit_s: 1.0,
+            duration_s: 1.0,
+        };
+        let c = band_colors(&[span("a"), span("b"), span("a")]);
+        assert_eq!(c[0], c[2]);
+        assert_ne!(c[0], c[1]);
+    }
+}

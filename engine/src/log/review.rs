@@ -1,0 +1,510 @@
+//! The review of a log: [`Summary`] (what `draisine review` prints, and `--json` gives with
+//! the same keys as the sim summary), and the CSV export.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use foxglove::Decode;
+use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
+
+use crate::log::reader::{ChannelData, LogReader, SignalTable};
+use crate::log::record::EventKind;
+use crate::log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, TRACKING};
+use crate::log::writer::{
+    END_METADATA, EVENTS_TOPIC, LogError, PLANNED_PATH_TOPIC, RUN_METADATA, TF_TOPIC,
+};
+
+/// One stay in a mode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModeSpan {
+    /// The mode's name.
+    pub name: String,
+    /// Entry time, s.
+    pub enter_s: f64,
+    /// Exit time, s (the end of the log for the last mode).
+    pub exit_s: f64,
+    /// `exit_s - enter_s`.
+    pub duration_s: f64,
+}
+
+/// One event of the log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EventLine {
+    /// Time, s.
+    pub t_s: f64,
+    /// The event's kind (`"failsafe"`, `"transition"`, ...).
+    pub kind: String,
+    /// What happened.
+    pub message: String,
+}
+
+/// Time each command channel spent clamped by the robot's limits, and its peak.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ActuatorSummary {
+    /// The command field (`"tau_b"`, ...).
+    pub name: String,
+    /// Largest magnitude applied (N·m, N, m).
+    pub peak_abs: f64,
+    /// Largest magnitude requested before the limits.
+    pub peak_abs_requested: f64,
+    /// Time at the limit, s (recorded ticks clamped times the recorded period).
+    pub time_at_limit_s: f64,
+}
+
+/// A gap in the recorded samples.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Gap {
+    /// Last sample before the gap, s.
+    pub from_s: f64,
+    /// First sample after it, s.
+    pub to_s: f64,
+}
+
+/// How regular the recorded samples are (from the `/estimate` channel).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct Sampling {
+    /// Samples.
+    pub samples: u64,
+    /// Median interval, s.
+    pub median_dt_s: f64,
+    /// Mean rate, Hz.
+    pub mean_rate_hz: f64,
+    /// Standard deviation of the interval, s.
+    pub dt_std_s: f64,
+    /// Largest interval, s.
+    pub max_dt_s: f64,
+    /// Intervals longer than 1.5 times the median.
+    pub gaps: Vec<Gap>,
+}
+
+/// The log's own state: complete, or cut short and how much was lost.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LogHealth {
+    /// The file was finished (footer present, no corrupt chunk).
+    pub complete: bool,
+    /// A sentence for people.
+    pub description: String,
+    /// Bytes that could not be read.
+    pub lost_bytes: u64,
+    /// Time span of a partial chunk that was lost, s.
+    pub lost_span_s: Option<[f64; 2]>,
+}
+
+/// The summary of a run, read from its log. The keys of the sim summary (`outcome`,
+/// `sim_time_s`, `wall_time_s`, `distance_m`, `max_abs_roll_deg`, `path_error_rms_m`,
+/// `path_error_max_m`, `modes`, `events`) come first; the rest is what only a log tells.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// How the run ended (`"incomplete"` when the log was cut short before the end).
+    pub outcome: String,
+    /// Simulated (or robot) time covered, s.
+    pub sim_time_s: f64,
+    /// Wall-clock time of the run, s, when the log was finished.
+    pub wall_time_s: Option<f64>,
+    /// Distance travelled by the rear contact, m.
+    pub distance_m: f64,
+    /// Largest |roll| (true state when logged, else the estimate), degrees.
+    pub max_abs_roll_deg: f64,
+    /// RMS lateral path error while a path was tracked, m.
+    pub path_error_rms_m: f64,
+    /// Largest |lateral path error|, m.
+    pub path_error_max_m: f64,
+    /// The mode timeline.
+    pub modes: Vec<ModeSpan>,
+    /// Every event.
+    pub events: Vec<EventLine>,
+    /// The mission's name.
+    pub mission: String,
+    /// The robot's name.
+    pub robot: String,
+    /// The run's seed.
+    pub seed: Option<u64>,
+    /// Why the run ended, when the log says.
+    pub reason: String,
+    /// Failsafe events only (with their causes).
+    pub failsafes: Vec<EventLine>,
+    /// Peaks and time at the limits per command channel.
+    pub actuators: Vec<ActuatorSummary>,
+    /// Sample-rate regularity.
+    pub sampling: Sampling,
+    /// The log file's state.
+    pub log: LogHealth,
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// The mode timeline from the mode samples and the end of the log.
+pub fn mode_spans(modes: &[(f64, String)], end_s: f64) -> Vec<ModeSpan> {
+    let mut spans: Vec<ModeSpan> = Vec::new();
+    for (t, name) in modes {
+        if spans.last().is_some_and(|s| &s.name == name) {
+            continue;
+        }
+        if let Some(last) = spans.last_mut() {
+            last.exit_s = *t;
+            last.duration_s = *t - last.enter_s;
+        }
+        spans.push(ModeSpan {
+            name: name.clone(),
+            enter_s: *t,
+            exit_s: end_s.max(*t),
+            duration_s: end_s.max(*t) - *t,
+        });
+    }
+    spans
+}
+
+/// The events of the log, decoded.
+pub fn events(log: &LogReader) -> Vec<EventLine> {
+    log.raw(EVENTS_TOPIC)
+        .iter()
+        .filter_map(|m| {
+            let l = <Log as Decode>::decode(&m.data[..]).ok()?;
+            Some(EventLine {
+                t_s: m.log_time as f64 * 1e-9,
+                kind: l.name,
+                message: l.message,
+            })
+        })
+        .collect()
+}
+
+/// The planned path in the plane, from the planned path scene entity.
+pub fn planned_path(log: &LogReader) -> Vec<[f64; 2]> {
+    let Some(first) = log.raw(PLANNED_PATH_TOPIC).first() else {
+        return Vec::new();
+    };
+    let Ok(update) = <SceneUpdate as Decode>::decode(&first.data[..]) else {
+        return Vec::new();
+    };
+    update
+        .entities
+        .iter()
+        .flat_map(|e| e.lines.iter())
+        .flat_map(|l| l.points.iter())
+        .map(|p| [p.x, p.y])
+        .collect()
+}
+
+fn sampling(t: &[f64]) -> Sampling {
+    if t.len() < 2 {
+        return Sampling {
+            samples: t.len() as u64,
+            ..Default::default()
+        };
+    }
+    let dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut sorted = dt.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let mean = dt.iter().sum::<f64>() / dt.len() as f64;
+    let var = dt.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / dt.len() as f64;
+    let gaps = t
+        .windows(2)
+        .filter(|w| w[1] - w[0] > 1.5 * median)
+        .map(|w| Gap {
+            from_s: w[0],
+            to_s: w[1],
+        })
+        .collect();
+    let span = t[t.len() - 1] - t[0];
+    Sampling {
+        samples: t.len() as u64,
+        median_dt_s: median,
+        mean_rate_hz: if span > 0.0 {
+            dt.len() as f64 / span
+        } else {
+            0.0
+        },
+        dt_std_s: var.sqrt(),
+        max_dt_s: sorted[sorted.len() - 1],
+        gaps,
+    }
+}
+
+fn actuators(command: Option<&SignalTable>, limits: Option<&SignalTable>) -> Vec<ActuatorSummary> {
+    let Some(command) = command else {
+        return Vec::new();
+    };
+    let period = limits
+        .map(|l| sampling(&l.t_s).median_dt_s)
+        .unwrap_or_default();
+    LIMITS
+        .fields
+        .iter()
+        .map(|name| {
+            let applied = command.column(name).unwrap_or(&[]);
+            let requested = command.column(&format!("{name}_requested")).unwrap_or(&[]);
+            let clamped = limits
+                .and_then(|l| l.column(name))
+                .map(|c| c.iter().filter(|v| **v != 0.0).count())
+                .unwrap_or(0);
+            ActuatorSummary {
+                name: (*name).to_string(),
+                peak_abs: max_abs(applied),
+                peak_abs_requested: max_abs(requested),
+                time_at_limit_s: clamped as f64 * period,
+            }
+        })
+        .collect()
+}
+
+impl Summary {
+    /// Summarise a log.
+    pub fn of(log: &LogReader) -> Summary {
+        let estimate = log.signals(ESTIMATE.topic);
+        let state = log.signals(STATE.topic).filter(|s| !s.is_empty());
+        let roll_source = state.or(estimate);
+        let tracking = log.signals(TRACKING.topic);
+        let end_s = log.recovery.last_message_s;
+
+        let max_abs_roll_deg = roll_source
+            .and_then(|s| s.column("alpha"))
+            .map(|a| max_abs(a).to_degrees())
+            .unwrap_or(0.0);
+        let (mut sum_sq, mut n, mut err_max) = (0.0, 0usize, 0.0f64);
+        let mut distance_m = 0.0;
+        if let Some(t) = tracking {
+            if let (Some(e), Some(on)) = (t.column("lateral_error_m"), t.column("tracks_path")) {
+                for (e, on) in e.iter().zip(on) {
+                    if *on != 0.0 {
+                        sum_sq += e * e;
+                        n += 1;
+                        err_max = err_max.max(e.abs());
+                    }
+                }
+            }
+            distance_m = t
+                .column("distance_m")
+                .and_then(|d| d.last().copied())
+                .unwrap_or(0.0);
+        }
+        let events = events(log);
+        let failsafes = events
+            .iter()
+            .filter(|e| EventKind::from_name(&e.kind) == Some(EventKind::Failsafe))
+            .cloned()
+            .collect();
+        let complete = log.recovery.complete && log.recovery.bad_chunks == 0;
+        let end = log.metadata.get(END_METADATA);
+        let outcome = match end.and_then(|m| m.get("outcome")) {
+            Some(o) => o.clone(),
+            None => "incomplete".to_string(),
+        };
+        let reason = end
+            .and_then(|m| m.get("reason"))
+            .cloned()
+            .unwrap_or_else(|| {
+                if complete {
+                    String::new()
+                } else {
+                    "the log was cut short before the run ended".to_string()
+                }
+            });
+        Summary {
+            outcome,
+            sim_time_s: end_s,
+            wall_time_s: end
+                .and_then(|m| m.get("wall_time_s"))
+                .and_then(|w| w.parse().ok()),
+            distance_m,
+            max_abs_roll_deg,
+            path_error_rms_m: if n > 0 {
+                (sum_sq / n as f64).sqrt()
+            } else {
+                0.0
+            },
+            path_error_max_m: err_max,
+            modes: mode_spans(log.modes(), end_s),
+            events,
+            mission: log.meta(RUN_METADATA, "mission").unwrap_or("").to_string(),
+            robot: log.meta(RUN_METADATA, "robot").unwrap_or("").to_string(),
+            seed: log.meta(RUN_METADATA, "seed").and_then(|s| s.parse().ok()),
+            reason,
+            failsafes,
+            actuators: actuators(log.signals(COMMAND.topic), log.signals(LIMITS.topic)),
+            sampling: sampling(estimate.map(|e| &e.t_s[..]).unwrap_or(&[])),
+            log: LogHealth {
+                complete,
+                description: log.recovery.describe(),
+                lost_bytes: log.recovery.lost_bytes(),
+                lost_span_s: log.recovery.lost_span_s,
+            },
+        }
+    }
+
+    /// The summary as text for a terminal.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let mut line = |l: String| {
+            s.push_str(&l);
+            s.push('\n');
+        };
+        line(format!("mission   {}", self.mission));
+        line(format!("robot     {}", self.robot));
+        line(format!(
+            "seed      {}",
+            self.seed
+                .map(|s| s.to_string())
+                .unwrap_or_else(|| "-".into())
+        ));
+        let why = if self.reason.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", self.reason)
+        };
+        line(format!("outcome   {}{why}", self.outcome));
+        let wall = self
+            .wall_time_s
+            .map(|w| format!(", wall {w:.2} s"))
+            .unwrap_or_default();
+        line(format!(
+            "duration  {:.3} s simulated{wall}",
+            self.sim_time_s
+        ));
+        line(format!("distance  {:.2} m", self.distance_m));
+        line(format!("max |roll| {:.2} deg", self.max_abs_roll_deg));
+        line(format!(
+            "path error rms {:.3} m, max {:.3} m",
+            self.path_error_rms_m, self.path_error_max_m
+        ));
+        line(format!("log       {}", self.log.description));
+        line("modes".to_string());
+        for m in &self.modes {
+            line(format!(
+                "  {:>9.3} s – {:>9.3} s  {:>8.3} s  {}",
+                m.enter_s, m.exit_s, m.duration_s, m.name
+            ));
+        }
+        line("actuators (peak applied / requested, time at limit)".to_string());
+        for a in &self.actuators {
+            line(format!(
+                "  {:<13} {:>9.3} / {:>9.3}  {:>8.3} s",
+                a.name, a.peak_abs, a.peak_abs_requested, a.time_at_limit_s
+            ));
+        }
+        if self.failsafes.is_empty() {
+            line("failsafes none".to_string());
+        } else {
+            line("failsafes".to_string());
+            for f in &self.failsafes {
+                line(format!("  {:>9.3} s  {}", f.t_s, f.message));
+            }
+        }
+        let sm = &self.sampling;
+        line(format!(
+            "sampling  {} samples, {:.1} Hz mean, median dt {:.6} s, std {:.2e} s, max {:.6} s, {} gap(s)",
+            sm.samples,
+            sm.mean_rate_hz,
+            sm.median_dt_s,
+            sm.dt_std_s,
+            sm.max_dt_s,
+            sm.gaps.len()
+        ));
+        for g in sm.gaps.iter().take(10) {
+            line(format!("  gap {:.3} s – {:.3} s", g.from_s, g.to_s));
+        }
+        if !self.events.is_empty() {
+            line("events".to_string());
+            for e in &self.events {
+                line(format!("  {:>9.3} s  {:<12} {}", e.t_s, e.kind, e.message));
+            }
+        }
+        s
+    }
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn topic_file(dir: &Path, topic: &str) -> PathBuf {
+    let name = topic.trim_start_matches('/').replace('/', "_");
+    dir.join(format!("{name}.csv"))
+}
+
+/// Write one CSV file per channel into `dir` (numeric groups, modes, events, transforms;
+/// scene channels are not tables and are skipped). Returns the files written.
+pub fn write_csv(log: &LogReader, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
+    let io = |path: &Path| {
+        let path = path.display().to_string();
+        move |source| LogError::Io { path, source }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let mut written = Vec::new();
+    for channel in log.channels.values() {
+        let path = topic_file(dir, &channel.topic);
+        let mut out = String::new();
+        match &channel.data {
+            ChannelData::Signals(t) => {
+                out.push_str("t_s");
+                for f in &t.fields {
+                    out.push(',');
+                    out.push_str(f);
+                }
+                out.push('\n');
+                for i in 0..t.len() {
+                    out.push_str(&t.t_s[i].to_string());
+                    for c in &t.columns {
+                        out.push(',');
+                        out.push_str(&c[i].to_string());
+                    }
+                    out.push('\n');
+                }
+            }
+            ChannelData::Modes(m) => {
+                out.push_str("t_s,mode\n");
+                for (t, mode) in m {
+                    out.push_str(&format!("{t},{}\n", csv_field(mode)));
+                }
+            }
+            ChannelData::Raw(_) if channel.topic == EVENTS_TOPIC => {
+                out.push_str("t_s,kind,message\n");
+                for e in events(log) {
+                    out.push_str(&format!(
+                        "{},{},{}\n",
+                        e.t_s,
+                        csv_field(&e.kind),
+                        csv_field(&e.message)
+                    ));
+                }
+            }
+            ChannelData::Raw(raw) if channel.topic == TF_TOPIC => {
+                out.push_str("t_s,parent,child,x,y,z,qx,qy,qz,qw\n");
+                for m in raw {
+                    let Ok(tfs) = <FrameTransforms as Decode>::decode(&m.data[..]) else {
+                        continue;
+                    };
+                    for tf in tfs.transforms {
+                        let p = tf.translation.unwrap_or_default();
+                        let q = tf.rotation.unwrap_or_default();
+                        out.push_str(&format!(
+                            "{},{},{},{},{},{},{},{},{},{}\n",
+                            m.log_time as f64 * 1e-9,
+                            csv_field(&tf.parent_frame_id),
+                            csv_field(&tf.child_frame_id),
+                            p.x,
+                            p.y,
+                            p.z,
+                            q.x,
+                            q.y,
+                            q.z,
+                            q.w
+                        ));
+                    }
+                }
+            }
+            ChannelData::Raw(_) => continue,
+        }
+        let mut f = std::fs::File::create(&path).map_err(io(&path))?;
+        f.write_all(out.as_bytes()).map_err(io(&path))?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,430 @@
+//! Round trips through the recorder and the reader: every channel read back with its
+//! schema and message count, Foxglove's published definitions, truncation at any byte,
+//! repair.
+
+use std::io::Cursor;
+
+use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
+use foxglove::{Decode, Encode};
+
+use super::reader::{ChannelData, LogReader, repair_bytes};
+use super::review::{Summary, mode_spans};
+use super::signals::{GROUPS, MODE_TOPIC};
+use super::synthetic::{info, synthetic_run};
+use super::writer::*;
+
+fn write_log(seconds: f64, options: LogOptions) -> (Vec<u8>, LogStats, u64) {
+    let mut recorder =
+        McapRecorder::new(Cursor::new(Vec::new()), &info(), options).expect("recorder starts");
+    let ticks = synthetic_run(&mut recorder, seconds, 1000.0);
+    let stats = {
+        let r = &mut recorder;
+        assert!(r.error().is_none());
+        r.stats()
+    };
+    let bytes = finish_to_vec(recorder);
+    (bytes, stats, ticks)
+}
+
+fn finish_to_vec(recorder: McapRecorder<Cursor<Vec<u8>>>) -> Vec<u8> {
+    let end = RunEnd {
+        outcome: "failsafe".into(),
+        reason: "abs(roll) > 8 deg for 50 ms".into(),
+        wall_time_s: 0.5,
+    };
+    let (_, cursor) = recorder.finish_into_inner(&end).expect("finishes");
+    cursor.into_inner()
+}
+
+#[test]
+fn every_channel_reads_back_with_its_schema_and_count() {
+    let (bytes, stats, ticks) = write_log(5.0, LogOptions::default());
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    assert!(log.recovery.complete, "{}", log.recovery.describe());
+    assert_eq!(log.recovery.lost_bytes(), 0);
+    assert_eq!(stats.ticks, ticks);
+
+    // Numeric groups: one message per tick at full rate, every field named by the schema.
+    for group in GROUPS {
+        let c = log.channel(group.topic).expect(group.topic);
+        assert_eq!(c.message_encoding, "protobuf");
+        assert_eq!(
+            c.schema.as_ref().map(|s| s.name.as_str()),
+            Some(group.schema_name)
+        );
+        assert_eq!(c.message_count, ticks, "{}", group.topic);
+        assert_eq!(c.undecodable, 0);
+        let ChannelData::Signals(t) = &c.data else {
+            panic!("{} is not decoded as signals", group.topic)
+        };
+        assert_eq!(t.fields, group.fields);
+        assert_eq!(t.len() as u64, ticks);
+    }
+    // Values come back bit for bit: the estimate's roll is the synthetic run's.
+    let est = log.signals("/estimate").expect("estimate");
+    let i = 1234;
+    let t = i as f64 / 1000.0;
+    assert_eq!(est.t_s[i], (t * 1e9).round() * 1e-9);
+    assert_eq!(
+        est.column("alpha").expect("alpha")[i],
+        0.1 * (3.0 * t).sin() + 0.001
+    );
+    let limits = log.signals("/limits").expect("limits");
+    let clamped = limits
+        .column("tau_b")
+        .expect("tau_b")
+        .iter()
+        .filter(|v| **v == 1.0)
+        .count();
+    assert!(clamped > 0 && (clamped as u64) < ticks);
+
+    // Mode: one sample per change plus the final one.
+    let modes = log.modes();
+    let names: Vec<&str> = modes.iter().map(|(_, m)| m.as_str()).collect();
+    assert_eq!(names, ["balance", "track", "stop", "stop"]);
+    assert_eq!(log.channel(MODE_TOPIC).expect("mode").message_count, 4);
+
+    // Events, transforms and scene, decoded with Foxglove's own message types, and the
+    // schema in the file is Foxglove's published descriptor.
+    fn check_schema<T: Encode>(log: &LogReader, topic: &str) {
+        let c = log.channel(topic).expect(topic);
+        let published = T::get_schema().expect("schema");
+        let s = c.schema.as_ref().expect("has a schema");
+        assert_eq!(s.name, published.name, "{topic}");
+        assert!(s.name.starts_with("foxglove."));
+        assert_eq!(s.encoding, "protobuf");
+        assert_eq!(s.data, published.data.as_ref(), "{topic}");
+    }
+    check_schema::<Log>(&log, EVENTS_TOPIC);
+    check_schema::<FrameTransforms>(&log, TF_TOPIC);
+    for topic in [PLANNED_PATH_TOPIC, DRIVEN_PATH_TOPIC, BICYCLE_TOPIC] {
+        check_schema::<SceneUpdate>(&log, topic);
+    }
+    let events: Vec<Log> = log
+        .raw(EVENTS_TOPIC)
+        .iter()
+        .map(|m| Log::decode(&m.data[..]).expect("a foxglove.Log"))
+        .collect();
+    assert_eq!(events.len(), 2);
+    assert_eq!(events[1].name, "failsafe");
+    assert_eq!(events[1].message, "abs(roll) > 8 deg for 50 ms");
+    // Transforms at 50 Hz for 5 s: 250, each world→body, body→steering, body→balancer.
+    let tf = log.raw(TF_TOPIC);
+    assert_eq!(tf.len(), 250);
+    for m in tf {
+        let t = FrameTransforms::decode(&m.data[..]).expect("transforms");
+        let pairs: Vec<(&str, &str)> = t
+            .transforms
+            .iter()
+            .map(|f| (f.parent_frame_id.as_str(), f.child_frame_id.as_str()))
+            .collect();
+        assert_eq!(
+            pairs,
+            [
+                ("world", "body"),
+                ("body", "steering"),
+                ("body", "balancer")
+            ]
+        );
+    }
+    for topic in [PLANNED_PATH_TOPIC, BICYCLE_TOPIC] {
+        assert_eq!(log.raw(topic).len(), 1, "{topic}");
+        SceneUpdate::decode(&log.raw(topic)[0].data[..]).expect("scene update");
+    }
+    // Driven path: one piece per second (4 while running, the last at finish).
+    assert_eq!(log.raw(DRIVEN_PATH_TOPIC).len(), 5);
+
+    // Metadata and attachments say how to re-run it.
+    assert_eq!(log.meta(RUN_METADATA, "seed"), Some("1234"));
+    assert_eq!(log.meta(RUN_METADATA, "mission"), Some("circle"));
+    assert_eq!(log.meta(END_METADATA, "outcome"), Some("failsafe"));
+    let mission = log
+        .attachment(MISSION_ATTACHMENT)
+        .expect("mission attached");
+    assert_eq!(mission.data, info().mission_source.as_bytes());
+    assert!(log.attachment(ROBOT_ATTACHMENT).is_some());
+}
+
+#[test]
+fn decimation_keeps_events_and_modes() {
+    let options = LogOptions {
+        decimation: 10,
+        ..LogOptions::default()
+    };
+    let (bytes, stats, ticks) = write_log(5.0, options);
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    assert_eq!(stats.ticks_written, ticks / 10);
+    assert_eq!(
+        log.channel("/estimate").expect("estimate").message_count,
+        ticks / 10
+    );
+    assert_eq!(log.raw(EVENTS_TOPIC).len(), 2);
+    assert_eq!(log.modes().len(), 4);
+}
+
+#[test]
+fn summary_of_the_synthetic_run() {
+    let (bytes, _, _) = write_log(5.0, LogOptions::default());
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    let s = Summary::of(&log);
+    assert_eq!(s.outcome, "failsafe");
+    assert_eq!(s.seed, Some(1234));
+    // Roll 0.1 sin(3t) rad: max |roll| 0.1 rad = 5.7296 deg (from the true state).
+    assert!(
+        (s.max_abs_roll_deg - 0.1f64.to_degrees()).abs() < 1e-3,
+        "{}",
+        s.max_abs_roll_deg
+    );
+    // Distance 2 m/s for 4.999 s.
+    assert!((s.distance_m - 9.998).abs() < 1e-9);
+    // Lateral error 0.05 sin(t) tracked in [1, 3): max at t = π/2, 0.05 m.
+    assert!((s.path_error_max_m - 0.05).abs() < 1e-6);
+    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["balance", "track", "stop"]);
+    assert!((s.modes[1].duration_s - 2.0).abs() < 1e-9);
+    assert_eq!(s.failsafes.len(), 1);
+    // tau_b requested 8 sin(3t), clamped at 5: at the limit on the ticks where
+    // |8 sin(3t)| > 5 (about 1 - (2/π) asin(5/8) = 57 % of a whole number of periods),
+    // each worth one 1 ms period.
+    let expected = (0..5000)
+        .filter(|i| (8.0 * (3.0 * *i as f64 / 1000.0).sin()).abs() > 5.0)
+        .count() as f64
+        * 1e-3;
+    let tau_b = &s.actuators[0];
+    assert_eq!(tau_b.name, "tau_b");
+    assert!(
+        (tau_b.time_at_limit_s - expected).abs() < 1e-9,
+        "{}",
+        tau_b.time_at_limit_s
+    );
+    assert!((expected / 5.0 - 0.570).abs() < 0.05);
+    assert_eq!(tau_b.peak_abs, 5.0);
+    assert!((s.sampling.median_dt_s - 1e-3).abs() < 1e-9);
+    assert!(s.sampling.gaps.is_empty());
+    let json = serde_json::to_value(&s).expect("json");
+    for key in [
+        "outcome",
+        "sim_time_s",
+        "wall_time_s",
+        "distance_m",
+        "max_abs_roll_deg",
+        "path_error_rms_m",
+        "path_error_max_m",
+        "modes",
+        "events",
+    ] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+}
+
+#[test]
+fn truncated_anywhere_loses_at_most_the_flush_interval() {
+    let (bytes, _, ticks) = write_log(3.0, LogOptions::default());
+    let full = LogReader::from_bytes(&bytes).expect("reads");
+    let est_full = full.signals("/estimate").expect("estimate").len();
+    assert_eq!(est_full as u64, ticks);
+    // Cut at many offsets through the file, including inside headers and chunks.
+    let step = (bytes.len() / 97).max(1);
+    let mut cut = 1;
+    let mut checked = 0;
+    while cut < bytes.len() {
+        match LogReader::from_bytes(&bytes[..cut]) {
+            Err(_) => {
+                // Nothing readable: only possible before the first channel record.
+                assert!(cut < 2048, "unreadable at {cut} of {}", bytes.len());
+            }
+            Ok(log) => {
+                assert!(!log.recovery.complete);
+                let est = log
+                    .signals("/estimate")
+                    .map(|t| t.t_s.clone())
+                    .unwrap_or_default();
+                let recovered_to = est.last().copied().unwrap_or(0.0);
+                // Everything up to the last tick before the cut was flushed except at most
+                // 0.1 s (the flush interval); the time of the tick the bytes reach is
+                // bounded by the full log.
+                let reached = full_time_at(&bytes, cut);
+                assert!(
+                    reached - recovered_to <= 0.1 + 1e-9,
+                    "cut at {cut}: recovered to {recovered_to}, file reached {reached}"
+                );
+                // What is recovered is exactly the first rows of the full log.
+                let full_t = &full.signals("/estimate").expect("estimate").t_s;
+                assert_eq!(&full_t[..est.len()], &est[..]);
+                checked += 1;
+            }
+        }
+        cut += step;
+    }
+    assert!(checked > 80);
+}
+
+/// The time of the last message whose chunk starts before byte `cut` of the full file,
+/// i.e. how far the run had got when the file was that long.
+fn full_time_at(bytes: &[u8], cut: usize) -> f64 {
+    // Reading a prefix padded to its chunk's end is not possible; instead, scan chunk
+    // headers: a chunk starting before `cut` holds ticks the writer had produced.
+    let mut pos = 8;
+    let mut reached = 0.0;
+    while pos + 9 <= bytes.len() && pos < cut {
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes")) as usize;
+        if op == mcap::records::op::CHUNK {
+            let end_ns = u64::from_le_bytes(bytes[pos + 17..pos + 25].try_into().expect("8 bytes"));
+            reached = end_ns as f64 * 1e-9;
+        }
+        pos += 9 + len;
+    }
+    reached
+}
+
+#[test]
+fn a_truncated_log_says_what_was_lost_and_repairs() {
+    let (bytes, _, _) = write_log(3.0, LogOptions::default());
+    let cut = bytes.len() * 2 / 3;
+    let log = LogReader::from_bytes(&bytes[..cut]).expect("reads");
+    assert!(!log.recovery.complete);
+    let text = log.recovery.describe();
+    assert!(text.starts_with("truncated"), "{text}");
+    let lost = log
+        .recovery
+        .lost_span_s
+        .expect("the partial chunk's header is readable");
+    assert!(lost[1] - lost[0] <= 0.1, "{lost:?}");
+    let s = Summary::of(&log);
+    assert_eq!(s.outcome, "incomplete");
+    assert!(!s.log.complete);
+
+    let mut out = Cursor::new(Vec::new());
+    let (stats, _) = repair_bytes(&bytes[..cut], &mut out).expect("repairs");
+    let repaired = LogReader::from_bytes(out.get_ref()).expect("reads the repaired copy");
+    assert!(
+        repaired.recovery.complete,
+        "{}",
+        repaired.recovery.describe()
+    );
+    for (id, c) in &log.channels {
+        let r = repaired.channel(&c.topic).expect("channel kept");
+        assert_eq!(r.message_count, c.message_count, "{}", c.topic);
+        assert_eq!(r.data, c.data, "channel {id} {}", c.topic);
+    }
+    assert_eq!(stats.attachments, 2);
+    assert_eq!(repaired.meta(RUN_METADATA, "seed"), Some("1234"));
+    // The repaired copy has a summary section that mcap's own indexed reader accepts.
+    let summary = mcap::Summary::read(out.get_ref())
+        .expect("summary")
+        .expect("present");
+    assert!(!summary.chunk_indexes.is_empty());
+}
+
+#[test]
+fn not_a_log_is_an_error() {
+    assert!(LogReader::from_bytes(b"").is_err());
+    assert!(LogReader::from_bytes(b"hello world, not an mcap file").is_err());
+    let mut out = Cursor::new(Vec::new());
+    assert!(repair_bytes(b"nonsense", &mut out).is_err());
+}
+
+#[test]
+fn mode_spans_close_at_the_next_change() {
+    let modes = vec![
+        (0.0, "a".to_string()),
+        (1.5, "b".to_string()),
+        (2.0, "b".to_string()),
+        (4.0, "a".to_string()),
+    ];
+    let spans = mode_spans(&modes, 5.0);
+    let got: Vec<(&str, f64, f64)> = spans
+        .iter()
+        .map(|s| (s.name.as_str(), s.enter_s, s.exit_s))
+        .collect();
+    assert_eq!(got, [("a", 0.0, 1.5), ("b", 1.5, 4.0), ("a", 4.0, 5.0)]);
+}
+
+#[test]
+fn bad_options_are_refused() {
+    let options = LogOptions {
+        decimation: 0,
+        ..LogOptions::default()
+    };
+    assert!(McapRecorder::new(Cursor::new(Vec::new()), &info(), options).is_err());
+    let options = LogOptions {
+        flush_interval_s: f64::NAN,
+        ..LogOptions::default()
+    };
+    assert!(McapRecorder::new(Cursor::new(Vec::new()), &info(), options).is_err());
+}
+
+#[test]
+fn figures_and_csv_are_written() {
+    let (bytes, _, ticks) = write_log(5.0, LogOptions::default());
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    let dir = std::env::temp_dir().join(format!("draisine-log-test-{}", std::process::id()));
+    let files = super::figures::write_figures(&log, &dir.join("plots")).expect("plots");
+    // roll_balancer, angular_velocities, speed, path, torques_forces, tracking_error (no
+    // pitch: the synthetic run never lifts the front wheel), each PNG and SVG.
+    assert_eq!(files.len(), 12, "{files:?}");
+    for f in &files {
+        let len = std::fs::metadata(f).expect("written").len();
+        assert!(len > 1000, "{} is {len} bytes", f.display());
+    }
+    let csv = super::review::write_csv(&log, &dir.join("csv")).expect("csv");
+    let estimate = std::fs::read_to_string(dir.join("csv/estimate.csv")).expect("estimate.csv");
+    // A header and one line per tick.
+    assert_eq!(estimate.lines().count() as u64, ticks + 1);
+    assert!(estimate.starts_with("t_s,alpha,alpha_dot,"));
+    let events = std::fs::read_to_string(dir.join("csv/events.csv")).expect("events.csv");
+    assert!(events.contains("failsafe,abs(roll) > 8 deg for 50 ms"));
+    assert!(csv.len() >= 10);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_foxglove_layout_names_only_what_the_recorder_writes() {
+    let layout: serde_json::Value =
+        serde_json::from_str(include_str!("../../../foxglove/draisine-layout.json"))
+            .expect("layout is JSON");
+    let mut paths = Vec::new();
+    fn collect(v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, v) in m {
+                    match (k.as_str(), v) {
+                        ("value" | "topicToRender", serde_json::Value::String(s)) => {
+                            out.push(s.clone())
+                        }
+                        _ => collect(v, out),
+                    }
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|v| collect(v, out)),
+            _ => {}
+        }
+    }
+    collect(&layout["configById"], &mut paths);
+    assert!(paths.len() >= 10);
+    let (bytes, _, _) = write_log(1.0, LogOptions::default());
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    for p in &paths {
+        let (topic, field) = p.split_once('.').unwrap_or((p.as_str(), ""));
+        let channel = log
+            .channel(topic)
+            .unwrap_or_else(|| panic!("layout names {topic}, not in the log"));
+        if field.is_empty() {
+            continue;
+        }
+        match &channel.data {
+            ChannelData::Signals(t) => assert!(t.column(field).is_some(), "{p}"),
+            ChannelData::Modes(_) => assert_eq!(field, "mode", "{p}"),
+            ChannelData::Raw(_) => panic!("{p}: not a plottable channel"),
+        }
+    }
+    // Topics of the 3D panel are the scene topics.
+    for topic in layout["configById"]["3D!bicycle"]["topics"]
+        .as_object()
+        .expect("topics")
+        .keys()
+    {
+        assert!(log.channel(topic).is_some(), "{topic}");
+    }
+}

@@ -1,0 +1,171 @@
+//! `draisine review` through the command line: on a finished log, on a log cut short, with
+//! `--json`, `--plots`, `--csv` and `--repair`, and on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use draisine_engine::log::synthetic::{info, synthetic_run};
+use draisine_engine::log::{LogOptions, LogReader, McapRecorder, RunEnd};
+
+fn draisine(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .args(args)
+        .output()
+        .expect("the draisine binary runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("draisine-cli-logs-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Write the synthetic run (3 s at 1 kHz; see `draisine_engine::log::synthetic`) to `path`.
+fn write_log(path: &Path) {
+    let mut recorder =
+        McapRecorder::create(path, &info(), LogOptions::default()).expect("creates the log");
+    synthetic_run(&mut recorder, 3.0, 1000.0);
+    recorder
+        .finish(&RunEnd {
+            outcome: "failsafe".into(),
+            reason: "abs(roll) > 8 deg for 50 ms".into(),
+            wall_time_s: 0.1,
+        })
+        .expect("finishes");
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn review_prints_the_summary_as_text_and_json() {
+    let dir = temp_dir("summary");
+    let log = dir.join("run.mcap");
+    write_log(&log);
+    let out = draisine(&["review", log.to_str().expect("utf-8 path")]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("mission   circle"), "{stdout}");
+    assert!(stdout.contains("outcome   failsafe"), "{stdout}");
+    assert!(stdout.contains("abs(roll) > 8 deg for 50 ms"), "{stdout}");
+
+    let out = draisine(&["review", log.to_str().expect("utf-8 path"), "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON summary");
+    assert_eq!(json["outcome"], "failsafe");
+    assert_eq!(json["seed"], 1234);
+    // The synthetic run: balance until 1 s, track until 3 s, then stop (3 s long, so the
+    // stop mode is entered on the last tick).
+    let modes: Vec<&str> = json["modes"]
+        .as_array()
+        .expect("modes")
+        .iter()
+        .map(|m| m["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(modes, ["balance", "track"]);
+    assert_eq!(json["log"]["complete"], true);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn review_writes_plots_and_csv() {
+    let dir = temp_dir("plots");
+    let log = dir.join("run.mcap");
+    write_log(&log);
+    let plots = dir.join("plots");
+    let csv = dir.join("csv");
+    let out = draisine(&[
+        "review",
+        log.to_str().expect("utf-8 path"),
+        "--plots",
+        plots.to_str().expect("utf-8 path"),
+        "--csv",
+        csv.to_str().expect("utf-8 path"),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for stem in [
+        "roll_balancer",
+        "angular_velocities",
+        "speed",
+        "path",
+        "torques_forces",
+        "tracking_error",
+    ] {
+        for ext in ["png", "svg"] {
+            let f = plots.join(format!("{stem}.{ext}"));
+            assert!(f.exists(), "{} missing", f.display());
+        }
+    }
+    let png = std::fs::read(plots.join("path.png")).expect("png");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let command = std::fs::read_to_string(csv.join("command.csv")).expect("command.csv");
+    assert!(command.starts_with("t_s,tau_b,tau_sigma,f_r,"));
+    // Header plus 3000 ticks.
+    assert_eq!(command.lines().count(), 3001);
+    assert!(
+        csv.join("mode.csv").exists()
+            && csv.join("events.csv").exists()
+            && csv.join("tf.csv").exists()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_log_cut_short_is_reviewed_and_repaired() {
+    let dir = temp_dir("cut");
+    let log = dir.join("run.mcap");
+    write_log(&log);
+    let bytes = std::fs::read(&log).expect("log");
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write cut");
+    let repaired = dir.join("repaired.mcap");
+    let out = draisine(&[
+        "review",
+        cut.to_str().expect("utf-8 path"),
+        "--json",
+        "--repair",
+        repaired.to_str().expect("utf-8 path"),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("truncated"),
+        "{}",
+        text(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON summary");
+    assert_eq!(json["outcome"], "incomplete");
+    assert_eq!(json["log"]["complete"], false);
+    let r = LogReader::open(&repaired).expect("the repaired copy reads");
+    assert!(r.recovery.complete, "{}", r.recovery.describe());
+    let original = LogReader::from_bytes(&bytes[..bytes.len() / 2]).expect("cut reads");
+    assert_eq!(
+        r.signals("/estimate").expect("estimate").len(),
+        original.signals("/estimate").expect("estimate").len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = temp_dir("bad");
+    let missing = dir.join("missing.mcap");
+    let out = draisine(&["review", missing.to_str().expect("utf-8 path")]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("missing.mcap"),
+        "{}",
+        text(&out.stderr)
+    );
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, "this is not a log").expect("write");
+    let out = draisine(&["review", junk.to_str().expect("utf-8 path")]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("not a readable MCAP log"),
+        "{}",
+        text(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
