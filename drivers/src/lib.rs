@@ -1,4 +1,29 @@
 //! # draisine-drivers
 //!
 //! The robot: a CAN transport (SocketCAN, an emulated bus, candump files), CANopen and
-//! CiA 402 drives, IMU and encoders, and the robot `Plant`; a bus emulator for tests.
+//! CiA 402 drives, IMU and encoders, and the robot [`Plant`](draisine_engine::Plant);
+//! a robot emulator for tests and `draisine run --emulate`.
+//!
+//! Layers, bottom up:
+//! - [`frame`], [`transport`]: frames and the [`transport::CanBus`] trait with its
+//!   backends;
+//! - [`canopen`]: CiA 301 services (NMT, SDO, PDO, SYNC, heartbeat, EMCY);
+//! - [`cia402`]: the drive profile's state machine, statusword and controlword;
+//! - [`config`]: the robot file's `bus` section, checked and compiled;
+//! - [`plant`]: [`plant::RobotPlant`], the SYNC-driven cycle, the watchdog and arming;
+//! - [`emulator`]: emulated CiA 402 drives, IMU and wheel encoder on the emulated bus,
+//!   with the physics behind them supplied through [`emulator::EmulatedPhysics`].
+
+pub mod canopen;
+pub mod cia402;
+pub mod config;
+pub mod emulator;
+pub mod frame;
+pub mod plant;
+pub mod transport;
+
+pub use config::{BusConfig, ConfigError};
+pub use emulator::{EmulatedPhysics, RobotEmulator};
+pub use frame::{BusEvent, Frame, Received};
+pub use plant::{Arming, Diagnostics, DriverError, RobotPlant, SteeringGeometry};
+pub use transport::{BusError, CanBus};
