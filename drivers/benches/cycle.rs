@@ -10,11 +10,12 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use draisine_drivers::canopen::pdo::DriveValues;
 use draisine_drivers::frame::Received;
 use draisine_drivers::{BusError, BusEvent, CanBus, Frame, RobotPlant};
-use draisine_engine::{Command, Plant};
+use draisine_engine::Plant;
+use std::hint::black_box;
 
 /// Hands over one cycle's frames (the fixture's TPDOs and sensor frames, statusword
 /// "operation enabled") each time a SYNC is sent.
@@ -118,7 +119,6 @@ fn emulated_cycle(c: &mut Criterion) {
             plant.advance(black_box(0.002)).unwrap();
         })
     });
-    let _ = Command::default();
 }
 
 criterion_group!(benches, robot_cycle, emulated_cycle);
