@@ -1,0 +1,202 @@
+//! [`Registry`]: the engine's [`BehaviourRegistry`] for the thesis controllers. The CLI
+//! builds one from the robot file and its gain table and hands it to the compiler.
+//!
+//! | spec | behaviour |
+//! |---|---|
+//! | `Stationary`, balancer, output zeroing | [`FlywheelBalance`] with [`ShiftPolicy::Balancer`] (holds the mass out) |
+//! | `Stationary`, balancer, LQR | [`LqrBalance`] |
+//! | `Stationary`, flywheel / switching | [`FlywheelBalance`] with that policy |
+//! | `Stop` | [`StopAndBalance`]: the balance of the spec, the rear wheel decelerating at `decel`, then braked |
+//! | `Track`, balancer mode | [`Tracker`] with [`CooperativeBalance`] weighted by the spec's γ |
+//! | `Track`, flywheel / switching | refused: the tracker balances with the mass out |
+//! | `Wheelie` | not this crate's (the wheelie issue provides it) |
+//!
+//! γ > 0 at a standstill changes nothing (the steering cannot balance without speed: the
+//! balancer works alone, as CONTROL-NOTES says).
+
+use crate::balance::{LqrBalance, OutputZeroingBalance};
+use crate::cooperative::CooperativeBalance;
+use crate::flywheel::{FlywheelBalance, ShiftPolicy};
+use crate::gains::GainTable;
+use crate::model::{BalancerGeometry, DesignParams};
+use crate::track::Tracker;
+use draisine_engine::limits::Envelope;
+use draisine_engine::registry::{
+    BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
+};
+use draisine_engine::robot::Robot;
+use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
+
+/// The behaviours of `draisine-behaviours`, for one robot and gain table.
+#[derive(Debug, Clone)]
+pub struct Registry {
+    params: DesignParams,
+    geometry: BalancerGeometry,
+    gains: GainTable,
+}
+
+impl Registry {
+    /// A registry for this robot (nominal parameters) with these gains.
+    pub fn new(robot: &Robot, gains: GainTable) -> Registry {
+        let params = DesignParams::from_robot(robot);
+        Registry {
+            params,
+            geometry: BalancerGeometry::from_robot(robot, &params),
+            gains,
+        }
+    }
+
+    /// The gain table in use.
+    pub fn gains(&self) -> &GainTable {
+        &self.gains
+    }
+
+    /// The frontal balance behaviour for a spec.
+    pub fn balance(&self, spec: &BalanceSpec) -> Result<Box<dyn Behaviour>, String> {
+        let g = &self.gains;
+        let policy = match spec.kind {
+            BalanceKind::Balancer => ShiftPolicy::Balancer,
+            BalanceKind::Flywheel => ShiftPolicy::Flywheel,
+            BalanceKind::Switching => ShiftPolicy::Switching,
+        };
+        match (spec.controller, spec.kind) {
+            (Controller::Lqr, BalanceKind::Balancer) => {
+                LqrBalance::new(self.params, &g.lqr, &g.output_zeroing)
+                    .map(|b| {
+                        Box::new(b.holding_shift(self.geometry.shift_out)) as Box<dyn Behaviour>
+                    })
+                    .map_err(|e| format!("LQR balance: {e}"))
+            }
+            (Controller::Lqr, kind) => Err(format!(
+                "the LQR baseline is designed on (2.41), the balancer with the mass out; \
+                 it cannot run in {kind:?} mode (use controller: OutputZeroing)"
+            )),
+            (Controller::OutputZeroing, _) => Ok(Box::new(FlywheelBalance::new(
+                self.params,
+                self.geometry,
+                &g.output_zeroing,
+                &g.flywheel,
+                policy,
+            ))),
+        }
+    }
+}
+
+impl BehaviourRegistry for Registry {
+    fn build(
+        &self,
+        spec: &BehaviourSpec,
+        _ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Behaviour>, String> {
+        match spec {
+            BehaviourSpec::Stationary { balance } => self.balance(balance),
+            BehaviourSpec::Stop {
+                balance,
+                decel_m_s2,
+            } => Ok(Box::new(StopAndBalance {
+                balance: self.balance(balance)?,
+                mass_kg: self.params.m + self.params.m_b,
+                decel_m_s2: *decel_m_s2,
+                stopped: false,
+            })),
+            BehaviourSpec::Track {
+                balance,
+                path,
+                profile,
+            } => {
+                if balance.kind != BalanceKind::Balancer {
+                    return Err(format!(
+                        "the trajectory tracker balances with the balancer mass out; \
+                         {:?} mode is for standing still",
+                        balance.kind
+                    ));
+                }
+                let g = &self.gains;
+                let chain = OutputZeroingBalance::with_geometry(
+                    self.params,
+                    self.geometry,
+                    &g.output_zeroing,
+                );
+                let coop = CooperativeBalance::new(
+                    self.params,
+                    &g.cooperative,
+                    chain,
+                    self.geometry.shift_out,
+                )
+                .map_err(|e| format!("cooperative balance: {e}"))?;
+                Ok(Box::new(Tracker::new(
+                    path.clone(),
+                    *profile,
+                    coop,
+                    &g.tracker,
+                    balance.gamma,
+                    self.params.m + self.params.m_b,
+                )))
+            }
+            BehaviourSpec::Wheelie { .. } => {
+                Err("wheelie behaviours are not provided by draisine-behaviours".to_string())
+            }
+        }
+    }
+
+    fn envelope(&self) -> Envelope {
+        let g = &self.gains;
+        Envelope {
+            // The cooperative gains are scheduled up to the last grid speed.
+            max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
+            max_curvature_per_m: g.tracker.sigma_max,
+            ..Envelope::default()
+        }
+    }
+}
+
+/// Below this rear speed the robot counts as stopped, m/s.
+pub const STOPPED_SPEED_M_S: f64 = 0.05;
+
+/// Decelerate the rear wheel at a set rate, then hold it braked, while the balance
+/// behaviour keeps the robot up. `segment_done` once stopped.
+pub struct StopAndBalance {
+    balance: Box<dyn Behaviour>,
+    mass_kg: f64,
+    decel_m_s2: f64,
+    stopped: bool,
+}
+
+impl Behaviour for StopAndBalance {
+    fn name(&self) -> &str {
+        "stop"
+    }
+    fn drives(&self) -> Channels {
+        self.balance.drives() | Channels::F_R
+    }
+    fn reset(&mut self, o: &Observation) {
+        self.stopped = o.v_r.abs() < STOPPED_SPEED_M_S;
+        self.balance.reset(o);
+    }
+    fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
+        let upright = Reference {
+            alpha_ref: 0.0,
+            speed: 0.0,
+            ..*r
+        };
+        let mut c = self.balance.update(o, &upright, dt);
+        if o.v_r.abs() < STOPPED_SPEED_M_S {
+            self.stopped = true;
+        }
+        if self.stopped {
+            c.f_r = 0.0;
+            c.brake = true;
+        } else {
+            // (2.26)'s v_r row at small angles: (m + m_b) v_r_dot ≈ F_r.
+            c.f_r = -self.mass_kg * self.decel_m_s2 * o.v_r.signum();
+            c.brake = false;
+        }
+        c
+    }
+    fn status(&self) -> BehaviourStatus {
+        BehaviourStatus {
+            segment_done: self.stopped,
+            ..BehaviourStatus::default()
+        }
+    }
+}
