@@ -91,12 +91,12 @@ fn loss_is_seeded_and_bus_off_refuses_sends() {
 #[test]
 fn the_fixture_compiles_with_its_budget() {
     let c = common::bus_config();
-    assert_eq!(c.drives.len(), 3);
+    assert_eq!(c.drives.len(), 4);
     // Worst-case cycle bits worked out by hand in passol-bus.ron's header (Davis et al.
-    // 2007, eq. (3)): 1 170 bits of frames + 13 bits of heartbeats per 2 ms = 59.2%.
-    assert!((c.cycle_bits - 1183.0).abs() < 0.5, "{}", c.cycle_bits);
+    // 2007, eq. (3)): 1 400 bits of frames + 15.6 bits of heartbeats per 2 ms = 70.8%.
+    assert!((c.cycle_bits - 1415.6).abs() < 0.5, "{}", c.cycle_bits);
     let load = c.bus_load();
-    assert!((load - 0.5915).abs() < 0.001, "load {load}");
+    assert!((load - 0.7078).abs() < 0.001, "load {load}");
 }
 
 fn err(edit: impl FnOnce(&mut draisine_engine::robot_bus::BusSection)) -> String {
@@ -113,7 +113,7 @@ fn bad_bus_sections_are_refused_with_where_and_why() {
     });
     assert!(e.contains("lengthen the SYNC period"), "{e}");
     assert!(
-        e.contains("1176 bits, 118%"),
+        e.contains("1408 bits, 141%"),
         "the fixture's header works it out: {e}"
     );
     let e = err(|s| s.drives[1].node_id = 1);
@@ -159,4 +159,16 @@ fn bad_bus_sections_are_refused_with_where_and_why() {
         }
     });
     assert!(e.contains("wheel_radius_m"), "{e}");
+}
+
+#[test]
+fn the_bus_section_loads_inside_the_robot_file() {
+    // passol.ron as the sim helper wrote it, with the fixture as its `bus` section: the
+    // engine's robot loader (located diagnostics, hex literals) reads it.
+    let robot = include_str!("../../missions/robots/passol.ron");
+    let bus = include_str!("fixtures/passol-bus.ron");
+    let end = robot.rfind(')').unwrap();
+    let text = format!("{}    bus: Some({}),\n)\n", &robot[..end], bus.trim());
+    let r = draisine_engine::robot::load_str(&text, "passol.ron").unwrap();
+    assert_eq!(r.bus, Some(common::bus_section()));
 }

@@ -114,9 +114,9 @@ fn arming_enables_every_drive_through_the_state_machine() {
     assert!(states.contains(&Some(State402::SwitchedOn)));
     assert!(plant.all_enabled(), "states seen: {states:?}");
     let o = plant.observe();
-    assert_eq!(o.health.drives[..3], [DriveState::OperationEnabled; 3]);
-    // Absent drives (no shift motor, no second axis on the Passol) stay Unknown.
-    assert_eq!(o.health.drives[3..], [DriveState::Unknown; 2]);
+    assert_eq!(o.health.drives[..4], [DriveState::OperationEnabled; 4]);
+    // An absent drive (no second balancer axis on the Passol) stays Unknown.
+    assert_eq!(o.health.drives[4], DriveState::Unknown);
     plant.disarm();
     for _ in 0..5 {
         plant.advance(PERIOD).unwrap();
