@@ -705,7 +705,11 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
             drives,
             sensors,
             truth,
-            actuation: Command::default(),
+            // Until a drive is enabled the linear motor holds where it is.
+            actuation: Command {
+                shift_target: truth.shift,
+                ..Command::default()
+            },
             physics_t_s: 0.0,
             sync_period_s: config.sync_period_s,
             last_sync_s: None,

@@ -20,6 +20,8 @@ pub mod config;
 pub mod emulator;
 pub mod frame;
 pub mod plant;
+#[cfg(feature = "emulator-sim")]
+pub mod sim_physics;
 pub mod transport;
 
 pub use config::{BusConfig, ConfigError};

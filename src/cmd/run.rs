@@ -1,16 +1,249 @@
-//! `draisine run` (not built yet: see its issue).
+//! `draisine run`: a mission on the robot over SocketCAN, or on the emulated robot (the
+//! simulator behind emulated CiA 402 drives and sensors on an emulated bus).
+//!
+//! Wiring only: the mission is loaded and checked by the engine, the behaviours and the
+//! estimator come from `draisine-behaviours`, the robot plant and the emulator from
+//! `draisine-drivers`, and the engine's runner runs the loop. Unarmed, the command brings
+//! the bus up, reports it, and refuses to move.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use draisine_behaviours::estimator::StateEstimator;
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::Registry;
+use draisine_drivers::emulator::RobotEmulator;
+use draisine_drivers::sim_physics::SimPhysics;
+use draisine_drivers::transport::candump::Recording;
+use draisine_drivers::transport::emulated::EmulatedBus;
+use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
+use draisine_engine::Plant;
+use draisine_engine::limits::Limits;
+use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::registry::BehaviourRegistry;
+use draisine_engine::runner::{self, EventEntry, RunConfig};
+use draisine_engine::runtime::{NullRecorder, Runtime};
+use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// Arguments of `draisine run`.
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["can", "emulate"])))]
 pub struct Args {
-    /// Arguments (the command is not built yet).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    rest: Vec<String>,
+    /// The mission file (.ron).
+    pub mission: PathBuf,
+    /// Run on the robot over this SocketCAN interface (`can0`).
+    #[arg(long, value_name = "IFACE")]
+    pub can: Option<String>,
+    /// Run on the emulated robot (the simulator behind emulated drives on an emulated bus).
+    #[arg(long)]
+    pub emulate: bool,
+    /// Enable the drives. Without it the bus is brought up and checked, and nothing moves.
+    #[arg(long)]
+    pub arm: bool,
+    /// Log file (.mcap); the raw bus is logged beside it, as FILE.candump (candump -L).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Seed of the emulator's simulator (sensor noise, disturbances).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the run's summary as JSON (the keys of `draisine sim --summary-json`).
+    #[arg(long, value_name = "FILE")]
+    pub summary_json: Option<PathBuf>,
+    /// Use this robot file instead of the one the mission names.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// Gain table (default: `<robot name>-gains.ron` beside the robot file).
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
 }
 
+/// Cycles allowed for the drives to reach "operation enabled" after arming.
+const ENABLE_CYCLES: usize = 200;
+
 /// Run the command.
-pub fn run(_args: Args) -> miette::Result<ExitCode> {
-    Err(miette::miette!("`draisine run` is not built yet"))
+pub fn run(args: Args) -> miette::Result<ExitCode> {
+    let loaded = parse::load_file(&args.mission).map_err(miette::Report::new)?;
+    let robot = parse::load_robot(&loaded, args.robot.as_deref()).map_err(miette::Report::new)?;
+    let robot_path = args
+        .robot
+        .clone()
+        .unwrap_or_else(|| parse::robot_path(&loaded));
+    let gains_path = args.gains.clone().unwrap_or_else(|| {
+        robot_path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(format!("{}-gains.ron", robot.name))
+    });
+    let gains = GainTable::load(&gains_path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("loading the gain table {}", gains_path.display()))?;
+    let registry = Registry::new(&robot, gains.clone());
+    let limits = Limits::from_robot(&robot).within(&registry.envelope());
+    let checked = check::check(&loaded, &limits).map_err(miette::Report::new)?;
+    let bus_section = robot.bus.as_ref().ok_or_else(|| {
+        miette!(
+            "the robot file {} has no `bus` section: the drivers need it to reach the robot \
+             (see missions/robots/passol-bus.md)",
+            robot_path.display()
+        )
+    })?;
+    let bus_config = BusConfig::compile(bus_section).into_diagnostic()?;
+    let automaton = compile::compile(&checked);
+    let dt = 1.0 / robot.control_rate_hz;
+    let mut runtime = Runtime::new(automaton, &registry, limits, dt).into_diagnostic()?;
+    let geometry = SteeringGeometry {
+        wheelbase_m: robot.params.b.value,
+        head_angle_rad: robot.eta_rad(),
+        nominal_shift_m: robot.params.h_b.value,
+    };
+    let estimator = Box::new(StateEstimator::new(robot.params.b.value, &gains.estimator));
+
+    let (bus, iface): (Box<dyn CanBus>, String) = match (&args.can, args.emulate) {
+        (Some(iface), _) => (open_can(iface)?, iface.clone()),
+        (None, _) => {
+            let physics = SimPhysics::new(&robot, &checked.scenario, args.seed);
+            let emulator = RobotEmulator::new(&bus_config, geometry, physics);
+            (
+                Box::new(EmulatedBus::new(
+                    emulator,
+                    bus_config.bitrate_bps,
+                    args.seed,
+                )),
+                "emu0".to_string(),
+            )
+        }
+    };
+    let candump_path = args.log.as_ref().map(|p| p.with_extension("candump"));
+    let writer: Box<dyn Write> = match &candump_path {
+        Some(p) => Box::new(BufWriter::new(
+            File::create(p)
+                .into_diagnostic()
+                .wrap_err_with(|| format!("creating the bus log {}", p.display()))?,
+        )),
+        None => Box::new(std::io::sink()),
+    };
+    // A robot's bus log carries wall-clock times; an emulated one starts at 0 so the same
+    // seed gives the same file.
+    let epoch = if args.can.is_some() {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64())
+    } else {
+        0.0
+    };
+    // The recording names the interface in every line; the name lives for the run.
+    let iface_name: &'static str = Box::leak(iface.clone().into_boxed_str());
+    let recording = Recording::new(bus, writer, iface_name, epoch);
+    let mut plant = RobotPlant::new(recording, bus_config, geometry, estimator);
+    plant
+        .start()
+        .into_diagnostic()
+        .wrap_err_with(|| format!("bringing up the robot's bus on {iface}"))?;
+    eprintln!(
+        "bus up on {iface}: {} drives, IMU and wheel encoder configured by SDO; bus load {:.0}%",
+        plant.config().drives.len(),
+        100.0 * plant.config().bus_load()
+    );
+    if !args.arm {
+        finish_bus(plant, candump_path.as_deref())?;
+        return Err(miette!(
+            "not armed: the drives were left disabled and nothing moved. Pass --arm to run \
+             the mission (on the robot: with the robot secured and the stop switch at hand)"
+        ));
+    }
+    plant.arm();
+    for _ in 0..ENABLE_CYCLES {
+        if plant.all_enabled() {
+            break;
+        }
+        plant.actuate(&draisine_engine::Command::default());
+        plant
+            .advance(plant.config().sync_period_s)
+            .into_diagnostic()?;
+    }
+    if !plant.all_enabled() {
+        let states: Vec<String> = (0..draisine_drivers::plant::DRIVE_SLOTS)
+            .filter_map(|s| {
+                plant
+                    .drive_state(s)
+                    .map(|st| format!("{}: {st:?}", draisine_engine::Health::DRIVE_NAMES[s]))
+            })
+            .collect();
+        plant.disarm();
+        finish_bus(plant, candump_path.as_deref())?;
+        return Err(miette!(
+            "the drives did not all reach \"operation enabled\" after arming ({})",
+            states.join(", ")
+        ));
+    }
+    let wall = std::time::Instant::now();
+    let mut summary = runner::run(
+        &mut runtime,
+        &mut plant,
+        &mut NullRecorder,
+        &RunConfig::default(),
+    );
+    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    let o = plant.observe();
+    if let Some(cause) = plant.diagnostics().cause(&o.health) {
+        summary.events.push(EventEntry {
+            t_s: o.t_s,
+            kind: "drivers".into(),
+            detail: cause,
+        });
+    }
+    plant.disarm();
+    for _ in 0..10 {
+        plant.actuate(&draisine_engine::Command::default());
+        // Disarming cycles: the drives are told "shutdown"; a failure here changes nothing.
+        let _ = plant.advance(plant.config().sync_period_s);
+    }
+    finish_bus(plant, candump_path.as_deref())?;
+    println!("{}", summary.to_text());
+    if let Some(path) = &args.summary_json {
+        let text = serde_json::to_string_pretty(&summary).into_diagnostic()?;
+        std::fs::write(path, text)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("writing {}", path.display()))?;
+    }
+    if args.log.is_some() {
+        eprintln!(
+            "note: the MCAP recorder is not in this build yet; the raw bus is in {}",
+            candump_path
+                .as_deref()
+                .map_or_else(String::new, |p| p.display().to_string())
+        );
+    }
+    Ok(if summary.expected {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn finish_bus<B: CanBus, W: Write>(
+    plant: RobotPlant<Recording<B, W>>,
+    path: Option<&Path>,
+) -> miette::Result<()> {
+    let (_, _, result) = plant.into_bus().finish();
+    result.into_diagnostic().wrap_err_with(|| match path {
+        Some(p) => format!("writing the bus log {}", p.display()),
+        None => "writing the bus log".into(),
+    })
+}
+
+#[cfg(target_os = "linux")]
+fn open_can(iface: &str) -> miette::Result<Box<dyn CanBus>> {
+    let bus =
+        draisine_drivers::transport::socketcan::SocketCanBus::open(iface).into_diagnostic()?;
+    Ok(Box::new(bus))
+}
+
+#[cfg(not(target_os = "linux"))]
+fn open_can(iface: &str) -> miette::Result<Box<dyn CanBus>> {
+    Err(miette!(
+        "--can {iface}: SocketCAN exists on Linux only; use --emulate here"
+    ))
 }
