@@ -1,0 +1,238 @@
+//! The wheelie's parameters: the `wheelie` section of the robot file.
+//!
+//! The thesis' Table 2.1 has what the frontal model needs (`m, h, l, c, b, m_b, h_b, I_b`);
+//! the wheelie needs more (chapter 6 is missing from our copy), so every value here is
+//! chosen and its reasoning written beside it, in this file and in
+//! `missions/robots/passol-wheelie.ron`. The lead merges the section into the robot file;
+//! until then it is loaded from its own file with [`WheelieParams::from_ron_str`].
+
+use serde::{Deserialize, Serialize};
+
+/// The Table 2.1 values the wheelie model needs (thesis, chapter 2).
+///
+/// Kept here until the robot file's `params` (branch `sim`) is merged; the names are the
+/// thesis symbols.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThesisParams {
+    /// Bicycle total mass `m` without the balancer, kg (Table 2.1: 51.2).
+    pub m: f64,
+    /// Height of the bicycle's centre of mass `h`, m (Table 2.1: 0.42).
+    pub h: f64,
+    /// Ground to balancer joint `l`, m (Table 2.1: 0.68).
+    pub l: f64,
+    /// Rear contact to the bicycle's centre of mass, horizontal, `c`, m (Table 2.1: 0.35).
+    pub c: f64,
+    /// Wheelbase `b`, m (Table 2.1: 1.06).
+    pub b: f64,
+    /// Balancer mass `m_b`, kg (Table 2.1: 10.39).
+    pub m_b: f64,
+    /// Balancer joint to balancer centre of mass `h_b`, m (Table 2.1: 0.22).
+    pub h_b: f64,
+    /// Balancer inertia about its centre of mass `I_b`, kg m² (Table 2.1: 0.18).
+    pub i_b: f64,
+    /// Gravity, m/s² (MODEL-NOTES: 9.81 reproduces (2.41) to all digits).
+    pub g: f64,
+}
+
+impl ThesisParams {
+    /// The nominal values of Table 2.1, with g = 9.81 m/s².
+    pub const TABLE_2_1: ThesisParams = ThesisParams {
+        m: 51.2,
+        h: 0.42,
+        l: 0.68,
+        c: 0.35,
+        b: 1.06,
+        m_b: 10.39,
+        h_b: 0.22,
+        i_b: 0.18,
+        g: 9.81,
+    };
+}
+
+impl Default for ThesisParams {
+    fn default() -> Self {
+        Self::TABLE_2_1
+    }
+}
+
+/// The tyre's resistance to pivoting about the vertical through the rear contact.
+///
+/// A contact patch of radius `a` pressed with a uniform pressure by the normal force `N`
+/// resists pivoting with a Coulomb torque `(2/3) mu N a`; the model regularises the sign
+/// function with `tanh(omega_n / omega_eps)` so the equations stay smooth for the
+/// integrator (a pivot rate well below `omega_eps` meets a viscous-like resistance).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScrubParams {
+    /// Tyre-ground friction coefficient `mu` (dry asphalt or concrete: 0.7–0.9).
+    pub mu: f64,
+    /// Contact patch radius `a`, m (a 20-inch tyre at 1–2 bar under 600 N: 1–1.5 cm).
+    pub patch_radius_m: f64,
+    /// Regularisation rate `omega_eps`, rad/s.
+    pub rate_eps_rad_s: f64,
+}
+
+/// The wheelie's parameters (what Table 2.1 does not give), each with its reasoning.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelieParams {
+    /// Rear wheel radius `r`, m. A 20-inch wheel (ISO 406 rim and tyre): b = 1.06 m and
+    /// h = 0.42 m of Table 2.1 are those of a small bicycle.
+    pub wheel_radius_m: f64,
+    /// Rear wheel mass `m_w`, kg (a 20-inch wheel with tyre and sprocket: 1.5–2.5 kg). Part
+    /// of Table 2.1's `m`: the frame gets `m - m_w`.
+    pub wheel_mass_kg: f64,
+    /// Rear wheel spin inertia `I_w`, kg m²: about `0.8 m_w r²` (rim and tyre carry most
+    /// of the mass).
+    pub wheel_spin_inertia_kg_m2: f64,
+    /// Rear wheel diametral inertia, kg m²: half the spin inertia (thin disc).
+    pub wheel_diametral_inertia_kg_m2: f64,
+    /// Frame inertia about its own centre of mass along the frame's axes (roll, pitch,
+    /// yaw), kg m². Table 2.1 treats the bicycle as a point mass; these use radii of
+    /// gyration 0.15, 0.30, 0.28 m (a uniform box the frame's size, 1.06 × 0.3 × 0.8 m,
+    /// gives 0.25, 0.38, 0.32 m; batteries and motors sit near the centre of mass).
+    pub frame_inertia_kg_m2: [f64; 3],
+    /// Horizontal distance from the rear contact to the balancer joint (both wheels
+    /// down), m. Chosen equal to `c`: the balancer sits over the bicycle's centre of mass,
+    /// as the frontal model (2.30) assumes frame and balancer in one frontal plane.
+    pub balancer_joint_forward_m: f64,
+    /// Balancer inertia about its own arm axis, kg m² (a compact mass on a rod: a quarter
+    /// of `I_b`). The second, sagittal axis crosses the first at the joint (a gimbal), so
+    /// the pitch arm of the balancer is the same `h_b` as its roll arm.
+    pub balancer_axial_inertia_kg_m2: f64,
+    /// Torque limit of the balancer's roll axis, N·m (the RKS-25 actuator's rating is in
+    /// the missing Table 3.4; 40 N·m is the order that the frontal controller needs
+    /// (CONTROL-NOTES: tens of N·m per degree of initial roll)).
+    pub tau_b_max_nm: f64,
+    /// Torque limit of the second (sagittal) balancer axis, N·m: the same actuator as
+    /// the roll axis is assumed.
+    pub tau_b2_max_nm: f64,
+    /// Rear wheel force limit in the wheelie, N. Lift-off needs a forward acceleration
+    /// of about `g c_tot / h_tot` (the front normal force is zero when the inertial
+    /// moment `M a h_tot` balances the weight's `M g c_tot`): about 6.9 m/s², 420 N for
+    /// Table 2.1 with the balancer; 600 N leaves a margin (152 N·m at the wheel).
+    pub rear_force_max_n: f64,
+    /// Largest travel of the balancer's roll axis from the frame, rad (mechanical stops).
+    pub beta_max_rad: f64,
+    /// Largest travel of the second axis, rad (mechanical stops).
+    pub beta2_max_rad: f64,
+    /// The tyre's pivoting resistance.
+    pub scrub: ScrubParams,
+}
+
+/// An error in the wheelie section.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    /// The RON text does not parse or does not match the section's fields.
+    #[error("wheelie parameters: {0}")]
+    Parse(#[from] ron::error::SpannedError),
+    /// A value is out of its physical range.
+    #[error("wheelie parameter `{name}` = {value}: {reason}")]
+    Invalid {
+        /// Field name.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is wrong.
+        reason: &'static str,
+    },
+}
+
+impl WheelieParams {
+    /// Parse a `wheelie` section from RON text and check every value's range.
+    pub fn from_ron_str(text: &str) -> Result<Self, ParamsError> {
+        let p: WheelieParams = ron::from_str(text)?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Check that every value is finite and in its physical range.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        let positive: [(&'static str, f64); 13] = [
+            ("wheel_radius_m", self.wheel_radius_m),
+            ("wheel_mass_kg", self.wheel_mass_kg),
+            ("wheel_spin_inertia_kg_m2", self.wheel_spin_inertia_kg_m2),
+            (
+                "wheel_diametral_inertia_kg_m2",
+                self.wheel_diametral_inertia_kg_m2,
+            ),
+            ("frame_inertia_kg_m2[0]", self.frame_inertia_kg_m2[0]),
+            ("frame_inertia_kg_m2[1]", self.frame_inertia_kg_m2[1]),
+            ("frame_inertia_kg_m2[2]", self.frame_inertia_kg_m2[2]),
+            (
+                "balancer_axial_inertia_kg_m2",
+                self.balancer_axial_inertia_kg_m2,
+            ),
+            ("tau_b_max_nm", self.tau_b_max_nm),
+            ("tau_b2_max_nm", self.tau_b2_max_nm),
+            ("rear_force_max_n", self.rear_force_max_n),
+            ("beta_max_rad", self.beta_max_rad),
+            ("beta2_max_rad", self.beta2_max_rad),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamsError::Invalid {
+                    name,
+                    value,
+                    reason: "must be a finite number greater than zero",
+                });
+            }
+        }
+        let non_negative: [(&'static str, f64); 4] = [
+            ("balancer_joint_forward_m", self.balancer_joint_forward_m),
+            ("scrub.mu", self.scrub.mu),
+            ("scrub.patch_radius_m", self.scrub.patch_radius_m),
+            ("scrub.rate_eps_rad_s", self.scrub.rate_eps_rad_s),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ParamsError::Invalid {
+                    name,
+                    value,
+                    reason: "must be a finite number, zero or more",
+                });
+            }
+        }
+        if self.scrub.mu > 0.0 && self.scrub.rate_eps_rad_s <= 0.0 {
+            return Err(ParamsError::Invalid {
+                name: "scrub.rate_eps_rad_s",
+                value: self.scrub.rate_eps_rad_s,
+                reason: "must be greater than zero when scrub.mu is",
+            });
+        }
+        if self.beta2_max_rad >= std::f64::consts::FRAC_PI_2 {
+            return Err(ParamsError::Invalid {
+                name: "beta2_max_rad",
+                value: self.beta2_max_rad,
+                reason: "the second axis must stay short of ±90° (gimbal lock)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The nominal wheelie section, as in `missions/robots/passol-wheelie.ron`.
+impl Default for WheelieParams {
+    fn default() -> Self {
+        WheelieParams {
+            wheel_radius_m: 0.254,
+            wheel_mass_kg: 2.0,
+            wheel_spin_inertia_kg_m2: 0.10,
+            wheel_diametral_inertia_kg_m2: 0.05,
+            frame_inertia_kg_m2: [1.1, 4.5, 3.9],
+            balancer_joint_forward_m: 0.35,
+            balancer_axial_inertia_kg_m2: 0.045,
+            tau_b_max_nm: 40.0,
+            tau_b2_max_nm: 40.0,
+            rear_force_max_n: 600.0,
+            beta_max_rad: 1.2,
+            beta2_max_rad: 1.2,
+            scrub: ScrubParams {
+                mu: 0.8,
+                patch_radius_m: 0.01,
+                rate_eps_rad_s: 0.05,
+            },
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! [`WheeliePlant`]: the wheelie model as an engine [`Plant`], with the contact events.
+//!
+//! Each `advance` integrates with the adaptive Dormand–Prince integrator, watching the
+//! active contact's event: with both wheels down, the front normal force falling to zero
+//! (lift-off); with the front wheel up, its height falling to zero (landing, followed by
+//! the plastic impact of [`WheelieModel::impact`]). Inputs are held constant over a
+//! tick, so a step of the inputs that makes the front normal force negative lifts the
+//! wheel at the tick's start.
+
+use draisine_engine::{Command, Health, Observation, Plant, PlantError};
+
+use super::integrate::{Crossing, Dopri5, IntegrationError, OdeSystem, Outcome, Tolerances};
+use super::model::{Contact, Inputs, NX, WheelieModel, join, q, split, u};
+
+/// A contact event, as the plant saw it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactEvent {
+    /// The front normal force reached zero at `t_s`.
+    LiftOff {
+        /// Event time, s.
+        t_s: f64,
+    },
+    /// The front wheel touched down at `t_s`.
+    Landing {
+        /// Event time, s.
+        t_s: f64,
+        /// Normal impulse of the impact, N·s.
+        normal_impulse_ns: f64,
+        /// Kinetic energy lost in the impact, J.
+        energy_loss_j: f64,
+    },
+}
+
+impl ContactEvent {
+    /// The event's time, s.
+    pub fn t_s(&self) -> f64 {
+        match *self {
+            ContactEvent::LiftOff { t_s } | ContactEvent::Landing { t_s, .. } => t_s,
+        }
+    }
+}
+
+/// The right-hand side for one contact mode with held inputs.
+pub struct Flow<'a> {
+    /// The model.
+    pub model: &'a WheelieModel,
+    /// The active contact.
+    pub contact: Contact,
+    /// Held inputs.
+    pub inputs: Inputs,
+}
+
+impl OdeSystem<NX> for Flow<'_> {
+    fn rhs(&self, _t: f64, x: &[f64; NX]) -> [f64; NX] {
+        self.model.state_derivative(self.contact, x, &self.inputs)
+    }
+}
+
+/// The front normal force at a state with both wheels down, N.
+pub fn front_normal(model: &WheelieModel, x: &[f64; NX], inputs: &Inputs) -> f64 {
+    let (qv, uv) = split(x);
+    model
+        .accelerations(Contact::BothWheels, &qv, &uv, inputs)
+        .map_or(f64::NAN, |a| a.front_normal_n)
+}
+
+/// The most contact events kept (the oldest are dropped).
+pub const EVENT_CAPACITY: usize = 16;
+
+/// The wheelie plant.
+#[derive(Debug, Clone)]
+pub struct WheeliePlant {
+    model: WheelieModel,
+    t_s: f64,
+    x: [f64; NX],
+    contact: Contact,
+    inputs: Inputs,
+    brake: bool,
+    ode: Dopri5,
+    events: [Option<ContactEvent>; EVENT_CAPACITY],
+    n_events: usize,
+}
+
+impl WheeliePlant {
+    /// A plant at time 0 in the given state and contact.
+    pub fn new(model: WheelieModel, x0: [f64; NX], contact: Contact) -> Self {
+        Self::with_tolerances(model, x0, contact, Tolerances::default())
+    }
+
+    /// The same with explicit integrator tolerances.
+    pub fn with_tolerances(
+        model: WheelieModel,
+        x0: [f64; NX],
+        contact: Contact,
+        tol: Tolerances,
+    ) -> Self {
+        WheeliePlant {
+            model,
+            t_s: 0.0,
+            x: x0,
+            contact,
+            inputs: Inputs::default(),
+            brake: false,
+            ode: Dopri5::new(tol),
+            events: [None; EVENT_CAPACITY],
+            n_events: 0,
+        }
+    }
+
+    /// Riding straight on both wheels at `speed` m/s, heading `theta` rad, everything
+    /// else upright and at rest.
+    pub fn riding(model: WheelieModel, speed: f64, theta: f64) -> Self {
+        let mut x = [0.0; NX];
+        x[q::THETA] = theta;
+        x[super::model::NQ + u::PHI] = speed / model.consts.r;
+        Self::new(model, x, Contact::BothWheels)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &WheelieModel {
+        &self.model
+    }
+    /// The current time, s.
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    /// The current state `[q, u]`.
+    pub fn state(&self) -> &[f64; NX] {
+        &self.x
+    }
+    /// The active contact.
+    pub fn contact(&self) -> Contact {
+        self.contact
+    }
+    /// The held inputs (after the brake).
+    pub fn inputs(&self) -> Inputs {
+        self.effective_inputs()
+    }
+    /// Contact events so far, oldest first (at most [`EVENT_CAPACITY`], the newest kept).
+    pub fn events(&self) -> impl Iterator<Item = &ContactEvent> {
+        let n = self.n_events.min(EVENT_CAPACITY);
+        let start = self.n_events - n;
+        (start..self.n_events).filter_map(move |i| self.events[i % EVENT_CAPACITY].as_ref())
+    }
+
+    fn push_event(&mut self, e: ContactEvent) {
+        self.events[self.n_events % EVENT_CAPACITY] = Some(e);
+        self.n_events += 1;
+    }
+
+    fn effective_inputs(&self) -> Inputs {
+        let mut w = self.inputs;
+        if self.brake {
+            // A brake holds the wheel against the frame: modelled as a stiff damper on the
+            // wheel's speed, bounded by the drive's force limit.
+            let lim = self.model.params.rear_force_max_n;
+            let v = self.model.consts.r * self.x[super::model::NQ + u::PHI];
+            w.f_r = (-2000.0 * v).clamp(-lim, lim);
+        }
+        w
+    }
+
+    fn land(&mut self) -> Result<(), PlantError> {
+        let (mut qv, uv) = split(&self.x);
+        qv[q::PSI] = 0.0;
+        let imp = self
+            .model
+            .impact(&qv, &uv)
+            .ok_or_else(|| PlantError::Diverged {
+                t_s: self.t_s,
+                reason: "singular mass matrix at landing".into(),
+            })?;
+        self.x = join(&qv, &imp.u_plus);
+        self.contact = Contact::BothWheels;
+        self.push_event(ContactEvent::Landing {
+            t_s: self.t_s,
+            normal_impulse_ns: imp.normal_impulse_ns,
+            energy_loss_j: imp.energy_loss_j,
+        });
+        Ok(())
+    }
+
+    fn check_switch(&mut self) -> Result<(), PlantError> {
+        let w = self.effective_inputs();
+        match self.contact {
+            Contact::BothWheels => {
+                if front_normal(&self.model, &self.x, &w) < 0.0 {
+                    self.contact = Contact::RearOnly;
+                    self.push_event(ContactEvent::LiftOff { t_s: self.t_s });
+                }
+            }
+            Contact::RearOnly => {
+                // Land when the front wheel is at or below the ground and moving down, or
+                // resting on it and accelerating down. At the instant of a lift-off the
+                // rear-only pitch acceleration is zero to rounding: the threshold keeps
+                // rounding from landing it again (a true slow fall is caught a tick later
+                // by the first condition).
+                let (qv, uv) = split(&self.x);
+                let h = self.model.front_height(&qv);
+                let falling = uv[u::PSI] < 0.0
+                    || (uv[u::PSI] == 0.0
+                        && self
+                            .model
+                            .accelerations(Contact::RearOnly, &qv, &uv, &w)
+                            .is_some_and(|a| a.u_dot[u::PSI] < -1e-6));
+                if (h < 0.0 && uv[u::PSI] < 0.0) || (h <= 0.0 && falling) {
+                    self.land()?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn diverged(e: IntegrationError) -> PlantError {
+    match e {
+        IntegrationError::StepUnderflow { t_s } => PlantError::Diverged {
+            t_s,
+            reason: "wheelie plant: step size underflow".into(),
+        },
+        IntegrationError::NonFinite { t_s } => PlantError::Diverged {
+            t_s,
+            reason: "wheelie plant: non-finite state".into(),
+        },
+    }
+}
+
+impl Plant for WheeliePlant {
+    fn observe(&mut self) -> Observation {
+        let (qv, uv) = split(&self.x);
+        let health = Health {
+            drives: [draisine_engine::DriveState::OperationEnabled; 5],
+            ..Health::default()
+        };
+        Observation {
+            t_s: self.t_s,
+            alpha: qv[q::ALPHA],
+            alpha_dot: uv[u::ALPHA],
+            beta: qv[q::BETA],
+            beta_dot: uv[u::BETA],
+            sigma: 0.0,
+            sigma_dot: 0.0,
+            v_r: self.model.consts.r * uv[u::PHI],
+            theta: qv[q::THETA],
+            x: qv[q::X],
+            y: qv[q::Y],
+            pitch: qv[q::PSI],
+            pitch_dot: uv[u::PSI],
+            beta2: qv[q::BETA2],
+            beta2_dot: uv[u::BETA2],
+            shift: self.model.consts.h_b,
+            front_contact: self.contact == Contact::BothWheels,
+            health,
+        }
+    }
+
+    fn actuate(&mut self, command: &Command) {
+        self.inputs = Inputs {
+            f_r: command.f_r,
+            tau_b: command.tau_b,
+            tau_b2: command.tau_b2,
+        };
+        self.brake = command.brake;
+    }
+
+    fn advance(&mut self, dt: f64) -> Result<(), PlantError> {
+        let t_end = self.t_s + dt;
+        // A bounded number of contact switches per tick (a chattering contact is
+        // reported as divergence rather than looped on).
+        for _ in 0..8 {
+            self.check_switch()?;
+            if self.t_s >= t_end {
+                return Ok(());
+            }
+            let w = self.effective_inputs();
+            let flow = Flow {
+                model: &self.model,
+                contact: self.contact,
+                inputs: w,
+            };
+            let model = self.model;
+            let out = match self.contact {
+                Contact::BothWheels => {
+                    let g = move |_t: f64, x: &[f64; NX]| front_normal(&model, x, &w);
+                    self.ode.integrate(
+                        &flow,
+                        self.t_s,
+                        &self.x,
+                        t_end,
+                        Some((&g, Crossing::Falling)),
+                    )
+                }
+                Contact::RearOnly => {
+                    let g = move |_t: f64, x: &[f64; NX]| model.front_height(&split(x).0);
+                    self.ode.integrate(
+                        &flow,
+                        self.t_s,
+                        &self.x,
+                        t_end,
+                        Some((&g, Crossing::Falling)),
+                    )
+                }
+            }
+            .map_err(diverged)?;
+            match out {
+                Outcome::Reached { t, y } => {
+                    self.t_s = t;
+                    self.x = y;
+                    return Ok(());
+                }
+                Outcome::Event { t, y } => {
+                    self.t_s = t;
+                    self.x = y;
+                    match self.contact {
+                        Contact::BothWheels => {
+                            self.contact = Contact::RearOnly;
+                            self.push_event(ContactEvent::LiftOff { t_s: t });
+                        }
+                        Contact::RearOnly => self.land()?,
+                    }
+                }
+            }
+        }
+        Err(PlantError::Diverged {
+            t_s: self.t_s,
+            reason: "wheelie plant: the front contact chattered (more than 8 switches in one tick)"
+                .into(),
+        })
+    }
+}
