@@ -1,0 +1,134 @@
+//! The feasibility check of a `WheelieTurn(angle, direction, speed)` mission step: a pure
+//! function the engine's checks call through the registry.
+//!
+//! It answers two questions: does the step lie inside the envelope in which the
+//! closed-loop turn has been tested, and how much room does it need (the [`Footprint`]),
+//! compared with the smallest turning circle the robot could ride at that speed.
+
+use draisine_sim::wheelie::WheelieModel;
+
+/// The region a wheelie turn sweeps, and what riding round would need instead.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Radius of the disc about the rear contact that the robot sweeps while it turns
+    /// on its rear wheel, m: the front wheel's far edge at the wheelie pitch,
+    /// `b cos(psi_e) + r`, or the balancer's reach behind, whichever is larger.
+    pub radius_m: f64,
+    /// Radius of the smallest circle the robot's outer (front) wheel sweeps riding a
+    /// U-turn at the step's speed, m: `sqrt(R² + b²) + r` with
+    /// `R = max(b / tan(phi_max), v² / (g tan(alpha_max)))`.
+    pub turning_circle_radius_m: f64,
+    /// The wheelie pitch the footprint assumes, rad.
+    pub wheelie_pitch_rad: f64,
+}
+
+/// The envelope of wheelie turns the closed loop has been tested in, and the riding
+/// limits the turning circle is computed from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnEnvelope {
+    /// Slowest approach speed at which the lift-off was tested, m/s.
+    pub speed_min: f64,
+    /// Fastest approach speed tested, m/s.
+    pub speed_max: f64,
+    /// Largest turn angle tested, rad.
+    pub angle_max_rad: f64,
+    /// Steering limit `phi_max`, rad (the robot file's; not in Table 2.1).
+    pub steer_max_rad: f64,
+    /// Largest roll the balance accepts in a steady turn, rad.
+    pub roll_max_rad: f64,
+}
+
+impl TurnEnvelope {
+    /// What has been tested so far (see `docs/wheelie.md`, "Status"): the closed-loop
+    /// turn has not reached the issue's done-means, so no angle is inside the envelope
+    /// and every `WheelieTurn` step is rejected with that reason. The speeds are the
+    /// issue's 1 m/s approach; the riding limits are 40° of steering (a bicycle's usual
+    /// stop; the robot file's value replaces it) and 10° of roll (the failsafe of the
+    /// example missions).
+    pub const TESTED: TurnEnvelope = TurnEnvelope {
+        speed_min: 1.0,
+        speed_max: 1.0,
+        angle_max_rad: 0.0,
+        steer_max_rad: 40.0 * std::f64::consts::PI / 180.0,
+        roll_max_rad: 10.0 * std::f64::consts::PI / 180.0,
+    };
+}
+
+/// The room a wheelie turn needs, whatever the envelope.
+pub fn footprint(model: &WheelieModel, speed: f64, envelope: &TurnEnvelope) -> Footprint {
+    let c = &model.consts;
+    let b = model.wheelbase_m;
+    let psi = model.wheelie_pitch(0.0);
+    let front = b * psi.cos() + c.r;
+    // Behind: the balancer joint and the arm at full travel, and the rear wheel.
+    let joint_back = c.a_b * psi.cos() - (c.l - c.r) * psi.sin();
+    let back = (c.h_b - joint_back).max(c.r);
+    let radius_m = front.max(back);
+    let g = c.g;
+    let r_steer = b / envelope.steer_max_rad.tan();
+    let r_roll = speed * speed / (g * envelope.roll_max_rad.tan());
+    let r_min = r_steer.max(r_roll);
+    Footprint {
+        radius_m,
+        turning_circle_radius_m: (r_min * r_min + b * b).sqrt() + c.r,
+        wheelie_pitch_rad: psi,
+    }
+}
+
+/// Check a `WheelieTurn(angle, direction, speed)` step against the tested envelope:
+/// the footprint when it is inside, the reason when it is not. `angle_rad` is the
+/// magnitude of the heading change (the direction does not change the envelope: the
+/// robot and its swing are symmetric).
+pub fn check_wheelie_turn(
+    model: &WheelieModel,
+    envelope: &TurnEnvelope,
+    angle_rad: f64,
+    speed: f64,
+) -> Result<Footprint, String> {
+    if !angle_rad.is_finite() || angle_rad <= 0.0 {
+        return Err(format!(
+            "wheelie turn angle must be a positive number of degrees, got {:.1}°",
+            angle_rad.to_degrees()
+        ));
+    }
+    if !speed.is_finite() || speed < envelope.speed_min || speed > envelope.speed_max {
+        return Err(format!(
+            "wheelie turn speed {speed:.2} m/s is outside the tested approach speeds \
+             {:.2}..{:.2} m/s",
+            envelope.speed_min, envelope.speed_max
+        ));
+    }
+    if angle_rad > envelope.angle_max_rad {
+        return Err(if envelope.angle_max_rad == 0.0 {
+            "wheelie turns are not yet validated in closed loop (issue 7: the plant and the \
+             hold are; the turning swing is not), so no wheelie turn can be planned"
+                .to_string()
+        } else {
+            format!(
+                "wheelie turn of {:.1}° exceeds the largest tested turn, {:.1}°",
+                angle_rad.to_degrees(),
+                envelope.angle_max_rad.to_degrees()
+            )
+        });
+    }
+    let fp = footprint(model, speed, envelope);
+    let lift = lift_off_force(model);
+    if lift > model.params.rear_force_max_n {
+        return Err(format!(
+            "lifting the front wheel needs {lift:.0} N of rear wheel force, the robot file \
+             allows {:.0} N",
+            model.params.rear_force_max_n
+        ));
+    }
+    Ok(fp)
+}
+
+/// The rear wheel force that unloads the front wheel of the rigid robot on level
+/// ground, N: the front normal force is zero when the inertial moment `M a h_tot`
+/// about the rear contact equals the weight's `M g c_tot`, so `F = M g c_tot / h_tot`
+/// (wheel inertia neglected).
+pub fn lift_off_force(model: &WheelieModel) -> f64 {
+    let q0 = [0.0; draisine_sim::wheelie::model::NQ];
+    let com = model.com(&q0);
+    model.total_mass() * model.consts.g * com[0] / com[2]
+}

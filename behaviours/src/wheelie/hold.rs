@@ -1,0 +1,97 @@
+//! [`WheelieHold`]: the wheelie balance as an engine [`Behaviour`].
+//!
+//! Holds the robot on its rear wheel at the static wheelie with the balancer's second
+//! axis at `beta2_0`, at the reference's speed, through [`WheelieBalance`]. This is the
+//! "hold" phase of the wheelie turn; the lift-off, turn, set-down and landing phases are
+//! not built yet (see `docs/wheelie.md`, "Status").
+
+use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
+use draisine_sim::wheelie::model::{NQ, NU, q, u};
+
+use super::balance::WheelieBalance;
+use super::lqr::state_of;
+
+/// The wheelie hold behaviour.
+#[derive(Debug, Clone)]
+pub struct WheelieHold {
+    balance: WheelieBalance,
+    last_theta: Option<f64>,
+    yaw_rate: f64,
+}
+
+impl WheelieHold {
+    /// A hold around `balance`'s nominal wheelie.
+    pub fn new(balance: WheelieBalance) -> Self {
+        WheelieHold {
+            balance,
+            last_theta: None,
+            yaw_rate: 0.0,
+        }
+    }
+
+    /// The configuration and speeds of the plant model seen in an observation. The
+    /// observation has no yaw rate: it is the difference of successive yaws.
+    pub fn model_state(&self, obs: &Observation) -> ([f64; NQ], [f64; NU]) {
+        let mut qv = [0.0; NQ];
+        qv[q::X] = obs.x;
+        qv[q::Y] = obs.y;
+        qv[q::THETA] = obs.theta;
+        qv[q::ALPHA] = obs.alpha;
+        qv[q::PSI] = obs.pitch;
+        qv[q::BETA] = obs.beta;
+        qv[q::BETA2] = obs.beta2;
+        let mut uv = [0.0; NU];
+        uv[u::THETA] = self.yaw_rate;
+        uv[u::ALPHA] = obs.alpha_dot;
+        uv[u::PSI] = obs.pitch_dot;
+        uv[u::PHI] = obs.v_r / self.balance.model.consts.r;
+        uv[u::BETA] = obs.beta_dot;
+        uv[u::BETA2] = obs.beta2_dot;
+        (qv, uv)
+    }
+}
+
+impl Behaviour for WheelieHold {
+    fn name(&self) -> &str {
+        "wheelie_hold"
+    }
+
+    fn drives(&self) -> Channels {
+        Channels::TAU_B | Channels::F_R | Channels::TAU_B2
+    }
+
+    fn reset(&mut self, observation: &Observation) {
+        self.last_theta = Some(observation.theta);
+        self.yaw_rate = 0.0;
+    }
+
+    fn update(&mut self, observation: &Observation, reference: &Reference, dt: f64) -> Command {
+        if let Some(prev) = self.last_theta
+            && dt > 0.0
+        {
+            self.yaw_rate = (observation.theta - prev) / dt;
+        }
+        self.last_theta = Some(observation.theta);
+        let (qv, uv) = self.model_state(observation);
+        let z = state_of(&qv, &uv);
+        let Some(r) = self
+            .balance
+            .reference(0.0, self.balance.beta2_0, 0.0, 0.0, reference.speed)
+        else {
+            return Command::default();
+        };
+        let w = self
+            .balance
+            .clamp(self.balance.law.command(&z, &r.z, &r.w_ff));
+        Command {
+            tau_b: w.tau_b,
+            f_r: w.f_r,
+            tau_b2: w.tau_b2,
+            ..Command::default()
+        }
+    }
+
+    fn status(&self) -> BehaviourStatus {
+        BehaviourStatus::default()
+    }
+}

@@ -1,0 +1,169 @@
+//! The wheelie's controllers on the wheelie plant (issue 7). What is checked is what
+//! works; `docs/wheelie.md` ("Status") has what does not, with numbers.
+
+use draisine_behaviours::wheelie::balance::{DESIGN_STEP_S, WheelieBalance};
+use draisine_behaviours::wheelie::check::{
+    TurnEnvelope, check_wheelie_turn, footprint, lift_off_force,
+};
+use draisine_behaviours::wheelie::hold::WheelieHold;
+use draisine_behaviours::wheelie::lqr;
+use draisine_behaviours::wheelie::turn::{SwingLoop, yaw_per_cycle};
+use draisine_engine::{Behaviour, Plant, Reference};
+use draisine_sim::wheelie::model::{join, q};
+use draisine_sim::wheelie::{Contact, WheelieModel, WheeliePlant};
+
+fn balance() -> WheelieBalance {
+    WheelieBalance::new(WheelieModel::nominal().without_scrub(), 0.0).expect("design")
+}
+
+#[test]
+fn the_designs_stabilise_their_linearisations() {
+    // Every closed-loop discrete eigenvalue is inside the unit circle except the modes
+    // the ground or the symmetry leave free: the yaw rate in the wheelie (no yaw
+    // stiffness without scrub), and pitch, pitch rate and yaw rate with both wheels down
+    // (held by the ground, so not states there).
+    let b = balance();
+    for (law, contact, free) in [
+        (&b.law, Contact::RearOnly, 1),
+        (&b.ground, Contact::BothWheels, 3),
+    ] {
+        let (a, bm) = lqr::linearise(&b.model, contact, &law.q0, &law.w0);
+        let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
+        let cl = ad - bd * law.k;
+        let eig = cl.complex_eigenvalues();
+        let marginal = eig.iter().filter(|e| e.norm() > 1.0 - 1e-9).count();
+        let unstable = eig.iter().filter(|e| e.norm() > 1.0 + 1e-9).count();
+        assert_eq!(unstable, 0, "{contact:?}: {eig:?}");
+        assert_eq!(marginal, free, "{contact:?}: {eig:?}");
+        // The open loop of the wheelie is unstable (the inverted pendulum about the
+        // rear contact): the design does something.
+        if contact == Contact::RearOnly {
+            assert!(a.complex_eigenvalues().iter().any(|e| e.re > 1.0));
+        }
+    }
+}
+
+/// Run the hold behaviour on the plant from the static wheelie plus a perturbation;
+/// returns the largest pitch error after `settle_s`, the final pitch error and the
+/// largest roll, rad.
+fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64, f64) {
+    let b = balance();
+    let (mut q0, _) = b.model.static_wheelie(0.0, 0.0).expect("equilibrium");
+    let psi_ref = q0[q::PSI];
+    q0[q::PSI] += d_psi;
+    q0[q::ALPHA] += d_alpha;
+    let mut plant = WheeliePlant::new(b.model, join(&q0, &[0.0; 6]), Contact::RearOnly);
+    let mut hold = WheelieHold::new(b);
+    let dt = 1e-3;
+    let obs = plant.observe();
+    hold.reset(&obs);
+    let reference = Reference::default();
+    let (mut worst, mut roll) = (0.0f64, 0.0f64);
+    let n = (seconds / dt) as usize;
+    for i in 0..n {
+        let obs = plant.observe();
+        assert!(
+            !obs.front_contact,
+            "the front wheel came down at {} s",
+            obs.t_s
+        );
+        if i as f64 * dt >= settle_s {
+            worst = worst.max((obs.pitch - psi_ref).abs());
+        }
+        roll = roll.max(obs.alpha.abs());
+        let cmd = hold.update(&obs, &reference, dt);
+        plant.actuate(&cmd);
+        plant.advance(dt).expect("advances");
+    }
+    let last = (plant.observe().pitch - psi_ref).abs();
+    (worst, last, roll)
+}
+
+#[test]
+fn the_hold_recovers_a_three_degree_pitch_error() {
+    // Issue 7: pitch held within ±3° of its reference. From 3° off, the sagittal
+    // controller brings it within 0.5° in 1 s (measured: 0.03° after 0.5 s) with the
+    // rear force within its 600 N limit (peak measured 337 N), and stays there.
+    let (worst_after_1s, last, roll) = hold_from(3f64.to_radians(), 0.0, 3.0, 1.0);
+    assert!(
+        worst_after_1s < 0.5f64.to_radians(),
+        "{}",
+        worst_after_1s.to_degrees()
+    );
+    assert!(last < 0.1f64.to_radians());
+    assert!(roll < 1e-6);
+}
+
+#[test]
+fn the_hold_recovers_a_small_roll_error() {
+    // The frontal block's region of attraction is small (docs/wheelie.md, "Status"):
+    // from 0.1° of roll it recovers with a 12° swing of the balancer; from 0.57° it
+    // does not. This checks the part that works.
+    let (worst, last, roll) = hold_from(0.0, 0.1f64.to_radians(), 4.0, 0.0);
+    assert!(
+        worst < 3f64.to_radians(),
+        "pitch error {}",
+        worst.to_degrees()
+    );
+    assert!(last < 0.5f64.to_radians());
+    assert!(roll < 1f64.to_radians(), "roll {}", roll.to_degrees());
+}
+
+#[test]
+fn the_swing_leaves_a_net_yaw_that_reverses_with_its_orientation() {
+    // A geometric phase: odd in the loop's orientation, growing with the loop's area
+    // (for small loops, proportional to it: doubling both amplitudes about quadruples it).
+    let m = WheelieModel::nominal();
+    let swing = |a: f64, b: f64, sign: f64| SwingLoop {
+        beta_amp: a,
+        beta2_amp: b,
+        period_s: 2.0,
+        beta2_0: 0.0,
+        sign,
+    };
+    let plus = yaw_per_cycle(&m, &swing(0.25, 0.3, 1.0), 400).expect("on the manifold");
+    let minus = yaw_per_cycle(&m, &swing(0.25, 0.3, -1.0), 400).expect("on the manifold");
+    assert!((plus + minus).abs() < 1e-6 * plus.abs(), "{plus} {minus}");
+    // Measured: -1.80° per cycle for (0.25, 0.3) rad, -7.2° for (0.6, 0.45) rad.
+    assert!(
+        plus.to_degrees() < -1.0 && plus.to_degrees() > -3.0,
+        "{}",
+        plus.to_degrees()
+    );
+    let small = yaw_per_cycle(&m, &swing(0.05, 0.05, 1.0), 400).expect("on the manifold");
+    let double = yaw_per_cycle(&m, &swing(0.1, 0.1, 1.0), 400).expect("on the manifold");
+    let ratio = double / small;
+    assert!((3.6..4.4).contains(&ratio), "area scaling {ratio}");
+}
+
+#[test]
+fn the_check_reports_the_footprint_and_rejects_untested_turns() {
+    let m = WheelieModel::nominal();
+    let env = TurnEnvelope::TESTED;
+    // Footprint at 1 m/s: the front wheel's reach at the ~55° wheelie, b cos(psi_e) + r
+    // = 0.86 m, against a U-turn's outer radius of sqrt(R² + b²) + r = 1.90 m with
+    // R = b / tan(40°) = 1.26 m.
+    let fp = footprint(&m, 1.0, &env);
+    assert!((fp.radius_m - 0.86).abs() < 0.02, "{fp:?}");
+    assert!((fp.turning_circle_radius_m - 1.90).abs() < 0.02, "{fp:?}");
+    assert!(fp.radius_m < fp.turning_circle_radius_m);
+    // Lift-off force of the rigid robot: M g c_tot / h_tot = 61.6 × 9.81 × 0.35 / 0.50.
+    let f = lift_off_force(&m);
+    assert!((f - 422.0).abs() < 5.0, "{f}");
+    // The closed-loop turn is not validated: every turn is rejected, with the reason.
+    let err = check_wheelie_turn(&m, &env, 180f64.to_radians(), 1.0).expect_err("untested");
+    assert!(err.contains("not yet validated"), "{err}");
+    let err = check_wheelie_turn(&m, &env, 90f64.to_radians(), 3.0).expect_err("too fast");
+    assert!(err.contains("3.00 m/s"), "{err}");
+    let err = check_wheelie_turn(&m, &env, -1.0, 1.0).expect_err("negative");
+    assert!(err.contains("positive"), "{err}");
+    // With an envelope that includes the turn, the footprint comes back.
+    let wide = TurnEnvelope {
+        angle_max_rad: std::f64::consts::PI,
+        ..env
+    };
+    assert_eq!(
+        check_wheelie_turn(&m, &wide, 180f64.to_radians(), 1.0),
+        Ok(fp)
+    );
+}
