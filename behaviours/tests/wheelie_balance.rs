@@ -13,7 +13,8 @@ use draisine_sim::wheelie::model::{join, q};
 use draisine_sim::wheelie::{Contact, WheelieModel, WheeliePlant};
 
 fn balance() -> WheelieBalance {
-    WheelieBalance::new(WheelieModel::nominal().without_scrub(), 0.0).expect("design")
+    let m = WheelieModel::nominal().without_scrub();
+    WheelieBalance::new(m, WheelieBalance::levelled_beta2(&m)).expect("design")
 }
 
 #[test]
@@ -48,7 +49,7 @@ fn the_designs_stabilise_their_linearisations() {
 /// largest roll, rad.
 fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64, f64) {
     let b = balance();
-    let (mut q0, _) = b.model.static_wheelie(0.0, 0.0).expect("equilibrium");
+    let (mut q0, _) = b.model.static_wheelie(0.0, b.beta2_0).expect("equilibrium");
     let psi_ref = q0[q::PSI];
     q0[q::PSI] += d_psi;
     q0[q::ALPHA] += d_alpha;
@@ -82,8 +83,8 @@ fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64
 #[test]
 fn the_hold_recovers_a_three_degree_pitch_error() {
     // Issue 7: pitch held within ±3° of its reference. From 3° off, the sagittal
-    // controller brings it within 0.5° in 1 s (measured: 0.03° after 0.5 s) with the
-    // rear force within its 600 N limit (peak measured 337 N), and stays there.
+    // controller brings it within 0.5° in 1 s with the rear force within its 600 N
+    // limit, and stays there.
     let (worst_after_1s, last, roll) = hold_from(3f64.to_radians(), 0.0, 3.0, 1.0);
     assert!(
         worst_after_1s < 0.5f64.to_radians(),
@@ -124,7 +125,7 @@ fn the_swing_leaves_a_net_yaw_that_reverses_with_its_orientation() {
     let plus = yaw_per_cycle(&m, &swing(0.25, 0.3, 1.0), 400).expect("on the manifold");
     let minus = yaw_per_cycle(&m, &swing(0.25, 0.3, -1.0), 400).expect("on the manifold");
     assert!((plus + minus).abs() < 1e-6 * plus.abs(), "{plus} {minus}");
-    // Measured: -1.80° per cycle for (0.25, 0.3) rad, -7.2° for (0.6, 0.45) rad.
+    println!("yaw per cycle: {:.2}°", plus.to_degrees());
     assert!(
         plus.to_degrees() < -1.0 && plus.to_degrees() > -3.0,
         "{}",
@@ -166,4 +167,29 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
         check_wheelie_turn(&m, &wide, 180f64.to_radians(), 1.0),
         Ok(fp)
     );
+}
+
+#[test]
+#[ignore = "prints the table of docs/wheelie.md; run with --ignored --nocapture"]
+fn yaw_per_cycle_table() {
+    // Loops about the levelled second axis (arm vertical, roll axis level at the top
+    // of the loop): beta2 from beta2_0 - 2B .. beta2_0, so the axis tilts up to 2B.
+    let m = WheelieModel::nominal();
+    let level = WheelieBalance::levelled_beta2(&m);
+    println!("levelled beta2 = {:.1}°", level.to_degrees());
+    for (a, b) in [(0.1, 0.1), (0.2, 0.2), (0.3, 0.3), (0.4, 0.4), (0.5, 0.4)] {
+        let sw = SwingLoop {
+            beta_amp: a,
+            beta2_amp: b,
+            period_s: 4.0,
+            beta2_0: level - 2.0 * b,
+            sign: 1.0,
+        };
+        let y = yaw_per_cycle(&m, &sw, 400).expect("on the manifold");
+        println!(
+            "A = {a:.1} rad, B = {b:.1} rad: {:.2}° per cycle, {:.0} cycles for 180°",
+            y.to_degrees(),
+            (std::f64::consts::PI / y.abs()).ceil()
+        );
+    }
 }

@@ -4,8 +4,8 @@
 Run: python3 docs/wheelie/derive.py [--emit sim/src/wheelie/generated.rs]
 
 Bodies: rear wheel W (thin disc), frame F (bicycle without rear wheel; front wheel and
-steering locked to it), balancer gimbal B1 (massless ring on the roll axis) and balancer
-arm B2 (mass m_b on the second, sagittal axis).
+steering locked to it), balancer gimbal B1 (massless ring on the sagittal axis beta2) and
+balancer arm B2 (mass m_b, on the roll axis beta carried by the ring).
 
 Coordinates q = (x, y, theta, alpha, psi, phi, beta, beta2):
   x, y    rear contact on the ground (world frame N: X east, Y north, Z up)
@@ -14,8 +14,8 @@ Coordinates q = (x, y, theta, alpha, psi, phi, beta, beta2):
           behind, as the thesis' Fig. 2.7)
   psi     frame pitch about the rear axle, positive nose up (0 with both wheels down)
   phi     rear wheel spin relative to the wheel plane (x = r*phi when rolling straight)
-  beta    balancer roll axis, relative to the frame, same sense as alpha (thesis' beta)
-  beta2   balancer sagittal axis, relative to the gimbal, positive arm forward
+  beta    balancer roll axis, relative to the gimbal ring, same sense as alpha (thesis' beta)
+  beta2   balancer sagittal axis, ring relative to the frame, positive arm forward
 Independent speeds u = (theta', alpha', psi', phi', beta', beta2'): the rear wheel rolls
 without slipping, x' = r phi' cos(theta), y' = r phi' sin(theta) (exact for a knife-edge
 disc: the contact's material velocity is P' - r phi' C.x, see docs/wheelie.md).
@@ -49,8 +49,11 @@ N = me.ReferenceFrame('N')
 Yf = N.orientnew('Y', 'Axis', [theta, N.z])        # heading frame
 C = Yf.orientnew('C', 'Axis', [alpha, Yf.x])       # wheel plane: C.x forward, C.z up in plane
 F = C.orientnew('F', 'Axis', [-psi, C.y])          # frame, nose up for psi > 0
-B1 = F.orientnew('B1', 'Axis', [beta, F.x])        # balancer roll axis (thesis beta)
-B2 = B1.orientnew('B2', 'Axis', [beta2, B1.y])     # balancer sagittal axis, arm forward
+# The 2-DOF balancer is a gimbal: the sagittal axis beta2 on the frame (arm forward for
+# beta2 > 0), and the roll axis beta (the thesis' beta) on the gimbal ring, so that
+# beta2 = psi can level the roll axis in the wheelie (see docs/wheelie.md).
+B1 = F.orientnew('B1', 'Axis', [beta2, F.y])       # gimbal ring: sagittal axis
+B2 = B1.orientnew('B2', 'Axis', [beta, B1.x])      # arm: roll axis on the ring
 W = C.orientnew('W', 'Axis', [phi, C.y])           # rear wheel
 
 kd = [q[2].diff() - u_theta, q[3].diff() - u_alpha, q[4].diff() - u_psi,
@@ -82,8 +85,8 @@ bodies = [wheel, frame_b, arm]
 tau_w = F_r * r
 loads = [
     (A, -m_w * g * N.z), (Gf, -m_f * g * N.z), (Gb, -m_b * g * N.z),
-    (W, tau_w * C.y + tau_s * N.z), (F, -tau_w * C.y - tau_b * F.x),
-    (B1, tau_b * F.x - tau_b2 * B1.y), (B2, tau_b2 * B1.y),
+    (W, tau_w * C.y + tau_s * N.z), (F, -tau_w * C.y - tau_b2 * F.y),
+    (B1, tau_b2 * F.y - tau_b * B1.x), (B2, tau_b * B1.x),
 ]
 
 kane = me.KanesMethod(N, q_ind=q, u_ind=u, kd_eqs=kd)
@@ -123,10 +126,10 @@ sub_q = dict(zip(q, qs))
 def unconstrained_T():
     N2 = me.ReferenceFrame('N2')
     Y2 = N2.orientnew('Y2', 'Axis', [qs[2], N2.z]); C2 = Y2.orientnew('C2', 'Axis', [qs[3], Y2.x])
-    F2 = C2.orientnew('F2', 'Axis', [-qs[4], C2.y]); B12 = F2.orientnew('B12', 'Axis', [qs[6], F2.x])
-    B22 = B12.orientnew('B22', 'Axis', [qs[7], B12.y]); W2 = C2.orientnew('W2', 'Axis', [qs[5], C2.y])
+    F2 = C2.orientnew('F2', 'Axis', [-qs[4], C2.y]); B12 = F2.orientnew('B12', 'Axis', [qs[7], F2.y])
+    B22 = B12.orientnew('B22', 'Axis', [qs[6], B12.x]); W2 = C2.orientnew('W2', 'Axis', [qs[5], C2.y])
     wY = qdot[2] * N2.z; wC = wY + qdot[3] * Y2.x; wF = wC - qdot[4] * C2.y
-    wB1 = wF + qdot[6] * F2.x; wB2 = wB1 + qdot[7] * B12.y; wW = wC + qdot[5] * C2.y
+    wB1 = wF + qdot[7] * F2.y; wB2 = wB1 + qdot[6] * B12.x; wW = wC + qdot[5] * C2.y
     vP = qdot[0] * N2.x + qdot[1] * N2.y
     vA = vP + wC.cross(r * C2.z)
     vGf = vA + wF.cross(c_f * F2.x + (h_f - r) * F2.z)

@@ -29,7 +29,11 @@ use nalgebra::{SMatrix, SVector};
 
 use super::lqr::{self, DesignError, NW, NZ};
 
-/// LQR weights: the inverse squares of the acceptable excursions (Bryson's rule).
+/// LQR weights: the inverse squares of the acceptable excursions (Bryson's rule). The
+/// roll axis's torque is weighted heavily (4 N·m): the frontal block of the wheelie is
+/// weakly controllable (its transmission zeros, where the reaction torque and the shift
+/// of the balancer's weight cancel, lie among its unstable poles), and the
+/// minimum-energy gain on roll is already about 4,000 N·m/rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BalanceWeights {
     /// Acceptable excursion of each balance state
@@ -45,7 +49,7 @@ impl BalanceWeights {
     /// swing, the wheel speed loosely held.
     pub const WHEELIE: BalanceWeights = BalanceWeights {
         state: [0.1, 0.1, 1.0, 1.0, f64::INFINITY, 1.0, 1.0, 4.0, 6.0, 6.0],
-        input: [600.0, 40.0, 40.0],
+        input: [600.0, 4.0, 40.0],
     };
     /// Both wheels down: roll and the balancer; pitch and yaw are held by the ground.
     pub const GROUND: BalanceWeights = BalanceWeights {
@@ -150,6 +154,18 @@ pub struct WheelieBalance {
 }
 
 impl WheelieBalance {
+    /// The second axis's angle that makes the balancer arm vertical and the roll axis
+    /// level at the static wheelie (`beta2 = psi_e(beta2)`, a fixed point found by
+    /// iteration; about 59° for the nominal robot). There the roll axis's reaction
+    /// torque acts wholly in roll, as on the upright bicycle of chapter 2.
+    pub fn levelled_beta2(model: &WheelieModel) -> f64 {
+        let mut b2 = model.wheelie_pitch(0.0);
+        for _ in 0..50 {
+            b2 = model.wheelie_pitch(b2);
+        }
+        b2
+    }
+
     /// Design both laws for `model`, with the nominal wheelie at `beta2_0`.
     pub fn new(model: WheelieModel, beta2_0: f64) -> Result<Self, DesignError> {
         let (q0, w0) = model

@@ -6,12 +6,11 @@
 //! `theta' = -(M_theta,s / M_theta,theta) s'` (a mechanical connection), so a closed loop in
 //! the balancer's angles leaves the net yaw `Delta theta = -∮ (M_theta,s / M_theta,theta) ds`
 //! (a geometric phase, the falling cat's trick). It is not zero because the coupling of
-//! the roll axis to yaw depends on the second axis: the roll axis is the frame's long
-//! axis, pitched up by `psi_e` (about 55°), so swinging the arm about it turns the body
-//! the other way with a lever `I_perp sin(psi_e)` when the arm is square to the frame
-//! (`beta2 = 0`), and only `I_axial sin(psi_e)` when the arm is vertical
-//! (`beta2 = psi_e`). Swinging out with the arm square and back with it upright ratchets
-//! the yaw.
+//! the roll axis to yaw depends on the second axis: the roll axis lies along the gimbal
+//! ring, pitched up by `psi - beta2` from the horizontal, so swinging the arm about it
+//! turns the body the other way with a lever that grows with `sin(psi - beta2)` (none
+//! when the axis is level) and with the arm's inertia about that axis. Swinging out with
+//! the axis tilted and back with it level ratchets the yaw.
 //!
 //! The loop used is `beta = s A e(t) sin(w t)`, `beta2 = beta2_0 + B e(t) (1 - cos(w t))`,
 //! with the envelope `e` rising over the first cycle and the sign `s` choosing the

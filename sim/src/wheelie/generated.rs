@@ -17,252 +17,222 @@ pub(crate) fn mass_matrix(p: &Consts, q: &[f64; 8], u: &[f64; 6]) -> [f64; 36] {
     let t7 = (t6).powi(2);
     let t8 = q[4].cos();
     let t9 = (t8).powi(2);
-    let t10 = q[6].cos();
-    let t11 = t0 * t10;
-    let t12 = q[6].sin();
-    let t13 = t12 * t2;
-    let t14 = t11 + t13 * t8;
-    let t15 = (t14).powi(2);
-    let t16 = q[7].sin();
-    let t17 = t0 * t12;
-    let t18 = q[7].cos();
-    let t19 = t18 * t6;
-    let t20 = t16 * t8;
-    let t21 = t16 * t17 + t2 * (-t10 * t20 + t19);
-    let t22 = (t21).powi(2);
-    let t23 = t17 * t18;
-    let t24 = t16 * t6;
-    let t25 = t18 * t8;
-    let t26 = t2 * (t10 * t25 + t24) - t23;
-    let t27 = (p.c_f).powi(2);
-    let t28 = p.c_f * t6;
-    let t29 = p.r * t1;
-    let t30 = -p.r;
-    let t31 = p.h_f + t30;
-    let t32 = (t31).powi(2);
-    let t33 = t31 * t8;
-    let t34 = t28 + t33;
-    let t35 = p.c_f * t8 - t31 * t6;
-    let t36 = (p.a_b).powi(2);
-    let t37 = p.a_b * t6;
-    let t38 = p.l + t30;
-    let t39 = (t38).powi(2);
-    let t40 = t38 * t8;
-    let t41 = (p.h_b).powi(2);
-    let t42 = t37 + t40;
-    let t43 = p.a_b * t8;
-    let t44 = -t38 * t6 + t43;
-    let t45 = p.h_b * t14;
-    let t46 = t18 * t38;
-    let t47 = t0 * t46;
-    let t48 = p.r * t0;
-    let t49 = t10 * t24 + t25;
-    let t50 = t14 * t49;
-    let t51 = p.h_b * t50;
-    let t52 = t12 * t21;
-    let t53 = p.h_b * t6;
-    let t54 = t52 * t53;
-    let t55 = t14 * t16;
-    let t56 = p.a_b * p.h_b;
-    let t57 = t56 * (t10 * t55 + t52);
-    let t58 = t2 * t44;
-    let t59 = p.a_b * t17 - t10 * t58;
-    let t60 = p.h_b * t21;
-    let t61 = p.a_b * t16;
-    let t62 = t11 * t61 + t13 * t16 * t44 + t47;
-    let t63 = p.h_b * (t50 + t52 * t6);
-    let t64 = t10 * t21;
-    let t65 = -t12 * t55 + t64;
-    let t66 = (t12).powi(2);
-    let t67 = t24 * t66;
-    let t68 = t10 * t49;
-    let t69 = p.h_b * (t67 + t68);
-    let t70 = p.h_b * t64;
-    let t71 = p.r * t16;
-    let t72 = t12 * t45;
-    let t73 = t16 * t42;
-    let t74 = t14 * t41;
-    let t75 = t12 * t6;
-    let t76 = p.r * t58 - t21 * t41 * t49 + t42 * t58 + t74 * t75;
-    let t77 = t10 * t19 - t20;
-    let t78 = p.i_bz * t77;
-    let t79 = p.i_b * t14;
-    let t80 = p.m_f * (p.r + t34);
-    let t81 = -p.i_b * t21 * t49 - p.i_fx * t2 * t6 * t8
+    let t10 = q[7].cos();
+    let t11 = q[7].sin();
+    let t12 = t10 * t6 - t11 * t8;
+    let t13 = (t12).powi(2);
+    let t14 = t13 * t3;
+    let t15 = q[6].cos();
+    let t16 = t0 * t15;
+    let t17 = q[6].sin();
+    let t18 = t10 * t8 + t11 * t6;
+    let t19 = t18 * t2;
+    let t20 = t16 + t17 * t19;
+    let t21 = (t20).powi(2);
+    let t22 = t0 * t17;
+    let t23 = t15 * t19 - t22;
+    let t24 = (p.c_f).powi(2);
+    let t25 = p.c_f * t6;
+    let t26 = p.r * t1;
+    let t27 = -p.r;
+    let t28 = p.h_f + t27;
+    let t29 = (t28).powi(2);
+    let t30 = t28 * t8;
+    let t31 = t25 + t30;
+    let t32 = p.c_f * t8 - t28 * t6;
+    let t33 = (p.a_b).powi(2);
+    let t34 = p.a_b * t6;
+    let t35 = p.l + t27;
+    let t36 = (t35).powi(2);
+    let t37 = t35 * t8;
+    let t38 = t34 + t37;
+    let t39 = p.a_b * t8 - t35 * t6;
+    let t40 = (p.h_b).powi(2);
+    let t41 = p.h_b * t22;
+    let t42 = p.h_b * t15;
+    let t43 = t12 * t42;
+    let t44 = p.r * t0;
+    let t45 = t18 * t20;
+    let t46 = p.h_b * t45;
+    let t47 = p.h_b * t20;
+    let t48 = p.a_b * t11;
+    let t49 = t10 * t35;
+    let t50 = t48 + t49;
+    let t51 = t0 * t50;
+    let t52 = t10 * t12;
+    let t53 = t17 * t2;
+    let t54 = p.a_b * p.h_b * (t11 * t20 + t52 * t53);
+    let t55 = t0 * t35;
+    let t56 = t11 * t12;
+    let t57 = p.h_b * (t10 * t20 - t53 * t56);
+    let t58 = p.a_b * t10;
+    let t59 = t22 * t58;
+    let t60 = t11 * t35;
+    let t61 = t2 * t39;
+    let t62 = t15 * t61;
+    let t63 = t22 * t60 - t59 + t62;
+    let t64 = p.h_b * t12 * t2;
+    let t65 = t13 * t53;
+    let t66 = p.h_b * (t45 + t65);
+    let t67 = t11 * t18;
+    let t68 = -t12;
+    let t69 = p.h_b * t18;
+    let t70 = t10 * t18;
+    let t71 = t17 * t20;
+    let t72 = -p.h_b * p.r * t12 * t15 * t2 - p.h_b * t12 * t15 * t2 * t38 + p.r * t61
+        - t12 * t18 * t2 * t40
+        + t12 * t40 * t71
+        + t38 * t61;
+    let t73 = p.i_bz * t23;
+    let t74 = t12 * t15;
+    let t75 = p.m_f * (p.r + t31);
+    let t76 = -p.i_b * t12 * t18 * t2 + p.i_b * t12 * t71 - p.i_fx * t2 * t6 * t8
         + p.i_fz * t2 * t6 * t8
-        + t2 * t35 * t80
-        + t26 * t78
-        + t75 * t79;
-    let t82 = t10 * t61;
-    let t83 = -t38;
-    let t84 = t18 * t83;
-    let t85 = t82 - t84;
-    let t86 = -t85;
-    let t87 = t8 * t83;
-    let t88 = t37 - t87;
-    let t89 = (t10).powi(2);
-    let t90 = p.h_b * t16;
-    let t91 = p.a_b * t90;
-    let t92 = t91 * (t66 + t89);
-    let t93 = t0 * t36 - t0 * t38 * t83 + t10 * t74 + t16 * t41 * t52;
-    let t94 = -t31;
-    let t95 = t8 * t94;
-    let t96 = t28 - t95;
-    let t97 = t27 + t32;
-    let t98 = p.m_f * t0;
-    let t99 = p.i_b * t16;
-    let t100 = -p.i_bz * t12 * t18 * t26 + p.i_fy * t0 + t10 * t79 + t52 * t99;
-    let t101 = p.m_b * p.r;
-    let t102 = p.m_w * t4;
-    let t103 = p.i_w * t0 + t0 * t102 + t48 * t80;
-    let t104 = p.i_b * t18;
-    let t105 = p.i_bz * t16;
-    let t106 = p.h_b * p.m_b;
-    let t107 = t106 * t18;
-    let t108 = t104 * t21 + t105 * t26 + t107 * (t48 * t75 + t59 + t60);
-    let t109 = t106 * (t45 + t48 * t49 + t62) + t79;
-    let t110 = -p.h_b * t65;
-    let t111 = -t59;
-    let t112 = p.h_b * t49;
-    let t113 = t66 * t7;
-    let t114 = (t49).powi(2);
-    let t115 = 2.0_f64 * p.r;
-    let t116 = p.h_b * t67;
-    let t117 = p.h_b * t68;
-    let t118 = t49 * t99;
-    let t119 = t18 * t78;
-    let t120 = -t10 * t53 + t112 * t16;
-    let t121 = t104 * t49 - t105 * t77 + t107 * (p.r * t10 + t10 * t42 + t112);
-    let t122 = p.i_b * t6;
-    let t123 = -t12 * (t106 * (t53 + t71 + t73) + t122);
-    let t124 = p.h_b * t10;
-    let t125 = (t16).powi(2);
-    let t126 = t125 * t66;
-    let t127 = (t18).powi(2);
-    let t128 = t12 * t18 * (p.i_bz * t16 - t106 * (p.a_b + t90) - t99);
-    let t129 = -p.i_b * t10 - t106 * (t124 + t85);
-    let t130 = p.h_b * t101 * t12 * t19;
-    let t131 = t101 * t112;
-    let t132 = p.m_b * t41;
+        + t2 * t32 * t75
+        + t73 * t74;
+    let t77 = -t35;
+    let t78 = -t10 * t77 + t48;
+    let t79 = -t78;
+    let t80 = t77 * t8;
+    let t81 = t34 - t80;
+    let t82 = p.h_b * t16;
+    let t83 = t11 * t77 + t58;
+    let t84 = p.h_b * t12;
+    let t85 = t15 * t20;
+    let t86 = p.r * t16 * t69 + t0 * t33 + t40 * t85 - t55 * t77;
+    let t87 = -t28;
+    let t88 = t8 * t87;
+    let t89 = t25 - t88;
+    let t90 = t24 + t29;
+    let t91 = p.m_f * t0;
+    let t92 = p.i_b * t85 - t17 * t73;
+    let t93 = p.i_fy * t0 + t92;
+    let t94 = p.m_b * p.r;
+    let t95 = p.m_w * t4;
+    let t96 = p.i_w * t0 + t0 * t95 + t44 * t75;
+    let t97 = t12 * t22;
+    let t98 = p.h_b * p.m_b;
+    let t99 =
+        p.i_b * t12 * t2 - t98 * (-p.r * t97 + t0 * t11 * t17 * t35 + t15 * t2 * t39 - t59 - t64);
+    let t100 = t18 * t44 + t47;
+    let t101 = p.m_b * t42;
+    let t102 = (t18).powi(2);
+    let t103 = (t17).powi(2);
+    let t104 = t103 * t13;
+    let t105 = (t15).powi(2);
+    let t106 = 2.0_f64 * p.r;
+    let t107 = p.r * t15;
+    let t108 = 2.0_f64 * t69;
+    let t109 = t15 * t38;
+    let t110 = p.i_bz * t74;
+    let t111 = p.i_b * t18 + t98 * (t107 + t109 + t69);
+    let t112 = p.m_b * t40;
+    let t113 = p.i_b + t112;
+    let t114 = t17 * t74 * (p.i_bz - t113);
+    let t115 = p.i_b * t105 + p.i_bz * t103;
+    let t116 = -p.r * (p.m_b * (t15 * t69 + t81) + p.m_f * t89);
+    let t117 = -t17 * t98 * (t58 - t60);
+    let t118 = -t101 * (t42 + t78) - t115;
+    let t119 = t17 * t84 * t94;
+    let t120 = p.m_b * t107 * t69;
     [
-        p.i_b * t15
-            + p.i_b * t22
-            + p.i_bz * (t26).powi(2)
+        p.i_b * t14
+            + p.i_b * t21
+            + p.i_bz * (t23).powi(2)
             + p.i_fx * t3 * t7
             + p.i_fy * t1
             + p.i_fz * t3 * t9
             + p.i_w * t1
             + p.i_wd * t3
             + p.m_b
-                * (-p.h_b * t58 * t65
-                    + t0 * t57
+                * (p.r * t13 * t2 * t41
+                    + t0 * t54
+                    + t1 * t33
                     + t1 * t36
-                    + t1 * t39
-                    + t15 * t41
-                    + t22 * t41
-                    + t29 * t37
-                    + t29 * t40
-                    + t29 * t42
-                    + t3 * (t44).powi(2)
-                    + t45 * t47
-                    + t45 * t62
-                    + t48 * t51
-                    + t48 * t54
-                    + t48 * t63
+                    + t14 * t40
+                    + t21 * t40
+                    + t26 * t34
+                    + t26 * t37
+                    + t26 * t38
+                    + t3 * (t39).powi(2)
+                    - t3 * t39 * t43
+                    + t44 * t46
+                    + t44 * t66
+                    + t47 * t51
                     + t5
-                    + t59 * t60)
+                    + t55 * t57
+                    - t63 * t64)
             + p.m_f
-                * (t1 * t27
-                    + t1 * t32
-                    + t28 * t29
-                    + t29 * t33
-                    + t29 * t34
-                    + t3 * (t35).powi(2)
+                * (t1 * t24
+                    + t1 * t29
+                    + t25 * t26
+                    + t26 * t30
+                    + t26 * t31
+                    + t3 * (t32).powi(2)
                     + t5)
             + p.m_w * t5,
-        -p.m_b
-            * (p.h_b * t17 * t19 * t38 - p.h_b * t23 * t43 - p.r * t70 - t42 * t70
-                + t58 * t69
-                + t71 * t72
-                + t72 * t73
-                + t76)
-            - t81,
-        -p.m_b
-            * (p.h_b * t11 * t46 + t0 * t92 - t45 * t86 + t48 * t69 + t48 * t88 + t52 * t56 + t93)
-            - t100
-            - t98 * (p.r * t96 + t97),
-        t101 * (t0 * t37 + t0 * t40 + t48 + t51 + t54) + t103,
-        t108,
-        t109,
-        -p.m_b * (p.r * t110 + t110 * t42 + t111 * t112 + t12 * t53 * t62 + t76) - t81,
-        p.i_b * t113
-            + p.i_b * t114
-            + p.i_bz * (t77).powi(2)
+        p.m_b
+            * (p.a_b * p.h_b * t0 * t17 * (t11 * t68 + t70)
+                - t35 * t41 * (-t10 * t68 + t67)
+                - t62 * t69
+                - t72)
+            - t76,
+        -p.m_b * (t44 * t81 - t47 * t79 + t48 * t82 + t49 * t82 + t53 * t83 * t84 + t86)
+            - t91 * (p.r * t89 + t90)
+            - t93,
+        t94 * (p.h_b * t65 + t0 * t34 + t0 * t37 + t44 + t46) + t96,
+        t99,
+        t101 * (t0 * t48 + t0 * t49 + t100) + t92,
+        p.m_b * (-p.h_b * t50 * t97 - t63 * t69 - t72) - t76,
+        p.i_b * t102
+            + p.i_b * t104
+            + p.i_bz * t105 * t13
             + p.i_fx * t9
             + p.i_fz * t7
             + p.i_wd
             + p.m_b
-                * (p.r * t116
-                    + p.r * t117
-                    + p.r * t69
-                    + t113 * t41
-                    + t114 * t41
-                    + t115 * t42
-                    + t116 * t42
-                    + t117 * t42
-                    + t4
-                    + (t42).powi(2)
-                    + t42 * t69)
-            + p.m_f * (t115 * t34 + (t34).powi(2) + t4)
-            + t102,
-        t12 * (p.i_b * t10 * t6 - t106 * (p.a_b * t49 + t120 + t6 * t86) - t118 - t119),
+                * (t102 * t40
+                    + t104 * t40
+                    + t106 * t38
+                    + t107 * t108
+                    + t108 * t109
+                    + (t38).powi(2)
+                    + t4)
+            + p.m_f * (t106 * t31 + (t31).powi(2) + t4)
+            + t95,
+        t17 * (p.i_b * t12 * t15 - t110 - t98 * (t18 * t83 + t42 * t68 - t68 * t79)),
         0.0_f64,
-        t121,
-        t123,
-        -p.m_b
-            * (p.r * t11 * t112 - t111 * t12 * t90 + t116 * t48 + t124 * t62 + t37 * t48
-                - t45 * t84
-                - t48 * t87
-                + t57
-                + t93)
-            - t100
-            - t98 * (p.r * t28 - p.r * t95 + t27 - t31 * t94),
-        t12 * (t10 * t122 + t106 * (-t120 + t18 * t38 * t6 - t18 * t43) - t118 - t119),
-        p.i_b * t126
-            + p.i_b * t89
-            + p.i_bz * t127 * t66
-            + p.i_fy
-            + p.m_b
-                * (t124 * t46
-                    + t124 * (t46 + t82)
-                    + t126 * t41
-                    + t36
-                    + t39
-                    + t41 * t89
-                    + t66 * t91
-                    + t92)
-            + p.m_f * t97,
-        -p.r * (p.m_b * (t116 + t117 + t88) + p.m_f * t96),
-        t128,
-        t129,
-        t101 * (t0 * t42 + t48 + t63) + t103,
+        t111,
+        t114,
+        -p.m_b * (t34 * t44 - t44 * t80 + t50 * t82 + t54 - t57 * t77 + t86)
+            - t91 * (p.r * t25 - p.r * t88 + t24 - t28 * t87)
+            - t93,
+        t17 * (p.i_b * t74 - t110 + t98 * (-p.a_b * (-t56 + t70) + t35 * (t52 + t67) + t43)),
+        p.i_fy
+            + p.m_b * (t105 * t40 + t33 + t36 + t42 * t48 + t42 * t49 + t42 * t50)
+            + p.m_f * t90
+            + t115,
+        t116,
+        t117,
+        t118,
+        t94 * (t0 * t38 + t44 + t66) + t96,
         0.0_f64,
-        -p.r * (p.m_b * (t69 + t88) + p.m_f * t34),
-        p.i_w + p.m_b * t4 + p.m_f * t4 + t102,
-        t130,
-        t131,
-        t108,
-        t121,
-        t128,
-        t130,
-        p.i_b * t127 + p.i_bz * t125 + t127 * t132,
+        t116,
+        p.i_w + p.m_b * t4 + p.m_f * t4 + t95,
+        t119,
+        t120,
+        t99,
+        t111,
+        t117,
+        t119,
+        t113,
         0.0_f64,
-        t109,
-        t123,
-        t129,
-        t131,
+        t101 * (t100 + t51) + t92,
+        t114,
+        t118,
+        t120,
         0.0_f64,
-        p.i_b + t132,
+        t105 * t112 + t115,
     ]
 }
 
@@ -308,326 +278,294 @@ pub(crate) fn forcing(p: &Consts, q: &[f64; 8], u: &[f64; 6]) -> [f64; 6] {
     let t36 = (u[0]).powi(2);
     let t37 = t0 * t36;
     let t38 = t24 * t34;
-    let t39 = (t0).powi(2);
-    let t40 = t36 * t39 + (u[1]).powi(2);
-    let t41 = t21 * t28 * t40;
-    let t42 = p.r * t40;
-    let t43 = p.m_f * t24 * t42;
-    let t44 = t1 + u[3];
-    let t45 = p.i_wd * t44;
-    let t46 = u[0] * u[3];
-    let t47 = p.r * t46;
-    let t48 = q[6].sin();
-    let t49 = q[6].cos();
-    let t50 = t0 * t49;
-    let t51 = t2 * t48;
-    let t52 = t5 * t51 + t50;
-    let t53 = q[7].sin();
-    let t54 = t52 * t53;
-    let t55 = t48 * t54;
-    let t56 = t0 * t48;
-    let t57 = t53 * t56;
-    let t58 = q[7].cos();
-    let t59 = t11 * t58;
-    let t60 = t5 * t53;
-    let t61 = -t49 * t60 + t59;
-    let t62 = t2 * t61 + t57;
-    let t63 = t49 * t62;
-    let t64 = -t55 + t63;
-    let t65 = u[0] * u[1];
-    let t66 = t2 * t65;
-    let t67 = t11 * u[1];
-    let t68 = t2 * u[0];
-    let t69 = t5 * t68;
-    let t70 = -t67 + t69;
-    let t71 = t5 * u[1];
-    let t72 = t11 * t68;
-    let t73 = t71 + t72;
-    let t74 = t70 * t73;
-    let t75 = p.i_fx * t74 + p.i_fy * t66 - p.i_fz * t74;
-    let t76 = t5 * t58;
-    let t77 = t11 * t53;
-    let t78 = t49 * t77 + t76;
-    let t79 = t52 * t78;
-    let t80 = t48 * t62;
-    let t81 = t11 * t80;
-    let t82 = p.h_b * p.m_b;
-    let t83 = p.r * t82;
-    let t84 = 2.0_f64 * t66;
-    let t85 = t83 * t84;
-    let t86 = t1 - u[2];
-    let t87 = t73 * t86;
-    let t88 = t1 * t71 + t71 * u[2] + t72 * u[2];
-    let t89 = p.i_fx * t87 - p.i_fy * t73 * t86 + p.i_fz * t88;
-    let t90 = (t86).powi(2);
-    let t91 = p.a_b * t70 - t13 * t73;
-    let t92 = p.m_b * (p.a_b * t66 + t13 * t90 - t73 * t91);
-    let t93 = p.a_b * t92;
-    let t94 = p.c_f * t70 - t17 * t73;
-    let t95 = p.m_f * (p.c_f * t66 + t17 * t90 - t73 * t94);
-    let t96 = p.c_f * t95;
-    let t97 = t70 * t86;
-    let t98 = t1 * t67 + t67 * u[2] - t69 * u[2];
-    let t99 = p.i_fx * t98 + p.i_fy * t97 - p.i_fz * t70 * t86;
-    let t100 = t11 * t2;
-    let t101 = t42 * t82;
-    let t102 = p.r * t11;
-    let t103 = t102 * t92;
-    let t104 = t102 * t95;
-    let t105 = p.a_b * t90 - t13 * t66 + t70 * t91;
-    let t106 = p.c_f * t90 - t17 * t66 + t70 * t94;
-    let t107 = t51 * t53;
-    let t108 = t0 * t61;
-    let t109 = -t107 + t108;
-    let t110 = -t2 * t49 + t5 * t56;
-    let t111 = t47 * t82;
-    let t112 = t49 * t59 - t60;
-    let t113 = t49 * u[2];
-    let t114 = -t113 - t48 * t67 + t52 * u[0] + u[5];
-    let t115 = t58 * u[4];
-    let t116 = t48 * u[2];
-    let t117 = t78 * u[1];
-    let t118 = t115 - t116 * t53 + t117 + t62 * u[0];
-    let t119 = t82 * ((t114).powi(2) + (t118).powi(2));
-    let t120 = p.r * t119;
-    let t121 = t112 * t120;
-    let t122 = p.a_b * t87 - p.a_b * t88 + t13 * t97 + t13 * t98;
-    let t123 = p.m_b * t122;
-    let t124 = p.m_f * (p.c_f * t87 - p.c_f * t88 + t17 * t97 + t17 * t98);
-    let t125 = p.h_b * t92;
-    let t126 = p.a_b * t50;
-    let t127 = t13 * t53;
-    let t128 = t51 * t58;
-    let t129 = t49 * t76;
-    let t130 = t129 + t77;
-    let t131 = t130 * t2 - t56 * t58;
-    let t132 = t49 * t67;
-    let t133 = t2 * t49;
-    let t134 = t133 * t5;
-    let t135 = -t134 + t56;
-    let t136 = t53 * u[5];
-    let t137 = t68 * u[2];
-    let t138 = u[1] * u[2];
-    let t139 = t73 + u[4];
-    let t140 = t58 * u[5];
-    let t141 =
-        t115 * t48 * t70 + t115 * t49 * t86 + t130 * t138 - t139 * t140 + t65 * (t0 * t130 + t128);
-    let t142 = t112 * t137 + t136 * (t116 - t132 - t135 * u[0]) + t141;
-    let t143 = t116 * t71;
-    let t144 = t53 * u[4];
-    let t145 = -t112 * u[1] + t116 * t58 + t131 * u[0] + t144;
-    let t146 = t118 * t145 - t132 * u[4] - t143 + t48 * u[2] * u[4]
-        - u[0] * (t100 * t116 - t133 * u[1] - t134 * u[4] + t56 * t71 + t56 * u[4]);
-    let t147 = (p.h_b).powi(2);
-    let t148 = p.m_b * t147;
-    let t149 = t146 * t148;
-    let t150 = t146 * t82;
-    let t151 = p.r * t150;
-    let t152 = t151 * t78;
-    let t153 = t48 * u[4];
-    let t154 =
-        -t11 * t49 * t58 * u[5] + t153 * t77 - t49 * t5 * t53 * u[2] + t59 * u[2] + t60 * u[5];
-    let t155 = t114 * t145;
-    let t156 = t113 * t144 + t116 * t140 + t144 * u[5] + t155
+    let t39 = q[6].cos();
+    let t40 = q[7].cos();
+    let t41 = t11 * t40;
+    let t42 = q[7].sin();
+    let t43 = t42 * t5;
+    let t44 = t41 - t43;
+    let t45 = (t0).powi(2);
+    let t46 = t36 * t45 + (u[1]).powi(2);
+    let t47 = t21 * t28 * t46;
+    let t48 = t24 * t32 * t46;
+    let t49 = t1 + u[3];
+    let t50 = p.i_wd * t49;
+    let t51 = u[0] * u[3];
+    let t52 = t2 * u[0];
+    let t53 = t52 * u[1];
+    let t54 = t11 * u[1];
+    let t55 = t5 * t52;
+    let t56 = -t54 + t55;
+    let t57 = t5 * u[1];
+    let t58 = t11 * t52;
+    let t59 = t57 + t58;
+    let t60 = t56 * t59;
+    let t61 = p.i_fx * t60 + p.i_fy * t53 - p.i_fz * t60;
+    let t62 = q[6].sin();
+    let t63 = t2 * t62;
+    let t64 = t63 * (t44).powi(2);
+    let t65 = t11 * t42;
+    let t66 = t40 * t5;
+    let t67 = t65 + t66;
+    let t68 = t0 * t39;
+    let t69 = t63 * t67 + t68;
+    let t70 = t67 * t69;
+    let t71 = p.h_b * p.m_b;
+    let t72 = p.r * t71;
+    let t73 = 2.0_f64 * t53;
+    let t74 = t2 * t39;
+    let t75 = t0 * t62;
+    let t76 = t67 * t75 - t74;
+    let t77 = -t76;
+    let t78 = t1 - u[2];
+    let t79 = t59 * t78;
+    let t80 = t1 * t57 + t57 * u[2] + t58 * u[2];
+    let t81 = -p.i_fx * t79 + p.i_fy * t59 * t78 - p.i_fz * t80;
+    let t82 = (t78).powi(2);
+    let t83 = p.a_b * t56 - t13 * t59;
+    let t84 = p.m_b * (p.a_b * t53 + t13 * t82 - t59 * t83);
+    let t85 = p.a_b * t84;
+    let t86 = p.c_f * t56 - t17 * t59;
+    let t87 = p.m_f * (p.c_f * t53 + t17 * t82 - t59 * t86);
+    let t88 = p.c_f * t87;
+    let t89 = t56 * t78;
+    let t90 = t1 * t54 + t54 * u[2] - t55 * u[2];
+    let t91 = -p.i_fx * t90 - p.i_fy * t89 + p.i_fz * t56 * t78;
+    let t92 = p.r * t11;
+    let t93 = t84 * t92;
+    let t94 = t87 * t92;
+    let t95 = p.a_b * t82 - t13 * t53 + t56 * t83;
+    let t96 = p.c_f * t82 - t17 * t53 + t56 * t86;
+    let t97 = t67 * u[1];
+    let t98 = t44 * t52;
+    let t99 = t97 + t98 + u[4];
+    let t100 = -t44;
+    let t101 = t100 * u[1];
+    let t102 = t39 * u[5];
+    let t103 = t39 * u[2];
+    let t104 = t102 - t103 + t69 * u[0];
+    let t105 = t101 * t62 + t104;
+    let t106 = t71 * ((t105).powi(2) + (t99).powi(2));
+    let t107 = p.r * t106;
+    let t108 = p.a_b * t79 - p.a_b * t80 + t13 * t89 + t13 * t90;
+    let t109 = p.m_b * t108;
+    let t110 = p.m_f * (p.c_f * t79 - p.c_f * t80 + t17 * t89 + t17 * t90);
+    let t111 = t44 * t63;
+    let t112 = p.h_b * t84;
+    let t113 = p.a_b * t40;
+    let t114 = t13 * t42;
+    let t115 = t67 * t74 - t75;
+    let t116 = t78 + u[5];
+    let t117 = t39 * u[4];
+    let t118 = t42 * t56;
+    let t119 = t74 * u[0];
+    let t120 = t67 * t68;
+    let t121 = u[0] * u[1];
+    let t122 = t52 * t67;
+    let t123 = t62 * u[4];
+    let t124 = -t100 * t119 * u[2] + t102 * t118 - t102 * t40 * t59
+        + t103 * t97
+        + t116 * t117
+        + t121 * (t120 + t63)
+        + t123 * (t101 + t122);
+    let t125 = t2 * t44;
+    let t126 = (p.h_b).powi(2);
+    let t127 = t44 * u[1];
+    let t128 = t1 * t127;
+    let t129 = t62 * u[2];
+    let t130 = t62 * u[5];
+    let t131 = t115 * u[0] + t129 - t130;
+    let t132 = -t105 * (t101 * t39 + t131) - t128
+        + t2 * u[0] * (t65 * u[2] - t65 * u[5] + t66 * u[2] - t66 * u[5])
+        + u[1] * (t11 * t40 * u[5] - t41 * u[2] + t42 * t5 * u[2] - t43 * u[5]);
+    let t133 = p.m_b * t132;
+    let t134 = t126 * t133;
+    let t135 = p.h_b * t133;
+    let t136 = p.r * t135;
+    let t137 = -t127 * t39 + t131;
+    let t138 = -t130 * u[4] + t137 * t99 + t62 * u[2] * u[4]
         - u[0]
-            * (t107 * u[1] - t108 * u[1]
-                + t140 * t56
-                + t144 * t50
-                + t2 * (t113 * t77 - t129 * u[5] + t144 * t48 * t5 + t76 * u[2] - t77 * u[5]));
-    let t157 = t154 * u[1] + t156;
-    let t158 = -t110;
-    let t159 = p.i_b * (t116 * t72 + t143 + t153 * t86 - t158 * t65 - t49 * t70 * u[4]);
-    let t160 = t118 * t145;
-    let t161 = p.i_bz * t160;
-    let t162 = p.i_b * t160;
-    let t163 = t159 + t161 - t162;
-    let t164 = -t163;
-    let t165 = p.i_b * t155;
-    let t166 = -t132 - t135 * u[0] + t48 * u[2];
-    let t167 = t109 * t65 + t136 * t139 + t138 * t61 + t140 * t166
-        - t2 * t78 * u[0] * u[2]
-        - t48 * t53 * t70 * u[4]
-        - t49 * t53 * t86 * u[4];
-    let t168 = -p.i_b * t167 + p.i_bz * t155 - t165;
-    let t169 = t68 * u[3];
-    let t170 = t2 * t37;
-    let t171 = p.g * t82;
-    let t172 = (t48).powi(2);
-    let t173 = t172 * t77 + t49 * t78;
-    let t174 = t101 * t48;
-    let t175 = t11 * t48;
-    let t176 = p.m_b * t105;
-    let t177 = p.h_b * t176;
-    let t178 = t48 * t58;
-    let t179 = p.h_b * t123;
-    let t180 = p.i_bz * (t112 * t137 + t136 * t166 + t141);
-    let t181 = t48 * t53;
-    let t182 = t154 * u[1] + t156;
-    let t183 = t182 * t49;
-    let t184 = t148 * t182;
-    let t185 = -p.i_b * t167 + p.i_bz * t114 * t145 - t165;
-    let t186 = p.a_b * t49;
-    let t187 = -t13;
-    let t188 = p.g * t2;
-    let t189 = p.m_b * t188;
-    let t190 = p.m_f * t188;
-    let t191 = t125 * t53;
-    let t192 = t1 * u[3];
-    let t193 = -t17;
-    let t194 = t2 * t36 * t83;
-    let t195 = 2.0_f64 * t83;
+            * (-t2 * (t117 * t65 + t117 * t66 - t129 * t41 + t129 * t43 + t130 * t41 - t130 * t43)
+                - t74 * u[1]
+                + t75 * t97
+                + t75 * u[4])
+        - u[1] * (t117 * t41 - t117 * t43 + t129 * t65 + t129 * t66 - t130 * t65 - t130 * t66);
+    let t139 = t138 * t71;
+    let t140 = t0 * t139;
+    let t141 = p.r * t67;
+    let t142 = p.a_b * t42;
+    let t143 = p.m_b * t126 * t138;
+    let t144 = p.i_b * (-t122 * u[2] + t127 * u[2] + t128 + t40 * t56 * u[5] + t42 * t59 * u[5]);
+    let t145 = t137 * (t104 - t127 * t62);
+    let t146 = p.i_b * t145;
+    let t147 = p.i_bz * t145;
+    let t148 = -t144 - t146 + t147;
+    let t149 = t137 * t99;
+    let t150 = p.i_b * t149
+        + p.i_b
+            * (-t116 * t123 - t118 * t130 - t121 * t76 - t129 * t97 - t129 * t98
+                + t39 * u[4] * (t122 - t127)
+                + t40 * t59 * t62 * u[5])
+        - p.i_bz * t149;
+    let t151 = t52 * u[3];
+    let t152 = t2 * t37;
+    let t153 = p.g * t71;
+    let t154 = t100 * t44;
+    let t155 = t46 * t72;
+    let t156 = t51 * t72;
+    let t157 = t106 * t62;
+    let t158 = t112 * t62;
+    let t159 = p.m_b * t95;
+    let t160 = p.h_b * t159;
+    let t161 = t160 * t62;
+    let t162 = p.i_bz * t124;
+    let t163 = t39 * t44;
+    let t164 = t135 * t39;
+    let t165 = t44 * t62;
+    let t166 = -t13;
+    let t167 = p.g * t2;
+    let t168 = p.m_b * t167;
+    let t169 = p.m_f * t167;
+    let t170 = t113 - t114;
+    let t171 = t1 * u[3];
+    let t172 = -t17;
+    let t173 = 2.0_f64 * t72;
+    let t174 = t112 * t39 * t42 + t119 * t173 * t97 + t143 * t39 + t150 * t39 + t153 * t44 * t74
+        - t155 * t163
+        - t156 * t44 * t68
+        - t160 * t39 * t40
+        + t162 * t62;
     [
         p.a_b * p.g * p.m_b * t0 * t2 * t5
             + p.c_f * p.g * p.m_f * t0 * t2 * t5
-            + p.h_b * p.m_b * p.r * t0 * t11 * t157 * t48
-            + p.h_b * p.m_b * p.r * t0 * t2 * t36 * t64
-            + p.h_b * p.m_b * t105 * t52 * t58
-            + p.h_b * p.m_b * t122 * t64
-            + p.h_b * p.m_b * t157 * (p.a_b * t56 - t133 * t21)
-            + p.i_bz * t131 * t142
+            + p.h_b * p.m_b * p.r * t0 * t34 * t36 * t39 * t44
+            + p.h_b * p.m_b * p.r * t0 * t39 * t44 * t46
+            + p.h_b * p.m_b * p.r * t44 * u[0] * u[3] * (t0 * t69 + t2 * t77)
+            + p.h_b * p.m_b * t108 * t2 * t39 * t44
+            + p.h_b * p.m_b * t132 * (-t113 * t75 + t114 * t75 + t21 * t74)
+            + p.h_b * p.m_b * t95 * (-t111 * t42 + t40 * t69)
+            + p.i_bz * t115 * t124
             - p.i_w * t4
-            + p.m_b * p.r * t0 * t105 * t5
-            + p.m_b * t0 * t105 * t13
-            + p.m_b * t147 * t157 * t62
-            + p.m_f * p.r * t0 * t106 * t5
-            + p.m_f * t0 * t106 * t17
-            - p.m_f * t47 * (-t18 * t39 + t23 * t39 + t38)
-            - t0 * t103
-            - t0 * t104
-            - t0 * t121
-            - t0 * t152
-            - t0 * t41
-            - t0 * t43
-            - t0 * t75
+            + p.m_b * p.r * t0 * t5 * t95
+            + p.m_b * t0 * t13 * t95
+            + p.m_f * p.r * t0 * t5 * t96
+            + p.m_f * t0 * t17 * t96
+            - t0 * t47
+            - t0 * t48
+            - t0 * t61
+            - t0 * t85
+            - t0 * t88
             - t0 * t93
-            - t0 * t96
+            - t0 * t94
             - t10 * t8
-            + t100 * t99
-            - t101 * (t5 * t80 - t52 * t61)
-            - t111 * (-t109 * t52 + t110 * t62)
-            - t119 * (-t0 * t127 + t126 * t58 + t128 * t21)
-            - t123 * t22
-            - t124 * t25
-            - t125 * (t49 * t54 + t80)
+            - t106 * (t113 * t68 - t114 * t68 + t21 * t63)
+            - t107 * t44 * t68
+            - t109 * t22
+            - t11 * t2 * t91
+            - t110 * t25
+            - t112 * (t111 * t40 + t42 * t69)
+            - t125 * t134
+            - t125 * t148
+            - t136 * t44 * t75
             - t14 * t16 * t2
-            - t149 * t52
-            - t150 * (t0 * t13 * t58 + t107 * t21 + t126 * t53)
+            - t140 * t141
+            - t140 * (t13 * t40 + t142)
+            - t143 * t69
+            - t150 * t69
             - t16 * t22
-            - t164 * t52
-            - t168 * t62
             - t18 * t19 * t2
             - t19 * t25
-            + t2 * t5 * t89
+            - t2 * t5 * t81
             - t28 * t35 * t37
-            - t28 * t46 * (-t14 * t39 + t20 * t39 + t35)
+            - t28 * t51 * (-t14 * t45 + t20 * t45 + t35)
             - t29 * t8
-            - t3 * (p.i_w * t44 - p.i_wd * (t1 - u[3]) - t45)
+            - t3 * (p.i_w * t49 - p.i_wd * (t1 - u[3]) - t50)
             - t32 * t37 * t38
+            - t32 * t51 * (-t18 * t45 + t23 * t45 + t38)
             - t33 * t8
             - t7 * t8
-            - t8 * t9
-            - t85 * (t79 + t81),
-        p.i_w * t44 * t68
-            + p.i_wd * t169
+            - t72 * t73 * (t64 + t70)
+            - t8 * t9,
+        p.h_b * t109 * t39 * t67
+            + p.i_w * t49 * t52
+            + p.i_wd * t151
             + p.m_w * p.r * t15
-            + p.r * t123
-            + p.r * t124
+            + p.r * t109
+            + p.r * t110
+            + p.r * t157
+            - p.r * t164
             + p.r * t19
-            + t10 * t169
-            + t10 * t170
-            - t11 * t89
-            - t111 * (t109 * t175 + t110 * t78)
-            - t112 * t180
-            + t119 * t178 * t27
-            + t120 * t178
-            + t123 * t27
-            + t124 * t31
-            - t125 * t48 * t76
-            + t149 * t175
+            + t10 * t151
+            + t10 * t152
+            + t109 * t27
+            + t11 * t81
+            + t110 * t31
+            + t120 * t2 * t36 * t72
+            - t134 * t67
+            + t143 * t165
+            - t148 * t67
             + t15 * t28
-            + t150 * t181 * t27
-            + t151 * t181
+            + t150 * t165
+            + t151 * t29
+            + t151 * t33
+            + t151 * t7
+            + t151 * t9
+            + t152 * t29
+            + t152 * t33
+            + t152 * t7
+            + t152 * t9
+            + t153 * t64
+            + t153 * t70
+            - t155 * t62 * (-t154 + (t67).powi(2))
+            + t156 * (t154 * t75 + t67 * t77)
+            + t157 * t27
+            - t158 * (t100 * t42 + t40 * t67)
             + t16 * t27
-            - t163 * t175
-            + t169 * t29
-            + t169 * t33
-            + t169 * t7
-            + t169 * t9
-            + t170 * t173 * t83
-            + t170 * t29
-            + t170 * t33
-            + t170 * t7
-            + t170 * t9
-            + t171 * t79
-            + t171 * t81
-            + t173 * t179
-            - t174 * (t11 * t61 + t5 * t78)
-            - t177 * t48 * t59
-            + t183 * t27 * t82
-            + t183 * t83
-            + t184 * t78
-            - t185 * t78
+            - t161 * (-t100 * t40 + t42 * t67)
+            - t162 * t163
+            - t164 * t27
             + t19 * t31
-            - t45 * t68
-            + t5 * t99,
-        -p.a_b * t157 * t48 * t82 + p.i_bz * t142 * t178
-            - p.m_f * t106 * t17
-            - t101 * (-t172 * t60 + t49 * t61)
-            + t111 * (-t109 * t49 - t158 * t181)
-            + t119 * (-t127 + t186 * t58)
-            - t13 * t176
-            + t14 * t189
-            - t148 * t157 * t181
-            + t149 * t49
-            + t150 * (t186 * t53 - t187 * t58)
-            + t164 * t49
-            + t168 * t181
-            - t171 * t55
-            + t171 * t63
-            + t173 * t85
-            - t177 * t49 * t58
-            + t18 * t190
-            - t189 * t20
-            - t190 * t23
-            + t191 * (t172 + (t49).powi(2))
-            + t192 * t28 * (t11 * t187 + t20)
-            + t192 * t32 * (t11 * t193 + t23)
-            + t28 * t84 * (-t187 * t5 + t26)
-            + t32 * t84 * (-t193 * t5 + t30)
-            + t41
-            + t43
-            + t75
-            + t93
-            + t96,
-        p.h_b * p.m_b * p.r * t11 * t157 * t48 - p.i_w * t66
-            + p.m_b * p.r * t105 * t5
-            + p.m_f * p.r * t106 * t5
-            - t10 * t84
-            - t103
-            - t104
-            - t121
-            - t152
-            - t7 * t84
-            - t84 * t9,
-        -t110 * t111 * t58 - t125 * t178 + t171 * t52 * t58 - t174 * t76
-            + t179 * t49 * t58
-            + t180 * t53
-            + t184 * t58
-            - t185 * t58
-            + t194 * t50 * t58
-            - t195 * t51 * t59 * t65,
-        p.h_b * p.m_b * p.r * t109 * u[0] * u[3]
-            + p.h_b * p.m_b * p.r * t40 * t61
-            + p.h_b * p.m_b * t105 * t58
-            - t117 * t195 * t68
-            - t149
-            + t159
-            + t161
-            - t162
-            - t171 * t62
-            - t179 * t181
-            - t191 * t49
-            - t194 * t57,
+            - t5 * t91
+            - t50 * t52,
+        -p.m_f * t17 * t96 + t106 * t170 * t39 - t13 * t159
+            + t135 * t170 * t62
+            + t139 * (t142 - t166 * t40)
+            + t14 * t168
+            - t168 * t20
+            + t169 * t18
+            - t169 * t23
+            + t171 * t28 * (t11 * t166 + t20)
+            + t171 * t32 * (t11 * t172 + t23)
+            + t174
+            + t28 * t73 * (-t166 * t5 + t26)
+            + t32 * t73 * (-t172 * t5 + t30)
+            + t47
+            + t48
+            + t61
+            + t85
+            + t88,
+        -p.i_w * t53 + p.m_b * p.r * t5 * t95 + p.m_f * p.r * t5 * t96
+            - t10 * t73
+            - t107 * t163
+            - t136 * t165
+            - t139 * t141
+            - t7 * t73
+            - t73 * t9
+            - t93
+            - t94,
+        p.g * p.h_b * p.m_b * t69
+            + p.h_b * p.m_b * p.r * t0 * t2 * t36 * t39
+            + p.h_b * p.m_b * t108 * t39
+            - t127 * t173 * t63 * u[0]
+            - t134
+            - t141 * t46 * t62 * t71
+            + t144
+            + t146
+            - t147
+            - t156 * t76
+            - t158 * t40
+            - t161 * t42,
+        -t174,
     ]
 }
 
@@ -644,127 +582,118 @@ pub(crate) fn energy(p: &Consts, q: &[f64; 8], u: &[f64; 6]) -> [f64; 2] {
     let t7 = (u[3]).powi(2);
     let t8 = 2.0_f64 * t1 * u[3];
     let t9 = (t0).powi(2) * (u[0]).powi(2);
-    let t10 = q[6].cos();
-    let t11 = q[6].sin();
-    let t12 = q[4].sin();
-    let t13 = t12 * u[1];
-    let t14 = q[4].cos();
-    let t15 = q[3].cos();
-    let t16 = t14 * t15;
-    let t17 = t0 * t10 + t11 * t16;
-    let t18 = -t10 * u[2] - t11 * t13 + t17 * u[0] + u[5];
+    let t10 = q[4].sin();
+    let t11 = q[7].sin();
+    let t12 = q[4].cos();
+    let t13 = q[7].cos();
+    let t14 = t10 * t11 + t12 * t13;
+    let t15 = t10 * t13 - t11 * t12;
+    let t16 = q[3].cos();
+    let t17 = t16 * u[0];
+    let t18 = t14 * u[1] + t15 * t17 + u[4];
     let t19 = p.i_b * t18;
-    let t20 = t15 * u[0];
-    let t21 = t12 * t20 + t14 * u[1];
-    let t22 = p.i_fx * t21;
-    let t23 = -t13 + t14 * t20;
-    let t24 = p.i_fz * t23;
-    let t25 = q[5].cos();
-    let t26 = q[5].sin();
-    let t27 = t20 * t26 - t25 * u[1];
-    let t28 = t20 * t25 + t26 * u[1];
-    let t29 = p.i_wd * t15;
-    let t30 = q[7].cos();
-    let t31 = q[7].sin();
-    let t32 = t11 * t31;
-    let t33 = t14 * t30;
-    let t34 = t12 * t31;
-    let t35 = t10 * t34 + t33;
-    let t36 = t12 * t30;
-    let t37 = t14 * t31;
-    let t38 = t0 * t32 + t15 * (-t10 * t37 + t36);
-    let t39 = t30 * u[4] - t32 * u[2] + t35 * u[1] + t38 * u[0];
-    let t40 = p.i_b * t39;
-    let t41 = t11 * t30;
-    let t42 = t10 * t36 - t37;
-    let t43 = -t0 * t41 + t15 * (t10 * t33 + t34);
-    let t44 = p.i_bz * (t31 * u[4] + t41 * u[2] - t42 * u[1] + t43 * u[0]);
-    let t45 = t10 * t18;
-    let t46 = t11 * t39;
-    let t47 = t11 * t12;
-    let t48 = -p.r;
-    let t49 = p.h_f + t48;
-    let t50 = p.c_f * t23 - t21 * t49;
-    let t51 = (t3).powi(2);
-    let t52 = p.r * u[1];
-    let t53 = 2.0_f64 * t52;
-    let t54 = p.c_f * t12;
-    let t55 = t14 * t49;
-    let t56 = t54 + t55;
-    let t57 = p.r * u[3];
-    let t58 = t3 * t57;
-    let t59 = p.r * t1;
-    let t60 = t3 * t59;
-    let t61 = t5 * t6 + t5 * t7 + t5 * t8 + t5 * t9;
-    let t62 = p.l + t48;
-    let t63 = p.a_b * t23 - t21 * t62;
-    let t64 = (p.h_b).powi(2);
-    let t65 = p.a_b * t3;
-    let t66 = p.h_b * t39;
-    let t67 = t3 * t30 * t62;
-    let t68 = p.h_b * t18;
-    let t69 = p.h_b * (t10 * t39 - t18 * t32);
-    let t70 = t18 * t35;
-    let t71 = t12 * t46;
-    let t72 = p.h_b * (t70 + t71);
-    let t73 = p.a_b * t12;
-    let t74 = t14 * t62;
-    let t75 = t73 + t74;
-    let t76 = p.h_b * t57;
-    let t77 = p.r * t15;
+    let t20 = t10 * t17 + t12 * u[1];
+    let t21 = p.i_fx * t20;
+    let t22 = -t10 * u[1] + t12 * t17;
+    let t23 = p.i_fz * t22;
+    let t24 = q[5].cos();
+    let t25 = q[5].sin();
+    let t26 = t17 * t25 - t24 * u[1];
+    let t27 = t17 * t24 + t25 * u[1];
+    let t28 = p.i_wd * t16;
+    let t29 = q[6].cos();
+    let t30 = q[6].sin();
+    let t31 = t15 * t30;
+    let t32 = t14 * t16;
+    let t33 = t0 * t29 + t30 * t32;
+    let t34 = -t29 * u[2] + t29 * u[5] - t31 * u[1] + t33 * u[0];
+    let t35 = p.i_b * t34;
+    let t36 = t29 * u[1];
+    let t37 = -t0 * t30 + t29 * t32;
+    let t38 = p.i_bz * (-t15 * t36 + t30 * u[2] - t30 * u[5] + t37 * u[0]);
+    let t39 = t29 * t35 - t30 * t38;
+    let t40 = -p.r;
+    let t41 = p.h_f + t40;
+    let t42 = p.c_f * t22 - t20 * t41;
+    let t43 = (t3).powi(2);
+    let t44 = 2.0_f64 * p.r * u[1];
+    let t45 = p.c_f * t10;
+    let t46 = t12 * t41;
+    let t47 = t45 + t46;
+    let t48 = p.r * u[3];
+    let t49 = t3 * t48;
+    let t50 = p.r * t1;
+    let t51 = t3 * t50;
+    let t52 = t5 * t6 + t5 * t7 + t5 * t8 + t5 * t9;
+    let t53 = p.l + t40;
+    let t54 = p.a_b * t22 - t20 * t53;
+    let t55 = (p.h_b).powi(2);
+    let t56 = t3 * t30;
+    let t57 = t29 * t54;
+    let t58 = p.h_b * t18;
+    let t59 = t18 * t30;
+    let t60 = p.h_b * t3;
+    let t61 = t14 * t34;
+    let t62 = p.h_b * (t18 * t31 + t61);
+    let t63 = p.r * t58;
+    let t64 = p.a_b * t10;
+    let t65 = t12 * t53;
+    let t66 = t64 + t65;
+    let t67 = p.h_b * t61;
+    let t68 = p.r * t16;
     [
-        -0.5_f64 * p.i_wd * u[1] * (t25 * t27 - t26 * t28)
+        -0.5_f64 * p.i_wd * u[1] * (t24 * t26 - t25 * t27)
             + 0.5_f64
                 * p.m_b
-                * (t51 * (p.a_b).powi(2)
-                    + p.h_b * t65 * (t31 * t45 + t46)
-                    + p.r * t66 * (t1 * t47 + t10 * u[1])
-                    + p.r * t68 * (t1 * t35 - t32 * u[1])
-                    + t64 * (t18).powi(2)
-                    + t64 * (t39).powi(2)
-                    + t51 * (t62).powi(2)
-                    + t52 * t69
-                    - t53 * t63
-                    + t57 * t72
-                    + t58 * t73
-                    + t58 * t74
-                    + t58 * t75
-                    + t59 * t72
-                    + t60 * t73
-                    + t60 * t74
-                    + t60 * t75
-                    + t61
-                    + (t63).powi(2)
-                    - t63 * t69
-                    + t66 * (-t10 * t63 + t11 * t65)
-                    + t67 * t68
-                    + t68 * (t10 * t31 * t65 + t32 * t63 + t67)
-                    + t70 * t76
-                    + t71 * t76)
+                * (t43 * (p.a_b).powi(2)
+                    + p.a_b * t60 * (t11 * t34 + t13 * t59)
+                    + t55 * (t18).powi(2)
+                    + t31 * t48 * t58
+                    + t55 * (t34).powi(2)
+                    + t34 * t60 * (p.a_b * t11 + t13 * t53)
+                    + t36 * t63
+                    + t43 * (t53).powi(2)
+                    - t44 * t54
+                    + t48 * t62
+                    + t48 * t67
+                    + t49 * t64
+                    + t49 * t65
+                    + t49 * t66
+                    + t50 * t62
+                    + t50 * t67
+                    + t51 * t64
+                    + t51 * t65
+                    + t51 * t66
+                    + t52
+                    - t53 * t60 * (t11 * t59 - t13 * t34)
+                    + (t54).powi(2)
+                    - t57 * t58
+                    - t58 * (-p.a_b * t13 * t56 + t11 * t53 * t56 + t57)
+                    + t63 * (t1 * t31 + t36))
             + 0.5_f64
                 * p.m_f
-                * (t51 * (p.c_f).powi(2) + t51 * (t49).powi(2) + (t50).powi(2) - t50 * t53
-                    + t54 * t58
-                    + t54 * t60
-                    + t55 * t58
-                    + t55 * t60
-                    + t56 * t58
-                    + t56 * t60
-                    + t61)
+                * (t43 * (p.c_f).powi(2) + t43 * (t41).powi(2) + (t42).powi(2) - t42 * t44
+                    + t45 * t49
+                    + t45 * t51
+                    + t46 * t49
+                    + t46 * t51
+                    + t47 * t49
+                    + t47 * t51
+                    + t52)
             + 0.5_f64 * p.m_w * t5 * (t6 + t7 + t8 + t9)
-            + 0.5_f64 * t19 * u[5]
+            + 0.5_f64 * t19 * u[4]
             + 0.5_f64 * t2 * u[3]
+            - 0.5_f64 * t39 * u[2]
+            + 0.5_f64 * t39 * u[5]
             - 0.5_f64 * t4 * u[2]
-            + 0.5_f64 * u[0] * (t0 * t2 + t25 * t28 * t29 + t26 * t27 * t29)
-            + 0.5_f64 * u[0] * (t0 * t4 + t12 * t15 * t22 + t16 * t24)
-            + 0.5_f64 * u[0] * (t17 * t19 + t38 * t40 + t43 * t44)
-            + 0.5_f64 * u[1] * (-t12 * t24 + t14 * t22)
-            - 0.5_f64 * u[1] * (t19 * t47 - t35 * t40 + t42 * t44)
-            - 0.5_f64 * u[2] * (p.i_b * t31 * t46 + p.i_b * t45 - t41 * t44)
-            + 0.5_f64 * u[4] * (t30 * t40 + t31 * t44),
-        p.g * (p.m_b * (p.h_b * t43 + t15 * t73 + t15 * t74 + t77)
-            + p.m_f * t15 * (p.r + t56)
-            + p.m_w * t77),
+            + 0.5_f64 * u[0] * (t0 * t2 + t24 * t27 * t28 + t25 * t26 * t28)
+            + 0.5_f64 * u[0] * (t0 * t4 + t10 * t16 * t21 + t12 * t16 * t23)
+            + 0.5_f64 * u[0] * (t15 * t16 * t19 + t33 * t35 + t37 * t38)
+            + 0.5_f64 * u[1] * (-t10 * t23 + t12 * t21)
+            - 0.5_f64 * u[1] * (-t14 * t19 + t15 * t29 * t38 + t31 * t35),
+        p.g * (p.m_b * (p.h_b * t37 + t16 * t64 + t16 * t65 + t68)
+            + p.m_f * t16 * (p.r + t47)
+            + p.m_w * t68),
     ]
 }
 
@@ -774,10 +703,10 @@ pub(crate) fn com(p: &Consts, q: &[f64; 8], u: &[f64; 6]) -> [f64; 3] {
     let t0 = (p.m_b + p.m_f + p.m_w).recip();
     let t1 = q[4].cos();
     let t2 = p.a_b * p.m_b + p.c_f * p.m_f;
-    let t3 = q[7].sin();
+    let t3 = q[6].cos();
     let t4 = q[4].sin();
     let t5 = q[7].cos();
-    let t6 = t5 * q[6].cos();
+    let t6 = q[7].sin();
     let t7 = p.h_b * p.m_b;
     let t8 = -p.r;
     let t9 = p.m_b * (p.l + t8) + p.m_f * (p.h_f + t8);
@@ -785,14 +714,14 @@ pub(crate) fn com(p: &Consts, q: &[f64; 8], u: &[f64; 6]) -> [f64; 3] {
     let t11 = t0 * t10;
     let t12 = t2 * t4;
     let t13 = t1 * t9;
-    let t14 = q[3].cos();
-    let t15 = t5 * q[6].sin();
-    let t16 = t1 * t6 + t3 * t4;
+    let t14 = q[6].sin();
+    let t15 = q[3].cos();
+    let t16 = t3 * (t1 * t5 + t4 * t6);
     let t17 = t0 * t7;
-    let t18 = t0 * t14;
+    let t18 = t0 * t15;
     [
-        t0 * (t1 * t2 - t4 * t9 - t7 * (-t1 * t3 + t4 * t6)),
+        t0 * (t1 * t2 - t3 * t7 * (-t1 * t6 + t4 * t5) - t4 * t9),
         -p.r * t10 - t11 * t12 - t11 * t13 - t17 * (t10 * t16 + t14 * t15),
-        p.r * t14 + t12 * t18 + t13 * t18 + t17 * (-t10 * t15 + t14 * t16),
+        p.r * t15 + t12 * t18 + t13 * t18 + t17 * (-t10 * t14 + t15 * t16),
     ]
 }

@@ -17,11 +17,16 @@
 //! `q = (x, y, theta, alpha, psi, phi, beta, beta2)`: rear contact, yaw, roll (about the
 //! heading line on the ground, positive to the right seen from behind, as the thesis),
 //! pitch of the frame about the rear axle (nose up; 0 with both wheels down), wheel spin
-//! relative to the wheel plane, balancer roll axis (relative to the frame, same sense as
-//! `alpha`), balancer sagittal axis (relative to the gimbal, arm forward).
+//! relative to the wheel plane, balancer roll axis (arm relative to the gimbal ring, same
+//! sense as `alpha`), balancer sagittal axis (ring relative to the frame, arm forward).
 //! Rotation sequence: yaw about Z, roll about the heading, pitch about the wheel plane's
-//! lateral axis, then for the balancer roll about the frame's long axis and the sagittal
-//! axis about the gimbal's lateral axis.
+//! lateral axis; the balancer is a gimbal whose ring turns about the frame's lateral axis
+//! (`beta2`, on the frame) and whose arm turns about the ring's long axis (`beta`, the
+//! thesis' roll axis). With `beta2 = psi` the roll axis is level in the wheelie and the
+//! arm vertical, so the roll axis's reaction acts in roll alone (the other order, roll
+//! axis on the frame, tilts it with the frame by about 55° and gives most of its
+//! reaction to yaw: the frontal balance was then about twice as hard, see
+//! `docs/wheelie.md`).
 //!
 //! ## Constraints
 //! The rear wheel rolls without slipping. For a knife-edge disc the contact point's
