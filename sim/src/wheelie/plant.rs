@@ -279,29 +279,23 @@ impl Plant for WheeliePlant {
                 inputs: w,
             };
             let model = self.model;
-            let out = match self.contact {
-                Contact::BothWheels => {
-                    let g = move |_t: f64, x: &[f64; NX]| front_normal(&model, x, &w);
-                    self.ode.integrate(
-                        &flow,
-                        self.t_s,
-                        &self.x,
-                        t_end,
-                        Some((&g, Crossing::Falling)),
-                    )
-                }
-                Contact::RearOnly => {
-                    let g = move |_t: f64, x: &[f64; NX]| model.front_height(&split(x).0);
-                    self.ode.integrate(
-                        &flow,
-                        self.t_s,
-                        &self.x,
-                        t_end,
-                        Some((&g, Crossing::Falling)),
-                    )
-                }
-            }
-            .map_err(diverged)?;
+            let contact = self.contact;
+            // The active contact's event: the front normal force falling to zero with
+            // both wheels down, the front wheel's height falling to zero with it up.
+            let g = move |_t: f64, x: &[f64; NX]| match contact {
+                Contact::BothWheels => front_normal(&model, x, &w),
+                Contact::RearOnly => model.front_height(&split(x).0),
+            };
+            let out = self
+                .ode
+                .integrate(
+                    &flow,
+                    self.t_s,
+                    &self.x,
+                    t_end,
+                    Some((&g, Crossing::Falling)),
+                )
+                .map_err(diverged)?;
             match out {
                 Outcome::Reached { t, y } => {
                     self.t_s = t;
