@@ -3,7 +3,7 @@
 
 use draisine_behaviours::wheelie::balance::{DESIGN_STEP_S, WheelieBalance};
 use draisine_behaviours::wheelie::check::{
-    TurnEnvelope, check_wheelie_turn, footprint, lift_off_force,
+    TurnEnvelope, check_wheelie_turn, check_wheelie_turn_in, footprint, lift_off_force,
 };
 use draisine_behaviours::wheelie::hold::WheelieHold;
 use draisine_behaviours::wheelie::lqr;
@@ -152,23 +152,43 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     let f = lift_off_force(&m);
     assert!((f - 422.0).abs() < 5.0, "{f}");
     // The closed-loop turn is not validated: every turn is rejected, with the reason.
-    let err = check_wheelie_turn(&m, &env, 180f64.to_radians(), 1.0).expect_err("untested");
+    let f_max = m.params.rear_force_max_n;
+    let err =
+        check_wheelie_turn_in(&m, &env, f_max, 180f64.to_radians(), 1.0).expect_err("untested");
     assert!(err.contains("not yet validated"), "{err}");
-    let err = check_wheelie_turn(&m, &env, 90f64.to_radians(), 3.0).expect_err("too fast");
+    let err =
+        check_wheelie_turn_in(&m, &env, f_max, 90f64.to_radians(), 3.0).expect_err("too fast");
     assert!(err.contains("3.00 m/s"), "{err}");
-    let err = check_wheelie_turn(&m, &env, -1.0, 1.0).expect_err("negative");
+    let err = check_wheelie_turn_in(&m, &env, f_max, -1.0, 1.0).expect_err("negative");
     assert!(err.contains("positive"), "{err}");
-    // With an envelope that includes the turn, the footprint comes back.
+    // With an envelope that includes the turn, the footprint comes back...
     let wide = TurnEnvelope {
         angle_max_rad: std::f64::consts::PI,
         ..env
     };
     assert_eq!(
-        check_wheelie_turn(&m, &wide, 180f64.to_radians(), 1.0),
+        check_wheelie_turn_in(&m, &wide, f_max, 180f64.to_radians(), 1.0),
         Ok(fp)
     );
+    // ... unless the rear wheel cannot lift the front.
+    let err =
+        check_wheelie_turn_in(&m, &wide, 150.0, 180f64.to_radians(), 1.0).expect_err("too weak");
+    assert!(err.contains("422 N") && err.contains("150 N"), "{err}");
 }
 
+#[test]
+fn the_check_reads_the_robot_file() {
+    // The robot file of the repository with the wheelie section of this branch: the
+    // turn is rejected (not validated) with the reason, and never panics.
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
+    let robot =
+        draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
+            .expect("robot file loads");
+    let text = std::fs::read_to_string(format!("{dir}passol-wheelie.ron")).expect("exists");
+    let wheelie = draisine_sim::wheelie::WheelieParams::from_ron_str(&text).expect("parses");
+    let err = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).expect_err("no");
+    assert!(err.contains("not yet validated"), "{err}");
+}
 #[test]
 #[ignore = "prints the table of docs/wheelie.md; run with --ignored --nocapture"]
 fn yaw_per_cycle_table() {

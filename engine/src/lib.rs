@@ -15,9 +15,12 @@
 
 pub mod behaviour;
 pub mod estimate;
+pub mod log;
 pub mod plant;
+pub mod robot;
 pub mod robot_bus;
 pub mod scenario;
+pub mod source;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 pub use estimate::{Estimator, Measurement};

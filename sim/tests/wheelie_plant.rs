@@ -2,7 +2,7 @@
 //! to 1e-6 s"). Every number's source is given beside it.
 
 use draisine_engine::{Command, Plant};
-use draisine_sim::wheelie::integrate::{Dopri5, OdeSystem, Outcome, Tolerances, rk4_step};
+use draisine_sim::ode::{Dopri5, Dopri5Options, OdeSystem, rk4_step};
 use draisine_sim::wheelie::model::{NQ, NX, join, q, split, u};
 use draisine_sim::wheelie::plant::{Flow, front_normal};
 use draisine_sim::wheelie::{
@@ -27,16 +27,10 @@ fn excited_wheelie(m: &WheelieModel) -> [f64; NX] {
     join(&qv, &uv)
 }
 
-fn integrate_flow(flow: &Flow<'_>, x0: &[f64; NX], t_end: f64, tol: Tolerances) -> [f64; NX] {
-    let mut ode = Dopri5::new(tol);
-    type NoEvent = fn(f64, &[f64; NX]) -> f64;
-    match ode
-        .integrate::<_, NoEvent, NX>(flow, 0.0, x0, t_end, None)
-        .expect("integrates")
-    {
-        Outcome::Reached { y, .. } => y,
-        Outcome::Event { .. } => unreachable!("no event function"),
-    }
+fn integrate_flow(flow: &Flow<'_>, x0: &[f64; NX], t_end: f64, opts: Dopri5Options) -> [f64; NX] {
+    let mut ode = Dopri5::new(opts, 0.0, *x0);
+    ode.advance_to(flow, t_end, |_, _| {}).expect("integrates");
+    *ode.x()
 }
 
 #[test]
@@ -46,10 +40,10 @@ fn energy_is_conserved_without_inputs_or_scrub() {
     // rtol 1e-11 keeps the relative drift over 0.5 s below 1e-9 (measured ~1e-11);
     // RK4 at the runtime's 1 ms tick keeps it below 1e-6 (measured ~1e-8).
     let m = WheelieModel::nominal().without_scrub();
-    let tight = Tolerances {
+    let tight = Dopri5Options {
         rtol: 1e-11,
         atol: 1e-13,
-        ..Tolerances::default()
+        ..Dopri5Options::default()
     };
     for (contact, x0) in [
         (Contact::RearOnly, excited_wheelie(&m)),
@@ -76,7 +70,7 @@ fn energy_is_conserved_without_inputs_or_scrub() {
         assert!(drift < 1e-9, "{contact:?}: Dormand-Prince drift {drift:e}");
         let mut x = x0;
         for i in 0..500 {
-            x = rk4_step(&flow, i as f64 * 1e-3, &x, 1e-3);
+            rk4_step(&flow, i as f64 * 1e-3, &mut x, 1e-3);
         }
         let drift = ((total_energy(&m, &x) - e0) / e0).abs();
         assert!(drift < 1e-6, "{contact:?}: RK4 drift {drift:e}");
@@ -114,7 +108,7 @@ fn scrub_dissipates_yaw_motion() {
         contact: Contact::RearOnly,
         inputs: Inputs::default(),
     };
-    let x1 = integrate_flow(&flow, &x0, 0.3, Tolerances::default());
+    let x1 = integrate_flow(&flow, &x0, 0.3, WheeliePlant::default_options());
     assert!(total_energy(&m, &x1) < total_energy(&m, &x0) - 1e-3);
 }
 
@@ -164,7 +158,12 @@ fn static_wheelie_puts_the_centre_of_mass_over_the_rear_contact() {
         contact: Contact::RearOnly,
         inputs: w,
     };
-    let x1 = integrate_flow(&flow, &join(&qp, &[0.0; 6]), 2.0, Tolerances::default());
+    let x1 = integrate_flow(
+        &flow,
+        &join(&qp, &[0.0; 6]),
+        2.0,
+        WheeliePlant::default_options(),
+    );
     let qe = m.wheelie_pitch(0.0);
     assert!((x1[q::PSI] - qe).abs() > 1e-2, "pitch {}", x1[q::PSI]);
 }
@@ -182,7 +181,8 @@ fn reference_crossing(
     let mut g0 = g(&x);
     let n = (t_max / h) as usize;
     for i in 0..n {
-        let x1 = rk4_step(sys, i as f64 * h, &x, h);
+        let mut x1 = x;
+        rk4_step(sys, i as f64 * h, &mut x1, h);
         let g1 = g(&x1);
         if g0 > 0.0 && g1 <= 0.0 {
             return i as f64 * h + h * g0 / (g0 - g1);
@@ -278,21 +278,13 @@ fn landing_is_located_to_a_microsecond_and_the_impact_is_plastic() {
     assert_eq!(u_after[u::THETA], 0.0);
     assert_eq!(plant.contact(), Contact::BothWheels);
     // Integrate to the event again to get the pre-impact state.
-    let mut ode = Dopri5::new(Tolerances::default());
+    let mut ode = Dopri5::new(WheeliePlant::default_options(), 0.0, x0);
     let g = |_t: f64, x: &[f64; NX]| m.front_height(&split(x).0);
-    let pre = match ode
-        .integrate(
-            &flow,
-            0.0,
-            &x0,
-            3.0,
-            Some((&g, draisine_sim::wheelie::integrate::Crossing::Falling)),
-        )
+    let hit = ode
+        .advance_to_event(&flow, 3.0, &[&g])
         .expect("integrates")
-    {
-        Outcome::Event { y, .. } => y,
-        Outcome::Reached { .. } => panic!("no landing"),
-    };
+        .expect("lands");
+    let pre = hit.x;
     let (mut q_pre, u_pre) = split(&pre);
     q_pre[q::PSI] = 0.0;
     let imp = m.impact(&q_pre, &u_pre).expect("regular");

@@ -5,7 +5,9 @@
 //! closed-loop turn has been tested, and how much room does it need (the [`Footprint`]),
 //! compared with the smallest turning circle the robot could ride at that speed.
 
-use draisine_sim::wheelie::WheelieModel;
+use draisine_engine::robot::Robot;
+use draisine_sim::params::ModelParams;
+use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// The region a wheelie turn sweeps, and what riding round would need instead.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,13 +77,32 @@ pub fn footprint(model: &WheelieModel, speed: f64, envelope: &TurnEnvelope) -> F
     }
 }
 
-/// Check a `WheelieTurn(angle, direction, speed)` step against the tested envelope:
-/// the footprint when it is inside, the reason when it is not. `angle_rad` is the
+/// Check a `WheelieTurn(angle, direction, speed)` step for a robot file and its wheelie
+/// section against [`TurnEnvelope::TESTED`], with the robot file's steering stop and
+/// rear wheel force limit (the runtime clamps every command to the latter): the
+/// footprint when the step is feasible, the reason when it is not. `angle_rad` is the
 /// magnitude of the heading change (the direction does not change the envelope: the
 /// robot and its swing are symmetric).
 pub fn check_wheelie_turn(
+    robot: &Robot,
+    wheelie: &WheelieParams,
+    angle_rad: f64,
+    speed: f64,
+) -> Result<Footprint, String> {
+    let model = WheelieModel::new(&ModelParams::from_robot(robot), wheelie);
+    let envelope = TurnEnvelope {
+        steer_max_rad: robot.limits.phi_max_deg.to_radians(),
+        ..TurnEnvelope::TESTED
+    };
+    let f_r_max = robot.limits.f_r_max.min(wheelie.rear_force_max_n);
+    check_wheelie_turn_in(&model, &envelope, f_r_max, angle_rad, speed)
+}
+
+/// The same check for a model, an envelope and a rear wheel force limit, N.
+pub fn check_wheelie_turn_in(
     model: &WheelieModel,
     envelope: &TurnEnvelope,
+    f_r_max: f64,
     angle_rad: f64,
     speed: f64,
 ) -> Result<Footprint, String> {
@@ -111,16 +132,14 @@ pub fn check_wheelie_turn(
             )
         });
     }
-    let fp = footprint(model, speed, envelope);
     let lift = lift_off_force(model);
-    if lift > model.params.rear_force_max_n {
+    if lift > f_r_max {
         return Err(format!(
-            "lifting the front wheel needs {lift:.0} N of rear wheel force, the robot file \
-             allows {:.0} N",
-            model.params.rear_force_max_n
+            "lifting the front wheel needs {lift:.0} N of rear wheel force; the robot \
+             allows {f_r_max:.0} N"
         ));
     }
-    Ok(fp)
+    Ok(footprint(model, speed, envelope))
 }
 
 /// The rear wheel force that unloads the front wheel of the rigid robot on level

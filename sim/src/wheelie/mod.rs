@@ -56,7 +56,7 @@
 //! `N_f = lambda_psi / (b cos(alpha))` since the front wheel's lowest point is at height
 //! `b sin(psi) cos(alpha)`. Lift-off is the zero of `N_f`, landing the zero of that
 //! height; [`plant::WheeliePlant`] locates both with the event-locating Dormand–Prince
-//! integrator. Landing is a plastic impact on the two front constraints:
+//! integrator of [`crate::ode`]. Landing is a plastic impact on the two front constraints:
 //! `u+ = u- - M^-1 J^T (J M^-1 J^T)^-1 J u-`, losing `(1/2) du^T M du` (Carnot).
 //!
 //! ## Momenta the controllers use
@@ -80,11 +80,10 @@
 //! sketch's `atan(c/h)` because pitch is about the axle, `r` above the contact.
 
 mod generated;
-pub mod integrate;
 pub mod model;
 pub mod params;
 pub mod plant;
 
 pub use model::{Contact, Inputs, WheelieModel};
-pub use params::{ThesisParams, WheelieParams};
+pub use params::WheelieParams;
 pub use plant::{ContactEvent, WheeliePlant};

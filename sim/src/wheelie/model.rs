@@ -5,7 +5,8 @@
 use nalgebra::{Matrix2, Matrix4, Matrix6, Vector2, Vector4, Vector6};
 
 use super::generated;
-use super::params::{ThesisParams, WheelieParams};
+use super::params::WheelieParams;
+use crate::params::ModelParams;
 
 /// Number of generalised coordinates `q = (x, y, theta, alpha, psi, phi, beta, beta2)`.
 pub const NQ: usize = 8;
@@ -146,7 +147,7 @@ pub struct WheelieModel {
     /// The wheelie section the model was built from.
     pub params: WheelieParams,
     /// The thesis parameters the model was built from.
-    pub thesis: ThesisParams,
+    pub thesis: ModelParams,
 }
 
 impl WheelieModel {
@@ -156,7 +157,7 @@ impl WheelieModel {
     /// whole bicycle. The frame gets `m_f = m - m_w` with `c_f = m c / m_f` and
     /// `h_f = (m h - m_w r) / m_f`, so the bicycle's centre of mass stays where Table 2.1
     /// puts it.
-    pub fn new(thesis: &ThesisParams, wheelie: &WheelieParams) -> Self {
+    pub fn new(thesis: &ModelParams, wheelie: &WheelieParams) -> Self {
         let r = wheelie.wheel_radius_m;
         let m_w = wheelie.wheel_mass_kg;
         let m_f = thesis.m - m_w;
@@ -195,7 +196,7 @@ impl WheelieModel {
 
     /// The nominal model: Table 2.1 and [`WheelieParams::default`].
     pub fn nominal() -> Self {
-        Self::new(&ThesisParams::TABLE_2_1, &WheelieParams::default())
+        Self::new(&ModelParams::thesis(), &WheelieParams::default())
     }
 
     /// The same model without tyre scrub (a knife-edge contact).

@@ -1,60 +1,12 @@
 //! The wheelie's parameters: the `wheelie` section of the robot file.
 //!
-//! The thesis' Table 2.1 has what the frontal model needs (`m, h, l, c, b, m_b, h_b, I_b`);
-//! the wheelie needs more (chapter 6 is missing from our copy), so every value here is
+//! The thesis' Table 2.1 (`crate::params::ModelParams`, from the robot file's `params`) has
+//! what the frontal model needs (`m, h, l, c, b, m_b, h_b, I_b`); the wheelie needs more (chapter 6 is missing from our copy), so every value here is
 //! chosen and its reasoning written beside it, in this file and in
 //! `missions/robots/passol-wheelie.ron`. The lead merges the section into the robot file;
 //! until then it is loaded from its own file with [`WheelieParams::from_ron_str`].
 
 use serde::{Deserialize, Serialize};
-
-/// The Table 2.1 values the wheelie model needs (thesis, chapter 2).
-///
-/// Kept here until the robot file's `params` (branch `sim`) is merged; the names are the
-/// thesis symbols.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ThesisParams {
-    /// Bicycle total mass `m` without the balancer, kg (Table 2.1: 51.2).
-    pub m: f64,
-    /// Height of the bicycle's centre of mass `h`, m (Table 2.1: 0.42).
-    pub h: f64,
-    /// Ground to balancer joint `l`, m (Table 2.1: 0.68).
-    pub l: f64,
-    /// Rear contact to the bicycle's centre of mass, horizontal, `c`, m (Table 2.1: 0.35).
-    pub c: f64,
-    /// Wheelbase `b`, m (Table 2.1: 1.06).
-    pub b: f64,
-    /// Balancer mass `m_b`, kg (Table 2.1: 10.39).
-    pub m_b: f64,
-    /// Balancer joint to balancer centre of mass `h_b`, m (Table 2.1: 0.22).
-    pub h_b: f64,
-    /// Balancer inertia about its centre of mass `I_b`, kg m² (Table 2.1: 0.18).
-    pub i_b: f64,
-    /// Gravity, m/s² (MODEL-NOTES: 9.81 reproduces (2.41) to all digits).
-    pub g: f64,
-}
-
-impl ThesisParams {
-    /// The nominal values of Table 2.1, with g = 9.81 m/s².
-    pub const TABLE_2_1: ThesisParams = ThesisParams {
-        m: 51.2,
-        h: 0.42,
-        l: 0.68,
-        c: 0.35,
-        b: 1.06,
-        m_b: 10.39,
-        h_b: 0.22,
-        i_b: 0.18,
-        g: 9.81,
-    };
-}
-
-impl Default for ThesisParams {
-    fn default() -> Self {
-        Self::TABLE_2_1
-    }
-}
 
 /// The tyre's resistance to pivoting about the vertical through the rear contact.
 ///

@@ -1,6 +1,7 @@
 //! [`WheeliePlant`]: the wheelie model as an engine [`Plant`], with the contact events.
 //!
-//! Each `advance` integrates with the adaptive Dormand–Prince integrator, watching the
+//! Each `advance` integrates with the adaptive Dormand–Prince integrator of
+//! [`crate::ode`], watching the
 //! active contact's event: with both wheels down, the front normal force falling to zero
 //! (lift-off); with the front wheel up, its height falling to zero (landing, followed by
 //! the plastic impact of [`WheelieModel::impact`]). Inputs are held constant over a
@@ -9,8 +10,9 @@
 
 use draisine_engine::{Command, Health, Observation, Plant, PlantError};
 
-use super::integrate::{Crossing, Dopri5, IntegrationError, OdeSystem, Outcome, Tolerances};
+use super::model::NQ;
 use super::model::{Contact, Inputs, NX, WheelieModel, join, q, split, u};
+use crate::ode::{Dopri5, Dopri5Options, Event, OdeError, OdeSystem};
 
 /// A contact event, as the plant saw it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,7 +78,7 @@ pub struct WheeliePlant {
     contact: Contact,
     inputs: Inputs,
     brake: bool,
-    ode: Dopri5,
+    ode: Dopri5<NX>,
     events: [Option<ContactEvent>; EVENT_CAPACITY],
     n_events: usize,
 }
@@ -84,15 +86,27 @@ pub struct WheeliePlant {
 impl WheeliePlant {
     /// A plant at time 0 in the given state and contact.
     pub fn new(model: WheelieModel, x0: [f64; NX], contact: Contact) -> Self {
-        Self::with_tolerances(model, x0, contact, Tolerances::default())
+        Self::with_options(model, x0, contact, Self::default_options())
     }
 
-    /// The same with explicit integrator tolerances.
-    pub fn with_tolerances(
+    /// The integrator options of [`WheeliePlant::new`]: rtol 1e-8, atol 1e-10, steps of
+    /// at most 10 ms, events located to 1e-9 s.
+    pub fn default_options() -> Dopri5Options {
+        Dopri5Options {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h_max: 0.01,
+            event_tol: 1e-9,
+            ..Dopri5Options::default()
+        }
+    }
+
+    /// The same with explicit integrator options.
+    pub fn with_options(
         model: WheelieModel,
         x0: [f64; NX],
         contact: Contact,
-        tol: Tolerances,
+        opts: Dopri5Options,
     ) -> Self {
         WheeliePlant {
             model,
@@ -101,7 +115,7 @@ impl WheeliePlant {
             contact,
             inputs: Inputs::default(),
             brake: false,
-            ode: Dopri5::new(tol),
+            ode: Dopri5::new(opts, 0.0, x0),
             events: [None; EVENT_CAPACITY],
             n_events: 0,
         }
@@ -112,7 +126,7 @@ impl WheeliePlant {
     pub fn riding(model: WheelieModel, speed: f64, theta: f64) -> Self {
         let mut x = [0.0; NX];
         x[q::THETA] = theta;
-        x[super::model::NQ + u::PHI] = speed / model.consts.r;
+        x[NQ + u::PHI] = speed / model.consts.r;
         Self::new(model, x, Contact::BothWheels)
     }
 
@@ -154,7 +168,7 @@ impl WheeliePlant {
             // A brake holds the wheel against the frame: modelled as a stiff damper on the
             // wheel's speed, bounded by the drive's force limit.
             let lim = self.model.params.rear_force_max_n;
-            let v = self.model.consts.r * self.x[super::model::NQ + u::PHI];
+            let v = self.model.consts.r * self.x[NQ + u::PHI];
             w.f_r = (-2000.0 * v).clamp(-lim, lim);
         }
         w
@@ -212,16 +226,22 @@ impl WheeliePlant {
     }
 }
 
-fn diverged(e: IntegrationError) -> PlantError {
-    match e {
-        IntegrationError::StepUnderflow { t_s } => PlantError::Diverged {
-            t_s,
-            reason: "wheelie plant: step size underflow".into(),
-        },
-        IntegrationError::NonFinite { t_s } => PlantError::Diverged {
-            t_s,
-            reason: "wheelie plant: non-finite state".into(),
-        },
+fn diverged(e: OdeError, t_s: f64) -> PlantError {
+    PlantError::Diverged {
+        t_s,
+        reason: format!("wheelie plant: {e}"),
+    }
+}
+
+/// A falling zero crossing of `f` (the contact events only count one way).
+struct Falling<F>(F);
+
+impl<F: Fn(f64, &[f64; NX]) -> f64> Event<NX> for Falling<F> {
+    fn value(&self, t: f64, x: &[f64; NX]) -> f64 {
+        (self.0)(t, x)
+    }
+    fn direction(&self) -> i8 {
+        -1
     }
 }
 
@@ -286,33 +306,24 @@ impl Plant for WheeliePlant {
                 Contact::BothWheels => front_normal(&model, x, &w),
                 Contact::RearOnly => model.front_height(&split(x).0),
             };
-            let out = self
+            let event = Falling(g);
+            // The inputs (and maybe the contact) changed since the last call: restart.
+            self.ode.restart(self.t_s, self.x);
+            let hit = self
                 .ode
-                .integrate(
-                    &flow,
-                    self.t_s,
-                    &self.x,
-                    t_end,
-                    Some((&g, Crossing::Falling)),
-                )
-                .map_err(diverged)?;
-            match out {
-                Outcome::Reached { t, y } => {
-                    self.t_s = t;
-                    self.x = y;
-                    return Ok(());
-                }
-                Outcome::Event { t, y } => {
-                    self.t_s = t;
-                    self.x = y;
-                    match self.contact {
-                        Contact::BothWheels => {
-                            self.contact = Contact::RearOnly;
-                            self.push_event(ContactEvent::LiftOff { t_s: t });
-                        }
-                        Contact::RearOnly => self.land()?,
+                .advance_to_event(&flow, t_end, &[&event])
+                .map_err(|e| diverged(e, self.t_s))?;
+            self.t_s = self.ode.t();
+            self.x = *self.ode.x();
+            match hit {
+                None => return Ok(()),
+                Some(_) => match self.contact {
+                    Contact::BothWheels => {
+                        self.contact = Contact::RearOnly;
+                        self.push_event(ContactEvent::LiftOff { t_s: self.t_s });
                     }
-                }
+                    Contact::RearOnly => self.land()?,
+                },
             }
         }
         Err(PlantError::Diverged {
