@@ -51,6 +51,40 @@ impl WheelieHold {
     }
 }
 
+impl WheelieHold {
+    /// One step of the hold towards the static wheelie with the second axis at `beta2`
+    /// moving at `beta2_dot` (the pitch follows the equilibrium manifold), at `speed`.
+    pub fn update_towards(
+        &mut self,
+        observation: &Observation,
+        speed: f64,
+        beta2: f64,
+        beta2_dot: f64,
+        dt: f64,
+    ) -> Command {
+        if let Some(prev) = self.last_theta
+            && dt > 0.0
+        {
+            self.yaw_rate = (observation.theta - prev) / dt;
+        }
+        self.last_theta = Some(observation.theta);
+        let (qv, uv) = self.model_state(observation);
+        let z = state_of(&qv, &uv);
+        let Some(r) = self.balance.reference(0.0, beta2, 0.0, beta2_dot, speed) else {
+            return Command::default();
+        };
+        let w = self
+            .balance
+            .clamp(self.balance.law.command(&z, &r.z, &r.w_ff));
+        Command {
+            tau_b: w.tau_b,
+            f_r: w.f_r,
+            tau_b2: w.tau_b2,
+            ..Command::default()
+        }
+    }
+}
+
 impl Behaviour for WheelieHold {
     fn name(&self) -> &str {
         "wheelie_hold"
@@ -66,29 +100,8 @@ impl Behaviour for WheelieHold {
     }
 
     fn update(&mut self, observation: &Observation, reference: &Reference, dt: f64) -> Command {
-        if let Some(prev) = self.last_theta
-            && dt > 0.0
-        {
-            self.yaw_rate = (observation.theta - prev) / dt;
-        }
-        self.last_theta = Some(observation.theta);
-        let (qv, uv) = self.model_state(observation);
-        let z = state_of(&qv, &uv);
-        let Some(r) = self
-            .balance
-            .reference(0.0, self.balance.beta2_0, 0.0, 0.0, reference.speed)
-        else {
-            return Command::default();
-        };
-        let w = self
-            .balance
-            .clamp(self.balance.law.command(&z, &r.z, &r.w_ff));
-        Command {
-            tau_b: w.tau_b,
-            f_r: w.f_r,
-            tau_b2: w.tau_b2,
-            ..Command::default()
-        }
+        let beta2 = self.balance.beta2_0;
+        self.update_towards(observation, reference.speed, beta2, 0.0, dt)
     }
 
     fn status(&self) -> BehaviourStatus {
