@@ -23,6 +23,7 @@
 //! moving the balancer along the equilibrium manifold (the turning swing) is feedforward
 //! and the feedback only corrects. The weights are in [`BalanceWeights`].
 
+use draisine_engine::{Channels, Command};
 use draisine_sim::wheelie::model::{NQ, NU, q, u};
 use draisine_sim::wheelie::{Contact, Inputs, WheelieModel};
 use nalgebra::{SMatrix, SVector};
@@ -214,5 +215,20 @@ impl WheelieBalance {
             tau_b: w.tau_b.clamp(-p.tau_b_max_nm, p.tau_b_max_nm),
             tau_b2: w.tau_b2.clamp(-p.tau_b2_max_nm, p.tau_b2_max_nm),
         }
+    }
+}
+
+/// The actuator channels of the wheelie's behaviours: both balancer axes and the rear
+/// wheel.
+pub const WHEELIE_CHANNELS: Channels =
+    Channels(Channels::TAU_B.0 | Channels::F_R.0 | Channels::TAU_B2.0);
+
+/// The engine command carrying the wheelie's inputs (other channels zero).
+pub fn command_of(w: Inputs) -> Command {
+    Command {
+        tau_b: w.tau_b,
+        f_r: w.f_r,
+        tau_b2: w.tau_b2,
+        ..Command::default()
     }
 }

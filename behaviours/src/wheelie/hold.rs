@@ -8,7 +8,7 @@
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::wheelie::model::{NQ, NU, q, u};
 
-use super::balance::WheelieBalance;
+use super::balance::{WHEELIE_CHANNELS, WheelieBalance, command_of};
 use super::lqr::state_of;
 
 /// The wheelie hold behaviour.
@@ -73,15 +73,10 @@ impl WheelieHold {
         let Some(r) = self.balance.reference(0.0, beta2, 0.0, beta2_dot, speed) else {
             return Command::default();
         };
-        let w = self
-            .balance
-            .clamp(self.balance.law.command(&z, &r.z, &r.w_ff));
-        Command {
-            tau_b: w.tau_b,
-            f_r: w.f_r,
-            tau_b2: w.tau_b2,
-            ..Command::default()
-        }
+        command_of(
+            self.balance
+                .clamp(self.balance.law.command(&z, &r.z, &r.w_ff)),
+        )
     }
 }
 
@@ -91,7 +86,7 @@ impl Behaviour for WheelieHold {
     }
 
     fn drives(&self) -> Channels {
-        Channels::TAU_B | Channels::F_R | Channels::TAU_B2
+        WHEELIE_CHANNELS
     }
 
     fn reset(&mut self, observation: &Observation) {

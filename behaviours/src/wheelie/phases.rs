@@ -29,7 +29,7 @@ use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation
 use draisine_sim::wheelie::Inputs;
 use draisine_sim::wheelie::model::u;
 
-use super::balance::WheelieBalance;
+use super::balance::{WHEELIE_CHANNELS, WheelieBalance, command_of};
 use super::hold::WheelieHold;
 use super::lqr::state_of;
 
@@ -169,15 +169,6 @@ impl WheelieSequence {
     pub fn pitch_ref(&self) -> f64 {
         self.balance.law.q0[draisine_sim::wheelie::model::q::PSI]
     }
-
-    fn command_of(w: Inputs) -> Command {
-        Command {
-            tau_b: w.tau_b,
-            f_r: w.f_r,
-            tau_b2: w.tau_b2,
-            ..Command::default()
-        }
-    }
 }
 
 impl Behaviour for WheelieSequence {
@@ -186,7 +177,7 @@ impl Behaviour for WheelieSequence {
     }
 
     fn drives(&self) -> Channels {
-        Channels::TAU_B | Channels::F_R | Channels::TAU_B2
+        WHEELIE_CHANNELS
     }
 
     fn reset(&mut self, observation: &Observation) {
@@ -258,7 +249,7 @@ impl Behaviour for WheelieSequence {
                     } else {
                         0.0
                     };
-                    Self::command_of(b.clamp(Inputs {
+                    command_of(b.clamp(Inputs {
                         f_r,
                         tau_b: 0.0,
                         tau_b2,
@@ -277,7 +268,7 @@ impl Behaviour for WheelieSequence {
                     0.0
                 };
                 zr[4 + u::PHI] = reference.speed / b.model.consts.r;
-                Self::command_of(b.clamp(b.ground.command(&z, &zr, &b.ground.w0)))
+                command_of(b.clamp(b.ground.command(&z, &zr, &b.ground.w0)))
             }
         }
     }
