@@ -30,6 +30,7 @@ pub mod lqr;
 pub mod model;
 pub mod registry;
 pub mod track;
+pub mod wheelie;
 
 pub use estimator::StateEstimator;
 pub use gains::GainTable;

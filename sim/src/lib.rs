@@ -20,6 +20,7 @@ pub mod plant;
 pub mod response;
 pub mod sensors;
 pub mod trig;
+pub mod wheelie;
 
 pub use ode::{Dopri5, Dopri5Options, OdeSystem};
 pub use params::ModelParams;
