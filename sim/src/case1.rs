@@ -69,10 +69,10 @@ impl BalancerOnly {
             let a = k1 / m11;
             (a, 0.0, k2 - m12 * a)
         } else {
-            let det = m11 * m22 - m12 * m12;
+            let inv_det = 1.0 / (m11 * m22 - m12 * m12);
             (
-                (m22 * k1 - m12 * k2) / det,
-                (m11 * k2 - m12 * k1) / det,
+                (m22 * k1 - m12 * k2) * inv_det,
+                (m11 * k2 - m12 * k1) * inv_det,
                 0.0,
             )
         }

@@ -228,24 +228,29 @@ impl FullModel {
         let free_v = !self.locks.rear_speed;
         let free_b = !self.locks.balancer;
         // Schur complement of the arrow-shaped (alpha, v_r, beta) block onto alpha.
+        // M33 is constant; M22 > 0 always (its m c² sigma² + m (1 + h sigma sin)² terms).
+        let inv22 = 1.0 / m22;
+        let inv33 = 1.0 / m33;
         let mut d = m11;
         let mut r1 = r[0];
         if free_v {
-            d -= m12 * m12 / m22;
-            r1 -= m12 * r[1] / m22;
+            let k = m12 * inv22;
+            d -= k * m12;
+            r1 -= k * r[1];
         }
         if free_b {
-            d -= m13 * m13 / m33;
-            r1 -= m13 * r[2] / m33;
+            let k = m13 * inv33;
+            d -= k * m13;
+            r1 -= k * r[2];
         }
         let add = r1 / d;
         let (vd, lv) = if free_v {
-            ((r[1] - m12 * add) / m22, 0.0)
+            ((r[1] - m12 * add) * inv22, 0.0)
         } else {
             (0.0, r[1] - m12 * add)
         };
         let (bdd, lb) = if free_b {
-            ((r[2] - m13 * add) / m33, 0.0)
+            ((r[2] - m13 * add) * inv33, 0.0)
         } else {
             (0.0, r[2] - m13 * add)
         };
