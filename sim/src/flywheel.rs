@@ -70,19 +70,30 @@ pub struct ShiftParams {
 
 impl ShiftParams {
     /// From a robot file: `S0`, `J0` such that at `shift_out_m` the balancer is `p`'s.
+    ///
+    /// When `p` is not the file's nominal balancer (a sweep's draw), the moving mass scales
+    /// with `m_b` and the positions with `h_b`, so a balancer whose arm was balanced at the
+    /// centre stays so; the fixed part's inertia `J0` is kept at least a tenth of the
+    /// nominal one (a rare draw of a small `I_b` with a large `h_b` would make it negative).
     pub fn from_robot(robot: &Robot, p: &ModelParams) -> Self {
         let f = &robot.flywheel;
         let l = &robot.limits;
-        Self::derive(
+        let km = p.m_b / robot.params.m_b.value;
+        let kh = p.h_b / robot.params.h_b.value;
+        let nominal = ModelParams::from_robot(robot);
+        let j0_nominal = nominal.j_joint() - f.moving_mass_kg * f.shift_out_m * f.shift_out_m;
+        let mut sp = Self::derive(
             p,
-            f.moving_mass_kg,
-            f.shift_out_m,
-            f.shift_centre_m,
+            f.moving_mass_kg * km,
+            f.shift_out_m * kh,
+            f.shift_centre_m * kh,
             f.servo_bandwidth_hz,
             l.shift_rate_max,
             l.shift_min,
             l.shift_max,
-        )
+        );
+        sp.j0 = sp.j0.max(0.1 * j0_nominal);
+        sp
     }
 
     /// The thesis robot's flywheel balancer (the numbers of `missions/robots/passol.ron`).

@@ -70,6 +70,34 @@ impl ModelParams {
         }
     }
 
+    /// A parameter set drawn uniformly from each parameter's adjustable range in the robot
+    /// file (Table 2.1's ±%), for Monte Carlo sweeps; `g` stays the file's.
+    pub fn sample(robot: &Robot, rng: &mut impl rand::Rng) -> Self {
+        let p = &robot.params;
+        let mut draw = |q: &draisine_engine::robot::Param| {
+            let (lo, hi) = q.bounds();
+            if hi > lo {
+                rng.random_range(lo..=hi)
+            } else {
+                lo
+            }
+        };
+        ModelParams {
+            m: draw(&p.m),
+            h: draw(&p.h),
+            l: draw(&p.l),
+            c: draw(&p.c),
+            b: draw(&p.b),
+            eta: draw(&p.eta_deg).to_radians(),
+            delta: draw(&p.delta),
+            j_s: draw(&p.j_s),
+            m_b: draw(&p.m_b),
+            h_b: draw(&p.h_b),
+            i_b: draw(&p.i_b),
+            g: robot.g,
+        }
+    }
+
     /// The balancer's inertia about its joint, `I_b + m_b h_b²`, kg·m² (M33 of (2.26)).
     pub fn j_joint(&self) -> f64 {
         self.i_b + self.m_b * self.h_b * self.h_b

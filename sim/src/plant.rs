@@ -138,7 +138,24 @@ impl SimPlant {
         options: SimOptions,
         source: ObservationSource,
     ) -> Self {
-        let p0 = ModelParams::from_robot(robot);
+        Self::with_params(
+            robot,
+            ModelParams::from_robot(robot),
+            scenario,
+            options,
+            source,
+        )
+    }
+
+    /// As [`SimPlant::new`] with other model parameters than the file's nominal ones (a
+    /// sweep's draw, [`ModelParams::sample`]); limits, sensors and flywheel stay the file's.
+    pub fn with_params(
+        robot: &Robot,
+        p0: ModelParams,
+        scenario: &Scenario,
+        options: SimOptions,
+        source: ObservationSource,
+    ) -> Self {
         let shift_p = ShiftParams::from_robot(robot, &p0);
         let mut plant = SimPlant {
             p0,

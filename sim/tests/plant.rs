@@ -479,3 +479,40 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
     }
     assert!(phi_max > 44.0 && phi_max < 50.0, "largest phi {phi_max}");
 }
+
+#[test]
+fn sampled_parameters_lie_in_the_ranges_of_table_2_1() {
+    use rand::SeedableRng;
+    let robot = passol();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..200 {
+        let p = draisine_sim::ModelParams::sample(&robot, &mut rng);
+        // Table 2.1: m ±30 %, eta ±20 %, h_b ±30 %.
+        assert!(p.m >= 51.2 * 0.7 && p.m <= 51.2 * 1.3);
+        assert!(p.eta.to_degrees() >= 52.0 - 1e-9 && p.eta.to_degrees() <= 78.0 + 1e-9);
+        assert!(p.h_b >= 0.22 * 0.7 && p.h_b <= 0.22 * 1.3);
+        let plant = SimPlant::with_params(
+            &robot,
+            p,
+            &Scenario::default(),
+            SimOptions::default(),
+            ObservationSource::PerfectState,
+        );
+        assert_eq!(plant.params().m, p.m);
+    }
+}
+
+#[test]
+fn sampled_flywheels_stay_physical() {
+    // Over many draws from Table 2.1's ranges the fixed part of the flywheel balancer keeps
+    // a positive inertia and the mass at the centre still balances the arm.
+    use rand::SeedableRng;
+    let robot = passol();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    for _ in 0..1000 {
+        let p = draisine_sim::ModelParams::sample(&robot, &mut rng);
+        let sh = draisine_sim::flywheel::ShiftParams::from_robot(&robot, &p);
+        assert!(sh.j0 > 0.0);
+        assert!(sh.moments(sh.r_centre).0.abs() < 1e-9);
+    }
+}
