@@ -431,7 +431,7 @@ fn the_linear_motor_moves_at_its_rate_limit_and_settles() {
 
 #[test]
 fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
-    // passol.ron: beta_max = 80°, phi_max = 45°. A steady 30 N m on the balancer (more than
+    // passol.ron: beta_max = 90°, phi_max = 45°. A steady 30 N m on the balancer (more than
     // the 22.4 N m that gravity can hold at 90°) drives it into the stop; the stop holds it
     // within a few degrees (STOP_OMEGA = 100 rad/s). In flywheel mode there is no stop.
     let mut p = plant(Configuration::BalancerOnly, vec![], 0);
@@ -443,7 +443,7 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
         p.advance(1e-3).unwrap();
     }
     let beta = p.state()[ix::BETA].to_degrees();
-    assert!(beta > 79.0 && beta < 86.0, "beta {beta}");
+    assert!(beta > 89.0 && beta < 96.0, "beta {beta}");
     let mut f = plant(Configuration::Flywheel, vec![], 0);
     f.actuate(&Command {
         tau_b: 5.0,
