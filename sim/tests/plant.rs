@@ -431,7 +431,7 @@ fn the_linear_motor_moves_at_its_rate_limit_and_settles() {
 
 #[test]
 fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
-    // passol.ron: beta_max = 80°, phi_max = 45°. A steady 30 N m on the balancer (more than
+    // passol.ron: beta_max = 90°, phi_max = 45°. A steady 30 N m on the balancer (more than
     // the 22.4 N m that gravity can hold at 90°) drives it into the stop; the stop holds it
     // within a few degrees (STOP_OMEGA = 100 rad/s). In flywheel mode there is no stop.
     let mut p = plant(Configuration::BalancerOnly, vec![], 0);
@@ -443,7 +443,7 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
         p.advance(1e-3).unwrap();
     }
     let beta = p.state()[ix::BETA].to_degrees();
-    assert!(beta > 79.0 && beta < 86.0, "beta {beta}");
+    assert!(beta > 89.0 && beta < 96.0, "beta {beta}");
     let mut f = plant(Configuration::Flywheel, vec![], 0);
     f.actuate(&Command {
         tau_b: 5.0,
@@ -478,4 +478,41 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
         phi_max = phi_max.max((1.06 * s.state()[ix::SIGMA]).atan().to_degrees().abs());
     }
     assert!(phi_max > 44.0 && phi_max < 50.0, "largest phi {phi_max}");
+}
+
+#[test]
+fn sampled_parameters_lie_in_the_ranges_of_table_2_1() {
+    use rand::SeedableRng;
+    let robot = passol();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..200 {
+        let p = draisine_sim::ModelParams::sample(&robot, &mut rng);
+        // Table 2.1: m ±30 %, eta ±20 %, h_b ±30 %.
+        assert!(p.m >= 51.2 * 0.7 && p.m <= 51.2 * 1.3);
+        assert!(p.eta.to_degrees() >= 52.0 - 1e-9 && p.eta.to_degrees() <= 78.0 + 1e-9);
+        assert!(p.h_b >= 0.22 * 0.7 && p.h_b <= 0.22 * 1.3);
+        let plant = SimPlant::with_params(
+            &robot,
+            p,
+            &Scenario::default(),
+            SimOptions::default(),
+            ObservationSource::PerfectState,
+        );
+        assert_eq!(plant.params().m, p.m);
+    }
+}
+
+#[test]
+fn sampled_flywheels_stay_physical() {
+    // Over many draws from Table 2.1's ranges the fixed part of the flywheel balancer keeps
+    // a positive inertia and the mass at the centre still balances the arm.
+    use rand::SeedableRng;
+    let robot = passol();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    for _ in 0..1000 {
+        let p = draisine_sim::ModelParams::sample(&robot, &mut rng);
+        let sh = draisine_sim::flywheel::ShiftParams::from_robot(&robot, &p);
+        assert!(sh.j0 > 0.0);
+        assert!(sh.moments(sh.r_centre).0.abs() < 1e-9);
+    }
 }
