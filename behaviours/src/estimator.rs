@@ -172,3 +172,72 @@ impl Estimator for StateEstimator {
         self.observation(m)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gains::GainTable;
+
+    fn gains() -> EstimatorGains {
+        match GainTable::passol() {
+            Ok(g) => g.estimator,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// A constant gyro bias is learned: at rest with a 0.2°/s bias (the robot file's IMU)
+    /// the roll rate handed on goes to 0 and the roll to the IMU's angle.
+    #[test]
+    fn learns_gyro_bias() {
+        let mut e = StateEstimator::new(1.06, &gains());
+        let bias = 0.2f64.to_radians();
+        let m = Measurement {
+            imu_roll: 0.01,
+            imu_roll_rate: bias,
+            ..Measurement::default()
+        };
+        e.reset(&m);
+        let mut o = Observation::default();
+        for k in 0..10_000 {
+            o = e.update(
+                &Measurement {
+                    t_s: k as f64 * 1e-3,
+                    ..m
+                },
+                1e-3,
+            );
+        }
+        assert!((e.gyro_bias() - bias).abs() < 1e-6, "{}", e.gyro_bias());
+        assert!(o.alpha_dot.abs() < 1e-6 && (o.alpha - 0.01).abs() < 1e-6);
+    }
+
+    /// Dead reckoning on a circle: `sigma = tan(phi)/b = 0.2 1/m` at 2 m/s comes back to the
+    /// start after one turn, 2π / (v sigma) s (2.19).
+    #[test]
+    fn dead_reckoning_closes_a_circle() {
+        let mut g = gains();
+        g.yaw_gyro_weight = 0.0;
+        let b = 1.06;
+        let mut e = StateEstimator::new(b, &g);
+        let m = Measurement {
+            phi: (0.2 * b).atan(),
+            wheel_speed: 2.0,
+            ..Measurement::default()
+        };
+        e.reset(&m);
+        let dt = 1e-3;
+        let n = (2.0 * std::f64::consts::PI / (2.0 * 0.2) / dt).round() as usize;
+        let mut o = Observation::default();
+        for k in 0..n {
+            o = e.update(
+                &Measurement {
+                    t_s: k as f64 * dt,
+                    ..m
+                },
+                dt,
+            );
+        }
+        assert!((o.sigma - 0.2).abs() < 1e-12);
+        assert!(o.x.abs() < 0.01 && o.y.abs() < 0.01, "{} {}", o.x, o.y);
+    }
+}
