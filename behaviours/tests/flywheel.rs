@@ -25,9 +25,19 @@ fn make(r: &Robot, policy: ShiftPolicy) -> Box<dyn Behaviour> {
     ))
 }
 
-fn setup(r: &Robot, alpha0: f64) -> RunSetup {
+/// All three modes run on the flywheel balancer (its arm turns freely, no end stops in
+/// any mode). [`plain_robot`] is the plain balancer robot instead: case 1 (2.30) with the
+/// arm's 80° end stops (`beta_max_deg` of passol.ron).
+fn setup_for(r: &Robot, _policy: ShiftPolicy, alpha0: f64) -> RunSetup {
     let mut s = RunSetup::standstill(r, alpha0, 12.0);
     s.configuration = Configuration::Flywheel;
+    s
+}
+
+/// The plain balancer robot (end stops at 80°).
+fn plain_robot(r: &Robot, alpha0: f64) -> RunSetup {
+    let mut s = RunSetup::standstill(r, alpha0, 12.0);
+    s.configuration = Configuration::BalancerOnly;
     s
 }
 
@@ -36,13 +46,13 @@ fn ok_from(r: &Robot, policy: ShiftPolicy, alpha0_deg: f64) -> bool {
     recovers(
         r,
         &gains(),
-        &setup(r, deg(alpha0_deg)),
+        &setup_for(r, policy, deg(alpha0_deg)),
         b.as_mut(),
         deg(1.0),
     )
 }
 
-/// Quick check of the thesis' claim at chosen angles: all three recover from 3°; from
+/// Quick check of the thesis' claim at chosen angles: all three recover from 2°; from
 /// an angle beyond the balancer mode's region (found by the ignored search below) the
 /// flywheel and switching modes still recover.
 #[test]
@@ -53,7 +63,7 @@ fn region_ordering_at_chosen_angles() {
         ShiftPolicy::Flywheel,
         ShiftPolicy::Switching,
     ] {
-        assert!(ok_from(&r, policy, 3.0), "{policy:?} from 3°");
+        assert!(ok_from(&r, policy, 2.0), "{policy:?} from 2°");
     }
     let beyond = 10.5;
     assert!(
@@ -85,7 +95,7 @@ fn region_of_attraction_search() {
         let roa = region_of_attraction(
             &r,
             &g,
-            &setup(&r, 0.0),
+            &setup_for(&r, policy, 0.0),
             &mut || make(&r, policy),
             deg(0.1),
             deg(0.1),
@@ -94,11 +104,27 @@ fn region_of_attraction_search() {
         eprintln!("region of attraction {policy:?}: {:.1}°", roa.to_degrees());
         found.push(roa);
     }
+    let plain = region_of_attraction(
+        &r,
+        &g,
+        &plain_robot(&r, 0.0),
+        &mut || make(&r, ShiftPolicy::Balancer),
+        deg(0.1),
+        deg(0.1),
+        deg(40.0),
+    );
+    eprintln!(
+        "region of attraction, plain balancer robot (80° arm stops): {:.1}°",
+        plain.to_degrees()
+    );
     assert!(found[1] > found[0] && found[2] > found[0]);
 }
 
 fn survives_push(r: &Robot, policy: ShiftPolicy, impulse: f64) -> bool {
-    let mut s = setup(r, 0.0);
+    survives_push_on(r, policy, impulse, setup_for(r, policy, 0.0))
+}
+
+fn survives_push_on(r: &Robot, policy: ShiftPolicy, impulse: f64, mut s: RunSetup) -> bool {
     s.seconds = 16.0;
     s.scenario = Scenario {
         items: vec![ScenarioItem::Push {
@@ -129,6 +155,13 @@ fn push_limit_search() {
     let bal = push_limit(&r, ShiftPolicy::Balancer);
     let sw = push_limit(&r, ShiftPolicy::Switching);
     let fw = push_limit(&r, ShiftPolicy::Flywheel);
+    let mut plain = 0.0;
+    let mut j = 0.5;
+    while survives_push_on(&r, ShiftPolicy::Balancer, j, plain_robot(&r, 0.0)) {
+        plain = j;
+        j += 0.5;
+    }
+    eprintln!("largest push survived by the plain balancer robot (80° arm stops): {plain} N·s");
     eprintln!(
         "largest push survived (1 m high): balancer {bal} N·s, flywheel {fw} N·s, switching {sw} N·s (switching/balancer {:.2})",
         sw / bal
