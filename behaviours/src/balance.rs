@@ -120,34 +120,101 @@ pub fn static_target(model: &Case1, alpha_ref: f64, limit: f64, beta: f64) -> (f
 /// `chi_star`, with chain coefficients `k = [k0, k1, k2, k3]`.
 #[inline]
 pub fn chain_torque(model: &Case1, x: &FrontalState, chi_star: f64, k: &[f64; 4]) -> f64 {
+    chain_step(model, x, chi_star, k).0
+}
+
+/// The chain law with the momentum `p` and gravity term `G` it computed on the way
+/// (`(tau_b, p, G)`), each sine and cosine taken once.
+#[inline]
+pub fn chain_step(model: &Case1, x: &FrontalState, chi_star: f64, k: &[f64; 4]) -> (f64, f64, f64) {
     let FrontalState {
         alpha,
         beta,
         alpha_dot,
         beta_dot,
     } = *x;
-    let m11 = model.m11(beta);
-    let m12 = model.m12(beta);
-    let det = m11 * model.m22() - m12 * m12;
-    let p = m11 * alpha_dot + m12 * beta_dot;
-    let g = model.gravity(alpha, beta);
-    let (g_a, g_b) = model.gravity_gradient(alpha, beta);
-    let g_dot = g_a * alpha_dot + g_b * beta_dot;
-    let xi = m11 * (model.chi(alpha, beta) - chi_star);
-    let (add0, bdd0) = model.accel(alpha, beta, alpha_dot, beta_dot, 0.0);
-    let g_ab = model.gravity_cross(alpha, beta);
-    let a = g_a * add0 + g_b * bdd0 - g * alpha_dot * alpha_dot
-        + g_ab * (2.0 * alpha_dot * beta_dot + beta_dot * beta_dot);
-    let b = (g_b * m11 - g_a * m12) / det;
-    let v = -k[3] * g_dot - k[2] * g - k[1] * p - k[0] * xi;
+    let (sa, ca) = alpha.sin_cos();
+    let (sb, cb) = beta.sin_cos();
+    let (sab, cab) = (alpha + beta).sin_cos();
+    let t = model.terms(sa, ca, sb, cb, sab, cab);
+    let det = t.m11 * t.m22 - t.m12 * t.m12;
+    let p = t.m11 * alpha_dot + t.m12 * beta_dot;
+    let g_dot = t.g_a * alpha_dot + t.g_b * beta_dot;
+    let xi = t.m11 * (model.chi_trig(alpha, beta, sb, cb) - chi_star);
+    // (2.30) at tau_b = 0.
+    let k1 = t.g + t.mbhbl * beta_dot * (2.0 * alpha_dot + beta_dot) * sb;
+    let k2 = t.k2_gravity - t.mbhbl * alpha_dot * alpha_dot * sb;
+    let add0 = (t.m22 * k1 - t.m12 * k2) / det;
+    let bdd0 = (t.m11 * k2 - t.m12 * k1) / det;
+    let a = t.g_a * add0 + t.g_b * bdd0 - t.g * alpha_dot * alpha_dot
+        + t.g_ab * (2.0 * alpha_dot * beta_dot + beta_dot * beta_dot);
+    let b = (t.g_b * t.m11 - t.g_a * t.m12) / det;
+    let v = -k[3] * g_dot - k[2] * t.g - k[1] * p - k[0] * xi;
     // b < 0 near upright; keep it at least 1 % of its upright value from zero.
-    let b_min = 0.01 * (model.gravity_gradient(0.0, 0.0).0 * model.m12(0.0)) / det;
-    let b = if b.abs() < b_min.abs() {
-        -b_min.abs()
-    } else {
-        b
-    };
-    (v - a) / b
+    let b_min = (0.01 * model.upright_b()).abs();
+    let b = if b.abs() < b_min { -b_min } else { b };
+    ((v - a) / b, p, t.g)
+}
+
+/// What the chain law needs that changes only when the balancer mass moves or the roll
+/// set-point changes: the case-1 model at the current shift and the chain target. Keeps
+/// `update` to one evaluation of the trigonometry per tick.
+#[derive(Debug, Clone, Copy)]
+pub struct ChainCache {
+    shift: f64,
+    model: Case1,
+    key: (f64, f64),
+    alpha_r: f64,
+    beta_r: f64,
+    chi0: f64,
+}
+
+impl ChainCache {
+    /// A cache for `params` and `geometry`, filled at `shift`.
+    pub fn new(params: &DesignParams, geometry: &BalancerGeometry, shift: f64) -> ChainCache {
+        let (h_b, i_b) = geometry.at(shift);
+        let model = params.case1_at(h_b, i_b);
+        ChainCache {
+            shift,
+            model,
+            key: (f64::NAN, f64::NAN),
+            alpha_r: 0.0,
+            beta_r: 0.0,
+            chi0: 0.0,
+        }
+    }
+
+    /// The model at `shift` (rebuilt only when the shift changed).
+    #[inline]
+    pub fn model(
+        &mut self,
+        params: &DesignParams,
+        geometry: &BalancerGeometry,
+        shift: f64,
+    ) -> Case1 {
+        if shift != self.shift {
+            let (h_b, i_b) = geometry.at(shift);
+            self.model = params.case1_at(h_b, i_b);
+            self.shift = shift;
+            self.key = (f64::NAN, f64::NAN);
+        }
+        self.model
+    }
+
+    /// `chi*` of the static target of `alpha_ref` (clamped to `limit`) in the arm's
+    /// nearest whole turn (as [`static_target`] and [`Case1::chi`]).
+    #[inline]
+    pub fn chi_star(&mut self, alpha_ref: f64, limit: f64, beta: f64) -> f64 {
+        if (alpha_ref, limit) != self.key {
+            let (a, b) = static_target(&self.model, alpha_ref, limit, 0.0);
+            self.alpha_r = a;
+            self.beta_r = b;
+            self.chi0 = self.model.chi(a, b);
+            self.key = (alpha_ref, limit);
+        }
+        let turns = ((beta - self.beta_r) / (2.0 * PI)).round();
+        self.chi0 + turns * self.model.chi_per_turn()
+    }
 }
 
 /// The roll-bias observer of the module docs: estimates a constant offset of the
@@ -181,6 +248,28 @@ impl RollBiasObserver {
         self.bias
     }
 
+    /// The observed state with the current bias estimate removed from the roll.
+    #[inline]
+    pub fn corrected(&self, x: &FrontalState) -> FrontalState {
+        FrontalState {
+            alpha: x.alpha - self.bias,
+            ..*x
+        }
+    }
+
+    /// Fold in the momentum `p` and the gravity term `g` computed at the corrected roll.
+    #[inline]
+    pub fn fold(&mut self, model: &Case1, p: f64, g: f64, dt: f64) {
+        if self.omega <= 0.0 {
+            return;
+        }
+        let e = p - self.p_hat;
+        let g_alpha = model.upright_g_alpha().max(1e-9);
+        self.p_hat += dt * (g + 2.0 * self.omega * e);
+        self.bias =
+            (self.bias - dt * self.omega * self.omega / g_alpha * e).clamp(-self.limit, self.limit);
+    }
+
     /// Fold in one observation (`x` as observed), `dt` after the last; returns the state
     /// with the roll corrected.
     #[inline]
@@ -211,6 +300,7 @@ pub struct OutputZeroingBalance {
     lean_limit: f64,
     chi_star: f64,
     observer: RollBiasObserver,
+    cache: ChainCache,
 }
 
 impl OutputZeroingBalance {
@@ -234,6 +324,7 @@ impl OutputZeroingBalance {
             lean_limit: (params.static_lean_limit() - gains.lean_margin).max(0.0),
             chi_star: 0.0,
             observer: RollBiasObserver::new(gains.bias_observer_omega, gains.bias_limit),
+            cache: ChainCache::new(&params, &geometry, geometry.shift_out),
         }
     }
 
@@ -249,12 +340,12 @@ impl OutputZeroingBalance {
 
     /// The torque law for one observation and roll set-point, `dt` after the last.
     pub fn torque(&mut self, o: &Observation, alpha_ref: f64, dt: f64) -> f64 {
-        let (h_b, i_b) = self.geometry.at(o.shift);
-        let model = self.params.case1_at(h_b, i_b);
-        let x = self.observer.correct(&model, &FrontalState::of(o), dt);
-        let (alpha_r, beta_r) = static_target(&model, alpha_ref, self.lean_limit, x.beta);
-        self.chi_star = model.chi(alpha_r, beta_r);
-        chain_torque(&model, &x, self.chi_star, &self.k)
+        let model = self.cache.model(&self.params, &self.geometry, o.shift);
+        let x = self.observer.corrected(&FrontalState::of(o));
+        self.chi_star = self.cache.chi_star(alpha_ref, self.lean_limit, x.beta);
+        let (tau, p, g) = chain_step(&model, &x, self.chi_star, &self.k);
+        self.observer.fold(&model, p, g, dt);
+        tau
     }
 }
 

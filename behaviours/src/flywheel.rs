@@ -34,7 +34,7 @@
 //! dwell is simpler to reason about and to test.
 
 use crate::balance::{
-    FrontalState, RollBiasObserver, chain_coefficients, chain_torque, nearest_turn, static_target,
+    ChainCache, FrontalState, RollBiasObserver, chain_coefficients, chain_step, nearest_turn,
 };
 use crate::gains::{FlywheelGains, OutputZeroingGains};
 use crate::model::{BalancerGeometry, DesignModel, DesignParams};
@@ -75,6 +75,7 @@ pub struct FlywheelBalance {
     calm_s: f64,
     switches: u32,
     observer: RollBiasObserver,
+    cache: ChainCache,
 }
 
 impl FlywheelBalance {
@@ -101,6 +102,7 @@ impl FlywheelBalance {
             calm_s: 0.0,
             switches: 0,
             observer: RollBiasObserver::new(balancer.bias_observer_omega, balancer.bias_limit),
+            cache: ChainCache::new(&params, &geometry, geometry.shift_out),
         }
     }
 
@@ -118,9 +120,8 @@ impl FlywheelBalance {
     /// unstable mode is heading. `chi_dot = p / M11` and `p_dot = G` do not see `tau_b`, so the
     /// balancer's own reaction swing does not trip the switch (an indicator on `alpha` did:
     /// the output-zeroing law swings the roll 3× the initial roll on purpose).
-    pub fn indicator(&self, o: &Observation) -> f64 {
-        let (h_b, i_b) = self.geometry.at(o.shift);
-        let model = self.params.case1_at(h_b, i_b);
+    pub fn indicator(&mut self, o: &Observation) -> f64 {
+        let model = self.cache.model(&self.params, &self.geometry, o.shift);
         let omega0 = (model.gravity_gradient(0.0, 0.0).0 / model.m11(0.0)).sqrt();
         let alpha = o.alpha - self.observer.bias();
         let beta_up = nearest_turn(0.0, o.beta);
@@ -187,9 +188,8 @@ impl Behaviour for FlywheelBalance {
         if self.policy == ShiftPolicy::Switching {
             self.switching_law(o, dt);
         }
-        let (h_b, i_b) = self.geometry.at(o.shift);
-        let model = self.params.case1_at(h_b, i_b);
-        let x = self.observer.correct(&model, &FrontalState::of(o), dt);
+        let model = self.cache.model(&self.params, &self.geometry, o.shift);
+        let x = self.observer.corrected(&FrontalState::of(o));
         let lambda = self.geometry.fraction_out(o.shift);
         let lambda_k = lambda.powf(self.gains.gain_blend_exponent);
         let mut k = [0.0; 4];
@@ -203,10 +203,11 @@ impl Behaviour for FlywheelBalance {
         // While the mass is still (partly) out the static target holds; at the centre the
         // static limit is zero and the target is upright with the arm at a whole turn.
         let limit = self.lean_limit * lambda;
-        let (alpha_r, beta_r) = static_target(&model, target_alpha, limit, x.beta);
-        let chi_star = model.chi(alpha_r, beta_r);
+        let chi_star = self.cache.chi_star(target_alpha, limit, x.beta);
+        let (tau_b, p, g) = chain_step(&model, &x, chi_star, &k);
+        self.observer.fold(&model, p, g, dt);
         Command {
-            tau_b: chain_torque(&model, &x, chi_star, &k),
+            tau_b,
             shift_target,
             ..Command::default()
         }

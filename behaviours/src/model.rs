@@ -143,6 +143,31 @@ pub struct Case1 {
     inv_root: f64,
     /// `sqrt((d - e) / (d + e))`.
     k_tan: f64,
+    /// `b(0)` of the chain law, `(G_beta M11 - G_alpha M12) / det M` at upright.
+    upright_b: f64,
+}
+
+/// The entries of (2.30) and of `G` at one state, from its sines and cosines.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Terms {
+    /// `M11`.
+    pub m11: f64,
+    /// `M12`.
+    pub m12: f64,
+    /// `M22`.
+    pub m22: f64,
+    /// `G`.
+    pub g: f64,
+    /// `∂G/∂alpha`.
+    pub g_a: f64,
+    /// `∂G/∂beta`.
+    pub g_b: f64,
+    /// `∂²G/∂alpha∂beta`.
+    pub g_ab: f64,
+    /// `m_b h_b l`.
+    pub mbhbl: f64,
+    /// The gravity part of `K2`, `m_b h_b g sin(alpha + beta)`.
+    pub k2_gravity: f64,
 }
 
 impl Case1 {
@@ -150,7 +175,11 @@ impl Case1 {
     pub fn new(m: f64, h: f64, l: f64, m_b: f64, h_b: f64, i_b: f64, g: f64) -> Case1 {
         let d = i_b + m * h * h + m_b * (h_b * h_b + l * l);
         let e = 2.0 * m_b * h_b * l;
+        let (m11, m12, m22) = (d + e, i_b + m_b * h_b * (h_b + l), i_b + m_b * h_b * h_b);
+        let (g_a, g_b) = (g * (m * h + m_b * l + m_b * h_b), g * m_b * h_b);
+        let upright_b = (g_b * m11 - g_a * m12) / (m11 * m22 - m12 * m12);
         Case1 {
+            upright_b,
             mbhb: m_b * h_b,
             mh_mbl: m * h + m_b * l,
             mbhbl: m_b * h_b * l,
@@ -189,6 +218,55 @@ impl Case1 {
     pub fn gravity_gradient(&self, alpha: f64, beta: f64) -> (f64, f64) {
         let gb = self.g * self.mbhb * (alpha + beta).cos();
         (self.g * self.mh_mbl * alpha.cos() + gb, gb)
+    }
+
+    /// The entries at a state given by `sin`/`cos` of `alpha`, `beta`, `alpha + beta`.
+    #[inline]
+    pub fn terms(&self, sa: f64, ca: f64, _sb: f64, cb: f64, sab: f64, cab: f64) -> Terms {
+        let gb = self.g * self.mbhb;
+        Terms {
+            m11: self.d + 2.0 * self.mbhbl * cb,
+            m12: self.a + self.mbhbl * cb,
+            m22: self.a,
+            g: self.g * self.mh_mbl * sa + gb * sab,
+            g_a: self.g * self.mh_mbl * ca + gb * cab,
+            g_b: gb * cab,
+            g_ab: -gb * sab,
+            mbhbl: self.mbhbl,
+            k2_gravity: gb * sab,
+        }
+    }
+
+    /// How much `chi` grows when the arm makes one whole turn (`beta → beta + 2π`).
+    #[inline]
+    pub fn chi_per_turn(&self) -> f64 {
+        std::f64::consts::PI * (1.0 + (self.a - 0.5 * self.d) * self.inv_root)
+    }
+
+    /// `b(0)` of the chain law at upright.
+    #[inline]
+    pub fn upright_b(&self) -> f64 {
+        self.upright_b
+    }
+
+    /// `∂G/∂alpha` at upright, `g (m h + m_b l + m_b h_b)`.
+    #[inline]
+    pub fn upright_g_alpha(&self) -> f64 {
+        self.g * (self.mh_mbl + self.mbhb)
+    }
+
+    /// [`Case1::chi`] from `sin(beta)`, `cos(beta)` already known (`tan(beta/2) = sin/(1 + cos)`).
+    #[inline]
+    pub fn chi_trig(&self, alpha: f64, beta: f64, sb: f64, cb: f64) -> f64 {
+        use std::f64::consts::PI;
+        let turns = ((beta + PI) / (2.0 * PI)).floor();
+        let r = beta - turns * 2.0 * PI;
+        let inner = if 1.0 + cb < 1e-12 {
+            r.signum() * PI / 2.0
+        } else {
+            (self.k_tan * sb / (1.0 + cb)).atan()
+        };
+        alpha + 0.5 * beta + (self.a - 0.5 * self.d) * self.inv_root * (inner + turns * PI)
     }
 
     /// `∂²G/∂alpha∂beta = ∂²G/∂beta² = -g m_b h_b sin(alpha + beta)`.
@@ -397,6 +475,24 @@ mod tests {
         );
     }
 
+    /// The trigonometric shortcut gives the same `chi` and entries.
+    #[test]
+    fn chi_trig_matches() {
+        let c = P.case1();
+        for k in -30..30 {
+            let (al, be) = (0.1 * k as f64, 0.41 * k as f64);
+            let (sb, cb) = be.sin_cos();
+            assert!(
+                (c.chi_trig(al, be, sb, cb) - c.chi(al, be)).abs() < 1e-12,
+                "{be}"
+            );
+            let (sa, ca) = al.sin_cos();
+            let (sab, cab) = (al + be).sin_cos();
+            let t = c.terms(sa, ca, sb, cb, sab, cab);
+            assert!((t.g - c.gravity(al, be)).abs() < 1e-9 && (t.m11 - c.m11(be)).abs() < 1e-12);
+        }
+    }
+
     /// `d chi / d beta = M12 / M11` everywhere, also across whole turns.
     #[test]
     fn chi_integral_derivative() {
@@ -412,6 +508,9 @@ mod tests {
             );
         }
         assert_eq!(c.momentum_angle_integral(0.0), 0.0);
+        let turn = c.momentum_angle_integral(0.3 + 2.0 * std::f64::consts::PI)
+            - c.momentum_angle_integral(0.3);
+        assert!((turn - c.chi_per_turn()).abs() < 1e-12);
     }
 
     /// CONTROL-NOTES: about 4.6° for Table 2.1.
