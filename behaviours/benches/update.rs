@@ -2,11 +2,15 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use draisine_behaviours::balance::{LqrBalance, OutputZeroingBalance};
+use draisine_behaviours::cooperative::CooperativeBalance;
 use draisine_behaviours::flywheel::{FlywheelBalance, ShiftPolicy};
 use draisine_behaviours::model::{BalancerGeometry, DesignParams};
+use draisine_behaviours::track::{Tracker, figure_eight};
 use draisine_behaviours::{GainTable, StateEstimator};
+use draisine_engine::mission::path::{Pose, SpeedProfile};
 use draisine_engine::{Behaviour, Estimator, Measurement, Observation, Reference};
 use std::hint::black_box;
+use std::sync::Arc;
 
 fn obs() -> Observation {
     Observation {
@@ -49,6 +53,41 @@ fn bench(c: &mut Criterion) {
             b.iter(|| fw.update(black_box(&o), black_box(&r), 1e-3))
         });
     }
+    let chain = OutputZeroingBalance::with_geometry(p, geo, &g.output_zeroing);
+    let coop = match CooperativeBalance::new(p, &g.cooperative, chain, geo.shift_out) {
+        Ok(c) => c,
+        Err(e) => panic!("{e}"),
+    };
+    let moving = Observation {
+        v_r: 2.0,
+        sigma: 0.1,
+        x: 3.0,
+        y: 0.5,
+        theta: 0.3,
+        ..o
+    };
+    let rg = Reference {
+        gamma: 1.0,
+        ..Reference::default()
+    };
+    let mut c1 = coop.clone();
+    c.bench_function("cooperative update", |b| {
+        b.iter(|| c1.update(black_box(&moving), black_box(&rg), 1e-3))
+    });
+    let path = Arc::new(figure_eight(6.0, 8.0, 1, Pose::default()));
+    let len = path.length();
+    let mut tr = Tracker::new(
+        path,
+        SpeedProfile::constant(2.0, len),
+        coop,
+        &g.tracker,
+        1.0,
+        p.m + p.m_b,
+    );
+    tr.reset(&moving);
+    c.bench_function("tracker update", |b| {
+        b.iter(|| tr.update(black_box(&moving), black_box(&rg), 1e-3))
+    });
     let mut est = StateEstimator::new(p.b, &g.estimator);
     let m = Measurement {
         imu_roll: 0.01,
