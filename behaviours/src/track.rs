@@ -32,6 +32,9 @@ use draisine_engine::mission::path::{DS, Path, PathPoint, Pose, SpeedProfile};
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use std::sync::Arc;
 
+/// Half-width of the closest-point search around the last projection, m.
+pub const PROJECTION_WINDOW_M: f64 = 0.5;
+
 /// The path tracker with cooperative balance (module docs). Drives every frontal channel
 /// and the rear wheel.
 pub struct Tracker {
@@ -94,7 +97,9 @@ impl Behaviour for Tracker {
     }
     fn update(&mut self, o: &Observation, _r: &Reference, dt: f64) -> Command {
         let g = self.gains;
-        let (s, lat) = self.path.project(o.x, o.y, self.s, 2.0);
+        // The projection moves at most v_r dt per tick: a 0.5 m window is plenty and keeps
+        // the search to ~50 samples.
+        let (s, lat) = self.path.project(o.x, o.y, self.s, PROJECTION_WINDOW_M);
         self.s = s;
         self.lateral = lat;
         let p = self.path.at(s);
