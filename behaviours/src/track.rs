@@ -33,7 +33,7 @@ use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation
 use std::sync::Arc;
 
 /// Half-width of the closest-point search around the last projection, m.
-pub const PROJECTION_WINDOW_M: f64 = 0.5;
+pub const PROJECTION_WINDOW_M: f64 = 0.25;
 
 /// The path tracker with cooperative balance (module docs). Drives every frontal channel
 /// and the rear wheel.
@@ -97,8 +97,8 @@ impl Behaviour for Tracker {
     }
     fn update(&mut self, o: &Observation, _r: &Reference, dt: f64) -> Command {
         let g = self.gains;
-        // The projection moves at most v_r dt per tick: a 0.5 m window is plenty and keeps
-        // the search to ~50 samples.
+        // The projection moves at most v_r dt per tick: a 0.25 m window is plenty and keeps
+        // the search to ~25 samples.
         let (s, lat) = self.path.project(o.x, o.y, self.s, PROJECTION_WINDOW_M);
         self.s = s;
         self.lateral = lat;
