@@ -15,7 +15,7 @@
 //!   While the mass moves, the chain gains are blended by `λ^e`, `λ` the fraction of the
 //!   way out and `e = gain_blend_exponent`. A linear blend (`e = 1`) let the switching law
 //!   survive pushes only 1.47× the balancer mode's; keeping the balancer's gains for most
-//!   of the travel (`e = 0.25`) gave 1.65× (`push_limit_search`).
+//!   of the travel (`e = 0.25`) gave 1.59× (13.5 against 8.5 N·s; `push_limit_search`).
 //! - The switching law: the indicator `s = (chi - chi*) + p / (M11 omega0)`, `omega0 = sqrt(G_alpha / M11)`
 //!   (about 4.1 rad/s, the falling pendulum's rate; CONTROL-NOTES suggested `alpha + alpha_dot / omega0`,
 //!   which the balancer's own reaction swing trips: see [`FlywheelBalance::indicator`]),
