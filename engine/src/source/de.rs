@@ -33,13 +33,19 @@ pub fn from_node_with<T: DeserializeOwned>(
     file: &SourceFile,
     extensions: Extensions,
 ) -> std::result::Result<T, Diagnostic> {
-    let de = De {
-        node,
-        exts: extensions,
-        anon: false,
-        src: file.text(),
-    };
-    T::deserialize(de).map_err(|e| e.into_diagnostic(file, short_span(node, file.text())))
+    T::deserialize(NodeDeserializer::new(node, file, extensions))
+        .map_err(|e| e.into_diagnostic(file, node))
+}
+
+/// Reads a value with a `DeserializeSeed` from `node`, a value parsed from `file`.
+pub fn seed_from_node<'de, S: DeserializeSeed<'de>>(
+    seed: S,
+    node: &'de Node,
+    file: &'de SourceFile,
+) -> std::result::Result<S::Value, Diagnostic> {
+    let extensions = Extensions::of(file)?;
+    seed.deserialize(NodeDeserializer::new(node, file, extensions))
+        .map_err(|e| e.into_diagnostic(file, node))
 }
 
 /// Reads a `T` from a parsed document of `file`.
@@ -78,8 +84,10 @@ fn short_span(node: &Node, src: &str) -> Range<usize> {
     node.short_span(src)
 }
 
-/// The deserializer's error: a message, its kind, and (once known) the span at fault.
-#[derive(Debug)]
+/// The error of [`NodeDeserializer`]: a message, its kind, and (once known) the span at
+/// fault. Turn it into a [`Diagnostic`] with [`into_diagnostic`](Self::into_diagnostic).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Error(Box<ErrorRepr>);
 
 #[derive(Debug)]
@@ -131,7 +139,10 @@ impl Error {
         self
     }
 
-    fn into_diagnostic(self, file: &SourceFile, fallback: Range<usize>) -> Diagnostic {
+    /// The located diagnostic: at the value the error was found in, or at `root` (the
+    /// node deserialization started from) if no value claimed it.
+    pub fn into_diagnostic(self, file: &SourceFile, root: &Node) -> Diagnostic {
+        let fallback = root.short_span(file.text());
         let repr = *self.0;
         let mut message = repr.message;
         if let Some(context) = &repr.context {
@@ -152,17 +163,15 @@ impl Error {
     }
 }
 
-impl fmt::Display for Error {
+impl fmt::Display for ErrorRepr {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0.message)?;
-        if let Some(context) = &self.0.context {
+        f.write_str(&self.message)?;
+        if let Some(context) = &self.context {
             f.write_str(context)?;
         }
         Ok(())
     }
 }
-
-impl std::error::Error for Error {}
 
 /// Integer types and their ranges, for "expected an integer" help.
 fn integer_range(ty: &str) -> Option<(&'static str, &'static str)> {
@@ -383,9 +392,11 @@ fn is_content<T>() -> bool {
     !name.is_empty() && std::any::type_name::<T>() == name
 }
 
-/// The deserializer over one node.
+/// A serde deserializer over one parsed [`Node`]. [`from_node`] and its friends use it;
+/// use it directly with a `DeserializeSeed` (e.g. one that carries a registry), then
+/// turn its [`Error`] into a located [`Diagnostic`] with [`Error::into_diagnostic`].
 #[derive(Clone, Copy)]
-struct De<'de> {
+pub struct NodeDeserializer<'de> {
     node: &'de Node,
     exts: Extensions,
     /// The node is the parenthesised payload of a newtype variant written with
@@ -393,6 +404,19 @@ struct De<'de> {
     /// belong to the inner value.
     anon: bool,
     src: &'de str,
+}
+
+impl<'de> NodeDeserializer<'de> {
+    /// A deserializer over `node`, a value parsed from `file`, with the given extensions
+    /// (the file's own are [`Extensions::of`]).
+    pub fn new(node: &'de Node, file: &'de SourceFile, extensions: Extensions) -> Self {
+        NodeDeserializer {
+            node,
+            exts: extensions,
+            anon: false,
+            src: file.text(),
+        }
+    }
 }
 
 fn visit_int<'de, V: Visitor<'de>>(i: i128, visitor: V) -> Result<V::Value> {
@@ -405,9 +429,9 @@ fn visit_int<'de, V: Visitor<'de>>(i: i128, visitor: V) -> Result<V::Value> {
     }
 }
 
-impl<'de> De<'de> {
-    fn child(&self, node: &'de Node) -> De<'de> {
-        De {
+impl<'de> NodeDeserializer<'de> {
+    fn child(&self, node: &'de Node) -> NodeDeserializer<'de> {
+        NodeDeserializer {
             node,
             exts: self.exts,
             anon: false,
@@ -421,14 +445,14 @@ impl<'de> De<'de> {
 
     /// This deserializer without the `anon` marker; a single-item payload becomes the
     /// item itself.
-    fn plain(self) -> De<'de> {
+    fn plain(self) -> NodeDeserializer<'de> {
         if self.anon
             && let NodeKind::Tuple { items, .. } = &self.node.kind
             && let [item] = items.as_slice()
         {
             return self.child(item);
         }
-        De {
+        NodeDeserializer {
             anon: false,
             ..self
         }
@@ -532,7 +556,7 @@ impl<'de> De<'de> {
     }
 }
 
-impl<'de> de::Deserializer<'de> for De<'de> {
+impl<'de> de::Deserializer<'de> for NodeDeserializer<'de> {
     type Error = Error;
 
     fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value> {
@@ -563,7 +587,7 @@ impl<'de> de::Deserializer<'de> for De<'de> {
                 name: Some(name), ..
             } if content && !self.anon => visitor.visit_map(SingleEntry {
                 key: Some(name),
-                value: De { anon: true, ..self },
+                value: NodeDeserializer { anon: true, ..self },
             }),
             NodeKind::Tuple { items, .. } => self.visit_items(items, visitor),
             NodeKind::Struct { fields, .. } => self.visit_fields(fields, visitor, None),
@@ -666,7 +690,7 @@ impl<'de> de::Deserializer<'de> for De<'de> {
             NodeKind::Tuple { name: Some(n), .. } | NodeKind::Struct { name: Some(n), .. }
                 if n.name == "Some" && self.exts.unwrap_variant_newtypes =>
             {
-                visitor.visit_some(De { anon: true, ..this })
+                visitor.visit_some(NodeDeserializer { anon: true, ..this })
             }
             _ if self.exts.implicit_some => visitor.visit_some(this),
             _ => {
@@ -958,7 +982,7 @@ impl<'de> de::Deserializer<'de> for De<'de> {
     }
 }
 
-impl De<'_> {
+impl NodeDeserializer<'_> {
     fn missing_name(&self, name: &str) -> Error {
         Error::new(
             DiagnosticKind::WrongName,
@@ -1000,7 +1024,7 @@ fn expects_struct(visitor: &dyn Expected) -> bool {
 
 /// Items of a list or tuple.
 struct Items<'de> {
-    de: De<'de>,
+    de: NodeDeserializer<'de>,
     items: &'de [Node],
     next: usize,
 }
@@ -1024,7 +1048,7 @@ impl<'de> SeqAccess<'de> for &mut Items<'de> {
 
 /// Entries of a map `{k: v}`.
 struct Entries<'de> {
-    de: De<'de>,
+    de: NodeDeserializer<'de>,
     entries: &'de [(Node, Node)],
     next: usize,
 }
@@ -1065,7 +1089,7 @@ impl<'de> MapAccess<'de> for Entries<'de> {
 
 /// Fields of a struct `(name: v, ...)`, keys given as identifiers.
 struct Fields<'de, 'c> {
-    de: De<'de>,
+    de: NodeDeserializer<'de>,
     fields: &'de [Field],
     next: usize,
     context: Option<&'c str>,
@@ -1129,7 +1153,7 @@ impl Fields<'_, '_> {
 /// buffer (an externally tagged enum).
 struct SingleEntry<'de> {
     key: Option<&'de super::node::Ident>,
-    value: De<'de>,
+    value: NodeDeserializer<'de>,
 }
 
 impl<'de> MapAccess<'de> for SingleEntry<'de> {
@@ -1152,7 +1176,7 @@ impl<'de> MapAccess<'de> for SingleEntry<'de> {
 
 /// The three fields of a [`Spanned`](super::Spanned): start, end, value.
 struct SpannedAccess<'de> {
-    de: De<'de>,
+    de: NodeDeserializer<'de>,
     span: Range<usize>,
     state: u8,
 }
@@ -1214,7 +1238,7 @@ enum Payload<'de> {
 }
 
 struct Enum<'de> {
-    de: De<'de>,
+    de: NodeDeserializer<'de>,
     variant: &'de str,
     variant_span: Range<usize>,
     payload: Payload<'de>,
@@ -1261,7 +1285,7 @@ impl<'de> VariantAccess<'de> for Enum<'de> {
                 seed.deserialize(self.de.child(inner))
             }
             Payload::Items(_) | Payload::Fields(_) if self.de.exts.unwrap_variant_newtypes => seed
-                .deserialize(De {
+                .deserialize(NodeDeserializer {
                     anon: true,
                     ..self.de
                 }),

@@ -72,7 +72,8 @@ struct Note {
 /// `path: message` for the rare diagnostic with no position (an unreadable file).
 /// Through miette it renders the source line with the span underlined, the label, and
 /// the help text.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Diagnostic(Box<Repr>);
 
 #[derive(Clone, Debug)]
@@ -245,20 +246,18 @@ impl Diagnostic {
     }
 }
 
-impl fmt::Display for Diagnostic {
+impl fmt::Display for Repr {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0.span {
+        match self.span {
             Some(_) => write!(
                 f,
                 "{}:{}:{}: {}",
-                self.0.file_name, self.0.line, self.0.column, self.0.message
+                self.file_name, self.line, self.column, self.message
             ),
-            None => write!(f, "{}: {}", self.0.file_name, self.0.message),
+            None => write!(f, "{}: {}", self.file_name, self.message),
         }
     }
 }
-
-impl std::error::Error for Diagnostic {}
 
 impl miette::Diagnostic for Diagnostic {
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
@@ -301,9 +300,11 @@ fn to_source_span(span: &Range<usize>) -> SourceSpan {
 
 /// Several diagnostics from one check pass, kept sorted by file and position.
 ///
-/// `Display` prints one `path:line:col: message` line per diagnostic; through miette
-/// each is rendered in full as a related diagnostic.
-#[derive(Clone, Debug, Default)]
+/// `Display` prints a summary; through miette each diagnostic is rendered in full as a
+/// related one. [`to_lines`](Self::to_lines) gives one `path:line:col: message` line
+/// per diagnostic.
+#[derive(Clone, Debug, Default, thiserror::Error)]
+#[error("{}", Summary(.items.len()))]
 pub struct Diagnostics {
     items: Vec<Diagnostic>,
 }
@@ -387,19 +388,28 @@ impl FromIterator<Diagnostic> for Diagnostics {
     }
 }
 
-impl fmt::Display for Diagnostics {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, d) in self.items.iter().enumerate() {
-            if i > 0 {
-                writeln!(f)?;
-            }
-            write!(f, "{d}")?;
-        }
-        Ok(())
+impl Diagnostics {
+    /// One `path:line:col: message` line per diagnostic, in order: the plain-text form
+    /// for logs, tests and tools that read locations.
+    pub fn to_lines(&self) -> String {
+        let lines: Vec<String> = self.items.iter().map(ToString::to_string).collect();
+        lines.join("\n")
     }
 }
 
-impl std::error::Error for Diagnostics {}
+/// A one-line summary ("found 3 problems"), the `Display` of [`Diagnostics`]; miette
+/// renders each diagnostic below it as a related one.
+struct Summary(usize);
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            0 => write!(f, "no problems found"),
+            1 => write!(f, "found 1 problem"),
+            n => write!(f, "found {n} problems"),
+        }
+    }
+}
 
 impl miette::Diagnostic for Diagnostics {
     fn related<'a>(&'a self) -> Option<Box<dyn Iterator<Item = &'a dyn miette::Diagnostic> + 'a>> {

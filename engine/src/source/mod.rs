@@ -45,7 +45,10 @@ mod spanned;
 #[cfg(test)]
 mod tests;
 
-pub use de::{Error, from_document, from_file, from_node, from_node_with, from_str, load_file};
+pub use de::{
+    Error, NodeDeserializer, from_document, from_file, from_node, from_node_with, from_str,
+    load_file, seed_from_node,
+};
 pub use diag::{Diagnostic, DiagnosticKind, Diagnostics};
 pub use file::SourceFile;
 pub use node::{Field, Ident, Node, NodeKind};

@@ -34,6 +34,15 @@ fn de_err<T: serde::de::DeserializeOwned + std::fmt::Debug>(text: &str) -> Diagn
     }
 }
 
+/// Property-test cases: `default`, or `PROPTEST_CASES` from the environment for a
+/// longer hunt (`PROPTEST_CASES=200000 cargo test -p draisine-engine --lib source`).
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// The source text a span covers.
 fn text_of(text: &str, span: std::ops::Range<usize>) -> &str {
     &text[span]
@@ -695,9 +704,10 @@ fn diagnostics_are_sorted_by_position_and_related() {
     all.push(Diagnostic::at(&f, 1..2, "first"));
     all.push(Diagnostic::at(&f, 8..9, "second"));
     assert_eq!(
-        all.to_string(),
+        all.to_lines(),
         "test.ron:1:2: first\ntest.ron:2:2: second\ntest.ron:3:2: third"
     );
+    assert_eq!(all.to_string(), "found 3 problems");
     let related = miette::Diagnostic::related(&all).map(|r| r.count());
     assert_eq!(related, Some(3));
     assert!(Diagnostics::new().into_result().is_ok());
@@ -788,8 +798,108 @@ mod never_panic {
         let _ = Extensions::of(&f);
     }
 
+    /// Pieces of RON, so that random sequences reach deep into the parser.
+    const TOKENS: &[&str] = &[
+        "(",
+        ")",
+        "[",
+        "]",
+        "{",
+        "}",
+        ",",
+        ":",
+        " ",
+        "\n",
+        "Some",
+        "None",
+        "Robot",
+        "Wheel",
+        "radius",
+        "mass",
+        "name",
+        "mode",
+        "Balance",
+        "Shift",
+        "Idle",
+        "gain",
+        "1",
+        "-2.5",
+        "0x1F",
+        "1e3",
+        "inf",
+        "NaN",
+        "\"s\"",
+        "r#\"raw\"#",
+        "'c'",
+        "b\"b\"",
+        "true",
+        "//c\n",
+        "/*",
+        "*/",
+        "#![enable(implicit_some)]",
+        "#![enable(unwrap_variant_newtypes)]",
+        "#![enable(unwrap_newtypes)]",
+        "()",
+        "\"",
+        "'",
+        "r#",
+        "\\",
+        "_",
+        "+",
+        "-",
+        ".",
+        "e",
+        "u8",
+        "f32",
+        "\u{3b1}",
+        "α",
+        "tags",
+        "limit",
+        "spokes",
+        "wheel",
+    ];
+
+    #[derive(Debug, Deserialize)]
+    #[allow(dead_code)]
+    struct Wide {
+        #[serde(default)]
+        mass: Option<Spanned<f64>>,
+        #[serde(default)]
+        name: Option<String>,
+        #[serde(flatten)]
+        rest: BTreeMap<String, Loose>,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(untagged)]
+    #[allow(dead_code)]
+    enum Loose {
+        Mode(Mode),
+        Num(f64),
+        Text(String),
+        List(Vec<Loose>),
+        Wheel(Wheel),
+    }
+
+    fn check_more(text: &str) {
+        check(text);
+        let f = SourceFile::new("fuzz.ron", text);
+        if let Ok(node) = parse(&f) {
+            let _ = from_node::<Wide>(&node, &f);
+            let _ = from_node::<Vec<Loose>>(&node, &f);
+            let _ = from_node::<Option<(Spanned<Mode>, Option<char>, Vec<u8>)>>(&node, &f);
+            let _ = Diagnostic::at_path(&f, &node, "a.0.b", "probe");
+        }
+    }
+
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
+        #![proptest_config(ProptestConfig::with_cases(cases(512)))]
+
+        #[test]
+        fn random_token_sequences(picks in proptest::collection::vec(0usize..TOKENS.len(), 0..60)) {
+            let text: String = picks.into_iter().map(|i| TOKENS[i]).collect();
+            check_more(&text);
+        }
 
         #[test]
         fn random_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
@@ -903,7 +1013,7 @@ mod agree_with_ron {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(1000))]
+        #![proptest_config(ProptestConfig::with_cases(cases(1000)))]
 
         /// Whatever `ron` reads from a mutated document, we read the same value from.
         #[test]
@@ -1018,4 +1128,40 @@ fn type_errors_say_what_was_found_with_help() {
     // A tuple where a list is expected.
     let e = de_err::<Vec<u8>>("(1, 2)");
     assert!(e.help_text().unwrap().contains("square brackets"));
+}
+
+#[test]
+fn seeds_and_the_public_deserializer() {
+    use serde::de::DeserializeSeed;
+
+    /// A seed that reads a list of names and checks each against a registry, as the
+    /// mission compiler does with behaviour names.
+    struct Known<'r>(&'r [&'r str]);
+    impl<'de> DeserializeSeed<'de> for Known<'_> {
+        type Value = Vec<Spanned<String>>;
+        fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+            let names = Vec::<Spanned<String>>::deserialize(d)?;
+            match names.iter().find(|n| !self.0.contains(&n.as_str())) {
+                Some(unknown) => Err(serde::de::Error::custom(format!(
+                    "no behaviour `{}`",
+                    **unknown
+                ))),
+                None => Ok(names),
+            }
+        }
+    }
+    let text = "[\"balance\", \"track\"]";
+    let f = file(text);
+    let node = parse(&f).unwrap();
+    let names = seed_from_node(Known(&["balance", "track"]), &node, &f).unwrap();
+    assert_eq!(text_of(text, names[1].span()), "\"track\"");
+    // The seed's own error has no position: it is placed at the node it started from.
+    let e = seed_from_node(Known(&["balance"]), &node, &f).unwrap_err();
+    assert_eq!(e.to_string(), "test.ron:1:1: no behaviour `track`");
+
+    let de = NodeDeserializer::new(&node, &f, Extensions::default());
+    let e = Wheel::deserialize(de)
+        .unwrap_err()
+        .into_diagnostic(&f, &node);
+    assert_eq!(e.kind(), DiagnosticKind::Type);
 }
