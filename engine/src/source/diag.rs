@@ -178,11 +178,9 @@ impl Diagnostic {
     #[must_use]
     pub fn with_note(mut self, span: Range<usize>, label: impl Into<String>) -> Self {
         if let Some(source) = &self.0.source {
-            let len = source.inner().len();
-            let start = span.start.min(len);
-            let end = span.end.clamp(start, len);
+            let span = clamp_to_chars(source.inner(), span);
             self.0.notes.push(Note {
-                span: start..end,
+                span,
                 label: label.into(),
             });
         }
@@ -292,6 +290,23 @@ impl miette::Diagnostic for Diagnostic {
             });
         Some(Box::new(std::iter::once(primary).chain(notes)))
     }
+}
+
+/// `span` clamped to `text`, widened to whole characters, never inverted.
+pub(crate) fn clamp_to_chars(text: &str, span: Range<usize>) -> Range<usize> {
+    let floor = |mut i: usize| {
+        i = i.min(text.len());
+        while !text.is_char_boundary(i) {
+            i -= 1;
+        }
+        i
+    };
+    let start = floor(span.start);
+    let mut end = floor(span.end.max(start));
+    if end < span.end.min(text.len()) {
+        end += text[end..].chars().next().map_or(0, char::len_utf8);
+    }
+    start..end
 }
 
 fn to_source_span(span: &Range<usize>) -> SourceSpan {

@@ -124,15 +124,6 @@ impl SourceFile {
 
     /// `span` clamped to the text, on character boundaries, and never inverted.
     pub(crate) fn clamp_span(&self, span: std::ops::Range<usize>) -> std::ops::Range<usize> {
-        let start = self.floor_char_boundary(span.start);
-        let mut end = self.floor_char_boundary(span.end.max(start));
-        if end < span.end.min(self.text.len()) {
-            // Round the end up to include the whole last character.
-            end = self.text[end..]
-                .chars()
-                .next()
-                .map_or(end, |c| end + c.len_utf8());
-        }
-        start..end
+        super::diag::clamp_to_chars(&self.text, span)
     }
 }

@@ -669,6 +669,29 @@ fn find_by_dotted_path() {
 // ---------------------------------------------------------------- diagnostics
 
 #[test]
+fn crlf_line_endings() {
+    // Windows line endings: `\r` is whitespace, and not part of the reported line.
+    let text = "(\r\n  a: 1,\r\n  b: x\r\n)";
+    let e = de_err::<BTreeMap<String, u8>>(text);
+    assert!(e.message().contains("map"), "{e}");
+    let e = parse_err("(\r\n  a: 1\r\n  b: 2)");
+    assert_eq!(e.line_col(), Some((3, 3)));
+    assert_eq!(file(text).line_text(2), Some("  a: 1,"));
+}
+
+#[test]
+fn spans_inside_characters_are_widened() {
+    let f = file("αβ");
+    // Byte 1 is inside `α`: the span covers the whole character.
+    let d = Diagnostic::at(&f, 1..1, "x").with_note(3..3, "y");
+    assert_eq!(d.span(), Some(0..2));
+    let d = Diagnostic::at(&f, 1..3, "x");
+    assert_eq!(d.span(), Some(0..4));
+    let d = Diagnostic::at(&f, 10..20, "x");
+    assert_eq!(d.span(), Some(4..4));
+}
+
+#[test]
 fn line_col_is_one_based_and_counts_characters() {
     let f = file("ab\nαβγ\n\nx");
     assert_eq!(f.line_col(0), (1, 1));
@@ -787,13 +810,31 @@ mod never_panic {
 
     use super::*;
 
+    /// Renders through miette, which slices the source at our spans: a bad span would
+    /// panic there.
+    fn render(result: Result<impl Sized, Diagnostic>) {
+        if let Err(d) = result {
+            let mut out = String::new();
+            let handler = miette::GraphicalReportHandler::new_themed(
+                miette::GraphicalTheme::unicode_nocolor(),
+            );
+            handler
+                .render_report(&mut out, &d)
+                .expect("rendering to a String cannot fail");
+            assert!(out.contains(&d.to_string()));
+        }
+    }
+
     fn check(text: &str) {
         let f = SourceFile::new("fuzz.ron", text);
-        if let Ok(node) = parse(&f) {
-            let _ = from_node::<Robot>(&node, &f);
-            let _ = from_node::<Vec<Mode>>(&node, &f);
-            let _ = from_node::<BTreeMap<String, f64>>(&node, &f);
-            let _ = node.find("wheel.radius");
+        match parse(&f) {
+            Ok(node) => {
+                render(from_node::<Robot>(&node, &f));
+                render(from_node::<Vec<Mode>>(&node, &f));
+                render(from_node::<BTreeMap<String, f64>>(&node, &f));
+                let _ = node.find("wheel.radius");
+            }
+            Err(d) => render(Err::<(), _>(d)),
         }
         let _ = Extensions::of(&f);
     }
@@ -885,10 +926,14 @@ mod never_panic {
         check(text);
         let f = SourceFile::new("fuzz.ron", text);
         if let Ok(node) = parse(&f) {
-            let _ = from_node::<Wide>(&node, &f);
-            let _ = from_node::<Vec<Loose>>(&node, &f);
-            let _ = from_node::<Option<(Spanned<Mode>, Option<char>, Vec<u8>)>>(&node, &f);
-            let _ = Diagnostic::at_path(&f, &node, "a.0.b", "probe");
+            render(from_node::<Wide>(&node, &f));
+            render(from_node::<Vec<Loose>>(&node, &f));
+            render(from_node::<Option<(Spanned<Mode>, Option<char>, Vec<u8>)>>(
+                &node, &f,
+            ));
+            render(Err::<(), _>(
+                Diagnostic::at_path(&f, &node, "a.0.b", "probe").with_note(1..2, "note"),
+            ));
         }
     }
 
