@@ -13,12 +13,18 @@
 //! Vocabulary (ARCHITECTURE.md): one name for one thing, everywhere — code, RON, logs and
 //! plots. Units are SI inside; degrees appear only where a person reads or writes.
 
+pub mod automaton;
 pub mod behaviour;
 pub mod estimate;
+pub mod limits;
 pub mod log;
+pub mod mission;
 pub mod plant;
+pub mod registry;
 pub mod robot;
 pub mod robot_bus;
+pub mod runner;
+pub mod runtime;
 pub mod scenario;
 pub mod source;
 
