@@ -5,7 +5,7 @@ use std::fmt;
 use std::ops::Range;
 use std::sync::Arc;
 
-use miette::{LabeledSpan, NamedSource, SourceSpan};
+use miette::{LabeledSpan, NamedSource, Severity, SourceSpan};
 
 use super::file::SourceFile;
 use super::node::Node;
@@ -90,6 +90,7 @@ struct Repr {
     label: Option<String>,
     notes: Vec<Note>,
     help: Option<String>,
+    severity: Severity,
 }
 
 impl Diagnostic {
@@ -111,6 +112,7 @@ impl Diagnostic {
             label: None,
             notes: Vec::new(),
             help: None,
+            severity: Severity::Error,
         }))
     }
 
@@ -156,6 +158,7 @@ impl Diagnostic {
             label: None,
             notes: Vec::new(),
             help: None,
+            severity: Severity::Error,
         }))
     }
 
@@ -199,6 +202,18 @@ impl Diagnostic {
     pub fn with_code(mut self, code: impl Into<String>) -> Self {
         self.0.code = Some(code.into());
         self
+    }
+
+    /// Sets the severity (an error by default; a check may report warnings or advice).
+    #[must_use]
+    pub fn with_severity(mut self, severity: Severity) -> Self {
+        self.0.severity = severity;
+        self
+    }
+
+    /// The severity.
+    pub fn severity(&self) -> Severity {
+        self.0.severity
     }
 
     /// The kind of problem.
@@ -258,6 +273,10 @@ impl fmt::Display for Repr {
 }
 
 impl miette::Diagnostic for Diagnostic {
+    fn severity(&self) -> Option<Severity> {
+        Some(self.0.severity)
+    }
+
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
         match &self.0.code {
             Some(code) => Some(Box::new(code)),
@@ -343,6 +362,11 @@ impl Diagnostics {
         for d in other {
             self.push(d);
         }
+    }
+
+    /// Whether any diagnostic is an error (not a warning or advice).
+    pub fn has_errors(&self) -> bool {
+        self.items.iter().any(|d| d.severity() == Severity::Error)
     }
 
     /// Whether there are none.

@@ -29,11 +29,33 @@
 //! assert!(error.to_string().starts_with("keo.ron:1:7: unknown field `mas`"));
 //! ```
 //!
-//! The parser accepts what `ron` 0.10 reads (comments, named and unnamed structs,
-//! tuples, lists, maps, enum variants, `Some`/`None`, every string, char and number
-//! form, and the extensions `implicit_some`, `unwrap_newtypes`,
-//! `unwrap_variant_newtypes` and `explicit_struct_names`). It never panics; nesting
-//! deeper than [`MAX_DEPTH`] is an error.
+//! # Checks after loading
+//!
+//! A validation pass locates its findings with [`Spanned::span`], with
+//! [`Diagnostic::at_path`] (a dotted path such as `params.m.value`; a value the file
+//! leaves to its default is reported at its nearest written parent), or with
+//! [`Node::find`]; it gathers them in a [`Diagnostics`], which keeps them sorted.
+//! A `DeserializeSeed` (one carrying a registry, say) reads through
+//! [`seed_from_node`] or a [`NodeDeserializer`].
+//!
+//! # What is accepted
+//!
+//! Everything `ron` 0.10 reads (comments, nested block comments, named and unnamed
+//! structs, tuples, lists, maps, enum variants, `Some`/`None`, every string, char and
+//! number form with suffixes, and the extensions `implicit_some`, `unwrap_newtypes`,
+//! `unwrap_variant_newtypes` and `explicit_struct_names`), read to the same values: a
+//! property test mutates documents written by `ron` and checks that whatever `ron`
+//! reads, this module reads identically. A little more is accepted: a byte order mark,
+//! `( )` with space as unit, and integers in any base where a float is expected. The
+//! parser never panics (property tests feed it random bytes, tokens and mutations);
+//! nesting deeper than [`MAX_DEPTH`] is an error.
+//!
+//! # Limits
+//!
+//! - Inside `#[serde(flatten)]` and `#[serde(untagged)]` values serde buffers the data,
+//!   so an error found there is located at the enclosing value rather than the exact
+//!   one, and [`Spanned`] cannot be used there.
+//! - Internally tagged enums work; their errors are located at the tagged value.
 
 mod de;
 mod diag;

@@ -22,8 +22,9 @@ pub(crate) const FIELDS: &[&str] = &[START, END, VALUE];
 /// point at it: `Diagnostic::at(&file, mass.span(), "mass must be positive")`.
 ///
 /// Only this module's deserializer ([`from_node`](super::from_node) and friends) knows
-/// spans; deserializing a `Spanned<T>` with another deserializer (e.g. `ron::from_str`)
-/// fails. Serializing writes the bare value. Equality, ordering and hashing look at the
+/// spans; deserializing a `Spanned<T>` with another deserializer (e.g. `ron::from_str`),
+/// or inside a `#[serde(flatten)]` or `#[serde(untagged)]` type (which serde buffers),
+/// fails with an error saying so. Serializing writes the bare value. Equality, ordering and hashing look at the
 /// value only, so two equal values from different places compare equal.
 #[derive(Clone, Default)]
 pub struct Spanned<T> {
@@ -131,7 +132,8 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Spanned<T> {
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Spanned<T>, A::Error> {
                 let unsupported = || {
                     de::Error::custom(
-                        "Spanned<T> can only be read with draisine_engine::source's deserializer",
+                        "Spanned<T> needs draisine_engine::source's deserializer, and cannot be \
+                         used inside #[serde(flatten)] or #[serde(untagged)] types",
                     )
                 };
                 if map.next_key::<String>()?.as_deref() != Some(START) {

@@ -731,6 +731,13 @@ fn diagnostics_are_sorted_by_position_and_related() {
         "test.ron:1:2: first\ntest.ron:2:2: second\ntest.ron:3:2: third"
     );
     assert_eq!(all.to_string(), "found 3 problems");
+    assert!(all.has_errors());
+    let warning = Diagnostic::at(&f, 1..2, "unused").with_severity(miette::Severity::Warning);
+    assert!(!Diagnostics::from(warning.clone()).has_errors());
+    assert_eq!(
+        miette::Diagnostic::severity(&warning),
+        Some(miette::Severity::Warning)
+    );
     let related = miette::Diagnostic::related(&all).map(|r| r.count());
     assert_eq!(related, Some(3));
     assert!(Diagnostics::new().into_result().is_ok());
