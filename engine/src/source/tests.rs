@@ -1057,6 +1057,77 @@ mod agree_with_ron {
         chars.into_iter().collect()
     }
 
+    /// A mission-like document: newtype variants around structs and optional fields,
+    /// written with the extensions the mission loader enables.
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    enum Step {
+        Straight(Straight),
+        Turn(Turn),
+        Wait(f64),
+        Stop,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Straight {
+        length: f64,
+        speed: Option<f64>,
+        name: Option<String>,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Turn {
+        radius: f64,
+        angle_deg: f64,
+        mode: Option<Mode>,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Plan {
+        name: Option<String>,
+        steps: Vec<Step>,
+        limit: Option<Option<u8>>,
+        wheel: Option<Wheel>,
+    }
+
+    fn plan() -> Plan {
+        Plan {
+            name: Some("tour".into()),
+            steps: vec![
+                Step::Straight(Straight {
+                    length: 5.0,
+                    speed: Some(1.5),
+                    name: None,
+                }),
+                Step::Turn(Turn {
+                    radius: 2.0,
+                    angle_deg: -90.0,
+                    mode: Some(Mode::Shift(0.1, 0.2)),
+                }),
+                Step::Wait(0.5),
+                Step::Stop,
+            ],
+            limit: Some(Some(3)),
+            wheel: Some(Wheel {
+                radius: 0.3,
+                spokes: 1,
+            }),
+        }
+    }
+
+    fn plan_document() -> String {
+        let exts = ron::extensions::Extensions::IMPLICIT_SOME
+            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES;
+        ron::ser::to_string_pretty(&plan(), ron::ser::PrettyConfig::new().extensions(exts)).unwrap()
+    }
+
+    #[test]
+    fn ron_written_documents_with_extensions_read_back() {
+        let text = plan_document();
+        assert!(text.contains("Straight(\n"), "{text}");
+        let ours: Plan = from_str("t", text.clone()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(ours, plan());
+    }
+
     #[test]
     fn ron_written_documents_read_back() {
         for text in documents() {
@@ -1080,6 +1151,20 @@ mod agree_with_ron {
                 let ours = from_str::<Doc>("t", text.clone());
                 prop_assert!(ours.is_ok(), "ron reads it, we do not: {}\n{text}", ours.unwrap_err());
                 // Compare as written by ron, so that NaN equals NaN.
+                let ours = ron::to_string(&ours.unwrap()).unwrap();
+                prop_assert_eq!(ours, ron::to_string(&theirs).unwrap(), "{}", text);
+            }
+        }
+
+        /// The same with `implicit_some` and `unwrap_variant_newtypes`.
+        #[test]
+        fn accepts_what_ron_accepts_with_extensions(
+            edits in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..4, any::<char>()), 1..4)
+        ) {
+            let text = mutate(&plan_document(), &edits);
+            if let Ok(theirs) = ron::from_str::<Plan>(&text) {
+                let ours = from_str::<Plan>("t", text.clone());
+                prop_assert!(ours.is_ok(), "ron reads it, we do not: {}\n{text}", ours.unwrap_err());
                 let ours = ron::to_string(&ours.unwrap()).unwrap();
                 prop_assert_eq!(ours, ron::to_string(&theirs).unwrap(), "{}", text);
             }
