@@ -334,11 +334,11 @@ fn to_source_span(span: &Range<usize>) -> SourceSpan {
 
 /// Several diagnostics from one check pass, kept sorted by file and position.
 ///
-/// `Display` prints a summary; through miette each diagnostic is rendered in full as a
-/// related one. [`to_lines`](Self::to_lines) gives one `path:line:col: message` line
-/// per diagnostic.
+/// `Display` prints one `path:line:col: message` line per diagnostic (so a caller
+/// that shows `{err}` or matches `err.to_string()` sees every location); through
+/// miette each diagnostic is also rendered in full as a related one.
 #[derive(Clone, Debug, Default, thiserror::Error)]
-#[error("{}", Summary(.items.len()))]
+#[error("{}", Lines(.items))]
 pub struct Diagnostics {
     items: Vec<Diagnostic>,
 }
@@ -428,25 +428,25 @@ impl FromIterator<Diagnostic> for Diagnostics {
 }
 
 impl Diagnostics {
-    /// One `path:line:col: message` line per diagnostic, in order: the plain-text form
-    /// for logs, tests and tools that read locations.
+    /// One `path:line:col: message` line per diagnostic, in order (the same text as
+    /// `Display`): the plain-text form for logs, tests and tools that read locations.
     pub fn to_lines(&self) -> String {
-        let lines: Vec<String> = self.items.iter().map(ToString::to_string).collect();
-        lines.join("\n")
+        Lines(&self.items).to_string()
     }
 }
 
-/// A one-line summary ("found 3 problems"), the `Display` of [`Diagnostics`]; miette
-/// renders each diagnostic below it as a related one.
-struct Summary(usize);
+/// The `Display` of [`Diagnostics`]: one `path:line:col: message` line each.
+struct Lines<'a>(&'a [Diagnostic]);
 
-impl fmt::Display for Summary {
+impl fmt::Display for Lines<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0 {
-            0 => write!(f, "no problems found"),
-            1 => write!(f, "found 1 problem"),
-            n => write!(f, "found {n} problems"),
+        for (i, d) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{d}")?;
         }
+        Ok(())
     }
 }
 

@@ -730,7 +730,7 @@ fn diagnostics_are_sorted_by_position_and_related() {
         all.to_lines(),
         "test.ron:1:2: first\ntest.ron:2:2: second\ntest.ron:3:2: third"
     );
-    assert_eq!(all.to_string(), "found 3 problems");
+    assert_eq!(all.to_string(), all.to_lines());
     assert!(all.has_errors());
     let warning = Diagnostic::at(&f, 1..2, "unused").with_severity(miette::Severity::Warning);
     assert!(!Diagnostics::from(warning.clone()).has_errors());
