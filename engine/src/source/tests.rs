@@ -330,9 +330,30 @@ fn nesting_is_limited_instead_of_overflowing_the_stack() {
     let deep = "[".repeat(100_000);
     let e = parse_err(&deep);
     assert!(e.message().contains("nesting deeper"), "{e}");
-    // MAX_DEPTH levels are fine.
-    let ok = format!("{}{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
+    // MAX_DEPTH levels are fine, and deserializing them does not exhaust the stack
+    // either, through a recursive type or through serde's buffering of untagged enums.
+    let ok = format!("{}1{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
     parse_ok(&ok);
+    #[derive(Debug, Deserialize)]
+    #[serde(untagged)]
+    #[allow(dead_code)]
+    enum Tree {
+        Leaf(u8),
+        Branch(Vec<Tree>),
+    }
+    assert!(from_str::<Tree>("t", ok.clone()).is_ok());
+    // `(Some((Some(... (None) ...))))`: two levels per link, 127 in all.
+    let links = (MAX_DEPTH - 1) / 2;
+    let chain = format!("{}(None){}", "(Some(".repeat(links), "))".repeat(links));
+    #[derive(Debug, Deserialize)]
+    struct Chain(Option<Box<Chain>>);
+    let mut chain: Chain = from_str("t", chain).unwrap();
+    let mut length = 0;
+    while let Some(next) = chain.0 {
+        chain = *next;
+        length += 1;
+    }
+    assert_eq!(length, links);
 }
 
 // ---------------------------------------------------------------- deserializer
