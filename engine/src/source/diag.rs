@@ -5,7 +5,7 @@ use std::fmt;
 use std::ops::Range;
 use std::sync::Arc;
 
-use miette::{LabeledSpan, NamedSource, SourceSpan};
+use miette::{LabeledSpan, NamedSource, Severity, SourceSpan};
 
 use super::file::SourceFile;
 use super::node::Node;
@@ -72,7 +72,8 @@ struct Note {
 /// `path: message` for the rare diagnostic with no position (an unreadable file).
 /// Through miette it renders the source line with the span underlined, the label, and
 /// the help text.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Diagnostic(Box<Repr>);
 
 #[derive(Clone, Debug)]
@@ -89,6 +90,7 @@ struct Repr {
     label: Option<String>,
     notes: Vec<Note>,
     help: Option<String>,
+    severity: Severity,
 }
 
 impl Diagnostic {
@@ -110,6 +112,7 @@ impl Diagnostic {
             label: None,
             notes: Vec::new(),
             help: None,
+            severity: Severity::Error,
         }))
     }
 
@@ -155,6 +158,7 @@ impl Diagnostic {
             label: None,
             notes: Vec::new(),
             help: None,
+            severity: Severity::Error,
         }))
     }
 
@@ -177,11 +181,9 @@ impl Diagnostic {
     #[must_use]
     pub fn with_note(mut self, span: Range<usize>, label: impl Into<String>) -> Self {
         if let Some(source) = &self.0.source {
-            let len = source.inner().len();
-            let start = span.start.min(len);
-            let end = span.end.clamp(start, len);
+            let span = clamp_to_chars(source.inner(), span);
             self.0.notes.push(Note {
-                span: start..end,
+                span,
                 label: label.into(),
             });
         }
@@ -200,6 +202,18 @@ impl Diagnostic {
     pub fn with_code(mut self, code: impl Into<String>) -> Self {
         self.0.code = Some(code.into());
         self
+    }
+
+    /// Sets the severity (an error by default; a check may report warnings or advice).
+    #[must_use]
+    pub fn with_severity(mut self, severity: Severity) -> Self {
+        self.0.severity = severity;
+        self
+    }
+
+    /// The severity.
+    pub fn severity(&self) -> Severity {
+        self.0.severity
     }
 
     /// The kind of problem.
@@ -245,22 +259,24 @@ impl Diagnostic {
     }
 }
 
-impl fmt::Display for Diagnostic {
+impl fmt::Display for Repr {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0.span {
+        match self.span {
             Some(_) => write!(
                 f,
                 "{}:{}:{}: {}",
-                self.0.file_name, self.0.line, self.0.column, self.0.message
+                self.file_name, self.line, self.column, self.message
             ),
-            None => write!(f, "{}: {}", self.0.file_name, self.0.message),
+            None => write!(f, "{}: {}", self.file_name, self.message),
         }
     }
 }
 
-impl std::error::Error for Diagnostic {}
-
 impl miette::Diagnostic for Diagnostic {
+    fn severity(&self) -> Option<Severity> {
+        Some(self.0.severity)
+    }
+
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
         match &self.0.code {
             Some(code) => Some(Box::new(code)),
@@ -295,15 +311,34 @@ impl miette::Diagnostic for Diagnostic {
     }
 }
 
+/// `span` clamped to `text`, widened to whole characters, never inverted.
+pub(crate) fn clamp_to_chars(text: &str, span: Range<usize>) -> Range<usize> {
+    let floor = |mut i: usize| {
+        i = i.min(text.len());
+        while !text.is_char_boundary(i) {
+            i -= 1;
+        }
+        i
+    };
+    let start = floor(span.start);
+    let mut end = floor(span.end.max(start));
+    if end < span.end.min(text.len()) {
+        end += text[end..].chars().next().map_or(0, char::len_utf8);
+    }
+    start..end
+}
+
 fn to_source_span(span: &Range<usize>) -> SourceSpan {
     SourceSpan::new(span.start.into(), span.end - span.start)
 }
 
 /// Several diagnostics from one check pass, kept sorted by file and position.
 ///
-/// `Display` prints one `path:line:col: message` line per diagnostic; through miette
-/// each is rendered in full as a related diagnostic.
-#[derive(Clone, Debug, Default)]
+/// `Display` prints one `path:line:col: message` line per diagnostic (so a caller
+/// that shows `{err}` or matches `err.to_string()` sees every location); through
+/// miette each diagnostic is also rendered in full as a related one.
+#[derive(Clone, Debug, Default, thiserror::Error)]
+#[error("{}", Lines(.items))]
 pub struct Diagnostics {
     items: Vec<Diagnostic>,
 }
@@ -327,6 +362,11 @@ impl Diagnostics {
         for d in other {
             self.push(d);
         }
+    }
+
+    /// Whether any diagnostic is an error (not a warning or advice).
+    pub fn has_errors(&self) -> bool {
+        self.items.iter().any(|d| d.severity() == Severity::Error)
     }
 
     /// Whether there are none.
@@ -387,9 +427,20 @@ impl FromIterator<Diagnostic> for Diagnostics {
     }
 }
 
-impl fmt::Display for Diagnostics {
+impl Diagnostics {
+    /// One `path:line:col: message` line per diagnostic, in order (the same text as
+    /// `Display`): the plain-text form for logs, tests and tools that read locations.
+    pub fn to_lines(&self) -> String {
+        Lines(&self.items).to_string()
+    }
+}
+
+/// The `Display` of [`Diagnostics`]: one `path:line:col: message` line each.
+struct Lines<'a>(&'a [Diagnostic]);
+
+impl fmt::Display for Lines<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, d) in self.items.iter().enumerate() {
+        for (i, d) in self.0.iter().enumerate() {
             if i > 0 {
                 writeln!(f)?;
             }
@@ -398,8 +449,6 @@ impl fmt::Display for Diagnostics {
         Ok(())
     }
 }
-
-impl std::error::Error for Diagnostics {}
 
 impl miette::Diagnostic for Diagnostics {
     fn related<'a>(&'a self) -> Option<Box<dyn Iterator<Item = &'a dyn miette::Diagnostic> + 'a>> {

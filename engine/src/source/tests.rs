@@ -34,6 +34,15 @@ fn de_err<T: serde::de::DeserializeOwned + std::fmt::Debug>(text: &str) -> Diagn
     }
 }
 
+/// Property-test cases: `default`, or `PROPTEST_CASES` from the environment for a
+/// longer hunt (`PROPTEST_CASES=200000 cargo test -p draisine-engine --lib source`).
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// The source text a span covers.
 fn text_of(text: &str, span: std::ops::Range<usize>) -> &str {
     &text[span]
@@ -321,9 +330,30 @@ fn nesting_is_limited_instead_of_overflowing_the_stack() {
     let deep = "[".repeat(100_000);
     let e = parse_err(&deep);
     assert!(e.message().contains("nesting deeper"), "{e}");
-    // MAX_DEPTH levels are fine.
-    let ok = format!("{}{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
+    // MAX_DEPTH levels are fine, and deserializing them does not exhaust the stack
+    // either, through a recursive type or through serde's buffering of untagged enums.
+    let ok = format!("{}1{}", "[".repeat(MAX_DEPTH), "]".repeat(MAX_DEPTH));
     parse_ok(&ok);
+    #[derive(Debug, Deserialize)]
+    #[serde(untagged)]
+    #[allow(dead_code)]
+    enum Tree {
+        Leaf(u8),
+        Branch(Vec<Tree>),
+    }
+    assert!(from_str::<Tree>("t", ok.clone()).is_ok());
+    // `(Some((Some(... (None) ...))))`: two levels per link, 127 in all.
+    let links = (MAX_DEPTH - 1) / 2;
+    let chain = format!("{}(None){}", "(Some(".repeat(links), "))".repeat(links));
+    #[derive(Debug, Deserialize)]
+    struct Chain(Option<Box<Chain>>);
+    let mut chain: Chain = from_str("t", chain).unwrap();
+    let mut length = 0;
+    while let Some(next) = chain.0 {
+        chain = *next;
+        length += 1;
+    }
+    assert_eq!(length, links);
 }
 
 // ---------------------------------------------------------------- deserializer
@@ -660,6 +690,29 @@ fn find_by_dotted_path() {
 // ---------------------------------------------------------------- diagnostics
 
 #[test]
+fn crlf_line_endings() {
+    // Windows line endings: `\r` is whitespace, and not part of the reported line.
+    let text = "(\r\n  a: 1,\r\n  b: x\r\n)";
+    let e = de_err::<BTreeMap<String, u8>>(text);
+    assert!(e.message().contains("map"), "{e}");
+    let e = parse_err("(\r\n  a: 1\r\n  b: 2)");
+    assert_eq!(e.line_col(), Some((3, 3)));
+    assert_eq!(file(text).line_text(2), Some("  a: 1,"));
+}
+
+#[test]
+fn spans_inside_characters_are_widened() {
+    let f = file("αβ");
+    // Byte 1 is inside `α`: the span covers the whole character.
+    let d = Diagnostic::at(&f, 1..1, "x").with_note(3..3, "y");
+    assert_eq!(d.span(), Some(0..2));
+    let d = Diagnostic::at(&f, 1..3, "x");
+    assert_eq!(d.span(), Some(0..4));
+    let d = Diagnostic::at(&f, 10..20, "x");
+    assert_eq!(d.span(), Some(4..4));
+}
+
+#[test]
 fn line_col_is_one_based_and_counts_characters() {
     let f = file("ab\nαβγ\n\nx");
     assert_eq!(f.line_col(0), (1, 1));
@@ -695,8 +748,16 @@ fn diagnostics_are_sorted_by_position_and_related() {
     all.push(Diagnostic::at(&f, 1..2, "first"));
     all.push(Diagnostic::at(&f, 8..9, "second"));
     assert_eq!(
-        all.to_string(),
+        all.to_lines(),
         "test.ron:1:2: first\ntest.ron:2:2: second\ntest.ron:3:2: third"
+    );
+    assert_eq!(all.to_string(), all.to_lines());
+    assert!(all.has_errors());
+    let warning = Diagnostic::at(&f, 1..2, "unused").with_severity(miette::Severity::Warning);
+    assert!(!Diagnostics::from(warning.clone()).has_errors());
+    assert_eq!(
+        miette::Diagnostic::severity(&warning),
+        Some(miette::Severity::Warning)
     );
     let related = miette::Diagnostic::related(&all).map(|r| r.count());
     assert_eq!(related, Some(3));
@@ -777,19 +838,142 @@ mod never_panic {
 
     use super::*;
 
+    /// Renders through miette, which slices the source at our spans: a bad span would
+    /// panic there.
+    fn render(result: Result<impl Sized, Diagnostic>) {
+        if let Err(d) = result {
+            let mut out = String::new();
+            let handler = miette::GraphicalReportHandler::new_themed(
+                miette::GraphicalTheme::unicode_nocolor(),
+            );
+            handler
+                .render_report(&mut out, &d)
+                .expect("rendering to a String cannot fail");
+            // (The text is wrapped to the terminal width, so only its presence is checked.)
+            assert!(!out.is_empty());
+        }
+    }
+
     fn check(text: &str) {
         let f = SourceFile::new("fuzz.ron", text);
-        if let Ok(node) = parse(&f) {
-            let _ = from_node::<Robot>(&node, &f);
-            let _ = from_node::<Vec<Mode>>(&node, &f);
-            let _ = from_node::<BTreeMap<String, f64>>(&node, &f);
-            let _ = node.find("wheel.radius");
+        match parse(&f) {
+            Ok(node) => {
+                render(from_node::<Robot>(&node, &f));
+                render(from_node::<Vec<Mode>>(&node, &f));
+                render(from_node::<BTreeMap<String, f64>>(&node, &f));
+                let _ = node.find("wheel.radius");
+            }
+            Err(d) => render(Err::<(), _>(d)),
         }
         let _ = Extensions::of(&f);
     }
 
+    /// Pieces of RON, so that random sequences reach deep into the parser.
+    const TOKENS: &[&str] = &[
+        "(",
+        ")",
+        "[",
+        "]",
+        "{",
+        "}",
+        ",",
+        ":",
+        " ",
+        "\n",
+        "Some",
+        "None",
+        "Robot",
+        "Wheel",
+        "radius",
+        "mass",
+        "name",
+        "mode",
+        "Balance",
+        "Shift",
+        "Idle",
+        "gain",
+        "1",
+        "-2.5",
+        "0x1F",
+        "1e3",
+        "inf",
+        "NaN",
+        "\"s\"",
+        "r#\"raw\"#",
+        "'c'",
+        "b\"b\"",
+        "true",
+        "//c\n",
+        "/*",
+        "*/",
+        "#![enable(implicit_some)]",
+        "#![enable(unwrap_variant_newtypes)]",
+        "#![enable(unwrap_newtypes)]",
+        "()",
+        "\"",
+        "'",
+        "r#",
+        "\\",
+        "_",
+        "+",
+        "-",
+        ".",
+        "e",
+        "u8",
+        "f32",
+        "\u{3b1}",
+        "α",
+        "tags",
+        "limit",
+        "spokes",
+        "wheel",
+    ];
+
+    #[derive(Debug, Deserialize)]
+    #[allow(dead_code)]
+    struct Wide {
+        #[serde(default)]
+        mass: Option<Spanned<f64>>,
+        #[serde(default)]
+        name: Option<String>,
+        #[serde(flatten)]
+        rest: BTreeMap<String, Loose>,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(untagged)]
+    #[allow(dead_code)]
+    enum Loose {
+        Mode(Mode),
+        Num(f64),
+        Text(String),
+        List(Vec<Loose>),
+        Wheel(Wheel),
+    }
+
+    fn check_more(text: &str) {
+        check(text);
+        let f = SourceFile::new("fuzz.ron", text);
+        if let Ok(node) = parse(&f) {
+            render(from_node::<Wide>(&node, &f));
+            render(from_node::<Vec<Loose>>(&node, &f));
+            render(from_node::<Option<(Spanned<Mode>, Option<char>, Vec<u8>)>>(
+                &node, &f,
+            ));
+            render(Err::<(), _>(
+                Diagnostic::at_path(&f, &node, "a.0.b", "probe").with_note(1..2, "note"),
+            ));
+        }
+    }
+
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
+        #![proptest_config(ProptestConfig::with_cases(cases(512)))]
+
+        #[test]
+        fn random_token_sequences(picks in proptest::collection::vec(0usize..TOKENS.len(), 0..60)) {
+            let text: String = picks.into_iter().map(|i| TOKENS[i]).collect();
+            check_more(&text);
+        }
 
         #[test]
         fn random_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
@@ -894,6 +1078,77 @@ mod agree_with_ron {
         chars.into_iter().collect()
     }
 
+    /// A mission-like document: newtype variants around structs and optional fields,
+    /// written with the extensions the mission loader enables.
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    enum Step {
+        Straight(Straight),
+        Turn(Turn),
+        Wait(f64),
+        Stop,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Straight {
+        length: f64,
+        speed: Option<f64>,
+        name: Option<String>,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Turn {
+        radius: f64,
+        angle_deg: f64,
+        mode: Option<Mode>,
+    }
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq, Clone)]
+    struct Plan {
+        name: Option<String>,
+        steps: Vec<Step>,
+        limit: Option<Option<u8>>,
+        wheel: Option<Wheel>,
+    }
+
+    fn plan() -> Plan {
+        Plan {
+            name: Some("tour".into()),
+            steps: vec![
+                Step::Straight(Straight {
+                    length: 5.0,
+                    speed: Some(1.5),
+                    name: None,
+                }),
+                Step::Turn(Turn {
+                    radius: 2.0,
+                    angle_deg: -90.0,
+                    mode: Some(Mode::Shift(0.1, 0.2)),
+                }),
+                Step::Wait(0.5),
+                Step::Stop,
+            ],
+            limit: Some(Some(3)),
+            wheel: Some(Wheel {
+                radius: 0.3,
+                spokes: 1,
+            }),
+        }
+    }
+
+    fn plan_document() -> String {
+        let exts = ron::extensions::Extensions::IMPLICIT_SOME
+            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES;
+        ron::ser::to_string_pretty(&plan(), ron::ser::PrettyConfig::new().extensions(exts)).unwrap()
+    }
+
+    #[test]
+    fn ron_written_documents_with_extensions_read_back() {
+        let text = plan_document();
+        assert!(text.contains("Straight(\n"), "{text}");
+        let ours: Plan = from_str("t", text.clone()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(ours, plan());
+    }
+
     #[test]
     fn ron_written_documents_read_back() {
         for text in documents() {
@@ -903,7 +1158,7 @@ mod agree_with_ron {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(1000))]
+        #![proptest_config(ProptestConfig::with_cases(cases(1000)))]
 
         /// Whatever `ron` reads from a mutated document, we read the same value from.
         #[test]
@@ -917,6 +1172,20 @@ mod agree_with_ron {
                 let ours = from_str::<Doc>("t", text.clone());
                 prop_assert!(ours.is_ok(), "ron reads it, we do not: {}\n{text}", ours.unwrap_err());
                 // Compare as written by ron, so that NaN equals NaN.
+                let ours = ron::to_string(&ours.unwrap()).unwrap();
+                prop_assert_eq!(ours, ron::to_string(&theirs).unwrap(), "{}", text);
+            }
+        }
+
+        /// The same with `implicit_some` and `unwrap_variant_newtypes`.
+        #[test]
+        fn accepts_what_ron_accepts_with_extensions(
+            edits in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..4, any::<char>()), 1..4)
+        ) {
+            let text = mutate(&plan_document(), &edits);
+            if let Ok(theirs) = ron::from_str::<Plan>(&text) {
+                let ours = from_str::<Plan>("t", text.clone());
+                prop_assert!(ours.is_ok(), "ron reads it, we do not: {}\n{text}", ours.unwrap_err());
                 let ours = ron::to_string(&ours.unwrap()).unwrap();
                 prop_assert_eq!(ours, ron::to_string(&theirs).unwrap(), "{}", text);
             }
@@ -1018,4 +1287,40 @@ fn type_errors_say_what_was_found_with_help() {
     // A tuple where a list is expected.
     let e = de_err::<Vec<u8>>("(1, 2)");
     assert!(e.help_text().unwrap().contains("square brackets"));
+}
+
+#[test]
+fn seeds_and_the_public_deserializer() {
+    use serde::de::DeserializeSeed;
+
+    /// A seed that reads a list of names and checks each against a registry, as the
+    /// mission compiler does with behaviour names.
+    struct Known<'r>(&'r [&'r str]);
+    impl<'de> DeserializeSeed<'de> for Known<'_> {
+        type Value = Vec<Spanned<String>>;
+        fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+            let names = Vec::<Spanned<String>>::deserialize(d)?;
+            match names.iter().find(|n| !self.0.contains(&n.as_str())) {
+                Some(unknown) => Err(serde::de::Error::custom(format!(
+                    "no behaviour `{}`",
+                    **unknown
+                ))),
+                None => Ok(names),
+            }
+        }
+    }
+    let text = "[\"balance\", \"track\"]";
+    let f = file(text);
+    let node = parse(&f).unwrap();
+    let names = seed_from_node(Known(&["balance", "track"]), &node, &f).unwrap();
+    assert_eq!(text_of(text, names[1].span()), "\"track\"");
+    // The seed's own error has no position: it is placed at the node it started from.
+    let e = seed_from_node(Known(&["balance"]), &node, &f).unwrap_err();
+    assert_eq!(e.to_string(), "test.ron:1:1: no behaviour `track`");
+
+    let de = NodeDeserializer::new(&node, &f, Extensions::default());
+    let e = Wheel::deserialize(de)
+        .unwrap_err()
+        .into_diagnostic(&f, &node);
+    assert_eq!(e.kind(), DiagnosticKind::Type);
 }
