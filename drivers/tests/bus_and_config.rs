@@ -163,12 +163,10 @@ fn bad_bus_sections_are_refused_with_where_and_why() {
 
 #[test]
 fn the_bus_section_loads_inside_the_robot_file() {
-    // passol.ron as the sim helper wrote it, with the fixture as its `bus` section: the
-    // engine's robot loader (located diagnostics, hex literals) reads it.
+    // passol.ron carries the fixture as its `bus` section: the engine's robot loader
+    // (located diagnostics, hex literals) reads it, and it equals the fixture the driver
+    // tests use.
     let robot = include_str!("../../missions/robots/passol.ron");
-    let bus = include_str!("fixtures/passol-bus.ron");
-    let end = robot.rfind(')').unwrap();
-    let text = format!("{}    bus: Some({}),\n)\n", &robot[..end], bus.trim());
-    let r = draisine_engine::robot::load_str(&text, "passol.ron").unwrap();
+    let r = draisine_engine::robot::load_str(robot, "passol.ron").expect("passol.ron loads");
     assert_eq!(r.bus, Some(common::bus_section()));
 }

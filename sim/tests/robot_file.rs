@@ -229,7 +229,7 @@ fn zero_control_rate() {
     check(
         "control_rate_hz: 1000.0",
         "control_rate_hz: 0.0",
-        "0.0,\n)",
+        "0.0,\n    // The `bus` section",
         "control_rate_hz",
     );
 }
