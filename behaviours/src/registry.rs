@@ -89,16 +89,24 @@ impl BehaviourRegistry for Registry {
         _ctx: &BuildContext<'_>,
     ) -> Result<Box<dyn Behaviour>, String> {
         match spec {
-            BehaviourSpec::Stationary { balance } => self.balance(balance),
+            BehaviourSpec::Stationary { balance } => Ok(Box::new(SteeringHold::new(
+                &self.params,
+                Box::new(WheelHold {
+                    balance: self.balance(balance)?,
+                }),
+            ))),
             BehaviourSpec::Stop {
                 balance,
                 decel_m_s2,
-            } => Ok(Box::new(StopAndBalance {
-                balance: self.balance(balance)?,
-                mass_kg: self.params.m + self.params.m_b,
-                decel_m_s2: *decel_m_s2,
-                stopped: false,
-            })),
+            } => Ok(Box::new(SteeringHold::new(
+                &self.params,
+                Box::new(StopAndBalance {
+                    balance: self.balance(balance)?,
+                    mass_kg: self.params.m + self.params.m_b,
+                    decel_m_s2: *decel_m_s2,
+                    stopped: false,
+                }),
+            ))),
             BehaviourSpec::Track {
                 balance,
                 path,
@@ -147,6 +155,84 @@ impl BehaviourRegistry for Registry {
             max_curvature_per_m: g.tracker.sigma_max,
             ..Envelope::default()
         }
+    }
+}
+
+/// Bandwidth of the steering hold, rad/s: well above the roll dynamics' fastest pole of
+/// (2.41), 7.42 rad/s, so the front wheel stays straight while the balancer works.
+pub const STEERING_HOLD_OMEGA: f64 = 20.0;
+
+/// Holds the front wheel straight (σ → 0) with a critically damped PD law on the steering
+/// torque, around a behaviour that does not steer.
+///
+/// Why: the thesis' case 1, (2.30), has the steering fixed; on the robot the steering
+/// motor is what fixes it. Left free at a standstill, the trail's gravity term of the σ
+/// row of (2.26), `K4 = cΔ g m sin η sin α`, turns the front wheel into the lean and the
+/// robot falls (seen: a standstill mission on the full model fell after 2.6 s). The gains
+/// place both poles of the σ row, `M44(0) σ̈ = τ_σ + K4`, at `-ω`:
+/// `k_p = M44(0) ω²`, `k_d = 2 M44(0) ω` with `M44(0) = J_s b² / sin² η`.
+pub struct SteeringHold {
+    inner: Box<dyn Behaviour>,
+    k_p: f64,
+    k_d: f64,
+}
+
+impl SteeringHold {
+    /// Wrap `inner` (which must not drive the steering) for a robot with these parameters.
+    pub fn new(p: &DesignParams, inner: Box<dyn Behaviour>) -> SteeringHold {
+        let m44 = p.j_s * p.b * p.b / p.eta.sin().powi(2);
+        SteeringHold {
+            inner,
+            k_p: m44 * STEERING_HOLD_OMEGA * STEERING_HOLD_OMEGA,
+            k_d: 2.0 * m44 * STEERING_HOLD_OMEGA,
+        }
+    }
+}
+
+impl Behaviour for SteeringHold {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn drives(&self) -> Channels {
+        self.inner.drives() | Channels::TAU_SIGMA
+    }
+    fn reset(&mut self, o: &Observation) {
+        self.inner.reset(o);
+    }
+    fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
+        let mut c = self.inner.update(o, r, dt);
+        c.tau_sigma = -self.k_p * o.sigma - self.k_d * o.sigma_dot;
+        c
+    }
+    fn status(&self) -> BehaviourStatus {
+        self.inner.status()
+    }
+}
+
+/// Balance at a standstill with the rear wheel braked (the thesis' case 1 holds `v_r = 0`).
+/// The mode's lean set-point passes through to the balance behaviour.
+pub struct WheelHold {
+    balance: Box<dyn Behaviour>,
+}
+
+impl Behaviour for WheelHold {
+    fn name(&self) -> &str {
+        self.balance.name()
+    }
+    fn drives(&self) -> Channels {
+        self.balance.drives() | Channels::F_R
+    }
+    fn reset(&mut self, o: &Observation) {
+        self.balance.reset(o);
+    }
+    fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
+        let mut c = self.balance.update(o, r, dt);
+        c.f_r = 0.0;
+        c.brake = true;
+        c
+    }
+    fn status(&self) -> BehaviourStatus {
+        self.balance.status()
     }
 }
 

@@ -105,10 +105,15 @@ impl Behaviour for Tracker {
         let p = self.path.at(s);
         let v = o.v_r;
         // Longitudinal: the profile at the projection, with its acceleration as feed-forward.
+        // The acceleration is taken as d(v²/2)/ds, not v dv/ds: from rest the profile is
+        // v = sqrt(2 a s), whose v dv/ds is a everywhere but 0·∞ at s = 0, which would
+        // leave a robot standing at the start of a segment with no force to start it.
         let v_ref = self.profile.at(s);
         let h = 0.1;
-        let dv_ds = (self.profile.at(s + h) - self.profile.at(s - h)) / (2.0 * h);
-        let f_r = self.mass_kg * (v_ref * dv_ds + g.k_speed * (v_ref - v));
+        let (lo, hi) = ((s - h).max(0.0), s + h);
+        let (v_lo, v_hi) = (self.profile.at(lo), self.profile.at(hi));
+        let a_ff = (v_hi * v_hi - v_lo * v_lo) / (2.0 * (hi - lo));
+        let f_r = self.mass_kg * (a_ff + g.k_speed * (v_ref - v));
         // Lateral: the point ahead.
         let l = g.look_ahead_m;
         let (ct, st) = (o.theta.cos(), o.theta.sin());
