@@ -1,16 +1,37 @@
-//! `draisine graph` (not built yet: see its issue).
+//! `draisine graph MISSION [--dot] [--robot FILE]`: print a mission's compiled automaton:
+//! its modes, their transitions by priority, and the failsafes; `--dot` prints Graphviz
+//! DOT (`draisine graph m.ron --dot | dot -Tsvg > m.svg`).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use draisine_engine::mission::compile;
 
 /// Arguments of `draisine graph`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Arguments (the command is not built yet).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    rest: Vec<String>,
+    /// The mission file.
+    pub mission: PathBuf,
+    /// Print Graphviz DOT instead of text.
+    #[arg(long)]
+    pub dot: bool,
+    /// Use this robot file instead of the one the mission names.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
 }
 
 /// Run the command.
-pub fn run(_args: Args) -> miette::Result<ExitCode> {
-    Err(miette::miette!("`draisine graph` is not built yet"))
+pub fn run(args: Args) -> miette::Result<ExitCode> {
+    let envelope = super::sim::registry_envelope();
+    let v = match super::validate::load_checked(&args.mission, args.robot.as_deref(), &envelope) {
+        Ok(v) => v,
+        Err(code) => return Ok(code),
+    };
+    let a = compile::compile(&v.checked);
+    if args.dot {
+        print!("{}", a.to_dot());
+    } else {
+        print!("{}", a.to_text());
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,8 @@
-//! `draisine sim` (not built yet: see its issue).
+//! `draisine sim` (wiring pending the simulator and behaviours; see the engine's runner).
 
 use std::process::ExitCode;
+
+use draisine_engine::limits::Envelope;
 
 /// Arguments of `draisine sim`.
 #[derive(Debug, clap::Args)]
@@ -8,6 +10,11 @@ pub struct Args {
     /// Arguments (the command is not built yet).
     #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
     rest: Vec<String>,
+}
+
+/// The controllers' envelope of the behaviours registry the CLI uses.
+pub fn registry_envelope() -> Envelope {
+    Envelope::default()
 }
 
 /// Run the command.

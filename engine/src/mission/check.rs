@@ -387,7 +387,20 @@ pub fn check(loaded: &Loaded, limits: &Limits) -> Result<Checked, Diagnostics> {
     if let Some(a) = &m.accel
         && let Some(x) = ctx.positive(0, a, Dim::ACCEL, &none, "the acceleration")
     {
-        ctx.accel = x;
+        if x > limits.max_accel_m_s2 {
+            ctx.error(
+                &Loc {
+                    file: 0,
+                    span: a.span(),
+                },
+                format!(
+                    "acceleration {x} m/s² exceeds the limit of {} m/s²",
+                    limits.max_accel_m_s2
+                ),
+                "the robot file's `a_max`",
+            );
+        }
+        ctx.accel = x.min(limits.max_accel_m_s2);
     }
     // Sub-missions, from the mission and its includes.
     let mut all_subs: Vec<(usize, &ast::SubDecl)> = m.subs.iter().map(|s| (0, s)).collect();
@@ -965,26 +978,27 @@ fn build_spec(
                  prev: &mut Option<(usize, f64, f64)>| {
         let cruise = units::parse_dim(&subst_quiet(speed, a), Dim::SPEED).unwrap_or(0.0);
         let accel = match accel {
-            Some(t) => ctx
-                .positive(f, t, Dim::ACCEL, a, "the acceleration")
-                .unwrap_or(ctx.accel),
+            Some(t) => {
+                let x = ctx
+                    .positive(f, t, Dim::ACCEL, a, "the acceleration")
+                    .unwrap_or(ctx.accel);
+                if x > ctx.limits.max_accel_m_s2 {
+                    ctx.error(
+                        &Loc {
+                            file: f,
+                            span: t.span(),
+                        },
+                        format!(
+                            "acceleration {x} m/s² exceeds the limit of {} m/s²",
+                            ctx.limits.max_accel_m_s2
+                        ),
+                        "the robot file's `a_max`",
+                    );
+                }
+                x
+            }
             None => ctx.accel,
         };
-        if accel > ctx.limits.max_accel_m_s2 {
-            let t = r.step.common();
-            let _ = t;
-            ctx.error(
-                &Loc {
-                    file: f,
-                    span: speed.span(),
-                },
-                format!(
-                    "acceleration {accel} m/s² exceeds the limit of {} m/s²",
-                    ctx.limits.max_accel_m_s2
-                ),
-                "the robot file's `a_max`",
-            );
-        }
         let Some(shape) = shape else {
             return BehaviourSpec::Stationary { balance };
         };

@@ -204,6 +204,21 @@ pub const UNITS: &[Unit] = &[
         scale: 1.0,
     },
     Unit {
+        name: "N·s",
+        dim: Dim::IMPULSE,
+        scale: 1.0,
+    },
+    Unit {
+        name: "N*s",
+        dim: Dim::IMPULSE,
+        scale: 1.0,
+    },
+    Unit {
+        name: "Ns",
+        dim: Dim::IMPULSE,
+        scale: 1.0,
+    },
+    Unit {
         name: "N",
         dim: Dim::FORCE,
         scale: 1.0,
