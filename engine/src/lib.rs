@@ -17,6 +17,7 @@ pub mod automaton;
 pub mod behaviour;
 pub mod estimate;
 pub mod limits;
+pub mod log;
 pub mod mission;
 pub mod plant;
 pub mod registry;

@@ -106,14 +106,14 @@ fn is_ws(c: char) -> bool {
     )
 }
 
-/// First character of an identifier (`_` or XID start; approximated by `is_alphabetic`).
+/// First character of an identifier: `_` or XID start, as in `ron`.
 fn is_ident_first(c: char) -> bool {
-    c == '_' || c.is_alphabetic()
+    c == '_' || unicode_ident::is_xid_start(c)
 }
 
-/// Further characters of an identifier (XID continue, approximated).
+/// Further characters of an identifier: XID continue.
 fn is_ident_continue(c: char) -> bool {
-    c == '_' || c.is_alphanumeric()
+    unicode_ident::is_xid_continue(c)
 }
 
 /// Characters of a raw identifier `r#...`, which may also hold `.`, `+` and `-`.
@@ -324,6 +324,25 @@ impl<'a> Parser<'a> {
         })
     }
 
+    /// Skips an identifier as [`ident`](Self::ident) reads it, without allocating.
+    fn skip_ident(&mut self) -> bool {
+        let rest = self.rest();
+        if let Some(raw) = rest.strip_prefix("r#") {
+            let len = raw.find(|c| !is_ident_raw(c)).unwrap_or(raw.len());
+            self.pos += if len == 0 { 0 } else { 2 + len };
+            return len > 0;
+        }
+        match rest.chars().next() {
+            Some(first) if is_ident_first(first) => {
+                let after = &rest[first.len_utf8()..];
+                let len = after.find(|c| !is_ident_continue(c)).unwrap_or(after.len());
+                self.pos += first.len_utf8() + len;
+                true
+            }
+            _ => false,
+        }
+    }
+
     fn enter(&mut self, open: usize) -> PResult<()> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
@@ -463,7 +482,7 @@ impl<'a> Parser<'a> {
     /// Whether `identifier :` follows (a struct field), consuming nothing.
     fn field_follows(&mut self) -> PResult<bool> {
         let save = self.pos;
-        let found = if self.ident().is_some() {
+        let found = if self.skip_ident() {
             self.skip_ws()?;
             self.peek() == Some(':')
         } else {
@@ -770,6 +789,11 @@ impl<'a> Parser<'a> {
                     .ok()
                     .and_then(|s| s.chars().next())
                     .ok_or_else(|| self.error(start..self.pos, "invalid character escape"))?
+            }
+            // `'''` is the character `'`, as `ron` reads it.
+            Some('\'') if self.rest().starts_with("''") => {
+                self.pos += 1;
+                '\''
             }
             Some('\'') => {
                 return Err(self
