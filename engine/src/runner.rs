@@ -12,8 +12,10 @@
 //! summaries apart from that one field.
 
 use crate::automaton::Outcome;
+use crate::log::Recorder;
+use crate::plant::Observation;
 use crate::plant::{Plant, PlantError};
-use crate::runtime::{Cause, Event, Recorder, RunHeader, Runtime, TickRecord};
+use crate::runtime::{Cause, Event, Runtime};
 
 /// Time given to the safe stop after a time-limit abort, s.
 pub const ABORT_GRACE_S: f64 = 30.0;
@@ -82,9 +84,8 @@ pub struct Summary {
     pub events: Vec<EventEntry>,
 }
 
-/// A recorder that builds a [`Summary`] (and forwards every tick to another recorder).
-pub struct SummaryRecorder<'a> {
-    inner: &'a mut dyn Recorder,
+/// Builds a [`Summary`] from the runtime after each tick.
+pub struct SummaryBuilder {
     modes: Vec<String>,
     failsafes: Vec<String>,
     summary: Summary,
@@ -93,15 +94,14 @@ pub struct SummaryRecorder<'a> {
     last_t: f64,
 }
 
-impl<'a> SummaryRecorder<'a> {
-    /// Wrap `inner`.
-    pub fn new(inner: &'a mut dyn Recorder) -> Self {
-        SummaryRecorder {
-            inner,
-            modes: Vec::new(),
-            failsafes: Vec::new(),
+impl SummaryBuilder {
+    /// Start a summary of a run of `runtime`.
+    pub fn new(runtime: &Runtime) -> Self {
+        SummaryBuilder {
+            modes: runtime.mode_names().to_vec(),
+            failsafes: runtime.failsafe_names().to_vec(),
             summary: Summary {
-                mission: String::new(),
+                mission: runtime.automaton().name.clone(),
                 outcome: Outcome::Aborted,
                 expected: false,
                 sim_time_s: 0.0,
@@ -139,72 +139,41 @@ impl<'a> SummaryRecorder<'a> {
         self.event(t_s, kind, detail);
     }
 
-    /// The summary so far.
-    pub fn into_summary(
-        mut self,
-        outcome: Outcome,
-        expect_safe_stop: bool,
-        distance_m: f64,
-    ) -> Summary {
-        let s = &mut self.summary;
-        s.outcome = outcome;
-        s.expected =
-            outcome == Outcome::Completed || (expect_safe_stop && outcome == Outcome::Failsafe);
-        s.sim_time_s = self.last_t;
-        s.distance_m = distance_m;
-        s.path_error_rms_m = if self.tracked > 0 {
-            (self.sq_sum / self.tracked as f64).sqrt()
-        } else {
-            0.0
-        };
-        if let Some(m) = s.modes.last_mut() {
-            m.exit_s = self.last_t;
-        }
-        self.summary
-    }
-}
-
-impl Recorder for SummaryRecorder<'_> {
-    fn start(&mut self, header: &RunHeader<'_>) {
-        self.modes = header.modes.to_vec();
-        self.failsafes = header.failsafes.to_vec();
-        self.summary.mission = header.mission.to_string();
-        self.inner.start(header);
-    }
-
-    fn record(&mut self, tick: &TickRecord<'_>) {
-        let t = tick.observation.t_s;
+    /// Fold in the tick the runtime just did on `obs`.
+    pub fn update(&mut self, obs: &Observation, runtime: &Runtime) {
+        let t = obs.t_s;
         self.last_t = t;
+        let events = runtime.events();
         if self.summary.modes.is_empty() {
-            let name = self.mode_name(tick.mode);
-            // The first mode is entered at the first tick (before any transition of it).
-            let first = tick
-                .events
+            // The first mode is the one entered at the first tick, before its transitions.
+            let first = events
                 .iter()
                 .find_map(|e| match e {
                     Event::ModeChange { from, .. } => Some(*from),
                     _ => None,
                 })
-                .map_or(name, |m| self.mode_name(m));
+                .unwrap_or(runtime.mode());
+            let name = self.mode_name(first);
             self.summary.modes.push(ModeSpan {
-                name: first,
+                name,
                 enter_s: t,
                 exit_s: t,
             });
         }
-        let roll = tick.observation.alpha.abs().to_degrees();
+        let roll = obs.alpha.abs().to_degrees();
         if roll > self.summary.max_abs_roll_deg {
             self.summary.max_abs_roll_deg = roll;
         }
-        if tick.status.tracks_path {
-            let e = tick.status.lateral_error_m.abs();
+        let status = runtime.status();
+        if status.tracks_path {
+            let e = status.lateral_error_m.abs();
             self.sq_sum += e * e;
             self.tracked += 1;
             if e > self.summary.path_error_max_m {
                 self.summary.path_error_max_m = e;
             }
         }
-        for ev in tick.events {
+        for ev in events {
             match *ev {
                 Event::ModeChange { from, to, via } => {
                     if let Some(m) = self.summary.modes.last_mut() {
@@ -254,37 +223,53 @@ impl Recorder for SummaryRecorder<'_> {
                 Event::Finished(o) => self.event(t, "finished", o.name().into()),
             }
         }
-        self.inner.record(tick);
     }
 
-    fn finish(&mut self, outcome: Outcome, t_s: f64) {
-        self.inner.finish(outcome, t_s);
+    /// The finished summary.
+    pub fn finish(mut self, outcome: Outcome, expect_safe_stop: bool, distance_m: f64) -> Summary {
+        let s = &mut self.summary;
+        s.outcome = outcome;
+        s.expected =
+            outcome == Outcome::Completed || (expect_safe_stop && outcome == Outcome::Failsafe);
+        s.sim_time_s = self.last_t;
+        s.distance_m = distance_m;
+        s.path_error_rms_m = if self.tracked > 0 {
+            (self.sq_sum / self.tracked as f64).sqrt()
+        } else {
+            0.0
+        };
+        if let Some(m) = s.modes.last_mut() {
+            m.exit_s = self.last_t;
+        }
+        self.summary
     }
 }
 
-/// Run the mission to its end on `plant`, recording into `recorder`.
-pub fn run(
+/// Run the mission to its end on `plant`, recording every tick into `recorder`.
+/// `truth` gives the plant's true state for the log when the plant knows it.
+pub fn run<P: Plant + ?Sized>(
     runtime: &mut Runtime,
-    plant: &mut dyn Plant,
+    plant: &mut P,
+    truth: &dyn Fn(&P) -> Option<Observation>,
     recorder: &mut dyn Recorder,
     config: &RunConfig,
 ) -> Summary {
     let dt = runtime.dt();
     let expect = runtime.automaton().expect_safe_stop;
-    let mut rec = SummaryRecorder::new(recorder);
-    rec.start(&runtime.header());
+    let mut sum = SummaryBuilder::new(runtime);
     let mut aborted_for_time = false;
     let outcome;
     loop {
         let obs = plant.observe();
-        let out = runtime.tick(&obs, &mut rec);
+        let out = runtime.tick(&obs, truth(plant), recorder);
+        sum.update(&obs, runtime);
         if let Some(o) = out.finished {
             outcome = o;
             break;
         }
         if obs.t_s > config.max_time_s && !aborted_for_time {
             aborted_for_time = true;
-            rec.note(
+            sum.note(
                 obs.t_s,
                 "time_limit",
                 format!("the run passed {} s: aborting", config.max_time_s),
@@ -292,7 +277,7 @@ pub fn run(
             runtime.request_abort();
         }
         if obs.t_s > config.max_time_s + ABORT_GRACE_S {
-            rec.note(
+            sum.note(
                 obs.t_s,
                 "time_limit",
                 "the safe stop did not finish in time".into(),
@@ -305,15 +290,13 @@ pub fn run(
             let t = match &e {
                 PlantError::Diverged { t_s, .. } | PlantError::Io { t_s, .. } => *t_s,
             };
-            rec.note(t, "plant_error", e.to_string());
+            sum.note(t, "plant_error", e.to_string());
             runtime.end_fell();
             outcome = Outcome::Fell;
             break;
         }
     }
-    let t_end = rec.last_t;
-    rec.finish(outcome, t_end);
-    rec.into_summary(outcome, expect, runtime.distance())
+    sum.finish(outcome, expect, runtime.distance())
 }
 
 impl Summary {

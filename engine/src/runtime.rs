@@ -29,6 +29,8 @@
 //! 7. **One clamp.** The command of the active behaviour (only the channels it drives)
 //!    goes through [`Limits::clamp`] — the single place where commands meet the robot's
 //!    limits; a mission cannot bypass it.
+//! 7b. **Recording.** Each tick ends by handing a [`TickRecord`] (observation, reference,
+//!    command before and after the clamp, mode, events) to the recorder (`log::Recorder`).
 //! 8. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
 //!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
 //!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
@@ -39,6 +41,7 @@ use petgraph::graph::NodeIndex;
 use crate::automaton::{Automaton, Outcome, Reset, Terminal};
 use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
 use crate::limits::Limits;
+use crate::log::{self, EventKind, Recorder, TickRecord};
 use crate::mission::signals::{Signal, SignalValues};
 use crate::plant::{Command, Observation};
 use crate::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
@@ -48,7 +51,9 @@ pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
 /// Most events one tick can report.
 pub const MAX_EVENTS_PER_TICK: usize = 16;
 
-/// Something that happened at a tick. Mode numbers index [`RunHeader::modes`].
+/// Something that happened at a tick. Mode numbers index [`Runtime::mode_names`].
+/// The recorder receives each as a [`log::Event`] with a message written once, when
+/// the runtime was built (so recording allocates nothing).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
     /// A mode was entered (`via`: the transition, failsafe or invariant that caused it).
@@ -91,61 +96,6 @@ pub enum Cause {
     Failsafe(u16),
     /// The mode's invariant failed.
     Invariant,
-}
-
-/// Written once before the first tick.
-#[derive(Debug, Clone)]
-pub struct RunHeader<'a> {
-    /// Mission name.
-    pub mission: &'a str,
-    /// Mode names, by mode number.
-    pub modes: &'a [String],
-    /// Failsafe names, by index.
-    pub failsafes: &'a [String],
-    /// Transition labels (guard text), by edge index.
-    pub transitions: &'a [String],
-    /// Tick period, s.
-    pub dt: f64,
-}
-
-/// What the runtime did in one tick: handed to the [`Recorder`].
-#[derive(Debug, Clone, Copy)]
-pub struct TickRecord<'a> {
-    /// The observation the tick started from.
-    pub observation: &'a Observation,
-    /// The reference given to the behaviour.
-    pub reference: &'a Reference,
-    /// The behaviour's command, before the clamp.
-    pub command_raw: &'a Command,
-    /// The command sent to the plant, after the clamp.
-    pub command: &'a Command,
-    /// The active mode after this tick's transitions.
-    pub mode: u16,
-    /// The behaviour's status after its update.
-    pub status: &'a BehaviourStatus,
-    /// The signal values the guards saw (before any transition of this tick).
-    pub signals: &'a SignalValues,
-    /// This tick's events.
-    pub events: &'a [Event],
-}
-
-/// Receives every tick (the MCAP writer in `log/`; summaries; tests). Implementations
-/// should not block or allocate per tick.
-pub trait Recorder {
-    /// Before the first tick.
-    fn start(&mut self, _header: &RunHeader<'_>) {}
-    /// After each tick.
-    fn record(&mut self, tick: &TickRecord<'_>);
-    /// After the last tick.
-    fn finish(&mut self, _outcome: Outcome, _t_s: f64) {}
-}
-
-/// A recorder that keeps nothing.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct NullRecorder;
-
-impl Recorder for NullRecorder {
-    fn record(&mut self, _tick: &TickRecord<'_>) {}
 }
 
 /// What one tick returns.
@@ -224,7 +174,67 @@ pub struct Runtime {
     events: EventBuf,
     names: Vec<String>,
     failsafe_names: Vec<String>,
-    transition_names: Vec<String>,
+    messages: Messages,
+}
+
+/// The messages of every event the runtime can report, written at construction.
+struct Messages {
+    transition: Vec<String>,
+    failsafe: Vec<String>,
+    invariant: Vec<String>,
+    segment_done: Vec<String>,
+    chattering: Vec<String>,
+    finished: [String; 4],
+}
+
+impl Messages {
+    fn of(&self, e: &Event, names: &[String]) -> (EventKind, &str) {
+        let pick =
+            |v: &'_ [String], i: u16| -> usize { (i as usize).min(v.len().saturating_sub(1)) };
+        let _ = names;
+        match *e {
+            Event::ModeChange {
+                via: Cause::Transition(i),
+                ..
+            } => (
+                EventKind::Transition,
+                &self.transition[pick(&self.transition, i)],
+            ),
+            Event::ModeChange {
+                via: Cause::Failsafe(i),
+                ..
+            } => (EventKind::Failsafe, &self.failsafe[pick(&self.failsafe, i)]),
+            Event::ModeChange {
+                from,
+                via: Cause::Invariant,
+                ..
+            } => (
+                EventKind::Failsafe,
+                &self.invariant[pick(&self.invariant, from)],
+            ),
+            Event::SegmentDone { mode } => (
+                EventKind::SegmentDone,
+                &self.segment_done[pick(&self.segment_done, mode)],
+            ),
+            Event::FrontWheelLifted => (EventKind::Info, "front wheel lifted"),
+            Event::Landed => (EventKind::Info, "landed"),
+            Event::AbortRequested => (EventKind::Warning, "abort requested"),
+            Event::Chattering { mode } => (
+                EventKind::Chattering,
+                &self.chattering[pick(&self.chattering, mode)],
+            ),
+            Event::Clamped => (EventKind::Warning, "command clamped to the robot's limits"),
+            Event::Finished(o) => (
+                EventKind::Info,
+                &self.finished[match o {
+                    Outcome::Completed => 0,
+                    Outcome::Failsafe => 1,
+                    Outcome::Aborted => 2,
+                    Outcome::Fell => 3,
+                }],
+            ),
+        }
+    }
 }
 
 impl Runtime {
@@ -272,11 +282,58 @@ impl Runtime {
                     .collect()
             })
             .collect();
-        let names = g.node_indices().map(|n| g[n].name.clone()).collect();
-        let transition_names = g
+        let names: Vec<String> = g.node_indices().map(|n| g[n].name.clone()).collect();
+        let transition = g
             .edge_indices()
-            .map(|e| g[e].guard.guard.text.clone())
+            .map(|e| {
+                let (a, b) = g.edge_endpoints(e).unwrap_or_default();
+                format!("{} -> {}: {}", g[a].name, g[b].name, g[e].guard.guard.text)
+            })
             .collect();
+        let failsafe = automaton
+            .failsafes
+            .iter()
+            .map(|f| {
+                format!(
+                    "failsafe {}: {} -> {}",
+                    f.name, f.guard.guard.text, g[f.target].name
+                )
+            })
+            .collect();
+        let invariant = g
+            .node_indices()
+            .map(|n| {
+                let text = g[n]
+                    .invariant
+                    .as_ref()
+                    .map_or("", |i| i.guard.text.as_str());
+                format!("invariant of {} failed: {} -> safe_stop", g[n].name, text)
+            })
+            .collect();
+        let segment_done = names.iter().map(|n| format!("{n}: segment done")).collect();
+        let chattering = names
+            .iter()
+            .map(|n| {
+                format!(
+                    "chattering: {MAX_TRANSITIONS_PER_TICK} transitions in one tick; stayed in {n}"
+                )
+            })
+            .collect();
+        let finished = [
+            Outcome::Completed,
+            Outcome::Failsafe,
+            Outcome::Aborted,
+            Outcome::Fell,
+        ]
+        .map(|o| format!("finished: {}", o.name()));
+        let messages = Messages {
+            transition,
+            failsafe,
+            invariant,
+            segment_done,
+            chattering,
+            finished,
+        };
         let failsafe_names = automaton.failsafes.iter().map(|f| f.name.clone()).collect();
         let failsafe_targets = automaton
             .failsafes
@@ -312,7 +369,7 @@ impl Runtime {
             },
             names,
             failsafe_names,
-            transition_names,
+            messages,
             automaton,
         })
     }
@@ -327,15 +384,14 @@ impl Runtime {
         &self.names
     }
 
-    /// The header a recorder receives.
-    pub fn header(&self) -> RunHeader<'_> {
-        RunHeader {
-            mission: &self.automaton.name,
-            modes: &self.names,
-            failsafes: &self.failsafe_names,
-            transitions: &self.transition_names,
-            dt: self.dt,
-        }
+    /// Failsafe names, by index.
+    pub fn failsafe_names(&self) -> &[String] {
+        &self.failsafe_names
+    }
+
+    /// The active behaviour's status as of its last update.
+    pub fn status(&self) -> &BehaviourStatus {
+        &self.status
     }
 
     /// The tick period, s.
@@ -504,7 +560,14 @@ impl Runtime {
 
     /// One tick: signals, failsafes, invariant, transitions, the behaviour, the clamp, the
     /// recorder. Does not allocate, block or read a clock.
-    pub fn tick(&mut self, o: &Observation, recorder: &mut dyn Recorder) -> TickOutput {
+    ///
+    /// `truth` is the plant's true state when it knows it (the simulator), for the log.
+    pub fn tick(
+        &mut self,
+        o: &Observation,
+        truth: Option<Observation>,
+        recorder: &mut dyn Recorder,
+    ) -> TickOutput {
         self.events.len = 0;
         if !self.started {
             self.started = true;
@@ -517,7 +580,6 @@ impl Runtime {
             self.events.push(Event::AbortRequested);
         }
         self.compute_signals(o);
-        let seen = self.signals;
         if self.signals.is_set(Signal::FrontWheelLifted) {
             self.events.push(Event::FrontWheelLifted);
         }
@@ -588,22 +650,36 @@ impl Runtime {
             }
         }
 
-        let events = &self.events.items[..self.events.len];
+        let mut logged = [log::Event {
+            kind: EventKind::Info,
+            message: "",
+        }; MAX_EVENTS_PER_TICK];
+        for (slot, e) in logged.iter_mut().zip(&self.events.items[..self.events.len]) {
+            let (kind, message) = self.messages.of(e, &self.names);
+            *slot = log::Event { kind, message };
+        }
         recorder.record(&TickRecord {
-            observation: o,
-            reference: &reference,
-            command_raw: &owned,
-            command: &command,
-            mode: self.mode,
-            status: &self.status,
-            signals: &seen,
-            events,
+            t_s: o.t_s,
+            mode: &self.names[self.mode as usize],
+            observation: *o,
+            truth,
+            reference,
+            command_requested: owned,
+            command_applied: command,
+            status: self.status,
+            distance_m: self.distance,
+            events: &logged[..self.events.len],
         });
         TickOutput {
             command,
             mode: self.mode,
             finished: self.finished,
         }
+    }
+
+    /// The signal values the guards saw at the start of this tick.
+    pub fn signals(&self) -> &SignalValues {
+        &self.signals
     }
 
     /// This tick's events (valid until the next tick).

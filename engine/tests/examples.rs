@@ -3,9 +3,10 @@
 mod common;
 
 use common::*;
+use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::{check, compile, parse};
 use draisine_engine::runner::{self, RunConfig};
-use draisine_engine::runtime::{NullRecorder, Runtime};
+use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::{ScenarioItem, SensorFault, Trigger};
 
 fn run_example(name: &str) -> draisine_engine::runner::Summary {
@@ -35,6 +36,7 @@ fn run_example_with(name: &str, plant: ToyPlant) -> draisine_engine::runner::Sum
     runner::run(
         &mut rt,
         &mut plant,
+        &|_| None,
         &mut NullRecorder,
         &RunConfig { max_time_s: 300.0 },
     )

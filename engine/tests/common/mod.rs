@@ -8,6 +8,7 @@
 #![allow(dead_code)]
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
 
 use draisine_engine::behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 use draisine_engine::limits::Limits;
@@ -137,6 +138,8 @@ pub struct TestBehaviour {
     pub resets: u32,
     /// Raw commands are scaled by this (to provoke clamping in tests).
     pub gain: f64,
+    /// Counts resets, shared with the test.
+    pub reset_counter: Option<Arc<AtomicU32>>,
 }
 
 impl Behaviour for TestBehaviour {
@@ -148,6 +151,9 @@ impl Behaviour for TestBehaviour {
     }
     fn reset(&mut self, o: &Observation) {
         self.resets += 1;
+        if let Some(c) = &self.reset_counter {
+            c.fetch_add(1, Ordering::Relaxed);
+        }
         self.status = BehaviourStatus::default();
         match &mut self.job {
             Job::Track { path, s } => {
@@ -226,6 +232,8 @@ pub struct TestRegistry {
     pub refuse: Option<&'static str>,
     /// Scale of the balance torque (1 normally).
     pub gain: Option<f64>,
+    /// Count the resets of every behaviour built.
+    pub reset_counter: Option<Arc<AtomicU32>>,
 }
 
 impl BehaviourRegistry for TestRegistry {
@@ -263,6 +271,7 @@ impl BehaviourRegistry for TestRegistry {
             status: BehaviourStatus::default(),
             resets: 0,
             gain: self.gain.unwrap_or(1.0),
+            reset_counter: self.reset_counter.clone(),
         }))
     }
 }
@@ -280,4 +289,27 @@ pub fn toy_limits() -> Limits {
 /// The path of the repository's `missions/` directory.
 pub fn missions_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions")
+}
+
+/// Load, check and compile a mission given as text (robot file: passol), and build its
+/// runtime with `registry` at 1 kHz.
+pub fn runtime_for(text: &str, registry: &TestRegistry) -> draisine_engine::runtime::Runtime {
+    use draisine_engine::mission::{check, compile, parse};
+    let path = missions_dir().join("inline-test.ron");
+    let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
+    let limits = Limits::from_robot(&robot);
+    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e}"));
+    draisine_engine::runtime::Runtime::new(compile::compile(&checked), registry, toy_limits(), 1e-3)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A mission around some steps, with the tilt failsafe.
+pub fn mission(steps: &str, extra: &str) -> String {
+    format!(
+        r#"Mission(name: "t", robot: "robots/passol.ron",
+    failsafes: [Failsafe(name: "tilt", when: "abs(roll) > 15 deg for 50 ms", then: SafeStop)],
+    {extra}
+    steps: [{steps}])"#
+    )
 }

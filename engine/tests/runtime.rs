@@ -1,0 +1,309 @@
+//! The runtime's semantics (see `draisine_engine::runtime`), one test per rule, on the toy
+//! plant of `common` (whose numbers are chosen for the test; the rule is what is tested).
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use common::*;
+use draisine_engine::automaton::Outcome;
+use draisine_engine::log::{EventKind, NullRecorder, Recorder, TickRecord};
+use draisine_engine::plant::Plant;
+use draisine_engine::runner::{self, RunConfig, Summary};
+use draisine_engine::runtime::{Cause, Event, MAX_TRANSITIONS_PER_TICK, Runtime};
+
+fn run(rt: &mut Runtime, plant: &mut ToyPlant) -> Summary {
+    runner::run(
+        rt,
+        plant,
+        &|_| None,
+        &mut NullRecorder,
+        &RunConfig { max_time_s: 60.0 },
+    )
+}
+
+fn entered(s: &Summary, mode: &str) -> f64 {
+    s.modes
+        .iter()
+        .find(|m| m.name == mode)
+        .unwrap_or_else(|| panic!("{mode} never entered: {}", s.to_text()))
+        .enter_s
+}
+
+#[test]
+fn failsafes_come_before_transitions() {
+    // At t > 1 s both the step's transition and the failsafe hold: the failsafe wins.
+    let text = mission(
+        r#"Balance(name: "a", duration: "10 s", on: [On(when: "time > 1 s", goto: "b")]), Balance(name: "b", duration: "1 s")"#,
+        "",
+    )
+    .replace(r#"failsafes: ["#, r#"failsafes: [Failsafe(name: "late", when: "time > 1 s", then: SafeStop), "#);
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let s = run(&mut rt, &mut ToyPlant::new());
+    assert_eq!(s.outcome, Outcome::Failsafe);
+    assert!(s.modes.iter().all(|m| m.name != "b"), "{}", s.to_text());
+}
+
+#[test]
+fn transitions_by_priority_then_written_order() {
+    let text = mission(
+        r#"Balance(name: "a", duration: "10 s", on: [
+            On(when: "time > 1 s", goto: "c", priority: 5),
+            On(when: "time > 1 s", goto: "b", priority: 1),
+            On(when: "time > 1 s", goto: "d", priority: 1)]),
+           Balance(name: "b", duration: "1 s", next: "done"),
+           Balance(name: "c", duration: "1 s", next: "done"),
+           Balance(name: "d", duration: "1 s", next: "done")"#,
+        "",
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let s = run(&mut rt, &mut ToyPlant::new());
+    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["a", "b", "done"]);
+}
+
+#[test]
+fn a_guard_fires_after_holding_for_its_dwell() {
+    // Holds during [1, 1.05) s (50 ms, shorter than the 100 ms dwell), then from 2 s on:
+    // fires at 2.1 s (to the tick), never near 1.1 s.
+    let text = mission(
+        r#"Balance(name: "a", duration: "10 s", on: [On(when: "(time > 1 s and time < 1.05 s) or time > 2 s for 100 ms", goto: "done")])"#,
+        "",
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let s = run(&mut rt, &mut ToyPlant::new());
+    let t = entered(&s, "done");
+    assert!((2.1..=2.102).contains(&t), "{t}");
+}
+
+#[test]
+fn chattering_is_bounded_and_reported() {
+    let text = mission(
+        r#"Balance(name: "ping", duration: "10 s", on: [On(when: "true", goto: "pong")]),
+           Balance(name: "pong", duration: "10 s", on: [On(when: "true", goto: "ping")])"#,
+        "",
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut plant = ToyPlant::new();
+    let o = plant.observe();
+    rt.tick(&o, None, &mut NullRecorder);
+    let changes = rt
+        .events()
+        .iter()
+        .filter(|e| matches!(e, Event::ModeChange { .. }))
+        .count();
+    assert_eq!(changes, MAX_TRANSITIONS_PER_TICK);
+    assert!(
+        rt.events()
+            .iter()
+            .any(|e| matches!(e, Event::Chattering { .. }))
+    );
+}
+
+#[test]
+fn a_failed_invariant_is_a_failsafe() {
+    let text = mission(
+        r#"Balance(name: "a", duration: "5 s", invariant: "time < 1 s")"#,
+        "",
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut plant = ToyPlant::new();
+    let mut cause = None;
+    for _ in 0..2000 {
+        let o = plant.observe();
+        let out = rt.tick(&o, None, &mut NullRecorder);
+        for e in rt.events() {
+            if let Event::ModeChange { via, to, .. } = e {
+                cause = Some((*via, rt.mode_names()[*to as usize].clone(), o.t_s));
+            }
+        }
+        plant.actuate(&out.command);
+        plant.advance(1e-3).unwrap();
+    }
+    let (via, to, t) = cause.expect("left the mode");
+    assert_eq!(via, Cause::Invariant);
+    assert_eq!(to, "safe_stop");
+    assert!((1.0..=1.002).contains(&t), "{t}");
+}
+
+#[test]
+fn entry_resets_the_behaviour_unless_resumed() {
+    // a → b (restart) → a (resume) → done: entries of a (first), b reset; the return to
+    // a does not. Three resets in all.
+    let counter = Arc::new(AtomicU32::new(0));
+    let reg = TestRegistry {
+        reset_counter: Some(counter.clone()),
+        ..TestRegistry::default()
+    };
+    let text = mission(
+        r#"Balance(name: "a", duration: "3 s", on: [On(when: "time > 1 s and time < 1.5 s", goto: "b")]),"#,
+        r#"modes: [Balance(name: "b", duration: "10 s", on: [On(when: "time_in_mode > 0.5 s", goto: "a", reset: Resume)])],"#,
+    );
+    let mut rt = runtime_for(&text, &reg);
+    let s = run(&mut rt, &mut ToyPlant::new());
+    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["a", "b", "a", "done"], "{}", s.to_text());
+    // a, b and done are reset on entry; the resumed a is not.
+    assert_eq!(counter.load(Ordering::Relaxed), 3);
+}
+
+struct MaxTorque {
+    requested: f64,
+    applied: f64,
+    clamped_events: u32,
+}
+
+impl Recorder for MaxTorque {
+    fn record(&mut self, t: &TickRecord<'_>) {
+        self.requested = self.requested.max(t.command_requested.tau_b.abs());
+        self.applied = self.applied.max(t.command_applied.tau_b.abs());
+        self.clamped_events += t
+            .events
+            .iter()
+            .filter(|e| e.message.contains("clamped"))
+            .count() as u32;
+    }
+}
+
+#[test]
+fn commands_are_clamped_to_the_limits() {
+    // A behaviour asking for 1000× its torque: the plant only ever sees the limit.
+    let reg = TestRegistry {
+        gain: Some(1000.0),
+        ..TestRegistry::default()
+    };
+    let text = mission(r#"Balance(name: "a", duration: "1 s")"#, "");
+    let mut rt = runtime_for(&text, &reg);
+    let limit = rt.limits().max_tau_b_nm;
+    let mut plant = ToyPlant::new();
+    plant.o.alpha = 0.01;
+    let mut rec = MaxTorque {
+        requested: 0.0,
+        applied: 0.0,
+        clamped_events: 0,
+    };
+    runner::run(
+        &mut rt,
+        &mut plant,
+        &|_| None,
+        &mut rec,
+        &RunConfig { max_time_s: 5.0 },
+    );
+    assert!(rec.requested > limit, "{}", rec.requested);
+    assert!(rec.applied <= limit, "{}", rec.applied);
+    assert!(rec.clamped_events >= 1);
+}
+
+#[test]
+fn the_ends_of_a_run() {
+    // Completed: the sequence ends.
+    let text = mission(r#"Balance(duration: "1 s")"#, "");
+    let s = run(
+        &mut runtime_for(&text, &TestRegistry::default()),
+        &mut ToyPlant::new(),
+    );
+    assert_eq!(s.outcome, Outcome::Completed);
+    // Aborted: the operator's abort leads to the safe stop (1 s hold by default).
+    let mut rt = runtime_for(
+        &mission(r#"Balance(duration: "10 s")"#, ""),
+        &TestRegistry::default(),
+    );
+    rt.request_abort();
+    let s = run(&mut rt, &mut ToyPlant::new());
+    assert_eq!(s.outcome, Outcome::Aborted);
+    assert!(
+        s.sim_time_s >= 1.0 && s.sim_time_s < 1.1,
+        "{}",
+        s.sim_time_s
+    );
+    // Fell: no balance torque at all (gain 0); the toy falls past 30° of roll even
+    // though the tilt failsafe brings it to the safe stop first.
+    let reg = TestRegistry {
+        gain: Some(0.0),
+        ..TestRegistry::default()
+    };
+    let mut plant = ToyPlant::new();
+    plant.o.alpha = 0.01;
+    let s = run(
+        &mut runtime_for(&mission(r#"Balance(duration: "10 s")"#, ""), &reg),
+        &mut plant,
+    );
+    assert_eq!(s.outcome, Outcome::Fell);
+    assert!(s.events.iter().any(|e| e.kind == "failsafe"));
+    assert!(s.max_abs_roll_deg > 30.0);
+}
+
+#[test]
+fn events_reach_the_recorder_with_their_messages() {
+    struct Kinds(Vec<(EventKind, String)>);
+    impl Recorder for Kinds {
+        fn record(&mut self, t: &TickRecord<'_>) {
+            self.0
+                .extend(t.events.iter().map(|e| (e.kind, e.message.to_string())));
+        }
+    }
+    let text = mission(
+        r#"Balance(name: "a", duration: "1 s"), Balance(name: "b", duration: "1 s")"#,
+        "",
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut k = Kinds(Vec::new());
+    runner::run(
+        &mut rt,
+        &mut ToyPlant::new(),
+        &|_| None,
+        &mut k,
+        &RunConfig::default(),
+    );
+    assert!(
+        k.0.contains(&(
+            EventKind::Transition,
+            "a -> b: time_in_mode >= 1 s".to_string()
+        )),
+        "{:?}",
+        k.0
+    );
+    assert!(k.0.contains(&(EventKind::Info, "finished: completed".to_string())));
+}
+
+#[test]
+fn same_inputs_give_byte_identical_summaries() {
+    let text = std::fs::read_to_string(missions_dir().join("disaster-area.ron")).unwrap();
+    let once = || {
+        use draisine_engine::mission::{check, compile, parse};
+        let loaded = parse::load_str(&missions_dir().join("disaster-area.ron"), &text).unwrap();
+        let robot = parse::load_robot(&loaded, None).unwrap();
+        let checked = check::check(
+            &loaded,
+            &draisine_engine::limits::Limits::from_robot(&robot),
+        )
+        .unwrap();
+        let mut rt = Runtime::new(
+            compile::compile(&checked),
+            &TestRegistry::default(),
+            toy_limits(),
+            1e-3,
+        )
+        .unwrap();
+        let s = run(&mut rt, &mut ToyPlant::new());
+        serde_json::to_string(&s).unwrap()
+    };
+    assert_eq!(once(), once());
+}
+
+#[test]
+fn the_registry_can_refuse_a_spec() {
+    use draisine_engine::mission::{check, compile, parse};
+    let text = mission(r#"Straight(length: "2 m", speed: "0.5 m/s")"#, "");
+    let loaded = parse::load_str(&missions_dir().join("x.ron"), &text).unwrap();
+    let checked = check::check(&loaded, &toy_limits()).unwrap();
+    let reg = TestRegistry {
+        refuse: Some("track"),
+        ..TestRegistry::default()
+    };
+    let err = Runtime::new(compile::compile(&checked), &reg, toy_limits(), 1e-3)
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("mode `straight-1`"), "{err}");
+}
