@@ -148,13 +148,17 @@ impl BehaviourRegistry for Registry {
     }
 
     fn envelope(&self) -> Envelope {
-        let g = &self.gains;
-        Envelope {
-            // The cooperative gains are scheduled up to the last grid speed.
-            max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
-            max_curvature_per_m: g.tracker.sigma_max,
-            ..Envelope::default()
-        }
+        envelope_of(&self.gains)
+    }
+}
+
+/// The controllers' tested envelope for a gain table: the cooperative gains are scheduled
+/// up to the last grid speed, and the tracker's curvature is bounded by its `sigma_max`.
+pub fn envelope_of(g: &GainTable) -> Envelope {
+    Envelope {
+        max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
+        max_curvature_per_m: g.tracker.sigma_max,
+        ..Envelope::default()
     }
 }
 

@@ -22,8 +22,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let envelope = super::sim::registry_envelope();
-    let v = match super::validate::load_checked(&args.mission, args.robot.as_deref(), &envelope) {
+    let v = match super::validate::load_checked(&args.mission, args.robot.as_deref(), None) {
         Ok(v) => v,
         Err(code) => return Ok(code),
     };

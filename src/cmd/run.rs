@@ -12,19 +12,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use draisine_behaviours::estimator::StateEstimator;
-use draisine_behaviours::gains::GainTable;
-use draisine_behaviours::registry::Registry;
 use draisine_drivers::emulator::RobotEmulator;
 use draisine_drivers::sim_physics::SimPhysics;
 use draisine_drivers::transport::candump::Recording;
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
-use draisine_engine::limits::Limits;
-use draisine_engine::mission::{check, compile, parse};
-use draisine_engine::registry::BehaviourRegistry;
+use draisine_engine::log::{NullRecorder, Recorder, RunEnd};
 use draisine_engine::runner::{self, EventEntry, RunConfig};
-use draisine_engine::runtime::{NullRecorder, Runtime};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// Arguments of `draisine run`.
@@ -64,24 +59,16 @@ const ENABLE_CYCLES: usize = 200;
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let loaded = parse::load_file(&args.mission).map_err(miette::Report::new)?;
-    let robot = parse::load_robot(&loaded, args.robot.as_deref()).map_err(miette::Report::new)?;
-    let robot_path = args
-        .robot
-        .clone()
-        .unwrap_or_else(|| parse::robot_path(&loaded));
-    let gains_path = args.gains.clone().unwrap_or_else(|| {
-        robot_path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(format!("{}-gains.ron", robot.name))
-    });
-    let gains = GainTable::load(&gains_path)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("loading the gain table {}", gains_path.display()))?;
-    let registry = Registry::new(&robot, gains.clone());
-    let limits = Limits::from_robot(&robot).within(&registry.envelope());
-    let checked = check::check(&loaded, &limits).map_err(miette::Report::new)?;
+    let prepared = match super::setup::prepare(
+        &args.mission,
+        args.robot.as_deref(),
+        args.gains.as_deref(),
+    ) {
+        Ok(p) => p?,
+        Err(code) => return Ok(code),
+    };
+    let robot = prepared.robot.clone();
+    let robot_path = prepared.robot_path.clone();
     let bus_section = robot.bus.as_ref().ok_or_else(|| {
         miette!(
             "the robot file {} has no `bus` section: the drivers need it to reach the robot \
@@ -90,20 +77,20 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         )
     })?;
     let bus_config = BusConfig::compile(bus_section).into_diagnostic()?;
-    let automaton = compile::compile(&checked);
-    let dt = 1.0 / robot.control_rate_hz;
-    let mut runtime = Runtime::new(automaton, &registry, limits, dt).into_diagnostic()?;
     let geometry = SteeringGeometry {
         wheelbase_m: robot.params.b.value,
         head_angle_rad: robot.eta_rad(),
         nominal_shift_m: robot.params.h_b.value,
     };
-    let estimator = Box::new(StateEstimator::new(robot.params.b.value, &gains.estimator));
+    let estimator = Box::new(StateEstimator::new(
+        robot.params.b.value,
+        &prepared.gains.estimator,
+    ));
 
     let (bus, iface): (Box<dyn CanBus>, String) = match (&args.can, args.emulate) {
         (Some(iface), _) => (open_can(iface)?, iface.clone()),
         (None, _) => {
-            let physics = SimPhysics::new(&robot, &checked.scenario, args.seed);
+            let physics = SimPhysics::new(&robot, &prepared.checked.scenario, args.seed);
             let emulator = RobotEmulator::new(&bus_config, geometry, physics);
             (
                 Box::new(EmulatedBus::new(
@@ -178,13 +165,26 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             states.join(", ")
         ));
     }
+    let plant_kind = if args.can.is_some() { "robot" } else { "emulated robot" };
+    let mut log = match &args.log {
+        Some(path) => Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, 1)?),
+        None => None,
+    };
+    let mut runtime = prepared.runtime;
     let wall = std::time::Instant::now();
-    let mut summary = runner::run(
-        &mut runtime,
-        &mut plant,
-        &mut NullRecorder,
-        &RunConfig::default(),
-    );
+    let mut summary = {
+        let recorder: &mut dyn Recorder = match log.as_mut() {
+            Some(l) => l,
+            None => &mut NullRecorder,
+        };
+        runner::run(
+            &mut runtime,
+            &mut plant,
+            &|_| None,
+            recorder,
+            &RunConfig::default(),
+        )
+    };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     let o = plant.observe();
     if let Some(cause) = plant.diagnostics().cause(&o.health) {
@@ -208,13 +208,19 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             .into_diagnostic()
             .wrap_err_with(|| format!("writing {}", path.display()))?;
     }
-    if args.log.is_some() {
-        eprintln!(
-            "note: the MCAP recorder is not in this build yet; the raw bus is in {}",
-            candump_path
-                .as_deref()
-                .map_or_else(String::new, |p| p.display().to_string())
-        );
+    if let (Some(log), Some(path)) = (log, &args.log) {
+        let end = RunEnd {
+            outcome: summary.outcome.name().to_string(),
+            reason: summary
+                .events
+                .last()
+                .map(|e| format!("{}: {}", e.kind, e.detail))
+                .unwrap_or_default(),
+            wall_time_s: summary.wall_time_s,
+        };
+        log.finish(&end)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
     }
     Ok(if summary.expected {
         ExitCode::SUCCESS

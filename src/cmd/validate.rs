@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use draisine_engine::limits::{Envelope, Limits};
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::envelope_of;
+use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
 use draisine_engine::robot::Robot;
@@ -20,15 +22,22 @@ pub struct Args {
     /// Use this robot file instead of the one the mission names.
     #[arg(long)]
     pub robot: Option<PathBuf>,
+    /// Gain table (default: `<robot name>-gains.ron` beside the robot file): the
+    /// controllers' envelope the mission is checked against comes from it.
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
 }
 
 /// A mission that passed its checks, with its robot.
-#[allow(dead_code)] // `sim` uses the robot and the limits; `graph` only the plan.
 pub struct Valid {
     /// The files as loaded.
     pub loaded: Loaded,
     /// The robot file.
     pub robot: Robot,
+    /// Where the robot file was read from.
+    pub robot_path: PathBuf,
+    /// The gain table of the behaviours.
+    pub gains: GainTable,
     /// The limits the mission was checked against (and commands are clamped to).
     pub limits: Limits,
     /// The checked mission.
@@ -61,19 +70,35 @@ pub fn report(diags: &Diagnostics) {
 pub fn load_checked(
     mission: &Path,
     robot: Option<&Path>,
-    envelope: &Envelope,
+    gains: Option<&Path>,
 ) -> Result<Valid, ExitCode> {
     let fail = |d: Diagnostics| {
         report(&d);
         ExitCode::FAILURE
     };
     let loaded = parse::load_file(mission).map_err(fail)?;
-    let robot = parse::load_robot(&loaded, robot).map_err(fail)?;
-    let limits = Limits::from_robot(&robot).within(envelope);
+    let robot_file = parse::load_robot(&loaded, robot).map_err(fail)?;
+    let robot_path = robot.map_or_else(|| parse::robot_path(&loaded), Path::to_path_buf);
+    let gains_path = gains.map_or_else(
+        || {
+            robot_path
+                .parent()
+                .unwrap_or(Path::new("."))
+                .join(format!("{}-gains.ron", robot_file.name))
+        },
+        Path::to_path_buf,
+    );
+    let gain_table = GainTable::load(&gains_path).map_err(|e| {
+        eprintln!("error: loading the gain table {}: {e}", gains_path.display());
+        ExitCode::FAILURE
+    })?;
+    let limits = Limits::from_robot(&robot_file).within(&envelope_of(&gain_table));
     let checked = check::check(&loaded, &limits).map_err(fail)?;
     Ok(Valid {
         loaded,
-        robot,
+        robot: robot_file,
+        robot_path,
+        gains: gain_table,
         limits,
         checked,
     })
@@ -81,8 +106,7 @@ pub fn load_checked(
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let envelope = super::sim::registry_envelope();
-    match load_checked(&args.mission, args.robot.as_deref(), &envelope) {
+    match load_checked(&args.mission, args.robot.as_deref(), args.gains.as_deref()) {
         Ok(v) => {
             let a = draisine_engine::mission::compile::compile(&v.checked);
             println!(

@@ -1,0 +1,129 @@
+//! What `sim`, `run` and `sweep` share: load a mission and its robot and gain files, check
+//! it against the robot's limits and the controllers' envelope, compile it, and build the
+//! runtime with the behaviours of `draisine-behaviours`. A mission that fails a check
+//! never reaches a plant.
+
+use std::path::{Path, PathBuf};
+
+use std::process::ExitCode;
+
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::Registry;
+use draisine_engine::log::{BicycleGeometry, LogOptions, McapRecorder, RunInfo};
+use draisine_engine::mission::check::Checked;
+use draisine_engine::mission::compile;
+use draisine_engine::mission::parse::Loaded;
+use draisine_engine::registry::BehaviourSpec;
+use draisine_engine::robot::Robot;
+use draisine_engine::runtime::Runtime;
+use miette::{IntoDiagnostic, WrapErr};
+
+/// A mission ready to run: loaded, checked, compiled, with its runtime.
+pub struct Prepared {
+    /// The mission as loaded (sources of the mission and its includes).
+    pub loaded: Loaded,
+    /// The robot file in use.
+    pub robot: Robot,
+    /// Where it was read from.
+    pub robot_path: PathBuf,
+    /// The gain table in use.
+    pub gains: GainTable,
+    /// The checked mission (scenario, plan).
+    pub checked: Checked,
+    /// The runtime, at its initial mode.
+    pub runtime: Runtime,
+}
+
+/// Load, check and compile `mission`; `robot` and `gains` override the files the mission
+/// names (the gain table defaults to `<robot name>-gains.ron` beside the robot file). A
+/// mission that fails its checks has its diagnostics printed and gives `Err(exit code)`.
+pub fn prepare(
+    mission: &Path,
+    robot: Option<&Path>,
+    gains: Option<&Path>,
+) -> Result<miette::Result<Prepared>, ExitCode> {
+    let v = super::validate::load_checked(mission, robot, gains)?;
+    let registry = Registry::new(&v.robot, v.gains.clone());
+    let automaton = compile::compile(&v.checked);
+    let dt = 1.0 / v.robot.control_rate_hz;
+    Ok(Runtime::new(automaton, &registry, v.limits, dt)
+        .into_diagnostic()
+        .map(|runtime| Prepared {
+            loaded: v.loaded,
+            robot: v.robot,
+            robot_path: v.robot_path,
+            gains: v.gains,
+            checked: v.checked,
+            runtime,
+        }))
+}
+
+/// Spacing of the planned path's points in a log, m.
+const PLANNED_PATH_STEP_M: f64 = 0.25;
+
+impl Prepared {
+    /// The planned path of the rear contact: every tracked segment, in mission order,
+    /// sampled every 0.25 m.
+    pub fn planned_path(&self) -> Vec<[f64; 2]> {
+        let a = self.runtime.automaton();
+        let mut points = Vec::new();
+        for n in a.graph.node_indices() {
+            if let BehaviourSpec::Track { path, .. } = &a.graph[n].spec {
+                let len = path.length();
+                let steps = (len / PLANNED_PATH_STEP_M).ceil().max(1.0) as usize;
+                for i in 0..=steps {
+                    let p = path.at(len * i as f64 / steps as f64);
+                    points.push([p.x, p.y]);
+                }
+            }
+        }
+        points
+    }
+
+    /// What a log must carry to re-run this mission.
+    pub fn run_info(&self, mission: &Path, seed: u64, plant: &str) -> RunInfo {
+        let robot_source = std::fs::read_to_string(&self.robot_path).unwrap_or_default();
+        RunInfo {
+            mission_name: self.runtime.automaton().name.clone(),
+            mission_path: mission.display().to_string(),
+            mission_source: self
+                .loaded
+                .files
+                .first()
+                .map(|f| f.text().to_string())
+                .unwrap_or_default(),
+            robot_name: self.robot.name.clone(),
+            robot_path: self.robot_path.display().to_string(),
+            robot_source,
+            seed,
+            control_rate_hz: self.robot.control_rate_hz,
+            plant: plant.to_string(),
+            command_line: std::env::args().collect::<Vec<_>>().join(" "),
+            planned_path: self.planned_path(),
+            geometry: BicycleGeometry {
+                wheelbase_m: self.robot.params.b.value,
+                wheel_radius_m: self.robot.sensors.encoders.wheel_radius_m,
+                balancer_joint_height_m: self.robot.params.l.value,
+                balancer_arm_m: self.robot.params.h_b.value,
+            },
+        }
+    }
+
+    /// Open the MCAP log at `path` for this run.
+    pub fn open_log(
+        &self,
+        path: &Path,
+        mission: &Path,
+        seed: u64,
+        plant: &str,
+        decimation: u32,
+    ) -> miette::Result<McapRecorder> {
+        let options = LogOptions {
+            decimation,
+            ..LogOptions::default()
+        };
+        McapRecorder::create(path, &self.run_info(mission, seed, plant), options)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("creating the log {}", path.display()))
+    }
+}
