@@ -227,6 +227,9 @@ pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
     driven_piece_start_s: f64,
     stats: LogStats,
     error: Option<LogError>,
+    closed: bool,
+    /// Names from the runtime's run header (mode, failsafe, transition names).
+    pub(crate) names: crate::log::runtime::Names,
 }
 
 impl McapRecorder<BufWriter<File>> {
@@ -367,6 +370,8 @@ impl<W: Write + Seek> McapRecorder<W> {
             driven_piece_start_s: 0.0,
             stats: LogStats::default(),
             error: None,
+            closed: false,
+            names: Default::default(),
         };
         let mut buf = Vec::new();
         encode(
@@ -502,6 +507,24 @@ impl<W: Write + Seek> McapRecorder<W> {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
+        if !self.closed {
+            self.close(end)?;
+        }
+        let mut out = self.writer.into_inner();
+        out.flush().map_err(|source| LogError::Io {
+            path: "log".into(),
+            source,
+        })?;
+        Ok((self.stats, out))
+    }
+
+    /// Write the end of the log in place (the last driven path piece, the final mode
+    /// sample, the `draisine.end` record, MCAP's summary section). Later ticks are ignored.
+    pub fn close(&mut self, end: &RunEnd) -> Result<(), LogError> {
+        if self.closed {
+            return Ok(());
+        }
+        self.closed = true;
         let t = self.stats.last_t_s;
         self.write_driven_piece(t)?;
         if !self.mode.is_empty() {
@@ -513,29 +536,44 @@ impl<W: Write + Seek> McapRecorder<W> {
         meta.insert("outcome".to_string(), end.outcome.clone());
         meta.insert("reason".to_string(), end.reason.clone());
         meta.insert("sim_time_s".to_string(), t.to_string());
-        meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
+        if end.wall_time_s.is_finite() {
+            meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
+        }
         meta.insert("ticks".to_string(), self.stats.ticks.to_string());
         self.writer.write_metadata(&Metadata {
             name: END_METADATA.to_string(),
             metadata: meta,
         })?;
         self.writer.finish()?;
-        let mut out = self.writer.into_inner();
-        out.flush().map_err(|source| LogError::Io {
-            path: "log".into(),
-            source,
-        })?;
-        Ok((self.stats, out))
+        Ok(())
+    }
+
+    /// Keep the first error (the recorder stops writing after it).
+    pub(crate) fn keep_error(&mut self, result: Result<(), LogError>) {
+        if let Err(e) = result
+            && self.error.is_none()
+        {
+            self.error = Some(e);
+        }
+    }
+
+    /// True once the log has been closed.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// Record one tick in the log's own form (what [`Recorder::record`] does).
+    pub fn record_tick(&mut self, tick: &TickRecord<'_>) {
+        if self.error.is_some() || self.closed {
+            return;
+        }
+        let result = self.try_record(tick);
+        self.keep_error(result);
     }
 }
 
 impl<W: Write + Seek> Recorder for McapRecorder<W> {
     fn record(&mut self, tick: &TickRecord<'_>) {
-        if self.error.is_some() {
-            return;
-        }
-        if let Err(e) = self.try_record(tick) {
-            self.error = Some(e);
-        }
+        self.record_tick(tick);
     }
 }
