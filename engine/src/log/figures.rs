@@ -149,8 +149,9 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
+    // A flat signal still gets a readable axis: pad by 5 % of its magnitude.
     let pad = ((hi - lo) * 0.08)
-        .max(1e-6 * hi.abs().max(lo.abs()))
+        .max(0.05 * hi.abs().max(lo.abs()))
         .max(1e-9);
     (lo - pad, hi + pad)
 }
@@ -244,13 +245,20 @@ fn draw<DB: DrawingBackend>(
             panels,
             modes,
         } => {
-            let t_range = range(
+            let ts = || {
                 panels
                     .iter()
                     .flat_map(|p| p.series.iter())
-                    .flat_map(|s| s.t.iter().copied()),
-            );
-            let t_range = (t_range.0.max(0.0), t_range.1);
+                    .flat_map(|s| s.t.iter().copied())
+            };
+            let t0 = ts().fold(f64::INFINITY, f64::min);
+            let t1 = ts().fold(f64::NEG_INFINITY, f64::max);
+            // Time axes span the data exactly.
+            let t_range = if t0.is_finite() && t1 > t0 {
+                (t0, t1)
+            } else {
+                range(ts())
+            };
             let areas = root.split_evenly((panels.len().max(1), 1));
             for (k, (panel, area)) in panels.iter().zip(&areas).enumerate() {
                 let caption = (k == 0).then_some(title.as_str());
