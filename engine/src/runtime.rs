@@ -29,9 +29,9 @@
 //! 7. **One clamp.** The command of the active behaviour (only the channels it drives)
 //!    goes through [`Limits::clamp`] — the single place where commands meet the robot's
 //!    limits; a mission cannot bypass it.
-//! 7b. **Recording.** Each tick ends by handing a [`TickRecord`] (observation, reference,
+//! 8. **Recording.** Each tick ends by handing a [`TickRecord`] (observation, reference,
 //!    command before and after the clamp, mode, events) to the recorder (`log::Recorder`).
-//! 8. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
+//! 9. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
 //!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
 //!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
 //!    robot's fall angle ends it `fell`.

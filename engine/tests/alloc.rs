@@ -44,10 +44,7 @@ static GLOBAL: Counting = Counting;
 fn ticks_do_not_allocate() {
     // disaster-area: tracking, sub-missions, a wheelie turn, failsafes with dwell.
     let text = std::fs::read_to_string(missions_dir().join("disaster-area.ron")).unwrap();
-    let mut rt = runtime_for(
-        &text.replace("robots/passol.ron", "robots/passol.ron"),
-        &TestRegistry::default(),
-    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
     let mut plant = ToyPlant::new();
     let mut ticks = 0u64;
     let mut armed_ticks = 0u64;
