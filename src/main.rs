@@ -30,10 +30,6 @@ enum Command {
     Run(cmd::run::Args),
     /// Review a mission log: summary, plots, CSV export.
     Review(cmd::review::Args),
-    /// Monte Carlo dry runs over the robot's parameter ranges.
-    Sweep(cmd::sweep::Args),
-    /// Draw a mission's planned path before any run.
-    Plot(cmd::plot::Args),
 }
 
 fn main() -> ExitCode {
@@ -45,8 +41,6 @@ fn main() -> ExitCode {
         Command::Sim(a) => cmd::sim::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Review(a) => cmd::review::run(a),
-        Command::Sweep(a) => cmd::sweep::run(a),
-        Command::Plot(a) => cmd::plot::run(a),
     };
     match result {
         Ok(code) => code,

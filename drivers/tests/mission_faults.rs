@@ -13,10 +13,11 @@ use draisine_drivers::sim_physics::SimPhysics;
 use draisine_drivers::transport::emulated::{BusFault, BusFaultKind, EmulatedBus};
 use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
 use draisine_engine::limits::Limits;
+use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::{check, compile, parse};
 use draisine_engine::registry::BehaviourRegistry;
 use draisine_engine::runner::{self, RunConfig, Summary};
-use draisine_engine::runtime::{NullRecorder, Runtime};
+use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::Actuator;
 use draisine_engine::{Command, Plant};
 
@@ -72,6 +73,7 @@ fn run_standstill(fault: Fault) -> Summary {
     runner::run(
         &mut runtime,
         &mut plant,
+        &|_| None,
         &mut NullRecorder,
         &RunConfig { max_time_s: 20.0 },
     )

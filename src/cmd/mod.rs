@@ -2,10 +2,8 @@
 
 pub mod graph;
 pub mod model;
-pub mod plot;
 pub mod review;
 pub mod run;
 pub mod setup;
 pub mod sim;
-pub mod sweep;
 pub mod validate;

@@ -59,14 +59,11 @@ const ENABLE_CYCLES: usize = 200;
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let prepared = match super::setup::prepare(
-        &args.mission,
-        args.robot.as_deref(),
-        args.gains.as_deref(),
-    ) {
-        Ok(p) => p?,
-        Err(code) => return Ok(code),
-    };
+    let prepared =
+        match super::setup::prepare(&args.mission, args.robot.as_deref(), args.gains.as_deref()) {
+            Ok(p) => p?,
+            Err(code) => return Ok(code),
+        };
     let robot = prepared.robot.clone();
     let robot_path = prepared.robot_path.clone();
     let bus_section = robot.bus.as_ref().ok_or_else(|| {
@@ -165,7 +162,11 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             states.join(", ")
         ));
     }
-    let plant_kind = if args.can.is_some() { "robot" } else { "emulated robot" };
+    let plant_kind = if args.can.is_some() {
+        "robot"
+    } else {
+        "emulated robot"
+    };
     let mut log = match &args.log {
         Some(path) => Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, 1)?),
         None => None,

@@ -66,7 +66,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         ObservationSource::Estimator(Box::new(estimator)),
     );
     let mut log = match &args.log {
-        Some(path) => Some(prepared.open_log(path, &args.mission, args.seed, "sim", args.decimation)?),
+        Some(path) => {
+            Some(prepared.open_log(path, &args.mission, args.seed, "sim", args.decimation)?)
+        }
         None => None,
     };
     let config = RunConfig {
@@ -90,7 +92,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
                 .last()
                 .map(|e| format!("{}: {}", e.kind, e.detail))
                 .unwrap_or_default(),
-            wall_time_s: summary.wall_time_s,
+            // Not the wall time: the same mission, robot and seed give the same log, bit
+            // for bit (the summary printed and written as JSON carries the wall time).
+            wall_time_s: 0.0,
         };
         log.finish(&end)
             .into_diagnostic()

@@ -89,7 +89,10 @@ pub fn load_checked(
         Path::to_path_buf,
     );
     let gain_table = GainTable::load(&gains_path).map_err(|e| {
-        eprintln!("error: loading the gain table {}: {e}", gains_path.display());
+        eprintln!(
+            "error: loading the gain table {}: {e}",
+            gains_path.display()
+        );
         ExitCode::FAILURE
     })?;
     let limits = Limits::from_robot(&robot_file).within(&envelope_of(&gain_table));

@@ -7,7 +7,6 @@ pub mod figures;
 pub mod reader;
 pub mod record;
 pub mod review;
-pub mod runtime;
 pub mod scene;
 pub mod signals;
 pub mod sweep;

@@ -228,8 +228,6 @@ pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
     stats: LogStats,
     error: Option<LogError>,
     closed: bool,
-    /// Names from the runtime's run header (mode, failsafe, transition names).
-    pub(crate) names: crate::log::runtime::Names,
 }
 
 impl McapRecorder<BufWriter<File>> {
@@ -371,7 +369,6 @@ impl<W: Write + Seek> McapRecorder<W> {
             stats: LogStats::default(),
             error: None,
             closed: false,
-            names: Default::default(),
         };
         let mut buf = Vec::new();
         encode(

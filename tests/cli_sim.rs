@@ -1,0 +1,171 @@
+//! `draisine sim` and `draisine run --emulate` end to end, as a user runs them: every
+//! example mission completes (or ends in the safe stop it declares as expected) on the
+//! built-in simulator; the same mission, robot and seed give the same log bit for bit and
+//! the same summary (but for its wall time); a mission that fails its checks never runs
+//! and leaves no log; the emulated robot refuses to move unarmed.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn draisine(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run draisine");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("draisine-cli-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir.join(name)
+}
+
+fn summary(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).expect("summary written");
+    serde_json::from_str(&text).expect("summary is JSON")
+}
+
+#[test]
+fn every_example_mission_ends_as_it_declares() {
+    // The issue's list of example missions (issue 4, item 6), minus the wheelie's
+    // narrow-alley, which is the wheelie issue's.
+    for (mission, outcome) in [
+        ("standstill", "completed"),
+        ("path-tour", "completed"),
+        ("rubble-crossing", "completed"),
+        ("disaster-area", "completed"),
+        ("sensor-fault", "failsafe"),
+    ] {
+        let json = scratch(&format!("{mission}.json"));
+        let (code, out, err) = draisine(&[
+            "sim",
+            &format!("missions/{mission}.ron"),
+            "--seed",
+            "1",
+            "--summary-json",
+            json.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{mission}: {out}{err}");
+        let s = summary(&json);
+        assert_eq!(s["outcome"], outcome, "{mission}: {out}");
+        for key in [
+            "sim_time_s",
+            "wall_time_s",
+            "distance_m",
+            "max_abs_roll_deg",
+            "path_error_rms_m",
+            "path_error_max_m",
+        ] {
+            assert!(s[key].is_number(), "{mission}: {key} missing in {s}");
+        }
+        assert!(s["modes"].as_array().is_some_and(|m| !m.is_empty()));
+        assert!(s["events"].is_array());
+    }
+}
+
+#[test]
+fn path_tour_tracks_within_the_issue_bounds() {
+    // Issue 3's tracking bounds (RMS <= 0.10 m, max <= 0.30 m, |alpha| <= 20 deg) hold
+    // over the whole tour, start and joins included.
+    let json = scratch("tour.json");
+    let (code, out, err) = draisine(&[
+        "sim",
+        "missions/path-tour.ron",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let s = summary(&json);
+    assert!(s["path_error_rms_m"].as_f64().unwrap() <= 0.10, "{s}");
+    assert!(s["path_error_max_m"].as_f64().unwrap() <= 0.30, "{s}");
+    assert!(s["max_abs_roll_deg"].as_f64().unwrap() <= 20.0, "{s}");
+    // The tour's planned length is about 141 m (segments of missions/path-tour.ron).
+    let d = s["distance_m"].as_f64().unwrap();
+    assert!((130.0..150.0).contains(&d), "{s}");
+}
+
+#[test]
+fn same_seed_same_log_and_summary() {
+    // The same command line each time (the log records it), so the same paths.
+    let run = |seed: &str| {
+        let log = scratch("det.mcap");
+        let json = scratch("det.json");
+        let (code, out, err) = draisine(&[
+            "sim",
+            "missions/rubble-crossing.ron",
+            "--seed",
+            seed,
+            "--log",
+            log.to_str().unwrap(),
+            "--summary-json",
+            json.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}{err}");
+        let mut s = summary(&json);
+        s["wall_time_s"] = serde_json::Value::Null;
+        (std::fs::read(&log).expect("log written"), s)
+    };
+    let (log_a, sum_a) = run("7");
+    let (log_b, sum_b) = run("7");
+    assert!(log_a == log_b, "two runs with seed 7 wrote different logs");
+    assert_eq!(sum_a, sum_b);
+    // Another seed draws other sensor noise and gusts: the log must differ.
+    let (log_c, _) = run("8");
+    assert!(log_a != log_c, "seeds 7 and 8 gave the same log");
+}
+
+#[test]
+fn a_mission_that_fails_its_checks_does_not_run() {
+    let bad = scratch("too-fast.ron");
+    let text = std::fs::read_to_string(root().join("missions/standstill.ron"))
+        .unwrap()
+        .replace(
+            "robots/passol.ron",
+            &root()
+                .join("missions/robots/passol.ron")
+                .display()
+                .to_string(),
+        )
+        .replace(
+            "Balance(name: \"checkpoint\", duration: \"10 s\"),",
+            "Straight(name: \"dash\", length: \"20 m\", speed: \"40 m/s\"),",
+        );
+    std::fs::write(&bad, text).unwrap();
+    let log = scratch("too-fast.mcap");
+    let (code, _out, err) =
+        draisine(&["sim", bad.to_str().unwrap(), "--log", log.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("too-fast.ron:"),
+        "the error names the file: {err}"
+    );
+    assert!(!log.exists(), "a rejected mission must not leave a log");
+}
+
+#[test]
+fn the_emulated_robot_refuses_to_move_unarmed_and_runs_armed() {
+    let (code, _out, err) = draisine(&["run", "missions/standstill.ron", "--emulate"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("not armed"), "{err}");
+    let json = scratch("emulated.json");
+    let (code, out, err) = draisine(&[
+        "run",
+        "missions/standstill.ron",
+        "--emulate",
+        "--arm",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert_eq!(summary(&json)["outcome"], "completed");
+}
