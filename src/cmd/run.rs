@@ -18,7 +18,7 @@ use draisine_drivers::transport::candump::Recording;
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
-use draisine_engine::log::{NullRecorder, Recorder, RunEnd};
+use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, EventEntry, RunConfig};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
@@ -202,32 +202,11 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         let _ = plant.advance(plant.config().sync_period_s);
     }
     finish_bus(plant, candump_path.as_deref())?;
-    println!("{}", summary.to_text());
-    if let Some(path) = &args.summary_json {
-        let text = serde_json::to_string_pretty(&summary).into_diagnostic()?;
-        std::fs::write(path, text)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("writing {}", path.display()))?;
-    }
-    if let (Some(log), Some(path)) = (log, &args.log) {
-        let end = RunEnd {
-            outcome: summary.outcome.name().to_string(),
-            reason: summary
-                .events
-                .last()
-                .map(|e| format!("{}: {}", e.kind, e.detail))
-                .unwrap_or_default(),
-            wall_time_s: summary.wall_time_s,
-        };
-        log.finish(&end)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
-    }
-    Ok(if summary.expected {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    super::setup::finish_run(
+        &summary,
+        log.zip(args.log.as_deref()),
+        args.summary_json.as_deref(),
+    )
 }
 
 fn finish_bus<B: CanBus, W: Write>(

@@ -9,12 +9,13 @@ use std::process::ExitCode;
 
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
-use draisine_engine::log::{BicycleGeometry, LogOptions, McapRecorder, RunInfo};
+use draisine_engine::log::{BicycleGeometry, LogOptions, McapRecorder, RunEnd, RunInfo};
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
 use draisine_engine::mission::parse::Loaded;
 use draisine_engine::registry::BehaviourSpec;
 use draisine_engine::robot::Robot;
+use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;
 use miette::{IntoDiagnostic, WrapErr};
 
@@ -126,4 +127,42 @@ impl Prepared {
             .into_diagnostic()
             .wrap_err_with(|| format!("creating the log {}", path.display()))
     }
+}
+
+/// End a run: close its log (if any) with the outcome, print the summary, write it as
+/// JSON on request, and give the exit code (0 when the mission ended as it declares).
+///
+/// The log's end record carries no wall time, so the same mission, robot and seed give
+/// the same log bit for bit; the printed and JSON summaries carry it.
+pub fn finish_run(
+    summary: &Summary,
+    log: Option<(McapRecorder, &Path)>,
+    summary_json: Option<&Path>,
+) -> miette::Result<ExitCode> {
+    if let Some((log, path)) = log {
+        let end = RunEnd {
+            outcome: summary.outcome.name().to_string(),
+            reason: summary
+                .events
+                .last()
+                .map(|e| format!("{}: {}", e.kind, e.detail))
+                .unwrap_or_default(),
+            wall_time_s: 0.0,
+        };
+        log.finish(&end)
+            .into_diagnostic()
+            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
+    }
+    print!("{}", summary.to_text());
+    if let Some(path) = summary_json {
+        let text = serde_json::to_string_pretty(summary).into_diagnostic()?;
+        std::fs::write(path, text + "\n")
+            .into_diagnostic()
+            .wrap_err_with(|| format!("writing {}", path.display()))?;
+    }
+    Ok(if summary.expected {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

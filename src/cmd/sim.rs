@@ -10,11 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use draisine_behaviours::estimator::StateEstimator;
-use draisine_engine::Plant;
-use draisine_engine::log::{NullRecorder, Recorder, RunEnd};
+use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
-use miette::{IntoDiagnostic, WrapErr};
 
 use super::setup;
 
@@ -84,34 +82,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         runner::run(&mut prepared.runtime, &mut plant, &truth, recorder, &config)
     };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
-    if let (Some(log), Some(path)) = (log, &args.log) {
-        let end = RunEnd {
-            outcome: summary.outcome.name().to_string(),
-            reason: summary
-                .events
-                .last()
-                .map(|e| format!("{}: {}", e.kind, e.detail))
-                .unwrap_or_default(),
-            // Not the wall time: the same mission, robot and seed give the same log, bit
-            // for bit (the summary printed and written as JSON carries the wall time).
-            wall_time_s: 0.0,
-        };
-        log.finish(&end)
-            .into_diagnostic()
-            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
-    }
-    // The plant is observed once more so a caller sees its final health (unused here).
-    let _ = plant.observe();
-    print!("{}", summary.to_text());
-    if let Some(path) = &args.summary_json {
-        let text = serde_json::to_string_pretty(&summary).into_diagnostic()?;
-        std::fs::write(path, text + "\n")
-            .into_diagnostic()
-            .wrap_err_with(|| format!("writing {}", path.display()))?;
-    }
-    Ok(if summary.expected {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    setup::finish_run(
+        &summary,
+        log.zip(args.log.as_deref()),
+        args.summary_json.as_deref(),
+    )
 }
