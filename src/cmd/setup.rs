@@ -1,4 +1,4 @@
-//! What `sim`, `run` and `sweep` share: load a mission and its robot and gain files, check
+//! What `sim` and `run` share: load a mission and its robot and gain files, check
 //! it against the robot's limits and the controllers' envelope, compile it, and build the
 //! runtime with the behaviours of `draisine-behaviours`. A mission that fails a check
 //! never reaches a plant.
