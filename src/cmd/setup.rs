@@ -82,9 +82,19 @@ impl Prepared {
     }
 
     /// What a log must carry to re-run this mission.
-    pub fn run_info(&self, mission: &Path, seed: u64, plant: &str) -> RunInfo {
-        let robot_source = std::fs::read_to_string(&self.robot_path).unwrap_or_default();
-        RunInfo {
+    ///
+    /// The robot file is read again for its text (the loader keeps only the parsed robot):
+    /// a log must not carry an empty robot attachment, so a failed read is an error.
+    pub fn run_info(&self, mission: &Path, seed: u64, plant: &str) -> miette::Result<RunInfo> {
+        let robot_source = std::fs::read_to_string(&self.robot_path)
+            .into_diagnostic()
+            .wrap_err_with(|| {
+                format!(
+                    "reading the robot file {} for the log",
+                    self.robot_path.display()
+                )
+            })?;
+        Ok(RunInfo {
             mission_name: self.runtime.automaton().name.clone(),
             mission_path: mission.display().to_string(),
             mission_source: self
@@ -107,7 +117,7 @@ impl Prepared {
                 balancer_joint_height_m: self.robot.params.l.value,
                 balancer_arm_m: self.robot.params.h_b.value,
             },
-        }
+        })
     }
 
     /// Open the MCAP log at `path` for this run.
@@ -123,7 +133,7 @@ impl Prepared {
             decimation,
             ..LogOptions::default()
         };
-        McapRecorder::create(path, &self.run_info(mission, seed, plant), options)
+        McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
             .into_diagnostic()
             .wrap_err_with(|| format!("creating the log {}", path.display()))
     }
