@@ -509,27 +509,42 @@ impl Path {
     /// The nearest point to `(x, y)` searched in a window of `window` m around `s_hint`:
     /// its arc length and the signed lateral offset (positive to the left of the path).
     /// Does not allocate.
+    ///
+    /// The search starts at the sample nearest to `s_hint` and walks downhill in distance
+    /// (to either side) without leaving the window: the nearest sample of the window when
+    /// the distance has one minimum there, which holds where the path's radius of curvature
+    /// exceeds the distance to it (always, for a tracked robot within its tracking bounds).
+    /// A tracker calls this every tick with the last projection as the hint, so the walk is
+    /// a step or two instead of a scan of the window.
     pub fn project(&self, x: f64, y: f64, s_hint: f64, window: f64) -> (f64, f64) {
         let pts = &self.points;
         if pts.is_empty() {
             return (0.0, 0.0);
         }
-        let lo = pts.partition_point(|p| p.s < s_hint - window);
-        let hi = pts
-            .partition_point(|p| p.s <= s_hint + window)
-            .max(lo + 1)
-            .min(pts.len());
-        let mut best = (f64::INFINITY, 0usize);
-        for (i, p) in pts[lo..hi].iter().enumerate() {
-            let d = (p.x - x).powi(2) + (p.y - y).powi(2);
-            if d < best.0 {
-                best = (d, lo + i);
+        let d2 = |p: &PathPoint| (p.x - x).powi(2) + (p.y - y).powi(2);
+        let (s_lo, s_hi) = (s_hint - window, s_hint + window);
+        let mut i = pts.partition_point(|p| p.s < s_hint).min(pts.len() - 1);
+        let mut best = d2(&pts[i]);
+        // Downhill forward, else backward, staying inside the window.
+        while i + 1 < pts.len() && pts[i + 1].s <= s_hi {
+            let d = d2(&pts[i + 1]);
+            if d >= best {
+                break;
             }
+            (i, best) = (i + 1, d);
         }
-        let p = pts[best.1];
+        while i > 0 && pts[i - 1].s >= s_lo {
+            let d = d2(&pts[i - 1]);
+            if d >= best {
+                break;
+            }
+            (i, best) = (i - 1, d);
+        }
+        let p = pts[i];
         let (dx, dy) = (x - p.x, y - p.y);
-        let along = dx * p.theta.cos() + dy * p.theta.sin();
-        let lateral = -dx * p.theta.sin() + dy * p.theta.cos();
+        let (sin, cos) = p.theta.sin_cos();
+        let along = dx * cos + dy * sin;
+        let lateral = -dx * sin + dy * cos;
         ((p.s + along).clamp(0.0, self.length()), lateral)
     }
 }

@@ -879,7 +879,13 @@ impl<'de> de::Deserializer<'de> for NodeDeserializer<'de> {
                     }
                     _ => {}
                 }
-                self.visit_fields(given, visitor, Some(name))
+                // Through a newtype variant the user wrote the variant's name, not the
+                // inner type's: messages say `in `Straight``, not `in `StraightStep``.
+                let shown = match (node_name, self.anon) {
+                    (Some(variant), true) => variant.name.as_str(),
+                    _ => name,
+                };
+                self.visit_fields(given, visitor, Some(shown))
             }
             NodeKind::Tuple {
                 name: node_name,
@@ -895,6 +901,10 @@ impl<'de> de::Deserializer<'de> for NodeDeserializer<'de> {
             NodeKind::Tuple { items, .. } if self.anon && items.len() == 1 => self
                 .child(&items[0])
                 .deserialize_struct(name, fields, visitor),
+            // A bare newtype variant (`Stop`) holding a struct: no fields given.
+            NodeKind::Ident(variant) if self.anon => {
+                self.visit_fields(&[], visitor, Some(variant.name.as_str()))
+            }
             NodeKind::Unit if !self.anon => {
                 if self.exts.explicit_struct_names {
                     return Err(self.missing_name(name));
@@ -1288,6 +1298,23 @@ impl<'de> VariantAccess<'de> for Enum<'de> {
                 .deserialize(NodeDeserializer {
                     anon: true,
                     ..self.de
+                }),
+            // `Stop` for `Stop()`: a bare variant holding a struct whose fields all have
+            // defaults (ron itself asks for the parentheses).
+            Payload::Unit if self.de.exts.unwrap_variant_newtypes => seed
+                .deserialize(NodeDeserializer {
+                    anon: true,
+                    ..self.de
+                })
+                .map_err(|e| {
+                    if e.0.kind == DiagnosticKind::MissingField {
+                        e
+                    } else {
+                        self.shape_error(
+                            format!("variant `{v}` needs a value"),
+                            format!("write `{v}(value)`"),
+                        )
+                    }
                 }),
             Payload::Unit => Err(self.shape_error(
                 format!("variant `{v}` needs a value"),

@@ -630,6 +630,46 @@ fn unwrap_variant_newtypes() {
     );
 }
 
+#[test]
+fn a_bare_variant_holding_a_struct_of_defaults_reads_as_empty_parentheses() {
+    #[derive(Debug, Default, Deserialize, PartialEq)]
+    #[serde(default, deny_unknown_fields)]
+    struct Opts {
+        speed: f64,
+    }
+    #[derive(Debug, Deserialize, PartialEq)]
+    enum Step {
+        Stop(Opts),
+        Disc(Wheel),
+        Speed(f64),
+    }
+    let ext = "#![enable(unwrap_variant_newtypes)]\n";
+    let s: Vec<Step> = from_str("t", format!("{ext}[Stop, Stop(), Stop(speed: 2)]")).unwrap();
+    assert_eq!(
+        s,
+        [
+            Step::Stop(Opts::default()),
+            Step::Stop(Opts::default()),
+            Step::Stop(Opts { speed: 2.0 })
+        ]
+    );
+    // A required field is still required, and named in the variant's terms.
+    let e = de_err::<Step>(&format!("{ext}Disc"));
+    assert_eq!(
+        e.to_string(),
+        "test.ron:2:1: missing field `radius` in `Disc`"
+    );
+    // A bare variant holding a plain value still needs it.
+    let e = de_err::<Step>(&format!("{ext}Speed"));
+    assert_eq!(e.to_string(), "test.ron:2:1: variant `Speed` needs a value");
+    // Unknown fields are reported in the variant the user wrote, not the inner type.
+    let e = de_err::<Step>(&format!("{ext}Disc(radus: 0.2)"));
+    assert_eq!(
+        e.to_string(),
+        "test.ron:2:6: unknown field `radus` in `Disc`"
+    );
+}
+
 // ---------------------------------------------------------------- Spanned, find
 
 #[test]

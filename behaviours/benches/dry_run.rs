@@ -1,0 +1,190 @@
+//! A whole closed-loop dry run (plant, estimator, controllers, engine) against real time
+//! (issue 4: ≥ 1000× real time at 1 kHz without logging; the figure with logging on is
+//! reported too, issue 5: logging ≤ 30 % of the dry run's time).
+//!
+//! `cargo bench -p draisine-behaviours --bench dry_run`. Each iteration runs a whole
+//! example mission as `draisine sim` does (SimPlant with the full model (2.26), sensors
+//! and scenario, the state estimator, the behaviours' registry, the runtime at the robot
+//! file's 1 kHz); the set-up (loading, checks, compiling, gain design) is outside the
+//! timing. The real-time factor is the mission's simulated time over the measured time,
+//! printed once per mission: criterion's time per iteration gives the same figure.
+
+use std::hint::black_box;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use draisine_behaviours::estimator::StateEstimator;
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::Registry;
+use draisine_engine::limits::Limits;
+use draisine_engine::log::synthetic::info;
+use draisine_engine::log::{LogOptions, McapRecorder, NullRecorder, Recorder, RunEnd};
+use draisine_engine::mission::check::Checked;
+use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::registry::BehaviourRegistry;
+use draisine_engine::robot::Robot;
+use draisine_engine::runner::{self, RunConfig, Summary};
+use draisine_engine::runtime::Runtime;
+use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
+
+/// The thread's CPU time (the machine is shared: wall time counts waiting for a core).
+#[cfg(target_os = "linux")]
+#[allow(dead_code)]
+#[path = "../../sim/benches/common/cpu.rs"]
+mod cpu;
+
+/// CPU time of the calling thread, s (wall time where there is no such clock).
+fn cpu_s() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        cpu::now().as_secs_f64()
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        0.0
+    }
+}
+
+/// A mission ready to run many times.
+struct Setup {
+    robot: Robot,
+    gains: GainTable,
+    checked: Checked,
+    limits: Limits,
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn setup(mission: &str) -> Setup {
+    let root = root();
+    let loaded = parse::load_file(&root.join("missions").join(mission))
+        .unwrap_or_else(|e| panic!("{mission}: {e:?}"));
+    let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e:?}"));
+    let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let registry = Registry::new(&robot, gains.clone());
+    let limits = Limits::from_robot(&robot).within(&registry.envelope());
+    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e:?}"));
+    Setup {
+        robot,
+        gains,
+        checked,
+        limits,
+    }
+}
+
+/// The runtime and plant of one run, as `draisine sim --seed 1` builds them.
+fn build(s: &Setup) -> (Runtime, SimPlant) {
+    let registry = Registry::new(&s.robot, s.gains.clone());
+    let runtime = Runtime::new(
+        compile::compile(&s.checked),
+        &registry,
+        s.limits,
+        1.0 / s.robot.control_rate_hz,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let estimator = StateEstimator::new(s.robot.params.b.value, &s.gains.estimator);
+    let plant = SimPlant::new(
+        &s.robot,
+        &s.checked.scenario,
+        SimOptions {
+            seed: 1,
+            configuration: Configuration::Full(Default::default()),
+            ..SimOptions::default()
+        },
+        ObservationSource::Estimator(Box::new(estimator)),
+    );
+    (runtime, plant)
+}
+
+fn run(runtime: &mut Runtime, plant: &mut SimPlant, recorder: &mut dyn Recorder) -> Summary {
+    let truth = |p: &SimPlant| Some(p.truth());
+    runner::run(
+        runtime,
+        plant,
+        &truth,
+        recorder,
+        &RunConfig { max_time_s: 600.0 },
+    )
+}
+
+fn recorder() -> McapRecorder<Cursor<Vec<u8>>> {
+    McapRecorder::new(
+        Cursor::new(Vec::with_capacity(64 << 20)),
+        &info(),
+        LogOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("dry_run");
+    group.sample_size(10);
+    for mission in ["standstill.ron", "path-tour.ron", "disaster-area.ron"] {
+        let s = setup(mission);
+        // Three runs of each kind outside criterion, for the printed figures (the
+        // fastest of three, in wall and in the thread's CPU time).
+        let (mut bare, mut bare_cpu, mut logged, mut logged_cpu) =
+            (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
+        let mut summary = None;
+        let mut bytes = 0;
+        for _ in 0..3 {
+            let (mut rt, mut plant) = build(&s);
+            let (t0, c0) = (Instant::now(), cpu_s());
+            summary = Some(run(&mut rt, &mut plant, &mut NullRecorder));
+            bare = bare.min(t0.elapsed().as_secs_f64());
+            bare_cpu = bare_cpu.min(cpu_s() - c0);
+            let (mut rt, mut plant) = build(&s);
+            let mut rec = recorder();
+            let (t0, c0) = (Instant::now(), cpu_s());
+            run(&mut rt, &mut plant, &mut rec);
+            let (_, out) = rec
+                .finish_into_inner(&RunEnd::default())
+                .unwrap_or_else(|e| panic!("{e}"));
+            logged = logged.min(t0.elapsed().as_secs_f64());
+            logged_cpu = logged_cpu.min(cpu_s() - c0);
+            bytes = out.into_inner().len();
+        }
+        let summary = summary.unwrap_or_else(|| unreachable!());
+        let t = summary.sim_time_s;
+        eprintln!(
+            "{mission}: {t:.1} s simulated ({}). Without log: {bare:.3} s wall = {:.0}x real \
+             time, {bare_cpu:.3} s CPU = {:.0}x. With log: {logged:.3} s wall = {:.0}x, \
+             {logged_cpu:.3} s CPU = {:.0}x; logging costs +{:.0} % (CPU); {:.1} MB, \
+             {:.1} MB per simulated minute",
+            summary.outcome.name(),
+            t / bare,
+            t / bare_cpu,
+            t / logged,
+            t / logged_cpu,
+            100.0 * (logged_cpu - bare_cpu) / bare_cpu,
+            bytes as f64 / 1e6,
+            bytes as f64 / 1e6 / (t / 60.0),
+        );
+        group.bench_function(format!("{mission} without log"), |b| {
+            b.iter_batched(
+                || build(&s),
+                |(mut rt, mut plant)| black_box(run(&mut rt, &mut plant, &mut NullRecorder)),
+                BatchSize::LargeInput,
+            )
+        });
+        group.bench_function(format!("{mission} with log"), |b| {
+            b.iter_batched(
+                || (build(&s), recorder()),
+                |((mut rt, mut plant), mut rec)| {
+                    black_box(run(&mut rt, &mut plant, &mut rec));
+                    black_box(rec.finish_into_inner(&RunEnd::default()).is_ok())
+                },
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
