@@ -111,6 +111,12 @@ pub struct PathPoint {
 /// Why a shape cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ShapeError {
+    /// The segment is longer than a path table may be ([`MAX_SEGMENT_LENGTH_M`]).
+    #[error("the segment is {length:.3e} m long; a segment may be at most {max} m", max = MAX_SEGMENT_LENGTH_M)]
+    TooLong {
+        /// Its length (or, for a sinusoid, the bound on it), m.
+        length: f64,
+    },
     /// A length, radius or angle is not positive.
     #[error("{what} must be positive, found {value}")]
     NotPositive {
@@ -145,6 +151,21 @@ pub enum ShapeError {
 
 /// Sample spacing of path tables, m.
 pub const DS: f64 = 0.02;
+
+/// Longest segment a mission may have, m. A bound on the path table
+/// (`20 km / DS` = 10⁶ samples of 40 bytes, 40 MB), set so that a typing slip
+/// (`"50000000 m"`) is a located error, not an allocation that exhausts memory (found by
+/// fuzzing the loader). It is far beyond a field mission of this robot: 20 km is almost
+/// two hours at the 3 m/s top speed of the thesis' experiments.
+pub const MAX_SEGMENT_LENGTH_M: f64 = 20_000.0;
+
+fn bounded(length: f64) -> Result<(), ShapeError> {
+    if length <= MAX_SEGMENT_LENGTH_M {
+        Ok(())
+    } else {
+        Err(ShapeError::TooLong { length })
+    }
+}
 
 /// A sampled path segment in world coordinates.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,6 +284,7 @@ impl Shape {
         match self {
             Shape::Straight { length } => {
                 positive("length", *length)?;
+                bounded(*length)?;
                 sample_pieces(
                     &[Piece::Line {
                         x: 0.0,
@@ -280,6 +302,7 @@ impl Shape {
             } => {
                 positive("radius", *radius)?;
                 positive("angle", *angle)?;
+                bounded(radius * angle)?;
                 sample_pieces(
                     &[Piece::Arc {
                         x: 0.0,
@@ -300,6 +323,8 @@ impl Shape {
                 positive("wavelength", *wavelength)?;
                 positive("length", *length)?;
                 let (a, k) = (*amplitude, TAU / wavelength);
+                // The weave's arc length is at most `length (1 + A k)`.
+                bounded(length * (1.0 + a * k))?;
                 let rot = -(a * k).atan();
                 let (c, s) = (rot.cos(), rot.sin());
                 let f = move |u: f64| {
@@ -312,6 +337,8 @@ impl Shape {
             Shape::FigureEight { half_width, turn } => {
                 positive("half width", *half_width)?;
                 let a = *half_width;
+                // The lemniscate's length is 5.2441 a (below).
+                bounded(5.3 * a)?;
                 // Bernoulli: (a cos t, a sin t cos t) / (1 + sin² t); the crossing is at
                 // t = π/2, where the tangent points along (-1, -1)/√2: rotate it onto +x.
                 let sign = turn.sign();
@@ -361,6 +388,7 @@ impl Shape {
                     dirs.push(dy.atan2(dx));
                     lens.push(l);
                 }
+                bounded(lens.iter().sum())?;
                 // Tangent length taken from each leg by each corner.
                 let mut cut = vec![0.0; wp.len()];
                 let mut turns = vec![0.0; wp.len()];
