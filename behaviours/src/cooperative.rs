@@ -32,7 +32,7 @@
 //! on the 6-state model does both at once, with γ entering as the steering's weight
 //! exactly as the notes intend, and it is what we could tune and verify in the time we had.
 
-use crate::balance::OutputZeroingBalance;
+use crate::balance::{OutputZeroingBalance, nearest_turn};
 use crate::gains::CooperativeGains;
 use crate::lqr::{LqrError, lqr};
 use crate::model::{DesignParams, linear_at_speed};
@@ -164,7 +164,9 @@ impl CooperativeBalance {
         let (alpha_e, beta_e) = turn_equilibrium(&self.params, v, sigma_ref);
         let e = [
             o.alpha - alpha_e,
-            o.beta - beta_e,
+            // The arm's angle from the equilibrium's nearest whole turn: after a flywheel
+            // phase the arm may have turned through whole turns.
+            o.beta - nearest_turn(beta_e, o.beta),
             o.sigma - sigma_ref,
             o.alpha_dot,
             o.beta_dot,

@@ -8,7 +8,8 @@
 //!    motion, `-F_r_max clamp(v_r / 0.05 m/s, ±1)`;
 //!    the steering motor gives no torque that would drive it past its speed limit
 //!    (`phi_dot_max`), and the end stops ([`STOP_OMEGA`]) push back beyond `phi_max` and,
-//!    outside flywheel mode, `beta_max`;
+//!    while the balancer's mass is out (not drawn in to the flywheel's centre: see
+//!    [`STOP_CLEAR_FRACTION`]), beyond `beta_max`;
 //! 3. pushes as velocity jumps through the model's mass matrix (see [`crate::disturb`]);
 //! 4. RK4 substeps of at most [`SimOptions::max_substep_s`] of the model of the current
 //!    [`Configuration`], inputs and disturbance torques held over the tick;
@@ -36,6 +37,19 @@ use crate::full::{FullInput, FullModel, Locks, ix};
 use crate::ode::{OdeSystem, rk4_substeps};
 use crate::params::ModelParams;
 use crate::sensors::{SensorModel, Truth};
+
+/// `angle` wrapped into `(-π, π]`, rad.
+fn wrap_angle(angle: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    angle - tau * ((angle + std::f64::consts::PI) / tau).ceil() + tau
+}
+
+/// Fraction of the linear motor's way from the centre to "out" beyond which the
+/// balancer's end stops catch the mass's carriage ([`SimPlant`]'s stop model). A design
+/// choice of this reconstruction (chapter 5 is missing): the stops must hold the arm with
+/// the mass out (the balancer mode's travel) and let it turn freely with the mass at the
+/// centre (the flywheel mode); halfway is where neither mode's operating point is.
+pub const STOP_CLEAR_FRACTION: f64 = 0.5;
 
 /// Natural frequency of the mechanical end stops (steering at `phi_max`, balancer at
 /// `beta_max` outside flywheel mode), rad/s: a critically damped spring-damper scaled by
@@ -383,13 +397,26 @@ impl SimPlant {
             tau_sigma -= m44 * (w * w * (s - s_stop.copysign(s)) + 2.0 * w * sd);
         }
         let beta_stop = lim.beta_max_deg.to_radians();
-        let beta = self.x[ix::BETA];
-        if !matches!(self.options.configuration, Configuration::Flywheel) && beta.abs() > beta_stop
+        // The stop sits at an angle of the arm, whatever whole turns it made as a flywheel.
+        let beta = wrap_angle(self.x[ix::BETA]);
+        if !matches!(self.options.configuration, Configuration::Flywheel)
+            && self.balancer_stops_engaged()
+            && beta.abs() > beta_stop
         {
             let bd = self.x[ix::BETA_DOT];
             tau_b -= p.j_joint() * (w * w * (beta - beta_stop.copysign(beta)) + 2.0 * w * bd);
         }
         (tau_b, tau_sigma)
+    }
+
+    /// Whether the balancer's end stops catch the arm: they act on the carriage of the
+    /// moving mass, which passes under them once the linear motor has drawn it in past
+    /// half of its way from "out" to the centre ([`STOP_CLEAR_FRACTION`]). So the flywheel
+    /// turns through whole turns in every configuration, as the hardware would, and the
+    /// plain balancer (no linear motor: the mass stays out) keeps its stops.
+    fn balancer_stops_engaged(&self) -> bool {
+        let sp = &self.shift_p;
+        self.shift[0] > sp.r_centre + STOP_CLEAR_FRACTION * (sp.r_out - sp.r_centre)
     }
 
     /// The actuator model: limits, then faults, for channel `i` of value `v` (limit `max`).

@@ -430,6 +430,42 @@ fn the_linear_motor_moves_at_its_rate_limit_and_settles() {
 }
 
 #[test]
+fn the_balancer_stops_catch_the_mass_out_and_let_the_flywheel_turn() {
+    // The stops act on the moving mass's carriage (plant.rs, STOP_CLEAR_FRACTION): with the
+    // mass drawn in to the centre the arm turns through whole turns in the full-model
+    // configurations too, and once past the stop's angle modulo 2π it is free; with the
+    // mass out the same arm speed is caught at beta_max = 90°. Arm set spinning at 15 rad/s
+    // (about what a 6 N s push gives the flywheel: missions/rubble-crossing.ron), roll
+    // locked out by starting upright and running only 0.5 s.
+    for (shift, whole_turns) in [(0.0, true), (0.25, false)] {
+        let mut p = plant(Configuration::BalancerOnly, vec![], 0);
+        let mut x = [0.0; 10];
+        x[ix::BETA_DOT] = 15.0;
+        p.set_state(x, shift);
+        p.actuate(&Command {
+            shift_target: shift,
+            ..Command::default()
+        });
+        for _ in 0..500 {
+            p.advance(1e-3).unwrap();
+        }
+        let beta = p.state()[ix::BETA];
+        if whole_turns {
+            assert!(
+                beta > std::f64::consts::TAU,
+                "mass in: the arm turns, beta {beta}"
+            );
+        } else {
+            assert!(
+                beta < 96f64.to_radians(),
+                "mass out: the stop holds, beta {}°",
+                beta.to_degrees()
+            );
+        }
+    }
+}
+
+#[test]
 fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
     // passol.ron: beta_max = 90°, phi_max = 45°. A steady 30 N m on the balancer (more than
     // the 22.4 N m that gravity can hold at 90°) drives it into the stop; the stop holds it
@@ -438,6 +474,8 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
     for _ in 0..3000 {
         p.actuate(&Command {
             tau_b: 30.0,
+            // The mass stays out (passol.ron's shift_out_m), where the stops catch it.
+            shift_target: 0.25,
             ..Command::default()
         });
         p.advance(1e-3).unwrap();
