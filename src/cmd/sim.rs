@@ -1,18 +1,18 @@
 //! `draisine sim`: dry-run a mission on the built-in simulator of the thesis robot.
 //!
 //! Wiring only: the mission is loaded, checked and compiled by the engine ([`super::setup`]),
-//! the plant is `draisine-sim`'s [`SimPlant`] (full model (2.26), sensors, the mission's
-//! scenario of disturbances and faults, all drawn from `--seed`), its observations come
-//! through the same state estimator the robot uses, and the engine's runner runs the loop.
+//! the plant is the dry run's [`SimPlant`] ([`dry_run::plant`]: full model (2.26), sensors,
+//! the mission's scenario of disturbances and faults, all drawn from `--seed`, observations
+//! through the same state estimator the robot uses), and the engine's runner runs the loop.
 //! Exit 0 when the mission completes or ends in the safe stop it declares as expected.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use draisine_behaviours::estimator::StateEstimator;
+use draisine::dry_run;
 use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
-use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
+use draisine_sim::{ModelParams, SimPlant};
 
 use super::setup;
 
@@ -51,17 +51,12 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             Ok(p) => p?,
             Err(code) => return Ok(code),
         };
-    let estimator = StateEstimator::new(prepared.robot.params.b.value, &prepared.gains.estimator);
-    let options = SimOptions {
-        seed: args.seed,
-        configuration: Configuration::Full(Default::default()),
-        ..SimOptions::default()
-    };
-    let mut plant = SimPlant::new(
+    let mut plant = dry_run::plant(
         &prepared.robot,
+        &prepared.gains,
         &prepared.checked.scenario,
-        options,
-        ObservationSource::Estimator(Box::new(estimator)),
+        args.seed,
+        ModelParams::from_robot(&prepared.robot),
     );
     let mut log = match &args.log {
         Some(path) => {

@@ -15,6 +15,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::log::{Recorder, TickRecord};
+use crate::robot::{Param, Params, Range, Robot};
+use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
+
 /// One parameter drawn in a sweep, uniformly in `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParameterRange {
@@ -76,6 +80,166 @@ impl Variation {
             }
         }
         Ok(())
+    }
+}
+
+/// The robot-file parameters a sweep can vary (Table 2.1's symbols, as the robot file
+/// spells them), in the order `--vary table` draws them.
+pub const PARAMETER_NAMES: [&str; 11] = [
+    "m", "h", "l", "c", "b", "eta_deg", "delta", "j_s", "m_b", "h_b", "i_b",
+];
+
+/// The robot-file parameter named `name`.
+pub fn robot_param<'a>(params: &'a Params, name: &str) -> Option<&'a Param> {
+    Some(match name {
+        "m" => &params.m,
+        "h" => &params.h,
+        "l" => &params.l,
+        "c" => &params.c,
+        "b" => &params.b,
+        "eta_deg" => &params.eta_deg,
+        "delta" => &params.delta,
+        "j_s" => &params.j_s,
+        "m_b" => &params.m_b,
+        "h_b" => &params.h_b,
+        "i_b" => &params.i_b,
+        _ => return None,
+    })
+}
+
+fn robot_param_mut<'a>(params: &'a mut Params, name: &str) -> Option<&'a mut Param> {
+    Some(match name {
+        "m" => &mut params.m,
+        "h" => &mut params.h,
+        "l" => &mut params.l,
+        "c" => &mut params.c,
+        "b" => &mut params.b,
+        "eta_deg" => &mut params.eta_deg,
+        "delta" => &mut params.delta,
+        "j_s" => &mut params.j_s,
+        "m_b" => &mut params.m_b,
+        "h_b" => &mut params.h_b,
+        "i_b" => &mut params.i_b,
+        _ => return None,
+    })
+}
+
+/// One line of a variation file: a parameter and the interval to draw it from.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VaryEntry {
+    name: String,
+    min: f64,
+    max: f64,
+}
+
+impl Variation {
+    /// `--vary table`: every Table 2.1 parameter over the adjustable range the robot file
+    /// gives it (`Rel(0.3)` is ±30 % of the value).
+    pub fn from_robot(robot: &Robot) -> Variation {
+        Variation {
+            parameters: PARAMETER_NAMES
+                .iter()
+                .filter_map(|&name| {
+                    let p = robot_param(&robot.params, name)?;
+                    let (min, max) = p.bounds();
+                    Some(ParameterRange {
+                        name: name.to_string(),
+                        nominal: p.value,
+                        min,
+                        max,
+                    })
+                })
+                .collect(),
+        }
+    }
+
+    /// `--vary FILE`: a RON list of `(name: "m", min: 40.0, max: 60.0)`, drawn in the
+    /// order written. Every problem is located in the file: a syntax error, an unknown
+    /// field, a name that is not a robot parameter ([`PARAMETER_NAMES`]), a parameter
+    /// named twice, an empty or reversed interval, or one that leaves the values the
+    /// robot file allows (a positive mass, a head angle in (0°, 90°], ...). The interval
+    /// need not hold the nominal value (a sweep may study a heavier robot only).
+    pub fn from_file(file: &SourceFile, robot: &Robot) -> Result<Variation, Diagnostics> {
+        let one = |d: Diagnostic| -> Diagnostics { std::iter::once(d).collect() };
+        let document = source::parse_document(file).map_err(one)?;
+        let entries: Vec<VaryEntry> = source::from_document(&document, file).map_err(one)?;
+        let root = &document.root;
+        let at = |path: String| root.find(&path).unwrap_or_else(|| root.head_span());
+        let mut diags = Diagnostics::new();
+        let mut parameters: Vec<ParameterRange> = Vec::with_capacity(entries.len());
+        if entries.is_empty() {
+            diags.push(Diagnostic::at(
+                file,
+                root.head_span(),
+                "the variation lists no parameter (write `[(name: \"m\", min: 40.0, max: 60.0)]`)",
+            ));
+        }
+        for (i, e) in entries.iter().enumerate() {
+            let Some(p) = robot_param(&robot.params, &e.name) else {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}.name")),
+                    format!(
+                        "`{}` is not a robot parameter (one of: {})",
+                        e.name,
+                        PARAMETER_NAMES.join(", ")
+                    ),
+                ));
+                continue;
+            };
+            if parameters.iter().any(|q| q.name == e.name) {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}.name")),
+                    format!("parameter `{}` is varied twice", e.name),
+                ));
+                continue;
+            }
+            if !(e.min.is_finite() && e.max.is_finite() && e.min <= e.max) {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}")),
+                    format!(
+                        "parameter `{}`: [{}, {}] is not a finite interval with min <= max",
+                        e.name, e.min, e.max
+                    ),
+                ));
+                continue;
+            }
+            // The robot file's own checks say which values are possible: a robot with the
+            // interval as its range (and its middle as the value) must pass them.
+            let mut probe = robot.clone();
+            if let Some(q) = robot_param_mut(&mut probe.params, &e.name) {
+                q.value = 0.5 * (e.min + e.max);
+                q.range = Range::Abs {
+                    min: e.min,
+                    max: e.max,
+                };
+            }
+            let prefix = format!("params.{}.", e.name);
+            for problem in probe.validate() {
+                if problem.path.starts_with(&prefix) {
+                    let reason = problem.reason.replace(" the nominal value", " the value");
+                    diags.push(Diagnostic::at(
+                        file,
+                        at(format!("{i}")),
+                        format!("parameter `{}`: {reason}", e.name),
+                    ));
+                }
+            }
+            parameters.push(ParameterRange {
+                name: e.name.clone(),
+                nominal: p.value,
+                min: e.min,
+                max: e.max,
+            });
+        }
+        if diags.is_empty() {
+            Ok(Variation { parameters })
+        } else {
+            Err(diags)
+        }
     }
 }
 
@@ -167,11 +331,14 @@ pub struct SegmentResult {
 /// What one run did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
-    /// `"completed"` or a failure outcome (`"failsafe"`, `"diverged"`, `"timeout"`, ...).
+    /// The run's outcome: `"completed"`, `"failsafe"`, `"aborted"` or `"fell"`.
     pub outcome: String,
-    /// The run succeeded (the mission completed without a failsafe).
+    /// The run ended as the mission declares (completed, or the safe stop a mission
+    /// that expects it declares).
     pub success: bool,
-    /// Why it failed (a failsafe's cause, the divergence), empty on success.
+    /// Why it failed: the name of the first failsafe that fired (`"tilt"`), the invariant
+    /// that failed (`"invariant of approach"`), else `"plant error"` or `"time limit"`;
+    /// empty on success. The table counts failures by `outcome: cause`.
     pub cause: String,
     /// Simulated time, s.
     pub sim_time_s: f64,
@@ -194,6 +361,95 @@ pub struct RunRecord {
     pub spec: RunSpec,
     /// What happened.
     pub result: RunResult,
+}
+
+/// Folds a run's ticks into per-segment (per-mode) statistics, for [`RunResult::segments`].
+///
+/// Made before the run with every mode name of the mission, so recording a tick allocates
+/// nothing. Time in a mode counts ticks times the tick period; the path error is the
+/// lateral error of the ticks whose behaviour tracks a path; roll is the estimate's, as
+/// in the run's summary.
+#[derive(Debug, Clone)]
+pub struct SegmentRecorder {
+    dt: f64,
+    names: Vec<String>,
+    acc: Vec<SegmentAcc>,
+    order: Vec<usize>,
+    current: usize,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct SegmentAcc {
+    ticks: u64,
+    tracked: u64,
+    sq_sum: f64,
+    max_abs_roll: f64,
+}
+
+impl SegmentRecorder {
+    /// A recorder for a mission with these modes, ticking every `dt` seconds.
+    pub fn new(mode_names: &[String], dt: f64) -> SegmentRecorder {
+        let n = mode_names.len();
+        SegmentRecorder {
+            dt,
+            names: mode_names.to_vec(),
+            acc: vec![SegmentAcc::default(); n],
+            order: Vec::with_capacity(n),
+            current: usize::MAX,
+        }
+    }
+
+    /// The segments in the order the run first entered them.
+    pub fn finish(self) -> Vec<SegmentResult> {
+        self.order
+            .iter()
+            .map(|&k| {
+                let a = &self.acc[k];
+                SegmentResult {
+                    name: self.names[k].clone(),
+                    duration_s: a.ticks as f64 * self.dt,
+                    path_error_rms_m: if a.tracked > 0 {
+                        (a.sq_sum / a.tracked as f64).sqrt()
+                    } else {
+                        0.0
+                    },
+                    max_abs_roll_deg: a.max_abs_roll.to_degrees(),
+                }
+            })
+            .collect()
+    }
+}
+
+impl Recorder for SegmentRecorder {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        if self.names.get(self.current).map(String::as_str) != Some(tick.mode) {
+            let Some(k) = self.names.iter().position(|n| n == tick.mode) else {
+                return;
+            };
+            self.current = k;
+            if self.acc[k].ticks == 0 && !self.order.contains(&k) {
+                self.order.push(k);
+            }
+        }
+        let a = &mut self.acc[self.current];
+        a.ticks += 1;
+        a.max_abs_roll = a.max_abs_roll.max(tick.observation.alpha.abs());
+        if tick.status.tracks_path {
+            a.tracked += 1;
+            a.sq_sum += tick.status.lateral_error_m * tick.status.lateral_error_m;
+        }
+    }
+}
+
+/// Two recorders fed the same ticks (a sweep's segment statistics and a run's log).
+#[derive(Debug)]
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Recorder, B: Recorder> Recorder for Tee<A, B> {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        self.0.record(tick);
+        self.1.record(tick);
+    }
 }
 
 /// Runs one dry run of a sweep. Implementations must be deterministic in the spec.
@@ -374,7 +630,7 @@ pub fn table(results: &SweepResults, worst: usize) -> SweepTable {
         let cause = if r.result.cause.is_empty() {
             r.result.outcome.clone()
         } else {
-            r.result.cause.clone()
+            format!("{}: {}", r.result.outcome, r.result.cause)
         };
         *failure_causes.entry(cause).or_insert(0) += 1;
     }

@@ -1,0 +1,246 @@
+//! One dry run of a mission on the simulator, shared by `draisine sim` and `draisine sweep`.
+//!
+//! The plant is `draisine-sim`'s [`SimPlant`]: the full model (2.26), the sensor models and
+//! the mission's scenario of disturbances and faults, all drawn from the run's seed, with
+//! observations through the same state estimator the robot uses. Its model parameters are
+//! the robot file's nominal ones or a sweep's draw ([`model_params`]); the controllers
+//! (the behaviours, the estimator) are always designed for the nominal robot, as they
+//! would be on the real one: that is what a robustness sweep tests.
+
+use std::collections::BTreeMap;
+
+use draisine_behaviours::estimator::StateEstimator;
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::Registry;
+use draisine_engine::automaton::Automaton;
+use draisine_engine::limits::Limits;
+use draisine_engine::log::Recorder;
+use draisine_engine::log::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
+use draisine_engine::mission::check::Checked;
+use draisine_engine::mission::compile;
+use draisine_engine::robot::Robot;
+use draisine_engine::runner::{self, RunConfig, Summary};
+use draisine_engine::runtime::Runtime;
+use draisine_engine::scenario::Scenario;
+use draisine_sim::{Configuration, ModelParams, ObservationSource, SimOptions, SimPlant};
+
+/// A dry run could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DryRunError {
+    /// A parameter override names no model parameter.
+    #[error("`{0}` is not a model parameter (m, h, l, c, b, eta_deg, delta, j_s, m_b, h_b, i_b)")]
+    UnknownParameter(String),
+    /// The runtime could not build the mission's behaviours.
+    #[error("building the runtime: {0}")]
+    Build(String),
+}
+
+/// The model parameters of the robot file with `overrides` (robot-file names and units:
+/// `eta_deg` in degrees) put in place of the nominal values.
+pub fn model_params(
+    robot: &Robot,
+    overrides: &BTreeMap<String, f64>,
+) -> Result<ModelParams, DryRunError> {
+    let mut p = ModelParams::from_robot(robot);
+    for (name, &v) in overrides {
+        let slot = match name.as_str() {
+            "m" => &mut p.m,
+            "h" => &mut p.h,
+            "l" => &mut p.l,
+            "c" => &mut p.c,
+            "b" => &mut p.b,
+            "eta_deg" => {
+                p.eta = v.to_radians();
+                continue;
+            }
+            "delta" => &mut p.delta,
+            "j_s" => &mut p.j_s,
+            "m_b" => &mut p.m_b,
+            "h_b" => &mut p.h_b,
+            "i_b" => &mut p.i_b,
+            _ => return Err(DryRunError::UnknownParameter(name.clone())),
+        };
+        *slot = v;
+    }
+    Ok(p)
+}
+
+/// The simulated robot of a dry run: model parameters `params` (the robot file's limits,
+/// sensors and flywheel), the full model, the scenario and sensor noise drawn from `seed`,
+/// observations through the estimator designed for the nominal robot.
+pub fn plant(
+    robot: &Robot,
+    gains: &GainTable,
+    scenario: &Scenario,
+    seed: u64,
+    params: ModelParams,
+) -> SimPlant {
+    let estimator = StateEstimator::new(robot.params.b.value, &gains.estimator);
+    let options = SimOptions {
+        seed,
+        configuration: Configuration::Full(Default::default()),
+        ..SimOptions::default()
+    };
+    SimPlant::with_params(
+        robot,
+        params,
+        scenario,
+        options,
+        ObservationSource::Estimator(Box::new(estimator)),
+    )
+}
+
+/// A checked mission ready for any number of dry runs (it is `Sync`: one serves every
+/// worker of a sweep).
+pub struct DryRun {
+    robot: Robot,
+    gains: GainTable,
+    registry: Registry,
+    automaton: Automaton,
+    limits: Limits,
+    scenario: Scenario,
+    config: RunConfig,
+}
+
+impl DryRun {
+    /// Runs of `checked` on `robot` (nominal), with the behaviours of `gains` and commands
+    /// clamped to `limits` (the robot's, within the controllers' envelope).
+    pub fn new(
+        robot: Robot,
+        gains: GainTable,
+        checked: &Checked,
+        limits: Limits,
+        config: RunConfig,
+    ) -> DryRun {
+        DryRun {
+            registry: Registry::new(&robot, gains.clone()),
+            automaton: compile::compile(checked),
+            scenario: checked.scenario.clone(),
+            robot,
+            gains,
+            limits,
+            config,
+        }
+    }
+
+    /// The mission's runtime, at its initial mode.
+    pub fn runtime(&self) -> Result<Runtime, DryRunError> {
+        Runtime::new(
+            self.automaton.clone(),
+            &self.registry,
+            self.limits,
+            1.0 / self.robot.control_rate_hz,
+        )
+        .map_err(|e| DryRunError::Build(e.to_string()))
+    }
+
+    /// The compiled mission.
+    pub fn automaton(&self) -> &Automaton {
+        &self.automaton
+    }
+
+    /// One run with `seed` and the parameter `overrides`, every tick recorded into
+    /// `recorder`. The summary's `wall_time_s` is 0 (the caller's to fill).
+    pub fn run(
+        &self,
+        seed: u64,
+        overrides: &BTreeMap<String, f64>,
+        recorder: &mut dyn Recorder,
+    ) -> Result<Summary, DryRunError> {
+        let params = model_params(&self.robot, overrides)?;
+        let mut runtime = self.runtime()?;
+        let mut plant = plant(&self.robot, &self.gains, &self.scenario, seed, params);
+        let truth = |p: &SimPlant| Some(p.truth());
+        Ok(runner::run(
+            &mut runtime,
+            &mut plant,
+            &truth,
+            recorder,
+            &self.config,
+        ))
+    }
+
+    /// Run `spec` as a sweep does, also recording into `recorder` (a log for a re-run).
+    pub fn run_spec(&self, spec: &RunSpec, recorder: &mut dyn Recorder) -> RunResult {
+        let dt = 1.0 / self.robot.control_rate_hz;
+        let names: Vec<String> = self
+            .automaton
+            .graph
+            .node_indices()
+            .map(|n| self.automaton.graph[n].name.clone())
+            .collect();
+        let mut segments = SegmentRecorder::new(&names, dt);
+        let summary = {
+            let mut tee = Tee(&mut segments, recorder);
+            self.run(spec.seed, &spec.parameters, &mut tee)
+        };
+        match summary {
+            Ok(s) => result_of(&s, segments.finish()),
+            Err(e) => RunResult {
+                outcome: "not run".into(),
+                success: false,
+                cause: e.to_string(),
+                sim_time_s: 0.0,
+                distance_m: 0.0,
+                max_abs_roll_deg: 0.0,
+                path_error_rms_m: 0.0,
+                path_error_max_m: 0.0,
+                segments: Vec::new(),
+            },
+        }
+    }
+}
+
+impl SweepRunner for DryRun {
+    fn run(&self, spec: &RunSpec) -> RunResult {
+        self.run_spec(spec, &mut draisine_engine::log::NullRecorder)
+    }
+}
+
+/// Why a run that did not end as declared failed: the first failsafe or invariant that
+/// fired, else what the runner noted (a plant error, the time limit).
+fn cause_of(s: &Summary) -> String {
+    let first = |kind: &str| s.events.iter().find(|e| e.kind == kind);
+    if let Some(e) = s
+        .events
+        .iter()
+        .find(|e| e.kind == "failsafe" || e.kind == "invariant")
+    {
+        return if e.kind == "failsafe" {
+            // The runner writes `name: from -> to`.
+            e.detail.split(':').next().unwrap_or_default().to_string()
+        } else {
+            e.detail
+                .split(" failed")
+                .next()
+                .unwrap_or_default()
+                .to_string()
+        };
+    }
+    if first("plant_error").is_some() {
+        "plant error".into()
+    } else if first("time_limit").is_some() {
+        "time limit".into()
+    } else {
+        String::new()
+    }
+}
+
+/// A run's result from its summary and segment statistics.
+fn result_of(s: &Summary, segments: Vec<draisine_engine::log::sweep::SegmentResult>) -> RunResult {
+    RunResult {
+        outcome: s.outcome.name().to_string(),
+        success: s.expected,
+        cause: if s.expected {
+            String::new()
+        } else {
+            cause_of(s)
+        },
+        sim_time_s: s.sim_time_s,
+        distance_m: s.distance_m,
+        max_abs_roll_deg: s.max_abs_roll_deg,
+        path_error_rms_m: s.path_error_rms_m,
+        path_error_max_m: s.path_error_max_m,
+        segments,
+    }
+}
