@@ -123,6 +123,26 @@ impl DryRun {
         }
     }
 
+    /// Load and check the mission at `path` with the robot file it names and the gain
+    /// table beside it (`<robot name>-gains.ron`), for benchmarks and tests; every problem
+    /// comes back as text. (The CLI loads through `draisine validate`'s loader, which
+    /// prints located diagnostics and takes overrides.)
+    pub fn load(path: &std::path::Path, config: RunConfig) -> Result<DryRun, String> {
+        use draisine_engine::mission::{check, parse};
+        let loaded = parse::load_file(path).map_err(|d| d.to_string())?;
+        let robot = parse::load_robot(&loaded, None).map_err(|d| d.to_string())?;
+        let robot_path = parse::robot_path(&loaded);
+        let gains_path = robot_path
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join(format!("{}-gains.ron", robot.name));
+        let gains = GainTable::load(&gains_path).map_err(|e| e.to_string())?;
+        let limits =
+            Limits::from_robot(&robot).within(&draisine_behaviours::registry::envelope_of(&gains));
+        let checked = check::check(&loaded, &limits).map_err(|d| d.to_string())?;
+        Ok(DryRun::new(robot, gains, &checked, limits, config))
+    }
+
     /// The mission's runtime, at its initial mode.
     pub fn runtime(&self) -> Result<Runtime, DryRunError> {
         Runtime::new(
@@ -141,7 +161,7 @@ impl DryRun {
 
     /// One run with `seed` and the parameter `overrides`, every tick recorded into
     /// `recorder`. The summary's `wall_time_s` is 0 (the caller's to fill).
-    pub fn run(
+    pub fn simulate(
         &self,
         seed: u64,
         overrides: &BTreeMap<String, f64>,
@@ -172,10 +192,16 @@ impl DryRun {
         let mut segments = SegmentRecorder::new(&names, dt);
         let summary = {
             let mut tee = Tee(&mut segments, recorder);
-            self.run(spec.seed, &spec.parameters, &mut tee)
+            self.simulate(spec.seed, &spec.parameters, &mut tee)
         };
         match summary {
-            Ok(s) => result_of(&s, segments.finish()),
+            Ok(s) => {
+                // The `done` mode only marks the end: no time is spent in it.
+                let done = &self.automaton.graph[self.automaton.done].name;
+                let mut segs = segments.finish();
+                segs.retain(|g| &g.name != done);
+                result_of(&s, segs)
+            }
             Err(e) => RunResult {
                 outcome: "not run".into(),
                 success: false,

@@ -26,6 +26,8 @@ enum Command {
     Graph(cmd::graph::Args),
     /// Dry-run a mission on the built-in simulator.
     Sim(cmd::sim::Args),
+    /// Monte Carlo dry runs: the robot's parameters drawn over their ranges, the scenario by seed.
+    Sweep(cmd::sweep::Args),
     /// Run a mission on the robot (over SocketCAN) or on the emulated robot.
     Run(cmd::run::Args),
     /// Review a mission log: summary, plots, CSV export.
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Validate(a) => cmd::validate::run(a),
         Command::Graph(a) => cmd::graph::run(a),
         Command::Sim(a) => cmd::sim::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Review(a) => cmd::review::run(a),
     };

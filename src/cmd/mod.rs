@@ -6,4 +6,5 @@ pub mod review;
 pub mod run;
 pub mod setup;
 pub mod sim;
+pub mod sweep;
 pub mod validate;

@@ -504,6 +504,10 @@ pub struct SweepResults {
     pub shards: Vec<Shard>,
     /// The records, in index order.
     pub records: Vec<RunRecord>,
+    /// The command that re-runs one run of the sweep alone, without its run index
+    /// (`draisine sweep MISSION --runs N --seed S`; append `--only I --log FILE.mcap`).
+    #[serde(default)]
+    pub rerun: String,
 }
 
 impl SweepResults {
@@ -845,6 +849,7 @@ mod tests {
             variation: v,
             shards: vec![shard],
             records,
+            rerun: format!("draisine sweep m1.ron --runs {runs} --seed {seed}"),
         }
     }
 
@@ -943,6 +948,110 @@ mod tests {
         let mut v: Vec<f64> = (1..=100).map(f64::from).collect();
         let s = stats(&mut v);
         assert_eq!((s.mean, s.p95, s.max), (50.5, 95.0, 100.0));
+    }
+
+    fn passol() -> Robot {
+        crate::robot::load_str(
+            include_str!("../../../missions/robots/passol.ron"),
+            "passol.ron",
+        )
+        .expect("the thesis robot loads")
+    }
+
+    #[test]
+    fn the_table_variation_is_table_2_1() {
+        let v = Variation::from_robot(&passol());
+        assert!(v.check().is_ok());
+        let names: Vec<&str> = v.parameters.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, PARAMETER_NAMES);
+        // Table 2.1: m = 51.2 kg ± 30 %, b = 1.06 m ± 20 %, eta = 65 deg ± 20 %.
+        let get = |n: &str| v.parameters.iter().find(|p| p.name == n).expect(n);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let m = get("m");
+        assert!(close(m.nominal, 51.2) && close(m.min, 35.84) && close(m.max, 66.56));
+        let b = get("b");
+        assert!(close(b.min, 0.848) && close(b.max, 1.272));
+        let eta = get("eta_deg");
+        assert!(close(eta.min, 52.0) && close(eta.max, 78.0));
+    }
+
+    #[test]
+    fn variation_files_are_read_and_their_errors_located() {
+        let robot = passol();
+        let file = SourceFile::new(
+            "v.ron",
+            "[\n  (name: \"h_b\", min: 0.2, max: 0.3),\n  (name: \"m\", min: 60.0, max: 70.0),\n]",
+        );
+        let v = Variation::from_file(&file, &robot).expect("valid");
+        assert_eq!(v.parameters.len(), 2);
+        assert_eq!(v.parameters[1].name, "m");
+        assert_eq!(v.parameters[1].nominal, 51.2);
+        assert_eq!((v.parameters[1].min, v.parameters[1].max), (60.0, 70.0));
+
+        let bad = SourceFile::new(
+            "v.ron",
+            "[\n  (name: \"m\", min: 1.0, max: 2.0),\n  (name: \"m\", min: 1.0, max: 2.0),\n  (name: \"q\", min: 1.0, max: 2.0),\n  (name: \"i_b\", min: -1.0, max: 2.0),\n]",
+        );
+        let diags = Variation::from_file(&bad, &robot).expect_err("invalid");
+        let lines: Vec<usize> = diags
+            .iter()
+            .map(|d| d.line_col().map_or(0, |(l, _)| l))
+            .collect();
+        assert_eq!(lines, [3, 4, 5], "{diags}");
+        let msgs: Vec<&str> = diags.iter().map(|d| d.message()).collect();
+        assert!(msgs[0].contains("varied twice"), "{msgs:?}");
+        assert!(msgs[1].contains("not a robot parameter"), "{msgs:?}");
+        assert!(msgs[2].contains("i_b"), "{msgs:?}");
+
+        let empty = SourceFile::new("v.ron", "[]");
+        assert!(Variation::from_file(&empty, &robot).is_err());
+        let syntax = SourceFile::new("v.ron", "[(name: \"m\", min: 1.0 max: 2.0)]");
+        assert!(Variation::from_file(&syntax, &robot).is_err());
+    }
+
+    #[test]
+    fn segment_recorder_splits_a_run_by_mode() {
+        use crate::behaviour::{BehaviourStatus, Reference};
+        use crate::plant::{Command, Observation};
+        let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let mut rec = SegmentRecorder::new(&names, 0.001);
+        // 300 ticks in b at 2 deg roll tracking 0.1 m off, then 100 in a at 1 deg.
+        for k in 0..400 {
+            let (mode, roll_deg, tracks) = if k < 300 {
+                ("b", 2.0, true)
+            } else {
+                ("a", 1.0, false)
+            };
+            let tick = TickRecord {
+                t_s: k as f64 * 0.001,
+                mode,
+                observation: Observation {
+                    alpha: f64::to_radians(roll_deg),
+                    ..Observation::default()
+                },
+                truth: None,
+                reference: Reference::default(),
+                command_requested: Command::default(),
+                command_applied: Command::default(),
+                status: BehaviourStatus {
+                    tracks_path: tracks,
+                    lateral_error_m: 0.1,
+                    ..BehaviourStatus::default()
+                },
+                distance_m: 0.0,
+                events: &[],
+            };
+            rec.record(&tick);
+        }
+        let segs = rec.finish();
+        assert_eq!(segs.len(), 2);
+        assert_eq!(segs[0].name, "b");
+        assert!((segs[0].duration_s - 0.3).abs() < 1e-12);
+        assert!((segs[0].path_error_rms_m - 0.1).abs() < 1e-12);
+        assert!((segs[0].max_abs_roll_deg - 2.0).abs() < 1e-12);
+        assert_eq!(segs[1].name, "a");
+        assert!((segs[1].duration_s - 0.1).abs() < 1e-12);
+        assert_eq!(segs[1].path_error_rms_m, 0.0);
     }
 
     #[test]
