@@ -30,6 +30,8 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Run a mission on the robot (over SocketCAN) or on the emulated robot.
     Run(cmd::run::Args),
+    /// Draw a mission's planned path in the plane (PNG, optionally SVG), before any run.
+    Plot(cmd::plot::Args),
     /// Review a mission log: summary, plots, CSV export.
     Review(cmd::review::Args),
 }
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => cmd::sim::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Plot(a) => cmd::plot::run(a),
         Command::Review(a) => cmd::review::run(a),
     };
     match result {

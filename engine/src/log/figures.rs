@@ -266,21 +266,13 @@ fn draw<DB: DrawingBackend>(
             }
         }
         Figure::Plane { title, paths } => {
-            let (x0, x1) = range(paths.iter().flat_map(|p| p.1.iter().map(|q| q[0])));
-            let (y0, y1) = range(paths.iter().flat_map(|p| p.1.iter().map(|q| q[1])));
-            // Equal scales: widen the narrower axis to the plot's aspect.
-            let (w, h) = root.dim_in_pixel();
-            let aspect =
-                f64::from(w.saturating_sub(100)) / f64::from(h.saturating_sub(90)).max(1.0);
-            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-            let half_w = ((x1 - x0) / 2.0).max((y1 - y0) / 2.0 * aspect);
-            let half_h = half_w / aspect;
+            let (xs, ys) = equal_scales(&root, paths.iter().flat_map(|p| p.1.iter().copied()), 0.0);
             let mut chart = ChartBuilder::on(&root)
                 .caption(title.as_str(), (FONT, 22))
                 .margin(10)
                 .x_label_area_size(42)
                 .y_label_area_size(60)
-                .build_cartesian_2d(cx - half_w..cx + half_w, cy - half_h..cy + half_h)?;
+                .build_cartesian_2d(xs, ys)?;
             chart
                 .configure_mesh()
                 .x_desc("x [m]")
@@ -327,6 +319,24 @@ fn draw<DB: DrawingBackend>(
     }
     root.present()?;
     Ok(())
+}
+
+/// Axis ranges in the plane that hold `points` with equal scales on both axes for the
+/// drawing area's aspect (the narrower extent widened), padded by `pad` m beyond the
+/// [`range`] padding.
+fn equal_scales<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    points: impl Iterator<Item = [f64; 2]> + Clone,
+    pad: f64,
+) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (x0, x1) = range(points.clone().map(|q| q[0]));
+    let (y0, y1) = range(points.map(|q| q[1]));
+    let (w, h) = root.dim_in_pixel();
+    let aspect = f64::from(w.saturating_sub(100)) / f64::from(h.saturating_sub(90)).max(1.0);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let half_w = ((x1 - x0) / 2.0 + pad).max(((y1 - y0) / 2.0 + pad) * aspect);
+    let half_h = half_w / aspect;
+    (cx - half_w..cx + half_w, cy - half_h..cy + half_h)
 }
 
 /// Write a figure as `BASE.png` and `BASE.svg`; returns both paths.
@@ -516,6 +526,335 @@ pub fn write_figures(log: &LogReader, dir: &Path) -> Result<Vec<PathBuf>, LogErr
     let mut written = Vec::new();
     for (stem, fig) in figures(log) {
         written.extend(write_figure(&fig, &dir.join(stem))?);
+    }
+    Ok(written)
+}
+
+/// Spacing of the points of a planned segment, m.
+const PLAN_STEP_M: f64 = 0.25;
+
+/// One tracked segment of a mission's plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSegment {
+    /// The mode's name.
+    pub name: String,
+    /// The path of the rear contact, sampled every 0.25 m, m.
+    pub points: Vec<[f64; 2]>,
+    /// Cruise speed, m/s.
+    pub speed_m_s: f64,
+    /// How it balances: `balancer`, `cooperative γ=1`, `flywheel` or `switching`.
+    pub balance: String,
+}
+
+/// What a mark on the plan shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanMarkKind {
+    /// The start of the mission.
+    Start,
+    /// Its planned end.
+    End,
+    /// The balance mode changes (balancer, flywheel, cooperative, switching).
+    ModeChange,
+    /// A wheelie turn on the rear wheel.
+    WheelieTurn,
+    /// A hold or stop in place (a checkpoint, a stop).
+    Hold,
+}
+
+/// A point of interest on the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanMark {
+    /// What it is.
+    pub kind: PlanMarkKind,
+    /// Where, m.
+    pub at: [f64; 2],
+    /// Its text.
+    pub label: String,
+}
+
+/// A mission's plan in the plane, before any run: the modes of its step sequence in order,
+/// from the initial mode along the sequence transitions to the end (recovery modes and
+/// the safe stop, reached only by failsafes, are not part of the plan).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The mission's name.
+    pub mission: String,
+    /// The tracked segments, in order.
+    pub segments: Vec<PlanSegment>,
+    /// Start, end, holds, mode changes and wheelie turns, in order.
+    pub marks: Vec<PlanMark>,
+}
+
+fn balance_name(b: &crate::registry::BalanceSpec) -> String {
+    use crate::registry::BalanceKind;
+    match b.kind {
+        BalanceKind::Flywheel => "flywheel".into(),
+        BalanceKind::Switching => "switching".into(),
+        BalanceKind::Balancer if b.gamma > 0.0 => format!("cooperative γ={}", b.gamma),
+        BalanceKind::Balancer => "balancer".into(),
+    }
+}
+
+/// The plan of a compiled mission.
+pub fn plan_of(automaton: &crate::automaton::Automaton) -> Plan {
+    use crate::automaton::{Terminal, TransitionKind};
+    use crate::registry::{BehaviourSpec, WheeliePhase};
+    let g = &automaton.graph;
+    let mut segments = Vec::new();
+    let mut marks = Vec::new();
+    let mut pen: Option<[f64; 2]> = None;
+    let mut balance: Option<String> = None;
+    let mut seen = vec![false; g.node_count()];
+    let mut node = Some(automaton.initial);
+    while let Some(n) = node {
+        if std::mem::replace(&mut seen[n.index()], true) {
+            break;
+        }
+        let mode = &g[n];
+        if mode.terminal != Terminal::No {
+            break;
+        }
+        let here = match &mode.spec {
+            BehaviourSpec::Track { path, .. } => {
+                let p = path.start();
+                [p.x, p.y]
+            }
+            _ => pen.unwrap_or([0.0, 0.0]),
+        };
+        if pen.is_none() {
+            marks.push(PlanMark {
+                kind: PlanMarkKind::Start,
+                at: here,
+                label: "start".into(),
+            });
+        }
+        let b = balance_name(mode.spec.balance());
+        if balance.as_ref().is_some_and(|prev| *prev != b) {
+            marks.push(PlanMark {
+                kind: PlanMarkKind::ModeChange,
+                at: here,
+                label: format!("→ {b}"),
+            });
+        }
+        balance = Some(b.clone());
+        match &mode.spec {
+            BehaviourSpec::Track { path, profile, .. } => {
+                let len = path.length();
+                let steps = (len / PLAN_STEP_M).ceil().max(1.0) as usize;
+                let points: Vec<[f64; 2]> = (0..=steps)
+                    .map(|i| {
+                        let p = path.at(len * i as f64 / steps as f64);
+                        [p.x, p.y]
+                    })
+                    .collect();
+                pen = points.last().copied();
+                segments.push(PlanSegment {
+                    name: mode.name.clone(),
+                    points,
+                    speed_m_s: profile.v_cruise,
+                    balance: b,
+                });
+            }
+            BehaviourSpec::Stationary { .. } | BehaviourSpec::Stop { .. } => {
+                pen = Some(here);
+                marks.push(PlanMark {
+                    kind: PlanMarkKind::Hold,
+                    at: here,
+                    label: mode.name.clone(),
+                });
+            }
+            BehaviourSpec::Wheelie {
+                phase,
+                angle_rad,
+                turn,
+                ..
+            } => {
+                pen = Some(here);
+                if *phase == WheeliePhase::Turn {
+                    marks.push(PlanMark {
+                        kind: PlanMarkKind::WheelieTurn,
+                        at: here,
+                        label: format!(
+                            "{}: wheelie turn {:.0}° {}",
+                            mode.name,
+                            angle_rad.to_degrees(),
+                            match turn {
+                                crate::mission::path::Turn::Left => "left",
+                                crate::mission::path::Turn::Right => "right",
+                            }
+                        ),
+                    });
+                }
+            }
+        }
+        node = automaton
+            .transitions_of(n)
+            .into_iter()
+            .find(|e| g[*e].kind == TransitionKind::Sequence)
+            .and_then(|e| g.edge_endpoints(e))
+            .map(|(_, to)| to);
+    }
+    marks.push(PlanMark {
+        kind: PlanMarkKind::End,
+        at: pen.unwrap_or([0.0, 0.0]),
+        label: "end".into(),
+    });
+    Plan {
+        mission: automaton.name.clone(),
+        segments,
+        marks,
+    }
+}
+
+/// Colour of a balance mode's segments.
+fn balance_color(name: &str) -> RGBColor {
+    if name.starts_with("cooperative") {
+        GREEN_
+    } else if name == "flywheel" {
+        RED_
+    } else if name == "switching" {
+        RGBColor(220, 120, 0)
+    } else {
+        BLUE_
+    }
+}
+
+const PLAN_SIZE: (u32, u32) = (1000, 800);
+
+fn draw_plan<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    plan: &Plan,
+) -> DrawResult<DB::ErrorType> {
+    register_font();
+    root.fill(&WHITE)?;
+    let all = plan
+        .segments
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .chain(plan.marks.iter().map(|m| m.at));
+    let (xs, ys) = equal_scales(&root, all, 1.0);
+    let scale = xs.end - xs.start;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("planned path: {}", plan.mission), (FONT, 22))
+        .margin(10)
+        .x_label_area_size(42)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xs, ys)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 16))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(TRANSPARENT)
+        .axis_style(BLACK_)
+        .draw()?;
+    // One legend entry per balance mode, in order of first use.
+    let mut legend: Vec<&str> = Vec::new();
+    for seg in &plan.segments {
+        let color = balance_color(&seg.balance);
+        let pts: Vec<(f64, f64)> = seg.points.iter().map(|p| (p[0], p[1])).collect();
+        let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
+        if !legend.contains(&seg.balance.as_str()) {
+            legend.push(&seg.balance);
+            series.label(seg.balance.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(3))
+            });
+        }
+        // The label at the segment's middle, beside the path (left of the direction).
+        let k = seg.points.len() / 2;
+        let (a, b) = (
+            seg.points[k.saturating_sub(1)],
+            seg.points[(k + 1).min(seg.points.len() - 1)],
+        );
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let norm = dx.hypot(dy).max(1e-9);
+        let off = 0.02 * scale;
+        let at = (
+            seg.points[k][0] - dy / norm * off,
+            seg.points[k][1] + dx / norm * off,
+        );
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{} {:.1} m/s", seg.name, seg.speed_m_s),
+            at,
+            (FONT, 14).into_font().color(&BLACK_),
+        )))?;
+    }
+    // Marks at one place (a hold, then a mode change there) stack their labels.
+    let line = 0.02 * scale;
+    for (i, m) in plan.marks.iter().enumerate() {
+        let at = (m.at[0], m.at[1]);
+        let stacked = plan.marks[..i]
+            .iter()
+            .filter(|o| (o.at[0] - m.at[0]).hypot(o.at[1] - m.at[1]) < 0.01 * scale)
+            .count();
+        let text_at = (
+            m.at[0] + 0.012 * scale,
+            m.at[1] - 0.012 * scale - stacked as f64 * line,
+        );
+        let font = (FONT, 13).into_font();
+        let text_color = match m.kind {
+            PlanMarkKind::ModeChange => RED_,
+            PlanMarkKind::WheelieTurn => RGBColor(150, 40, 160),
+            PlanMarkKind::Start | PlanMarkKind::End => BLACK_,
+            PlanMarkKind::Hold => GREY_,
+        };
+        match m.kind {
+            PlanMarkKind::Start => {
+                chart.draw_series(std::iter::once(Circle::new(at, 10, GREEN_.stroke_width(3))))?;
+            }
+            PlanMarkKind::End => {
+                chart.draw_series(std::iter::once(Circle::new(at, 5, BLACK_.filled())))?;
+            }
+            PlanMarkKind::ModeChange => {
+                chart.draw_series(std::iter::once(Cross::new(at, 6, RED_.stroke_width(2))))?;
+            }
+            PlanMarkKind::WheelieTurn => {
+                chart.draw_series(std::iter::once(TriangleMarker::new(
+                    at,
+                    8,
+                    RGBColor(150, 40, 160).filled(),
+                )))?;
+            }
+            PlanMarkKind::Hold => {
+                chart.draw_series(std::iter::once(Circle::new(at, 5, GREY_.stroke_width(2))))?;
+            }
+        }
+        chart.draw_series(std::iter::once(Text::new(
+            m.label.clone(),
+            text_at,
+            font.color(&text_color),
+        )))?;
+    }
+    if !legend.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font((FONT, 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK_)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Draw a plan as a PNG at `png` and, with `svg`, as an SVG beside it (`.svg`); returns the
+/// files written.
+pub fn write_plan(plan: &Plan, png: &Path, svg: bool) -> Result<Vec<PathBuf>, LogError> {
+    let err = |path: &Path, e: String| LogError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e),
+    };
+    draw_plan(BitMapBackend::new(png, PLAN_SIZE).into_drawing_area(), plan)
+        .map_err(|e| err(png, e.to_string()))?;
+    let mut written = vec![png.to_path_buf()];
+    if svg {
+        let path = png.with_extension("svg");
+        draw_plan(SVGBackend::new(&path, PLAN_SIZE).into_drawing_area(), plan)
+            .map_err(|e| err(&path, e.to_string()))?;
+        written.push(path);
     }
     Ok(written)
 }
