@@ -877,6 +877,63 @@ mod tests {
     }
 
     #[test]
+    fn the_plan_follows_the_step_sequence_and_marks_its_events() {
+        use crate::limits::Limits;
+        use crate::mission::{check, compile, parse};
+        let text = r#"Mission(
+            name: "plan-test",
+            robot: "robots/passol.ron",
+            failsafes: [Failsafe(name: "tilt", when: "abs(roll) > 12 deg for 50 ms", then: SafeStop)],
+            steps: [
+                Straight(name: "out", length: "6 m", speed: "1.0 m/s"),
+                Stop(name: "settle"),
+                WheelieTurn(name: "pivot", angle: "90 deg", direction: Left, speed: "0.2 m/s"),
+                Balance(name: "hold", duration: "2 s", balance: Flywheel),
+                Straight(name: "back", length: "4 m", speed: "0.5 m/s", balance: Cooperative(gamma: 2.0)),
+            ],
+        )"#;
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/plan-test.ron");
+        let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
+        let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
+        let checked =
+            check::check(&loaded, &Limits::from_robot(&robot)).unwrap_or_else(|e| panic!("{e}"));
+        let plan = plan_of(&compile::compile(&checked));
+        let names: Vec<&str> = plan.segments.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["out", "back"]);
+        assert_eq!(plan.segments[0].speed_m_s, 1.0);
+        assert_eq!(plan.segments[0].balance, "balancer");
+        assert_eq!(plan.segments[1].balance, "cooperative γ=2");
+        // 6 m sampled every 0.25 m: 24 steps, 25 points, ending 6 m from the start.
+        let out = &plan.segments[0].points;
+        assert_eq!(out.len(), 25);
+        let (a, b) = (out[0], out[24]);
+        assert!(((b[0] - a[0]).hypot(b[1] - a[1]) - 6.0).abs() < 1e-6);
+        let kinds: Vec<PlanMarkKind> = plan.marks.iter().map(|m| m.kind).collect();
+        use PlanMarkKind::*;
+        assert_eq!(
+            kinds,
+            [Start, Hold, WheelieTurn, ModeChange, Hold, ModeChange, End],
+            "{:#?}",
+            plan.marks
+        );
+        let turn = &plan.marks[2];
+        assert!(turn.label.contains("90° left"), "{}", turn.label);
+        // The turn is where the first segment ended.
+        assert!((turn.at[0] - b[0]).hypot(turn.at[1] - b[1]) < 1e-9);
+        assert_eq!(plan.marks[3].label, "→ flywheel");
+        let dir = std::env::temp_dir().join(format!("draisine-plan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let written = write_plan(&plan, &dir.join("plan.png"), true).expect("draws");
+        assert_eq!(written.len(), 2);
+        assert!(
+            std::fs::read(&written[0])
+                .expect("png")
+                .starts_with(b"\x89PNG\r\n\x1a\n")
+        );
+    }
+
+    #[test]
     fn band_colours_follow_mode_names() {
         let span = |name: &str| ModeSpan {
             name: name.into(),
