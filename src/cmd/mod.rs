@@ -2,8 +2,10 @@
 
 pub mod graph;
 pub mod model;
+pub mod plot;
 pub mod review;
 pub mod run;
 pub mod setup;
 pub mod sim;
+pub mod sweep;
 pub mod validate;

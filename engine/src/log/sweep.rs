@@ -15,6 +15,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::log::{Recorder, TickRecord};
+use crate::robot::{Param, Params, Range, Robot};
+use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
+
 /// One parameter drawn in a sweep, uniformly in `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParameterRange {
@@ -76,6 +80,166 @@ impl Variation {
             }
         }
         Ok(())
+    }
+}
+
+/// The robot-file parameters a sweep can vary (Table 2.1's symbols, as the robot file
+/// spells them), in the order `--vary table` draws them.
+pub const PARAMETER_NAMES: [&str; 11] = [
+    "m", "h", "l", "c", "b", "eta_deg", "delta", "j_s", "m_b", "h_b", "i_b",
+];
+
+/// The robot-file parameter named `name`.
+pub fn robot_param<'a>(params: &'a Params, name: &str) -> Option<&'a Param> {
+    Some(match name {
+        "m" => &params.m,
+        "h" => &params.h,
+        "l" => &params.l,
+        "c" => &params.c,
+        "b" => &params.b,
+        "eta_deg" => &params.eta_deg,
+        "delta" => &params.delta,
+        "j_s" => &params.j_s,
+        "m_b" => &params.m_b,
+        "h_b" => &params.h_b,
+        "i_b" => &params.i_b,
+        _ => return None,
+    })
+}
+
+fn robot_param_mut<'a>(params: &'a mut Params, name: &str) -> Option<&'a mut Param> {
+    Some(match name {
+        "m" => &mut params.m,
+        "h" => &mut params.h,
+        "l" => &mut params.l,
+        "c" => &mut params.c,
+        "b" => &mut params.b,
+        "eta_deg" => &mut params.eta_deg,
+        "delta" => &mut params.delta,
+        "j_s" => &mut params.j_s,
+        "m_b" => &mut params.m_b,
+        "h_b" => &mut params.h_b,
+        "i_b" => &mut params.i_b,
+        _ => return None,
+    })
+}
+
+/// One line of a variation file: a parameter and the interval to draw it from.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VaryEntry {
+    name: String,
+    min: f64,
+    max: f64,
+}
+
+impl Variation {
+    /// `--vary table`: every Table 2.1 parameter over the adjustable range the robot file
+    /// gives it (`Rel(0.3)` is ±30 % of the value).
+    pub fn from_robot(robot: &Robot) -> Variation {
+        Variation {
+            parameters: PARAMETER_NAMES
+                .iter()
+                .filter_map(|&name| {
+                    let p = robot_param(&robot.params, name)?;
+                    let (min, max) = p.bounds();
+                    Some(ParameterRange {
+                        name: name.to_string(),
+                        nominal: p.value,
+                        min,
+                        max,
+                    })
+                })
+                .collect(),
+        }
+    }
+
+    /// `--vary FILE`: a RON list of `(name: "m", min: 40.0, max: 60.0)`, drawn in the
+    /// order written. Every problem is located in the file: a syntax error, an unknown
+    /// field, a name that is not a robot parameter ([`PARAMETER_NAMES`]), a parameter
+    /// named twice, an empty or reversed interval, or one that leaves the values the
+    /// robot file allows (a positive mass, a head angle in (0°, 90°], ...). The interval
+    /// need not hold the nominal value (a sweep may study a heavier robot only).
+    pub fn from_file(file: &SourceFile, robot: &Robot) -> Result<Variation, Diagnostics> {
+        let one = |d: Diagnostic| -> Diagnostics { std::iter::once(d).collect() };
+        let document = source::parse_document(file).map_err(one)?;
+        let entries: Vec<VaryEntry> = source::from_document(&document, file).map_err(one)?;
+        let root = &document.root;
+        let at = |path: String| root.find(&path).unwrap_or_else(|| root.head_span());
+        let mut diags = Diagnostics::new();
+        let mut parameters: Vec<ParameterRange> = Vec::with_capacity(entries.len());
+        if entries.is_empty() {
+            diags.push(Diagnostic::at(
+                file,
+                root.head_span(),
+                "the variation lists no parameter (write `[(name: \"m\", min: 40.0, max: 60.0)]`)",
+            ));
+        }
+        for (i, e) in entries.iter().enumerate() {
+            let Some(p) = robot_param(&robot.params, &e.name) else {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}.name")),
+                    format!(
+                        "`{}` is not a robot parameter (one of: {})",
+                        e.name,
+                        PARAMETER_NAMES.join(", ")
+                    ),
+                ));
+                continue;
+            };
+            if parameters.iter().any(|q| q.name == e.name) {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}.name")),
+                    format!("parameter `{}` is varied twice", e.name),
+                ));
+                continue;
+            }
+            if !(e.min.is_finite() && e.max.is_finite() && e.min <= e.max) {
+                diags.push(Diagnostic::at(
+                    file,
+                    at(format!("{i}")),
+                    format!(
+                        "parameter `{}`: [{}, {}] is not a finite interval with min <= max",
+                        e.name, e.min, e.max
+                    ),
+                ));
+                continue;
+            }
+            // The robot file's own checks say which values are possible: a robot with the
+            // interval as its range (and its middle as the value) must pass them.
+            let mut probe = robot.clone();
+            if let Some(q) = robot_param_mut(&mut probe.params, &e.name) {
+                q.value = 0.5 * (e.min + e.max);
+                q.range = Range::Abs {
+                    min: e.min,
+                    max: e.max,
+                };
+            }
+            let prefix = format!("params.{}.", e.name);
+            for problem in probe.validate() {
+                if problem.path.starts_with(&prefix) {
+                    let reason = problem.reason.replace(" the nominal value", " the value");
+                    diags.push(Diagnostic::at(
+                        file,
+                        at(format!("{i}")),
+                        format!("parameter `{}`: {reason}", e.name),
+                    ));
+                }
+            }
+            parameters.push(ParameterRange {
+                name: e.name.clone(),
+                nominal: p.value,
+                min: e.min,
+                max: e.max,
+            });
+        }
+        if diags.is_empty() {
+            Ok(Variation { parameters })
+        } else {
+            Err(diags)
+        }
     }
 }
 
@@ -167,11 +331,14 @@ pub struct SegmentResult {
 /// What one run did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
-    /// `"completed"` or a failure outcome (`"failsafe"`, `"diverged"`, `"timeout"`, ...).
+    /// The run's outcome: `"completed"`, `"failsafe"`, `"aborted"` or `"fell"`.
     pub outcome: String,
-    /// The run succeeded (the mission completed without a failsafe).
+    /// The run ended as the mission declares (completed, or the safe stop a mission
+    /// that expects it declares).
     pub success: bool,
-    /// Why it failed (a failsafe's cause, the divergence), empty on success.
+    /// Why it failed: the name of the first failsafe that fired (`"tilt"`), the invariant
+    /// that failed (`"invariant of approach"`), else `"plant error"` or `"time limit"`;
+    /// empty on success. The table counts failures by `outcome: cause`.
     pub cause: String,
     /// Simulated time, s.
     pub sim_time_s: f64,
@@ -194,6 +361,95 @@ pub struct RunRecord {
     pub spec: RunSpec,
     /// What happened.
     pub result: RunResult,
+}
+
+/// Folds a run's ticks into per-segment (per-mode) statistics, for [`RunResult::segments`].
+///
+/// Made before the run with every mode name of the mission, so recording a tick allocates
+/// nothing. Time in a mode counts ticks times the tick period; the path error is the
+/// lateral error of the ticks whose behaviour tracks a path; roll is the estimate's, as
+/// in the run's summary.
+#[derive(Debug, Clone)]
+pub struct SegmentRecorder {
+    dt: f64,
+    names: Vec<String>,
+    acc: Vec<SegmentAcc>,
+    order: Vec<usize>,
+    current: usize,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct SegmentAcc {
+    ticks: u64,
+    tracked: u64,
+    sq_sum: f64,
+    max_abs_roll: f64,
+}
+
+impl SegmentRecorder {
+    /// A recorder for a mission with these modes, ticking every `dt` seconds.
+    pub fn new(mode_names: &[String], dt: f64) -> SegmentRecorder {
+        let n = mode_names.len();
+        SegmentRecorder {
+            dt,
+            names: mode_names.to_vec(),
+            acc: vec![SegmentAcc::default(); n],
+            order: Vec::with_capacity(n),
+            current: usize::MAX,
+        }
+    }
+
+    /// The segments in the order the run first entered them.
+    pub fn finish(self) -> Vec<SegmentResult> {
+        self.order
+            .iter()
+            .map(|&k| {
+                let a = &self.acc[k];
+                SegmentResult {
+                    name: self.names[k].clone(),
+                    duration_s: a.ticks as f64 * self.dt,
+                    path_error_rms_m: if a.tracked > 0 {
+                        (a.sq_sum / a.tracked as f64).sqrt()
+                    } else {
+                        0.0
+                    },
+                    max_abs_roll_deg: a.max_abs_roll.to_degrees(),
+                }
+            })
+            .collect()
+    }
+}
+
+impl Recorder for SegmentRecorder {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        if self.names.get(self.current).map(String::as_str) != Some(tick.mode) {
+            let Some(k) = self.names.iter().position(|n| n == tick.mode) else {
+                return;
+            };
+            self.current = k;
+            if self.acc[k].ticks == 0 && !self.order.contains(&k) {
+                self.order.push(k);
+            }
+        }
+        let a = &mut self.acc[self.current];
+        a.ticks += 1;
+        a.max_abs_roll = a.max_abs_roll.max(tick.observation.alpha.abs());
+        if tick.status.tracks_path {
+            a.tracked += 1;
+            a.sq_sum += tick.status.lateral_error_m * tick.status.lateral_error_m;
+        }
+    }
+}
+
+/// Two recorders fed the same ticks (a sweep's segment statistics and a run's log).
+#[derive(Debug)]
+pub struct Tee<A, B>(pub A, pub B);
+
+impl<A: Recorder, B: Recorder> Recorder for Tee<A, B> {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        self.0.record(tick);
+        self.1.record(tick);
+    }
 }
 
 /// Runs one dry run of a sweep. Implementations must be deterministic in the spec.
@@ -248,6 +504,10 @@ pub struct SweepResults {
     pub shards: Vec<Shard>,
     /// The records, in index order.
     pub records: Vec<RunRecord>,
+    /// The command that re-runs one run of the sweep alone, without its run index
+    /// (`draisine sweep MISSION --runs N --seed S`; append `--only I --log FILE.mcap`).
+    #[serde(default)]
+    pub rerun: String,
 }
 
 impl SweepResults {
@@ -374,7 +634,7 @@ pub fn table(results: &SweepResults, worst: usize) -> SweepTable {
         let cause = if r.result.cause.is_empty() {
             r.result.outcome.clone()
         } else {
-            r.result.cause.clone()
+            format!("{}: {}", r.result.outcome, r.result.cause)
         };
         *failure_causes.entry(cause).or_insert(0) += 1;
     }
@@ -589,6 +849,7 @@ mod tests {
             variation: v,
             shards: vec![shard],
             records,
+            rerun: format!("draisine sweep m1.ron --runs {runs} --seed {seed}"),
         }
     }
 
@@ -687,6 +948,110 @@ mod tests {
         let mut v: Vec<f64> = (1..=100).map(f64::from).collect();
         let s = stats(&mut v);
         assert_eq!((s.mean, s.p95, s.max), (50.5, 95.0, 100.0));
+    }
+
+    fn passol() -> Robot {
+        crate::robot::load_str(
+            include_str!("../../../missions/robots/passol.ron"),
+            "passol.ron",
+        )
+        .expect("the thesis robot loads")
+    }
+
+    #[test]
+    fn the_table_variation_is_table_2_1() {
+        let v = Variation::from_robot(&passol());
+        assert!(v.check().is_ok());
+        let names: Vec<&str> = v.parameters.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, PARAMETER_NAMES);
+        // Table 2.1: m = 51.2 kg ± 30 %, b = 1.06 m ± 20 %, eta = 65 deg ± 20 %.
+        let get = |n: &str| v.parameters.iter().find(|p| p.name == n).expect(n);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let m = get("m");
+        assert!(close(m.nominal, 51.2) && close(m.min, 35.84) && close(m.max, 66.56));
+        let b = get("b");
+        assert!(close(b.min, 0.848) && close(b.max, 1.272));
+        let eta = get("eta_deg");
+        assert!(close(eta.min, 52.0) && close(eta.max, 78.0));
+    }
+
+    #[test]
+    fn variation_files_are_read_and_their_errors_located() {
+        let robot = passol();
+        let file = SourceFile::new(
+            "v.ron",
+            "[\n  (name: \"h_b\", min: 0.2, max: 0.3),\n  (name: \"m\", min: 60.0, max: 70.0),\n]",
+        );
+        let v = Variation::from_file(&file, &robot).expect("valid");
+        assert_eq!(v.parameters.len(), 2);
+        assert_eq!(v.parameters[1].name, "m");
+        assert_eq!(v.parameters[1].nominal, 51.2);
+        assert_eq!((v.parameters[1].min, v.parameters[1].max), (60.0, 70.0));
+
+        let bad = SourceFile::new(
+            "v.ron",
+            "[\n  (name: \"m\", min: 1.0, max: 2.0),\n  (name: \"m\", min: 1.0, max: 2.0),\n  (name: \"q\", min: 1.0, max: 2.0),\n  (name: \"i_b\", min: -1.0, max: 2.0),\n]",
+        );
+        let diags = Variation::from_file(&bad, &robot).expect_err("invalid");
+        let lines: Vec<usize> = diags
+            .iter()
+            .map(|d| d.line_col().map_or(0, |(l, _)| l))
+            .collect();
+        assert_eq!(lines, [3, 4, 5], "{diags}");
+        let msgs: Vec<&str> = diags.iter().map(|d| d.message()).collect();
+        assert!(msgs[0].contains("varied twice"), "{msgs:?}");
+        assert!(msgs[1].contains("not a robot parameter"), "{msgs:?}");
+        assert!(msgs[2].contains("i_b"), "{msgs:?}");
+
+        let empty = SourceFile::new("v.ron", "[]");
+        assert!(Variation::from_file(&empty, &robot).is_err());
+        let syntax = SourceFile::new("v.ron", "[(name: \"m\", min: 1.0 max: 2.0)]");
+        assert!(Variation::from_file(&syntax, &robot).is_err());
+    }
+
+    #[test]
+    fn segment_recorder_splits_a_run_by_mode() {
+        use crate::behaviour::{BehaviourStatus, Reference};
+        use crate::plant::{Command, Observation};
+        let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let mut rec = SegmentRecorder::new(&names, 0.001);
+        // 300 ticks in b at 2 deg roll tracking 0.1 m off, then 100 in a at 1 deg.
+        for k in 0..400 {
+            let (mode, roll_deg, tracks) = if k < 300 {
+                ("b", 2.0, true)
+            } else {
+                ("a", 1.0, false)
+            };
+            let tick = TickRecord {
+                t_s: k as f64 * 0.001,
+                mode,
+                observation: Observation {
+                    alpha: f64::to_radians(roll_deg),
+                    ..Observation::default()
+                },
+                truth: None,
+                reference: Reference::default(),
+                command_requested: Command::default(),
+                command_applied: Command::default(),
+                status: BehaviourStatus {
+                    tracks_path: tracks,
+                    lateral_error_m: 0.1,
+                    ..BehaviourStatus::default()
+                },
+                distance_m: 0.0,
+                events: &[],
+            };
+            rec.record(&tick);
+        }
+        let segs = rec.finish();
+        assert_eq!(segs.len(), 2);
+        assert_eq!(segs[0].name, "b");
+        assert!((segs[0].duration_s - 0.3).abs() < 1e-12);
+        assert!((segs[0].path_error_rms_m - 0.1).abs() < 1e-12);
+        assert!((segs[0].max_abs_roll_deg - 2.0).abs() < 1e-12);
+        assert_eq!(segs[1].name, "a");
+        assert!((segs[1].duration_s - 0.1).abs() < 1e-12);
+        assert_eq!(segs[1].path_error_rms_m, 0.0);
     }
 
     #[test]
