@@ -52,6 +52,9 @@ pub struct Args {
     /// Gain table (default: `<robot name>-gains.ron` beside the robot file).
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
+    /// How the run is logged and its progress shown.
+    #[command(flatten)]
+    pub record: super::setup::RecordArgs,
 }
 
 /// Cycles allowed for the drives to reach "operation enabled" after arming.
@@ -168,7 +171,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         "emulated robot"
     };
     let mut log = match &args.log {
-        Some(path) => Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, 1)?),
+        Some(path) => {
+            Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, &args.record)?)
+        }
         None => None,
     };
     let mut runtime = prepared.runtime;

@@ -9,7 +9,9 @@ use std::process::ExitCode;
 
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
-use draisine_engine::log::{BicycleGeometry, LogOptions, McapRecorder, RunEnd, RunInfo};
+use draisine_engine::log::{
+    BicycleGeometry, LogCompression, LogOptions, McapRecorder, RunEnd, RunInfo,
+};
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
 use draisine_engine::mission::parse::Loaded;
@@ -57,6 +59,44 @@ pub fn prepare(
             checked: v.checked,
             runtime,
         }))
+}
+
+/// How `sim` and `run` record a run in their log and show its progress.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecordArgs {
+    /// Write every N-th tick's numeric channels to the log (1: the full control rate).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub decimation: u32,
+    /// Rate of the frame transforms that move the 3D view's bicycle in the log, Hz (a
+    /// display needs 30 to 50; the numeric channels keep the full rate).
+    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    pub scene_rate: f64,
+    /// Chunk compression of the log: lz4 (fast), zstd (about 15 % smaller, slower) or none.
+    #[arg(long, default_value = "lz4", value_name = "KIND",
+          value_parser = clap::builder::PossibleValuesParser::new(["lz4", "zstd", "none"]))]
+    pub log_compression: String,
+    /// No progress bar (it is shown only when stderr is a terminal, for runs longer than
+    /// a few seconds).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+impl RecordArgs {
+    /// The log options these arguments ask for.
+    pub fn log_options(&self) -> miette::Result<LogOptions> {
+        let compression = LogCompression::from_name(&self.log_compression).ok_or_else(|| {
+            miette::miette!(
+                "--log-compression {}: expected lz4, zstd or none",
+                self.log_compression
+            )
+        })?;
+        Ok(LogOptions {
+            decimation: self.decimation,
+            scene_rate_hz: self.scene_rate,
+            compression,
+            ..LogOptions::default()
+        })
+    }
 }
 
 /// Spacing of the planned path's points in a log, m.
@@ -127,12 +167,9 @@ impl Prepared {
         mission: &Path,
         seed: u64,
         plant: &str,
-        decimation: u32,
+        record: &RecordArgs,
     ) -> miette::Result<McapRecorder> {
-        let options = LogOptions {
-            decimation,
-            ..LogOptions::default()
-        };
+        let options = record.log_options()?;
         McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
             .into_diagnostic()
             .wrap_err_with(|| format!("creating the log {}", path.display()))

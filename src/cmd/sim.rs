@@ -33,9 +33,9 @@ pub struct Args {
     /// Write the MCAP log of the run here (Foxglove opens it; `draisine review` reads it).
     #[arg(long, value_name = "FILE.mcap")]
     pub log: Option<PathBuf>,
-    /// Write every N-th tick's numeric channels to the log (1: the full control rate).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub decimation: u32,
+    /// How the run is logged and its progress shown.
+    #[command(flatten)]
+    pub record: setup::RecordArgs,
     /// Write the outcome summary as JSON.
     #[arg(long, value_name = "FILE")]
     pub summary_json: Option<PathBuf>,
@@ -65,7 +65,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     );
     let mut log = match &args.log {
         Some(path) => {
-            Some(prepared.open_log(path, &args.mission, args.seed, "sim", args.decimation)?)
+            Some(prepared.open_log(path, &args.mission, args.seed, "sim", &args.record)?)
         }
         None => None,
     };

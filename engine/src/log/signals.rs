@@ -232,10 +232,17 @@ fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
 
 /// Encode `values` as the flat message whose field `i + 1` is `values[i]`, replacing the
 /// contents of `buf` (which keeps its capacity, so a reused buffer does not allocate).
+///
+/// Fields that are `+0.0` are left out, as proto3 does for a default value (a reader sees
+/// 0 for an absent field; `-0.0` is written, so every value reads back bit for bit): a
+/// quiet channel (`/limits`, most of `/health`, the wheelie's signals in a plain run)
+/// costs next to nothing.
 pub fn encode_flat(buf: &mut Vec<u8>, values: &[f64]) {
     buf.clear();
     for (value, number) in values.iter().zip(1u32..) {
-        put_double(buf, number, *value);
+        if value.to_bits() != 0 {
+            put_double(buf, number, *value);
+        }
     }
 }
 
@@ -484,7 +491,7 @@ mod tests {
         let names: Vec<&str> = fields.iter().map(|(_, n)| n.as_str()).collect();
         assert_eq!(names, COMMAND.fields);
         let values: Vec<f64> = (0..COMMAND.fields.len())
-            .map(|i| i as f64 * 0.5 - 2.0)
+            .map(|i| i as f64 * 0.5 - 2.25)
             .collect();
         let mut buf = Vec::new();
         encode_flat(&mut buf, &values);
@@ -507,6 +514,21 @@ mod tests {
         expect.push(0x11);
         expect.extend_from_slice(&(-2.0f64).to_le_bytes());
         assert_eq!(buf, expect);
+    }
+
+    #[test]
+    fn zeros_are_left_out_and_read_back_as_zeros() {
+        // +0.0 is proto3's default and is not written; -0.0 is (its bits differ).
+        let values = [0.0, 1.0, -0.0, 0.0];
+        let mut buf = Vec::new();
+        encode_flat(&mut buf, &values);
+        assert_eq!(buf.len(), 2 * 9);
+        let mut out = [f64::NAN; 4];
+        decode_flat(&buf, &[1, 2, 3, 4], &mut out).expect("decodes");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&out), bits(&values));
+        encode_flat(&mut buf, &[0.0; 5]);
+        assert!(buf.is_empty());
     }
 
     #[test]

@@ -278,10 +278,26 @@ fn full_time_at(bytes: &[u8], cut: usize) -> f64 {
     reached
 }
 
+/// A byte in the middle of the first chunk that starts at or after `from`.
+fn chunk_middle_after(bytes: &[u8], from: usize) -> usize {
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes")) as usize;
+        if op == mcap::records::op::CHUNK && pos >= from {
+            return pos + 9 + len / 2;
+        }
+        pos += 9 + len;
+    }
+    panic!("no chunk after byte {from}")
+}
+
 #[test]
 fn a_truncated_log_says_what_was_lost_and_repairs() {
     let (bytes, _, _) = write_log(3.0, LogOptions::default());
-    let cut = bytes.len() * 2 / 3;
+    // Cut inside the chunk that holds the byte two thirds through the file (a cut between
+    // chunks, in the message index records that follow each, loses no message).
+    let cut = chunk_middle_after(&bytes, bytes.len() * 2 / 3);
     let log = LogReader::from_bytes(&bytes[..cut]).expect("reads");
     assert!(!log.recovery.complete);
     let text = log.recovery.describe();
@@ -290,7 +306,11 @@ fn a_truncated_log_says_what_was_lost_and_repairs() {
         .recovery
         .lost_span_s
         .expect("the partial chunk's header is readable");
-    assert!(lost[1] - lost[0] <= 0.1, "{lost:?}");
+    // One chunk spans one flush interval.
+    assert!(
+        lost[1] - lost[0] <= LogOptions::default().flush_interval_s + 1e-9,
+        "{lost:?}"
+    );
     let s = Summary::of(&log);
     assert_eq!(s.outcome, "incomplete");
     assert!(!s.log.complete);

@@ -5,31 +5,45 @@
 //! (`/state`, `/estimate`, `/reference`, `/tracking`, `/command`, `/limits`, `/health`,
 //! protobuf, one message per recorded tick), `/mode` (`draisine.Mode`, at each change and at
 //! the end, for the State Transitions panel), `/events` (`foxglove.Log`), `/tf`
-//! (`foxglove.FrameTransforms`), `/scene/planned_path`, `/scene/driven_path` and
-//! `/scene/bicycle` (`foxglove.SceneUpdate`). The mission source and the robot file are
-//! attachments; the seed, names and options are the `draisine.run` metadata record, the
-//! outcome the `draisine.end` record. Times are seconds since the start of the run, as
-//! MCAP nanoseconds.
+//! (`foxglove.FrameTransforms`, at [`LogOptions::scene_rate_hz`], 50 Hz by default: a 3D
+//! view needs no more), `/scene/planned_path`, `/scene/driven_path` and `/scene/bicycle`
+//! (`foxglove.SceneUpdate`). The mission source and the robot file are attachments; the
+//! seed, names and options are the `draisine.run` metadata record, the outcome the
+//! `draisine.end` record. Times are seconds since the start of the run, as MCAP
+//! nanoseconds.
 //!
-//! Crash safety: chunks are built in memory and written whole, and the recorder closes a
-//! chunk and hands it to the operating system every [`LogOptions::flush_interval_s`] of
-//! simulated time (0.1 s by default), so a process killed at any instant leaves a file whose
-//! complete chunks hold everything up to the last flush. Metadata and attachments are
-//! written first, so even a file cut short keeps what is needed to re-run it.
+//! Cost: the tick that records only copies its record into a batch (no encoding, no
+//! allocation once the batches have grown to size); a recording thread encodes the
+//! batches, compresses the chunks and writes them. Each batch is one chunk, so what the
+//! file holds depends only on the ticks, never on how the two threads were scheduled: the
+//! same run gives the same file bit for bit.
+//!
+//! Crash safety: chunks are built in memory and written whole, and a chunk is closed and
+//! handed to the operating system every [`LogOptions::flush_interval_s`] of simulated time
+//! (0.05 s by default). The tick that closes a batch waits until the recording thread has
+//! written the previous one, so at any instant at most two batches are not yet in the
+//! file: the one being written and the one being filled. A process killed at any instant
+//! therefore loses at most twice the flush interval (0.1 s by default) of simulated time.
+//! Metadata and attachments are written first, so even a file cut short keeps what is
+//! needed to re-run it.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::thread::JoinHandle;
 
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
 
+use crate::behaviour::{BehaviourStatus, Reference};
 use crate::log::record::{EventKind, Recorder, TickRecord};
 use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
 use crate::log::signals::{self, GROUPS, MODE_SCHEMA, MODE_TOPIC};
+use crate::plant::{Command, Observation};
 
 /// Topic of the events channel (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";
@@ -85,13 +99,13 @@ pub enum LogError {
     Option(String),
 }
 
-/// Chunk compression.
+/// Chunk compression (Foxglove reads both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogCompression {
-    /// Zstandard (smaller files; the default).
-    #[default]
+    /// Zstandard (smaller files, about twice the recording thread's time).
     Zstd,
-    /// LZ4 (faster, larger).
+    /// LZ4 (the default: the recording thread keeps up with the simulator).
+    #[default]
     Lz4,
     /// No compression.
     None,
@@ -104,7 +118,7 @@ pub struct LogOptions {
     /// Events and mode changes are always recorded.
     pub decimation: u32,
     /// Close a chunk and hand it to the OS after this much simulated time, s: a killed
-    /// process loses at most this much.
+    /// process loses at most twice this much (see the module's doc).
     pub flush_interval_s: f64,
     /// Rate of the frame transforms for the 3D panel, Hz (a display needs no more).
     pub scene_rate_hz: f64,
@@ -118,10 +132,10 @@ impl Default for LogOptions {
     fn default() -> Self {
         LogOptions {
             decimation: 1,
-            flush_interval_s: 0.1,
+            flush_interval_s: 0.05,
             scene_rate_hz: 50.0,
             driven_path_piece_s: 1.0,
-            compression: LogCompression::Zstd,
+            compression: LogCompression::Lz4,
         }
     }
 }
@@ -189,6 +203,29 @@ pub struct RunEnd {
     pub wall_time_s: f64,
 }
 
+impl LogCompression {
+    /// Every compression, in declaration order.
+    pub const ALL: [LogCompression; 3] = [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
+    ];
+
+    /// The name on the command line and in the run metadata (`"zstd"`, `"lz4"`, `"none"`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            LogCompression::Zstd => "zstd",
+            LogCompression::Lz4 => "lz4",
+            LogCompression::None => "none",
+        }
+    }
+
+    /// The compression with this [`LogCompression::name`].
+    pub fn from_name(name: &str) -> Option<LogCompression> {
+        LogCompression::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
 /// What a recorder wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LogStats {
@@ -196,7 +233,8 @@ pub struct LogStats {
     pub ticks: u64,
     /// Ticks whose numeric groups were written.
     pub ticks_written: u64,
-    /// Messages written, all channels.
+    /// Messages written, all channels (counted by the recording thread: complete once the
+    /// log is finished).
     pub messages: u64,
     /// Chunks closed by the flush interval.
     pub flushes: u64,
@@ -204,29 +242,101 @@ pub struct LogStats {
     pub last_t_s: f64,
 }
 
+/// One tick as the recording thread gets it: the record's values, its borrowed text (a new
+/// mode's name, the events' messages) copied into the batch's text.
+#[derive(Debug, Clone, Copy)]
+struct TickCopy {
+    t_s: f64,
+    observation: Observation,
+    truth: Option<Observation>,
+    reference: Reference,
+    command_requested: Command,
+    command_applied: Command,
+    status: BehaviourStatus,
+    distance_m: f64,
+    /// The new mode's name (a span of the batch's text), when the mode changed at this tick.
+    mode: Option<(usize, usize)>,
+    /// This tick's events: a span of the batch's events.
+    events: (usize, usize),
+    /// The numeric groups are written for this tick (decimation).
+    groups: bool,
+}
+
+/// An event of a [`TickCopy`]: its kind and its message (a span of the batch's text).
+#[derive(Debug, Clone, Copy)]
+struct EventCopy {
+    kind: EventKind,
+    message: (usize, usize),
+}
+
+/// The ticks of one chunk, handed whole to the recording thread. Batches go back and forth
+/// between the threads and keep their capacity, so recording allocates only while they
+/// grow to size.
+#[derive(Debug, Default)]
+struct Batch {
+    ticks: Vec<TickCopy>,
+    events: Vec<EventCopy>,
+    text: String,
+}
+
+impl Batch {
+    fn with_capacity(ticks: usize) -> Batch {
+        Batch {
+            ticks: Vec::with_capacity(ticks),
+            events: Vec::with_capacity(16),
+            text: String::with_capacity(1024),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.ticks.clear();
+        self.events.clear();
+        self.text.clear();
+    }
+
+    fn push_text(&mut self, s: &str) -> (usize, usize) {
+        let start = self.text.len();
+        self.text.push_str(s);
+        (start, self.text.len())
+    }
+
+    fn text(&self, span: (usize, usize)) -> &str {
+        self.text.get(span.0..span.1).unwrap_or("")
+    }
+}
+
+/// What the recorder hands its recording thread.
+enum Job {
+    /// Write these ticks, then close the chunk and hand it to the OS.
+    Chunk(Batch),
+    /// Write these ticks and end the log.
+    Close(Batch, RunEnd),
+}
+
+/// What the recording thread gives back when it ends: the messages written and the
+/// writer, or the first error it met.
+type Ended<W> = Result<(u64, W), LogError>;
+
 /// The MCAP [`Recorder`].
+///
+/// Each tick's record is copied into a batch; every [`LogOptions::flush_interval_s`] of
+/// simulated time the batch goes to a recording thread that encodes it, compresses it as
+/// one chunk and writes it (see the module's doc for why the file stays deterministic and
+/// what a crash loses).
 ///
 /// Writing never fails a tick: the first error is kept, later ticks are skipped, and
 /// [`McapRecorder::finish`] returns it.
-pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
-    writer: Writer<W>,
+pub struct McapRecorder<W: Write + Seek + Send + 'static = BufWriter<File>> {
     options: LogOptions,
-    geometry: BicycleGeometry,
-    group_channels: [u16; GROUPS.len()],
-    mode_channel: u16,
-    events_channel: u16,
-    tf_channel: u16,
-    driven_channel: u16,
-    sequence: u32,
-    buf: Vec<u8>,
+    batch: Batch,
+    batch_capacity: usize,
+    jobs: Option<SyncSender<Job>>,
+    spare: Receiver<Batch>,
+    thread: Option<JoinHandle<Ended<W>>>,
+    ended: Option<Ended<W>>,
     mode: String,
     next_flush_ns: u64,
-    next_scene_ns: u64,
-    driven: Vec<[f64; 2]>,
-    driven_piece: u32,
-    driven_piece_start_s: f64,
     stats: LogStats,
-    error: Option<LogError>,
     closed: bool,
 }
 
@@ -273,9 +383,231 @@ pub fn event_level(kind: EventKind) -> Level {
     }
 }
 
-impl<W: Write + Seek> McapRecorder<W> {
-    /// Start a log on any seekable writer (a file, or memory in tests).
+fn thread_gone() -> LogError {
+    LogError::Io {
+        path: "log".into(),
+        source: std::io::Error::other("the log's recording thread stopped"),
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> McapRecorder<W> {
+    /// Start a log on any seekable writer (a file, or memory in tests): write the run's
+    /// metadata, attachments and static scene, and start the recording thread.
     pub fn new(out: W, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
+        let sink = Sink::new(out, info, options)?;
+        // Ticks per batch at the run's control rate, so a batch never grows in a run.
+        let rate = if info.control_rate_hz.is_finite() && info.control_rate_hz > 0.0 {
+            info.control_rate_hz
+        } else {
+            1000.0
+        };
+        let batch_capacity = ((options.flush_interval_s * rate).ceil() as usize + 2).min(1 << 16);
+        // A rendezvous: handing a batch over waits until the thread has written the one
+        // before (the crash bound of the module's doc).
+        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(0);
+        let (spare_tx, spare) = mpsc::channel::<Batch>();
+        let thread = std::thread::Builder::new()
+            .name("draisine-log".into())
+            .spawn(move || sink.run(jobs_rx, spare_tx))
+            .map_err(|source| LogError::Io {
+                path: "log".into(),
+                source,
+            })?;
+        Ok(McapRecorder {
+            options,
+            batch: Batch::with_capacity(batch_capacity),
+            batch_capacity,
+            jobs: Some(jobs),
+            spare,
+            thread: Some(thread),
+            ended: None,
+            mode: String::new(),
+            next_flush_ns: seconds_to_ns(options.flush_interval_s),
+            stats: LogStats::default(),
+            closed: false,
+        })
+    }
+
+    /// The options the log was started with.
+    pub fn options(&self) -> &LogOptions {
+        &self.options
+    }
+
+    /// The first error met so far, if any (the recorder stops writing after it). Errors of
+    /// the recording thread are known here once it has stopped; [`McapRecorder::finish`]
+    /// returns them in any case.
+    pub fn error(&self) -> Option<&LogError> {
+        match &self.ended {
+            Some(Err(e)) => Some(e),
+            _ => None,
+        }
+    }
+
+    /// What has been recorded so far.
+    pub fn stats(&self) -> LogStats {
+        self.stats
+    }
+
+    /// Wait for the recording thread to end and keep what it gives back.
+    fn join(&mut self) {
+        self.jobs = None;
+        if let Some(thread) = self.thread.take() {
+            let ended = thread.join().unwrap_or_else(|_| Err(thread_gone()));
+            if let Ok((messages, _)) = &ended {
+                self.stats.messages = *messages;
+            }
+            self.ended = Some(ended);
+        }
+    }
+
+    /// Hand the current batch to the recording thread and take a spare one.
+    fn hand_over(&mut self, close: Option<RunEnd>) {
+        let Some(jobs) = &self.jobs else {
+            return;
+        };
+        let next = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| Batch::with_capacity(self.batch_capacity));
+        let batch = std::mem::replace(&mut self.batch, next);
+        let job = match close {
+            Some(end) => Job::Close(batch, end),
+            None => Job::Chunk(batch),
+        };
+        if jobs.send(job).is_err() {
+            // The thread stopped (an error or a panic): collect why.
+            self.join();
+        }
+    }
+
+    /// Close the log: the last driven path piece, the final mode sample, the
+    /// `draisine.end` record and MCAP's summary section. Returns the first error met while
+    /// recording, if any.
+    pub fn finish(self, end: &RunEnd) -> Result<LogStats, LogError> {
+        self.finish_into_inner(end).map(|(stats, _)| stats)
+    }
+
+    /// [`McapRecorder::finish`], handing back the underlying writer (flushed).
+    pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(LogStats, W), LogError> {
+        self.close(end);
+        match self.ended.take() {
+            Some(Ok((_, out))) => Ok((self.stats, out)),
+            Some(Err(e)) => Err(e),
+            None => Err(thread_gone()),
+        }
+    }
+
+    /// Write the end of the log in place (the last driven path piece, the final mode
+    /// sample, the `draisine.end` record, MCAP's summary section) and wait until it is
+    /// written. Later ticks are ignored; errors are kept for [`McapRecorder::finish`].
+    pub fn close(&mut self, end: &RunEnd) {
+        if self.closed {
+            return;
+        }
+        self.closed = true;
+        self.hand_over(Some(end.clone()));
+        self.join();
+    }
+
+    /// True once the log has been closed.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// Record one tick in the log's own form (what [`Recorder::record`] does): copy it into
+    /// the batch, and hand the batch over when the flush interval is up.
+    pub fn record_tick(&mut self, tick: &TickRecord<'_>) {
+        if self.closed || self.jobs.is_none() {
+            return;
+        }
+        let b = &mut self.batch;
+        let mode = if self.mode != tick.mode {
+            self.mode.clear();
+            self.mode.push_str(tick.mode);
+            Some(b.push_text(tick.mode))
+        } else {
+            None
+        };
+        let first_event = b.events.len();
+        for event in tick.events {
+            let message = b.push_text(event.message);
+            b.events.push(EventCopy {
+                kind: event.kind,
+                message,
+            });
+        }
+        let groups = self
+            .stats
+            .ticks
+            .is_multiple_of(u64::from(self.options.decimation));
+        b.ticks.push(TickCopy {
+            t_s: tick.t_s,
+            observation: tick.observation,
+            truth: tick.truth,
+            reference: tick.reference,
+            command_requested: tick.command_requested,
+            command_applied: tick.command_applied,
+            status: tick.status,
+            distance_m: tick.distance_m,
+            mode,
+            events: (first_event, b.events.len()),
+            groups,
+        });
+        self.stats.ticks += 1;
+        self.stats.ticks_written += u64::from(groups);
+        self.stats.last_t_s = tick.t_s;
+        // Schedules run on integer nanoseconds so that 0.3 - 0.2 < 0.1 in floating point
+        // does not push a flush one tick late.
+        let t_ns = seconds_to_ns(tick.t_s);
+        if t_ns >= self.next_flush_ns {
+            self.next_flush_ns = t_ns + seconds_to_ns(self.options.flush_interval_s);
+            self.stats.flushes += 1;
+            self.hand_over(None);
+        }
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> Drop for McapRecorder<W> {
+    /// A recorder dropped without [`McapRecorder::finish`] writes what it holds and MCAP's
+    /// summary (no `draisine.end` record: the log reads as a run that did not end).
+    fn drop(&mut self) {
+        if !self.closed && self.jobs.is_some() {
+            self.hand_over(None);
+        }
+        self.join();
+    }
+}
+
+impl<W: Write + Seek + Send + 'static> Recorder for McapRecorder<W> {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        self.record_tick(tick);
+    }
+}
+
+/// The recording thread's side: the MCAP writer and the state of the scene channels.
+struct Sink<W: Write + Seek> {
+    writer: Writer<W>,
+    options: LogOptions,
+    geometry: BicycleGeometry,
+    group_channels: [u16; GROUPS.len()],
+    mode_channel: u16,
+    events_channel: u16,
+    tf_channel: u16,
+    driven_channel: u16,
+    sequence: u32,
+    messages: u64,
+    buf: Vec<u8>,
+    mode: String,
+    next_scene_ns: u64,
+    driven: Vec<[f64; 2]>,
+    driven_piece: u32,
+    driven_piece_start_s: f64,
+    last_t_s: f64,
+    ticks: u64,
+}
+
+impl<W: Write + Seek> Sink<W> {
+    fn new(out: W, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         options.check()?;
         let compression = match options.compression {
             LogCompression::Zstd => Some(mcap::Compression::Zstd),
@@ -286,6 +618,9 @@ impl<W: Write + Seek> McapRecorder<W> {
             .profile("")
             .library(format!("draisine {}", env!("CARGO_PKG_VERSION")))
             .compression(compression)
+            // The recording thread is the second thread; zstd's own workers would only add
+            // a lock per message.
+            .compression_threads(0)
             // Chunks are built in memory and written whole (no placeholder header patched
             // later), so a killed process never leaves a half-chunk that looks complete.
             .disable_seeking(true)
@@ -307,6 +642,7 @@ impl<W: Write + Seek> McapRecorder<W> {
         put("decimation", options.decimation.to_string());
         put("flush_interval_s", options.flush_interval_s.to_string());
         put("scene_rate_hz", options.scene_rate_hz.to_string());
+        put("compression", options.compression.name().to_string());
         put(
             "geometry",
             serde_json::to_string(&info.geometry).unwrap_or_default(),
@@ -349,7 +685,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             add_foxglove_channel::<SceneUpdate, W>(&mut writer, DRIVEN_PATH_TOPIC)?;
         let bicycle_channel = add_foxglove_channel::<SceneUpdate, W>(&mut writer, BICYCLE_TOPIC)?;
 
-        let mut recorder = McapRecorder {
+        let mut sink = Sink {
             writer,
             options,
             geometry: info.geometry,
@@ -359,16 +695,15 @@ impl<W: Write + Seek> McapRecorder<W> {
             tf_channel,
             driven_channel,
             sequence: 0,
+            messages: 0,
             buf: Vec::with_capacity(1024),
             mode: String::new(),
-            next_flush_ns: seconds_to_ns(options.flush_interval_s),
             next_scene_ns: 0,
             driven: Vec::new(),
             driven_piece: 0,
             driven_piece_start_s: 0.0,
-            stats: LogStats::default(),
-            error: None,
-            closed: false,
+            last_t_s: 0.0,
+            ticks: 0,
         };
         let mut buf = Vec::new();
         encode(
@@ -376,15 +711,52 @@ impl<W: Write + Seek> McapRecorder<W> {
             &scene::planned_path(0.0, &info.planned_path),
             &mut buf,
         )?;
-        recorder.write(planned_channel, 0.0, &buf)?;
+        sink.write(planned_channel, 0.0, &buf)?;
         encode(
             "bicycle",
             &scene::bicycle_model(0.0, &info.geometry),
             &mut buf,
         )?;
-        recorder.write(bicycle_channel, 0.0, &buf)?;
-        recorder.writer.flush()?;
-        Ok(recorder)
+        sink.write(bicycle_channel, 0.0, &buf)?;
+        sink.writer.flush()?;
+        Ok(sink)
+    }
+
+    /// The thread's loop: write each batch, give it back, until the log is closed (or the
+    /// recorder dropped). After an error, batches are only given back.
+    fn run(mut self, jobs: Receiver<Job>, spare: Sender<Batch>) -> Ended<W> {
+        let mut error = None;
+        for job in jobs {
+            let (mut batch, end) = match job {
+                Job::Chunk(b) => (b, None),
+                Job::Close(b, end) => (b, Some(end)),
+            };
+            if error.is_none() {
+                let mut result = self.write_batch(&batch);
+                if result.is_ok() {
+                    result = match &end {
+                        None => self.writer.flush().map_err(LogError::from),
+                        Some(end) => self.close(end),
+                    };
+                }
+                error = result.err();
+            }
+            if end.is_some() {
+                return match error {
+                    Some(e) => Err(e),
+                    None => Ok((self.messages, self.writer.into_inner())),
+                };
+            }
+            batch.clear();
+            // The recorder may be gone already (it dropped): nothing to give back then.
+            let _ = spare.send(batch);
+        }
+        // The recorder was dropped without closing: MCAP's summary is written when the
+        // writer drops.
+        match error {
+            Some(e) => Err(e),
+            None => Err(LogError::Option("the log was not closed".into())),
+        }
     }
 
     fn write(&mut self, channel: u16, t_s: f64, data: &[u8]) -> Result<(), LogError> {
@@ -399,7 +771,7 @@ impl<W: Write + Seek> McapRecorder<W> {
             },
             data,
         )?;
-        self.stats.messages += 1;
+        self.messages += 1;
         Ok(())
     }
 
@@ -426,19 +798,30 @@ impl<W: Write + Seek> McapRecorder<W> {
         Ok(())
     }
 
-    fn try_record(&mut self, tick: &TickRecord<'_>) -> Result<(), LogError> {
+    fn write_batch(&mut self, batch: &Batch) -> Result<(), LogError> {
+        for tick in &batch.ticks {
+            self.write_tick(batch, tick)?;
+        }
+        Ok(())
+    }
+
+    fn write_tick(&mut self, batch: &Batch, tick: &TickCopy) -> Result<(), LogError> {
         let t = tick.t_s;
-        if self.mode != tick.mode {
+        if let Some(span) = tick.mode {
             self.mode.clear();
-            self.mode.push_str(tick.mode);
-            signals::encode_mode(&mut self.buf, tick.mode);
+            self.mode.push_str(batch.text(span));
+            signals::encode_mode(&mut self.buf, &self.mode);
             self.write_buf(self.mode_channel, t)?;
         }
-        for event in tick.events {
+        for event in batch
+            .events
+            .get(tick.events.0..tick.events.1)
+            .unwrap_or(&[])
+        {
             let log = Log {
                 timestamp: Some(scene::timestamp(t)),
                 level: event_level(event.kind) as i32,
-                message: event.message.to_string(),
+                message: batch.text(event.message).to_string(),
                 name: event.kind.name().to_string(),
                 file: String::new(),
                 line: 0,
@@ -446,19 +829,27 @@ impl<W: Write + Seek> McapRecorder<W> {
             encode("event", &log, &mut self.buf)?;
             self.write_buf(self.events_channel, t)?;
         }
-        let decimation = u64::from(self.options.decimation);
-        if self.stats.ticks.is_multiple_of(decimation) {
+        if tick.groups {
+            let record = TickRecord {
+                t_s: t,
+                mode: "",
+                observation: tick.observation,
+                truth: tick.truth,
+                reference: tick.reference,
+                command_requested: tick.command_requested,
+                command_applied: tick.command_applied,
+                status: tick.status,
+                distance_m: tick.distance_m,
+                events: &[],
+            };
             for (group, channel) in GROUPS.iter().zip(self.group_channels) {
                 let mut values = [0.0; 16];
-                if let Some(n) = signals::group_values(group, tick, &mut values) {
+                if let Some(n) = signals::group_values(group, &record, &mut values) {
                     signals::encode_flat(&mut self.buf, &values[..n]);
                     self.write_buf(channel, t)?;
                 }
             }
-            self.stats.ticks_written += 1;
         }
-        // Schedules run on integer nanoseconds so that 0.3 - 0.2 < 0.1 in floating point
-        // does not push a flush one tick late.
         let t_ns = seconds_to_ns(t);
         if t_ns >= self.next_scene_ns {
             let o = tick.truth.as_ref().unwrap_or(&tick.observation);
@@ -472,57 +863,15 @@ impl<W: Write + Seek> McapRecorder<W> {
                 self.driven_piece_start_s = t;
             }
         }
-        self.stats.ticks += 1;
-        self.stats.last_t_s = t;
-        if t_ns >= self.next_flush_ns {
-            self.writer.flush()?;
-            self.next_flush_ns = t_ns + seconds_to_ns(self.options.flush_interval_s);
-            self.stats.flushes += 1;
-        }
+        self.ticks += 1;
+        self.last_t_s = t;
         Ok(())
     }
 
-    /// The first error met so far, if any (the recorder stops writing after it).
-    pub fn error(&self) -> Option<&LogError> {
-        self.error.as_ref()
-    }
-
-    /// What has been written so far.
-    pub fn stats(&self) -> LogStats {
-        self.stats
-    }
-
-    /// Close the log: the last driven path piece, the final mode sample, the
-    /// `draisine.end` record and MCAP's summary section. Returns the first error met while
-    /// recording, if any.
-    pub fn finish(self, end: &RunEnd) -> Result<LogStats, LogError> {
-        self.finish_into_inner(end).map(|(stats, _)| stats)
-    }
-
-    /// [`McapRecorder::finish`], handing back the underlying writer (flushed).
-    pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(LogStats, W), LogError> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        if !self.closed {
-            self.close(end)?;
-        }
-        let mut out = self.writer.into_inner();
-        out.flush().map_err(|source| LogError::Io {
-            path: "log".into(),
-            source,
-        })?;
-        Ok((self.stats, out))
-    }
-
-    /// Write the end of the log in place (the last driven path piece, the final mode
-    /// sample, the `draisine.end` record, MCAP's summary section). Later ticks are ignored.
-    pub fn close(&mut self, end: &RunEnd) -> Result<(), LogError> {
-        if self.closed {
-            return Ok(());
-        }
-        self.closed = true;
-        let t = self.stats.last_t_s;
+    /// The end of the log: the last driven path piece, the final mode sample, the
+    /// `draisine.end` record, MCAP's summary section.
+    fn close(&mut self, end: &RunEnd) -> Result<(), LogError> {
+        let t = self.last_t_s;
         self.write_driven_piece(t)?;
         if !self.mode.is_empty() {
             let mode = std::mem::take(&mut self.mode);
@@ -536,41 +885,12 @@ impl<W: Write + Seek> McapRecorder<W> {
         if end.wall_time_s.is_finite() {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
         }
-        meta.insert("ticks".to_string(), self.stats.ticks.to_string());
+        meta.insert("ticks".to_string(), self.ticks.to_string());
         self.writer.write_metadata(&Metadata {
             name: END_METADATA.to_string(),
             metadata: meta,
         })?;
         self.writer.finish()?;
         Ok(())
-    }
-
-    /// Keep the first error (the recorder stops writing after it).
-    pub(crate) fn keep_error(&mut self, result: Result<(), LogError>) {
-        if let Err(e) = result
-            && self.error.is_none()
-        {
-            self.error = Some(e);
-        }
-    }
-
-    /// True once the log has been closed.
-    pub fn is_closed(&self) -> bool {
-        self.closed
-    }
-
-    /// Record one tick in the log's own form (what [`Recorder::record`] does).
-    pub fn record_tick(&mut self, tick: &TickRecord<'_>) {
-        if self.error.is_some() || self.closed {
-            return;
-        }
-        let result = self.try_record(tick);
-        self.keep_error(result);
-    }
-}
-
-impl<W: Write + Seek> Recorder for McapRecorder<W> {
-    fn record(&mut self, tick: &TickRecord<'_>) {
-        self.record_tick(tick);
     }
 }
