@@ -21,11 +21,8 @@ fn one_second(options: LogOptions) -> usize {
 
 fn bench(c: &mut Criterion) {
     // Bytes per simulated minute, printed once per compression.
-    for (name, compression) in [
-        ("zstd", LogCompression::Zstd),
-        ("lz4", LogCompression::Lz4),
-        ("none", LogCompression::None),
-    ] {
+    for compression in LogCompression::ALL {
+        let name = compression.name();
         let options = LogOptions {
             compression,
             ..LogOptions::default()
@@ -44,12 +41,17 @@ fn bench(c: &mut Criterion) {
     g.bench_function("no_log", |b| {
         b.iter(|| synthetic_run(&mut NullRecorder, black_box(1.0), 1000.0))
     });
-    for (name, compression) in [("zstd", LogCompression::Zstd), ("lz4", LogCompression::Lz4)] {
+    // Each iteration records one simulated second and finishes the log, so it measures both
+    // threads: the copies on the recording side and the encoding, compression and writing
+    // on the recording thread (finish waits for it).
+    for compression in LogCompression::ALL {
         let options = LogOptions {
             compression,
             ..LogOptions::default()
         };
-        g.bench_function(name, |b| b.iter(|| one_second(black_box(options))));
+        g.bench_function(compression.name(), |b| {
+            b.iter(|| one_second(black_box(options)))
+        });
     }
     g.finish();
 }

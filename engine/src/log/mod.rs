@@ -4,6 +4,7 @@
 //! truncated files ([`LogReader`]), and the review built on it.
 
 pub mod figures;
+pub mod mcap_out;
 pub mod reader;
 pub mod record;
 pub mod review;

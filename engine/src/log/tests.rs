@@ -448,3 +448,85 @@ fn the_foxglove_layout_names_only_what_the_recorder_writes() {
         assert!(log.channel(topic).is_some(), "{topic}");
     }
 }
+
+#[test]
+fn the_mcap_crate_reads_every_log_through_its_summary_and_indexes() {
+    // The recorder writes MCAP itself (log::mcap_out); the `mcap` crate, the reference
+    // Rust implementation, must read every compression's file linearly (checking each
+    // chunk's CRC) and through the summary section the way an indexed reader (Foxglove's)
+    // does.
+    for compression in LogCompression::ALL {
+        let options = LogOptions {
+            compression,
+            ..LogOptions::default()
+        };
+        let mut recorder =
+            McapRecorder::new(Cursor::new(Vec::new()), &info(), options).expect("recorder");
+        synthetic_run(&mut recorder, 2.0, 1000.0);
+        let end = RunEnd::default();
+        let (stats, out) = recorder.finish_into_inner(&end).expect("finishes");
+        let bytes = out.into_inner();
+        let name = compression.name();
+
+        let linear = mcap::MessageStream::new(&bytes)
+            .expect("a linear reader")
+            .collect::<Result<Vec<_>, _>>()
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(linear.len() as u64, stats.messages, "{name}");
+
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary parses")
+            .expect("summary present");
+        let s = summary.stats.as_ref().expect("statistics");
+        assert_eq!(s.message_count, stats.messages, "{name}");
+        assert_eq!(s.channel_count as usize, summary.channels.len());
+        assert_eq!(s.schema_count as usize, summary.schemas.len());
+        assert_eq!(s.attachment_count, 2);
+        assert_eq!(s.metadata_count, 2);
+        assert_eq!(s.chunk_count as usize, summary.chunk_indexes.len());
+        let ours = LogReader::from_bytes(&bytes).expect("reads");
+        for (id, c) in &summary.channels {
+            let n = s.channel_message_counts.get(id).copied().unwrap_or(0);
+            assert_eq!(
+                n,
+                ours.channel(&c.topic).expect("channel").message_count,
+                "{name} {}",
+                c.topic
+            );
+        }
+        assert_eq!(summary.attachment_indexes.len(), 2);
+        assert_eq!(summary.metadata_indexes.len(), 2);
+        let mut indexed = 0;
+        for index in &summary.chunk_indexes {
+            let messages = summary
+                .stream_chunk(&bytes, index)
+                .expect("chunk")
+                .collect::<Result<Vec<_>, _>>()
+                .expect("chunk messages");
+            let entries = summary
+                .read_message_indexes(&bytes, index)
+                .expect("message indexes");
+            let n: usize = entries.values().map(Vec::len).sum();
+            assert_eq!(n, messages.len(), "{name}");
+            for (channel, list) in &entries {
+                for e in list {
+                    let m = summary
+                        .seek_message(&bytes, index, e)
+                        .expect("the index entry points at a message");
+                    assert_eq!(m.channel.id, channel.id);
+                    assert_eq!(m.log_time, e.log_time);
+                }
+            }
+            assert!(index.message_start_time <= index.message_end_time);
+            indexed += messages.len();
+        }
+        assert_eq!(indexed as u64, stats.messages, "{name}");
+        for a in &summary.attachment_indexes {
+            let attachment = mcap::read::attachment(&bytes, a).expect("attachment (its CRC)");
+            assert_eq!(attachment.name, a.name);
+        }
+        for m in &summary.metadata_indexes {
+            mcap::read::metadata(&bytes, m).expect("metadata");
+        }
+    }
+}

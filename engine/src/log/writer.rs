@@ -29,15 +29,14 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
+use crate::log::mcap_out::McapOut;
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, WriteOptions, Writer};
 
 use crate::behaviour::{BehaviourStatus, Reference};
 use crate::log::record::{EventKind, Recorder, TickRecord};
@@ -326,7 +325,7 @@ type Ended<W> = Result<(u64, W), LogError>;
 ///
 /// Writing never fails a tick: the first error is kept, later ticks are skipped, and
 /// [`McapRecorder::finish`] returns it.
-pub struct McapRecorder<W: Write + Seek + Send + 'static = BufWriter<File>> {
+pub struct McapRecorder<W: Write + Send + 'static = BufWriter<File>> {
     options: LogOptions,
     batch: Batch,
     batch_capacity: usize,
@@ -360,8 +359,8 @@ fn encode<T: Encode>(what: &'static str, message: &T, buf: &mut Vec<u8>) -> Resu
     })
 }
 
-fn add_foxglove_channel<T: Encode, W: Write + Seek>(
-    writer: &mut Writer<W>,
+fn add_foxglove_channel<T: Encode, W: Write>(
+    writer: &mut McapOut<W>,
     topic: &str,
 ) -> Result<u16, LogError> {
     let schema = T::get_schema().ok_or_else(|| LogError::Encode {
@@ -369,7 +368,7 @@ fn add_foxglove_channel<T: Encode, W: Write + Seek>(
         reason: format!("no schema for {topic}"),
     })?;
     let id = writer.add_schema(&schema.name, &schema.encoding, &schema.data)?;
-    Ok(writer.add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())?)
+    writer.add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())
 }
 
 /// The Foxglove log level of an event.
@@ -390,7 +389,7 @@ fn thread_gone() -> LogError {
     }
 }
 
-impl<W: Write + Seek + Send + 'static> McapRecorder<W> {
+impl<W: Write + Send + 'static> McapRecorder<W> {
     /// Start a log on any seekable writer (a file, or memory in tests): write the run's
     /// metadata, attachments and static scene, and start the recording thread.
     pub fn new(out: W, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
@@ -567,7 +566,7 @@ impl<W: Write + Seek + Send + 'static> McapRecorder<W> {
     }
 }
 
-impl<W: Write + Seek + Send + 'static> Drop for McapRecorder<W> {
+impl<W: Write + Send + 'static> Drop for McapRecorder<W> {
     /// A recorder dropped without [`McapRecorder::finish`] writes what it holds and MCAP's
     /// summary (no `draisine.end` record: the log reads as a run that did not end).
     fn drop(&mut self) {
@@ -578,15 +577,15 @@ impl<W: Write + Seek + Send + 'static> Drop for McapRecorder<W> {
     }
 }
 
-impl<W: Write + Seek + Send + 'static> Recorder for McapRecorder<W> {
+impl<W: Write + Send + 'static> Recorder for McapRecorder<W> {
     fn record(&mut self, tick: &TickRecord<'_>) {
         self.record_tick(tick);
     }
 }
 
 /// The recording thread's side: the MCAP writer and the state of the scene channels.
-struct Sink<W: Write + Seek> {
-    writer: Writer<W>,
+struct Sink<W: Write> {
+    writer: McapOut<W>,
     options: LogOptions,
     geometry: BicycleGeometry,
     group_channels: [u16; GROUPS.len()],
@@ -606,26 +605,11 @@ struct Sink<W: Write + Seek> {
     ticks: u64,
 }
 
-impl<W: Write + Seek> Sink<W> {
+impl<W: Write> Sink<W> {
     fn new(out: W, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         options.check()?;
-        let compression = match options.compression {
-            LogCompression::Zstd => Some(mcap::Compression::Zstd),
-            LogCompression::Lz4 => Some(mcap::Compression::Lz4),
-            LogCompression::None => None,
-        };
-        let mut writer = WriteOptions::new()
-            .profile("")
-            .library(format!("draisine {}", env!("CARGO_PKG_VERSION")))
-            .compression(compression)
-            // The recording thread is the second thread; zstd's own workers would only add
-            // a lock per message.
-            .compression_threads(0)
-            // Chunks are built in memory and written whole (no placeholder header patched
-            // later), so a killed process never leaves a half-chunk that looks complete.
-            .disable_seeking(true)
-            .chunk_size(Some(1 << 20))
-            .create(out)?;
+        let library = format!("draisine {}", env!("CARGO_PKG_VERSION"));
+        let mut writer = McapOut::new(out, &library, options.compression)?;
 
         let mut run = BTreeMap::new();
         let mut put = |k: &str, v: String| {
@@ -648,21 +632,12 @@ impl<W: Write + Seek> Sink<W> {
             serde_json::to_string(&info.geometry).unwrap_or_default(),
         );
         put("draisine_version", env!("CARGO_PKG_VERSION").to_string());
-        writer.write_metadata(&Metadata {
-            name: RUN_METADATA.to_string(),
-            metadata: run,
-        })?;
+        writer.write_metadata(RUN_METADATA, &run)?;
         for (name, source) in [
             (MISSION_ATTACHMENT, &info.mission_source),
             (ROBOT_ATTACHMENT, &info.robot_source),
         ] {
-            writer.attach(&Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: name.to_string(),
-                media_type: "text/plain".to_string(),
-                data: std::borrow::Cow::Borrowed(source.as_bytes()),
-            })?;
+            writer.attach(name, "text/plain", 0, source.as_bytes())?;
         }
 
         let mut group_channels = [0u16; GROUPS.len()];
@@ -735,7 +710,7 @@ impl<W: Write + Seek> Sink<W> {
                 let mut result = self.write_batch(&batch);
                 if result.is_ok() {
                     result = match &end {
-                        None => self.writer.flush().map_err(LogError::from),
+                        None => self.writer.flush(),
                         Some(end) => self.close(end),
                     };
                 }
@@ -751,8 +726,11 @@ impl<W: Write + Seek> Sink<W> {
             // The recorder may be gone already (it dropped): nothing to give back then.
             let _ = spare.send(batch);
         }
-        // The recorder was dropped without closing: MCAP's summary is written when the
-        // writer drops.
+        // The recorder was dropped without closing: the summary section makes the file
+        // whole (it has no `draisine.end` record, so it reads as a run that did not end).
+        if error.is_none() {
+            error = self.writer.finish().err();
+        }
         match error {
             Some(e) => Err(e),
             None => Err(LogError::Option("the log was not closed".into())),
@@ -762,15 +740,8 @@ impl<W: Write + Seek> Sink<W> {
     fn write(&mut self, channel: u16, t_s: f64, data: &[u8]) -> Result<(), LogError> {
         let ns = seconds_to_ns(t_s);
         self.sequence = self.sequence.wrapping_add(1);
-        self.writer.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channel,
-                sequence: self.sequence,
-                log_time: ns,
-                publish_time: ns,
-            },
-            data,
-        )?;
+        self.writer
+            .write_message(channel, self.sequence, ns, data)?;
         self.messages += 1;
         Ok(())
     }
@@ -886,10 +857,7 @@ impl<W: Write + Seek> Sink<W> {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
         }
         meta.insert("ticks".to_string(), self.ticks.to_string());
-        self.writer.write_metadata(&Metadata {
-            name: END_METADATA.to_string(),
-            metadata: meta,
-        })?;
+        self.writer.write_metadata(END_METADATA, &meta)?;
         self.writer.finish()?;
         Ok(())
     }

@@ -1,0 +1,533 @@
+//! A small MCAP writer made for the recorder's load: many small messages on a few
+//! channels, a chunk closed every few tens of milliseconds of simulated time.
+//!
+//! Why not the `mcap` crate's writer: it streams every record of a chunk through the
+//! compressor a few bytes at a time (a compressor call, a CRC update and a bounds
+//! computation per field), which cost three times the compression itself. Here a chunk's
+//! records are appended to a plain buffer (one `Vec` push per field, nothing else) and the
+//! whole chunk is compressed in one call when it closes. The records and their layout are
+//! those of the MCAP specification (<https://mcap.dev/spec>); the `mcap` crate's reader
+//! reads every file this writes (see the tests in `log::tests`), and the summary section
+//! (schemas, channels, statistics, chunk, attachment and metadata indexes, summary offsets)
+//! is what Foxglove's indexed reader looks for.
+//!
+//! Schemas and channels are written at the top of the data section, before any chunk, so a
+//! file cut short keeps them whatever survives of the rest.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+
+use mcap::records::op;
+
+use crate::log::writer::{LogCompression, LogError};
+
+/// The MCAP magic, at both ends of a file.
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+fn put_u16(b: &mut Vec<u8>, v: u16) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+fn put_u32(b: &mut Vec<u8>, v: u32) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+fn put_u64(b: &mut Vec<u8>, v: u64) {
+    b.extend_from_slice(&v.to_le_bytes());
+}
+fn put_str(b: &mut Vec<u8>, s: &str) {
+    put_u32(b, s.len() as u32);
+    b.extend_from_slice(s.as_bytes());
+}
+fn put_map(b: &mut Vec<u8>, map: &BTreeMap<String, String>) {
+    let len: usize = map.iter().map(|(k, v)| 8 + k.len() + v.len()).sum();
+    put_u32(b, len as u32);
+    for (k, v) in map {
+        put_str(b, k);
+        put_str(b, v);
+    }
+}
+
+/// Start a record of opcode `op` in `b`; returns where its length goes, for [`end`].
+fn begin(b: &mut Vec<u8>, opcode: u8) -> usize {
+    b.push(opcode);
+    let at = b.len();
+    put_u64(b, 0);
+    at
+}
+
+/// Write the length of the record started at `at`.
+fn end(b: &mut [u8], at: usize) {
+    let len = (b.len() - at - 8) as u64;
+    b[at..at + 8].copy_from_slice(&len.to_le_bytes());
+}
+
+struct Schema {
+    id: u16,
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+struct Channel {
+    id: u16,
+    schema_id: u16,
+    topic: String,
+    message_encoding: String,
+    metadata: BTreeMap<String, String>,
+}
+
+struct ChunkIndex {
+    start_ns: u64,
+    end_ns: u64,
+    offset: u64,
+    length: u64,
+    message_index_offsets: Vec<(u16, u64)>,
+    message_index_length: u64,
+    compressed_size: u64,
+    uncompressed_size: u64,
+}
+
+struct RecordIndex {
+    offset: u64,
+    length: u64,
+    name: String,
+    /// Attachments only: log time, create time, data size, media type.
+    attachment: Option<(u64, u64, u64, String)>,
+}
+
+/// The MCAP writer. Every record is written whole with one `write_all`, so what reaches the
+/// OS is always a sequence of complete records (a file cut short ends inside at most one).
+pub struct McapOut<W: Write> {
+    out: W,
+    /// Bytes written so far.
+    pos: u64,
+    compression: LogCompression,
+    zstd: Option<zstd::bulk::Compressor<'static>>,
+    /// Records of the open chunk, uncompressed.
+    chunk: Vec<u8>,
+    /// Time span of the open chunk's messages.
+    chunk_span: Option<(u64, u64)>,
+    /// Per channel id: the open chunk's message index entries (log time, offset).
+    index: Vec<Vec<(u64, u64)>>,
+    /// A record being assembled for the file.
+    record: Vec<u8>,
+    compressed: Vec<u8>,
+    schemas: Vec<Schema>,
+    channels: Vec<Channel>,
+    chunk_indexes: Vec<ChunkIndex>,
+    attachments: Vec<RecordIndex>,
+    metadata: Vec<RecordIndex>,
+    /// Per channel id: messages written.
+    counts: Vec<u64>,
+    span: Option<(u64, u64)>,
+    finished: bool,
+}
+
+impl<W: Write> McapOut<W> {
+    /// Write the magic and the header record.
+    pub fn new(out: W, library: &str, compression: LogCompression) -> Result<Self, LogError> {
+        let zstd = match compression {
+            LogCompression::Zstd => Some(zstd::bulk::Compressor::new(0).map_err(io)?),
+            _ => None,
+        };
+        let mut w = McapOut {
+            out,
+            pos: 0,
+            compression,
+            zstd,
+            chunk: Vec::with_capacity(1 << 16),
+            chunk_span: None,
+            index: Vec::new(),
+            record: Vec::with_capacity(1 << 16),
+            compressed: Vec::with_capacity(1 << 16),
+            schemas: Vec::new(),
+            channels: Vec::new(),
+            chunk_indexes: Vec::new(),
+            attachments: Vec::new(),
+            metadata: Vec::new(),
+            counts: Vec::new(),
+            span: None,
+            finished: false,
+        };
+        w.record.extend_from_slice(MAGIC);
+        let at = begin(&mut w.record, op::HEADER);
+        put_str(&mut w.record, "");
+        put_str(&mut w.record, library);
+        end(&mut w.record, at);
+        w.emit()?;
+        Ok(w)
+    }
+
+    /// Write the assembled record(s) to the file.
+    fn emit(&mut self) -> Result<(), LogError> {
+        self.out.write_all(&self.record).map_err(io)?;
+        self.pos += self.record.len() as u64;
+        self.record.clear();
+        Ok(())
+    }
+
+    /// Add a schema; returns its id (from 1: 0 means no schema).
+    pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> Result<u16, LogError> {
+        let id = self.schemas.len() as u16 + 1;
+        let s = Schema {
+            id,
+            name: name.into(),
+            encoding: encoding.into(),
+            data: data.to_vec(),
+        };
+        write_schema(&mut self.record, &s);
+        self.schemas.push(s);
+        self.emit()?;
+        Ok(id)
+    }
+
+    /// Add a channel; returns its id.
+    pub fn add_channel(
+        &mut self,
+        schema_id: u16,
+        topic: &str,
+        message_encoding: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<u16, LogError> {
+        let id = self.channels.len() as u16;
+        let c = Channel {
+            id,
+            schema_id,
+            topic: topic.into(),
+            message_encoding: message_encoding.into(),
+            metadata: metadata.clone(),
+        };
+        write_channel(&mut self.record, &c);
+        self.channels.push(c);
+        self.index.push(Vec::new());
+        self.counts.push(0);
+        self.emit()?;
+        Ok(id)
+    }
+
+    /// Append a message to the open chunk.
+    pub fn write_message(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), LogError> {
+        let c = usize::from(channel);
+        if c >= self.channels.len() {
+            return Err(LogError::Encode {
+                what: "message",
+                reason: format!("channel {channel} was never added"),
+            });
+        }
+        self.index[c].push((log_time, self.chunk.len() as u64));
+        self.counts[c] += 1;
+        let b = &mut self.chunk;
+        b.push(op::MESSAGE);
+        put_u64(b, 22 + data.len() as u64);
+        put_u16(b, channel);
+        put_u32(b, sequence);
+        put_u64(b, log_time);
+        put_u64(b, log_time);
+        b.extend_from_slice(data);
+        let widen = |s: Option<(u64, u64)>| match s {
+            None => Some((log_time, log_time)),
+            Some((a, z)) => Some((a.min(log_time), z.max(log_time))),
+        };
+        self.chunk_span = widen(self.chunk_span);
+        self.span = widen(self.span);
+        Ok(())
+    }
+
+    /// Close the open chunk (if it holds anything): compress it, write it and its message
+    /// indexes, and hand everything to the OS.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        if let Some((start_ns, end_ns)) = self.chunk_span.take() {
+            self.write_chunk(start_ns, end_ns)?;
+        }
+        self.out.flush().map_err(io)
+    }
+
+    fn write_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
+        let crc = crc32fast::hash(&self.chunk);
+        self.compressed.clear();
+        let name = match self.compression {
+            LogCompression::None => "",
+            LogCompression::Lz4 => {
+                let mut enc = lz4::EncoderBuilder::new()
+                    // MCAP's chunk CRC covers the data; frame and block checksums would
+                    // only repeat it.
+                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+                    .checksum(lz4::liblz4::ContentChecksum::NoChecksum)
+                    .build(std::mem::take(&mut self.compressed))
+                    .map_err(io)?;
+                enc.write_all(&self.chunk).map_err(io)?;
+                let (out, result) = enc.finish();
+                result.map_err(io)?;
+                self.compressed = out;
+                "lz4"
+            }
+            LogCompression::Zstd => {
+                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
+                self.compressed.reserve(bound);
+                if let Some(z) = self.zstd.as_mut() {
+                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
+                        .map_err(io)?;
+                }
+                "zstd"
+            }
+        };
+        let data: &[u8] = if name.is_empty() {
+            &self.chunk
+        } else {
+            &self.compressed
+        };
+        let offset = self.pos;
+        let b = &mut self.record;
+        let at = begin(b, op::CHUNK);
+        put_u64(b, start_ns);
+        put_u64(b, end_ns);
+        put_u64(b, self.chunk.len() as u64);
+        put_u32(b, crc);
+        put_str(b, name);
+        put_u64(b, data.len() as u64);
+        b.extend_from_slice(data);
+        end(b, at);
+        let length = b.len() as u64;
+        // Message indexes, one per channel with messages in the chunk, in channel order.
+        let mut message_index_offsets = Vec::new();
+        for (id, entries) in self.index.iter_mut().enumerate() {
+            if entries.is_empty() {
+                continue;
+            }
+            message_index_offsets.push((id as u16, offset + b.len() as u64));
+            let at = begin(b, op::MESSAGE_INDEX);
+            put_u16(b, id as u16);
+            put_u32(b, (entries.len() * 16) as u32);
+            for (t, o) in entries.iter() {
+                put_u64(b, *t);
+                put_u64(b, *o);
+            }
+            end(b, at);
+            entries.clear();
+        }
+        let message_index_length = b.len() as u64 - length;
+        self.chunk_indexes.push(ChunkIndex {
+            start_ns,
+            end_ns,
+            offset,
+            length,
+            message_index_offsets,
+            message_index_length,
+            compressed_size: data.len() as u64,
+            uncompressed_size: self.chunk.len() as u64,
+        });
+        self.chunk.clear();
+        self.emit()
+    }
+
+    /// Write a metadata record (closing the open chunk first: metadata lives outside
+    /// chunks).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        map: &BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.flush()?;
+        let offset = self.pos;
+        let at = begin(&mut self.record, op::METADATA);
+        put_str(&mut self.record, name);
+        put_map(&mut self.record, map);
+        end(&mut self.record, at);
+        self.metadata.push(RecordIndex {
+            offset,
+            length: self.record.len() as u64,
+            name: name.into(),
+            attachment: None,
+        });
+        self.emit()
+    }
+
+    /// Write an attachment (outside chunks, like metadata).
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), LogError> {
+        self.flush()?;
+        let offset = self.pos;
+        let b = &mut self.record;
+        let at = begin(b, op::ATTACHMENT);
+        put_u64(b, log_time);
+        put_u64(b, log_time);
+        put_str(b, name);
+        put_str(b, media_type);
+        put_u64(b, data.len() as u64);
+        b.extend_from_slice(data);
+        // The CRC covers the fields before it.
+        let crc = crc32fast::hash(&b[at + 8..]);
+        put_u32(b, crc);
+        end(b, at);
+        self.attachments.push(RecordIndex {
+            offset,
+            length: b.len() as u64,
+            name: name.into(),
+            attachment: Some((log_time, log_time, data.len() as u64, media_type.into())),
+        });
+        self.emit()
+    }
+
+    /// Close the last chunk and write the data end, the summary section and the footer.
+    pub fn finish(&mut self) -> Result<(), LogError> {
+        if self.finished {
+            return Ok(());
+        }
+        self.finished = true;
+        self.flush()?;
+        let b = &mut self.record;
+        // A data section CRC of 0 means "not computed".
+        let at = begin(b, op::DATA_END);
+        put_u32(b, 0);
+        end(b, at);
+        let summary_start = self.pos + b.len() as u64;
+        let mut groups: Vec<(u8, u64, u64)> = Vec::new();
+        let mut group = |b: &mut Vec<u8>, opcode: u8, from: usize| {
+            if b.len() > from {
+                groups.push((opcode, self.pos + from as u64, (b.len() - from) as u64));
+            }
+        };
+        let from = b.len();
+        for s in &self.schemas {
+            write_schema(b, s);
+        }
+        group(b, op::SCHEMA, from);
+        let from = b.len();
+        for c in &self.channels {
+            write_channel(b, c);
+        }
+        group(b, op::CHANNEL, from);
+        let from = b.len();
+        let at = begin(b, op::STATISTICS);
+        put_u64(b, self.counts.iter().sum());
+        put_u16(b, self.schemas.len() as u16);
+        put_u32(b, self.channels.len() as u32);
+        put_u32(b, self.attachments.len() as u32);
+        put_u32(b, self.metadata.len() as u32);
+        put_u32(b, self.chunk_indexes.len() as u32);
+        let (first, last) = self.span.unwrap_or((0, 0));
+        put_u64(b, first);
+        put_u64(b, last);
+        let counted = self.counts.iter().filter(|n| **n > 0).count();
+        put_u32(b, (counted * 10) as u32);
+        for (id, n) in self.counts.iter().enumerate() {
+            if *n > 0 {
+                put_u16(b, id as u16);
+                put_u64(b, *n);
+            }
+        }
+        end(b, at);
+        group(b, op::STATISTICS, from);
+        let from = b.len();
+        for c in &self.chunk_indexes {
+            let at = begin(b, op::CHUNK_INDEX);
+            put_u64(b, c.start_ns);
+            put_u64(b, c.end_ns);
+            put_u64(b, c.offset);
+            put_u64(b, c.length);
+            put_u32(b, (c.message_index_offsets.len() * 10) as u32);
+            for (id, o) in &c.message_index_offsets {
+                put_u16(b, *id);
+                put_u64(b, *o);
+            }
+            put_u64(b, c.message_index_length);
+            put_str(b, compression_name(self.compression));
+            put_u64(b, c.compressed_size);
+            put_u64(b, c.uncompressed_size);
+            end(b, at);
+        }
+        group(b, op::CHUNK_INDEX, from);
+        let from = b.len();
+        for a in &self.attachments {
+            if let Some((log_time, create_time, size, media_type)) = &a.attachment {
+                let at = begin(b, op::ATTACHMENT_INDEX);
+                put_u64(b, a.offset);
+                put_u64(b, a.length);
+                put_u64(b, *log_time);
+                put_u64(b, *create_time);
+                put_u64(b, *size);
+                put_str(b, &a.name);
+                put_str(b, media_type);
+                end(b, at);
+            }
+        }
+        group(b, op::ATTACHMENT_INDEX, from);
+        let from = b.len();
+        for m in &self.metadata {
+            let at = begin(b, op::METADATA_INDEX);
+            put_u64(b, m.offset);
+            put_u64(b, m.length);
+            put_str(b, &m.name);
+            end(b, at);
+        }
+        group(b, op::METADATA_INDEX, from);
+        let summary_offset_start = self.pos + b.len() as u64;
+        for (opcode, start, length) in &groups {
+            let at = begin(b, op::SUMMARY_OFFSET);
+            b.push(*opcode);
+            put_u64(b, *start);
+            put_u64(b, *length);
+            end(b, at);
+        }
+        // A summary CRC of 0 means "not computed".
+        let at = begin(b, op::FOOTER);
+        put_u64(b, summary_start);
+        put_u64(b, summary_offset_start);
+        put_u32(b, 0);
+        end(b, at);
+        b.extend_from_slice(MAGIC);
+        self.emit()?;
+        self.out.flush().map_err(io)
+    }
+
+    /// The underlying writer.
+    pub fn into_inner(self) -> W {
+        self.out
+    }
+}
+
+/// The name of a chunk compression in MCAP (`""` for none).
+fn compression_name(c: LogCompression) -> &'static str {
+    match c {
+        LogCompression::None => "",
+        LogCompression::Lz4 => "lz4",
+        LogCompression::Zstd => "zstd",
+    }
+}
+
+fn write_schema(b: &mut Vec<u8>, s: &Schema) {
+    let at = begin(b, op::SCHEMA);
+    put_u16(b, s.id);
+    put_str(b, &s.name);
+    put_str(b, &s.encoding);
+    put_u32(b, s.data.len() as u32);
+    b.extend_from_slice(&s.data);
+    end(b, at);
+}
+
+fn write_channel(b: &mut Vec<u8>, c: &Channel) {
+    let at = begin(b, op::CHANNEL);
+    put_u16(b, c.id);
+    put_u16(b, c.schema_id);
+    put_str(b, &c.topic);
+    put_str(b, &c.message_encoding);
+    put_map(b, &c.metadata);
+    end(b, at);
+}
+
+fn io(source: std::io::Error) -> LogError {
+    LogError::Io {
+        path: "log".into(),
+        source,
+    }
+}
