@@ -1,8 +1,11 @@
 //! `draisine review` through the command line: on a finished log, on a log cut short, with
 //! `--json`, `--plots`, `--csv` and `--repair`, and on bad input.
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
 
 use draisine_engine::log::synthetic::{info, synthetic_run};
 use draisine_engine::log::{LogOptions, LogReader, McapRecorder, RunEnd};
@@ -167,5 +170,118 @@ fn bad_input_is_a_clear_error() {
         "{}",
         text(&out.stderr)
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Times in the sim's `--progress-trace` lines (`progress: handed over t = T s`).
+fn trace_time(line: &str) -> Option<f64> {
+    line.strip_prefix("progress: handed over t = ")?
+        .strip_suffix(" s")?
+        .parse()
+        .ok()
+}
+
+#[test]
+fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
+    let dir = temp_dir("kill");
+    let log = dir.join("killed.mcap");
+    // disaster-area runs 156.8 s of simulated time: long enough to be stopped at 20 s.
+    let mission = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/disaster-area.ron");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .arg("sim")
+        .arg(&mission)
+        .arg("--log")
+        .arg(&log)
+        .args(["--progress-trace", "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the sim starts");
+    let stderr = child.stderr.take().expect("stderr piped");
+    let (tx, rx) = mpsc::channel::<f64>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(t) = trace_time(&line) {
+                let _ = tx.send(t);
+            }
+        }
+    });
+    let mut handed_over = 0.0;
+    while handed_over < 20.0 {
+        handed_over = rx
+            .recv_timeout(Duration::from_secs(300))
+            .expect("the sim reports its progress");
+    }
+    // Freeze the process so that what it printed is all it did, then SIGKILL it
+    // (Child::kill is SIGKILL on Unix): a crash at an arbitrary instant.
+    let stopped = Command::new("kill")
+        .args(["-STOP", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(stopped.success());
+    child.kill().expect("SIGKILL");
+    let status = child.wait().expect("the sim ends");
+    assert!(!status.success(), "the sim was killed, not finished");
+    reader.join().expect("stderr read to its end");
+    // Every line the process printed before it was frozen (the pipe is read to its end).
+    handed_over = rx.try_iter().fold(handed_over, f64::max);
+
+    let cut = LogReader::open(&log).expect("a killed run's log reads");
+    assert!(!cut.recovery.complete);
+    let recovered = *cut
+        .signals("/estimate")
+        .expect("estimate")
+        .t_s
+        .last()
+        .expect("ticks recovered");
+    // The last hand-over printed was of the batch ending at `handed_over`; the process had
+    // not reached the next one, one flush interval later. So it had simulated at most
+    // `handed_over + F`, and the log must hold all but 0.1 s of that (issue 5).
+    let flush = LogOptions::default().flush_interval_s;
+    let reached_at_most = handed_over + flush;
+    eprintln!(
+        "killed after handing over {handed_over} s; the log holds {recovered} s; \
+         lost at most {:.3} s",
+        reached_at_most - recovered
+    );
+    assert!(
+        recovered <= handed_over + 1e-9,
+        "recovered {recovered} s, handed over {handed_over} s"
+    );
+    assert!(
+        reached_at_most - recovered <= 0.1 + 1e-9,
+        "the process reached up to {reached_at_most} s, the log holds up to {recovered} s"
+    );
+    // Every numeric channel holds the same ticks.
+    let ticks = cut.signals("/estimate").expect("estimate").len();
+    for topic in ["/state", "/command", "/tracking", "/health"] {
+        assert_eq!(cut.signals(topic).expect(topic).len(), ticks, "{topic}");
+    }
+
+    // review reads it and says what was recovered; --repair writes a clean copy.
+    let repaired = dir.join("repaired.mcap");
+    let out = draisine(&[
+        "review",
+        log.to_str().expect("utf-8 path"),
+        "--repair",
+        repaired.to_str().expect("utf-8 path"),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("truncated") && stderr.contains("recovered up to t = "),
+        "{stderr}"
+    );
+    assert!(text(&out.stdout).contains("outcome   incomplete"));
+    let out = draisine(&["review", repaired.to_str().expect("utf-8 path")]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        !text(&out.stderr).contains("truncated") && !text(&out.stderr).contains("warning"),
+        "{}",
+        text(&out.stderr)
+    );
+    let clean = LogReader::open(&repaired).expect("the repaired copy reads");
+    assert!(clean.recovery.complete, "{}", clean.recovery.describe());
+    assert_eq!(clean.signals("/estimate").expect("estimate").len(), ticks);
     let _ = std::fs::remove_dir_all(&dir);
 }

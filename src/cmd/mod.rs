@@ -2,6 +2,7 @@
 
 pub mod graph;
 pub mod model;
+pub mod progress;
 pub mod review;
 pub mod run;
 pub mod setup;

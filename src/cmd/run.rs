@@ -11,6 +11,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use super::progress::Progress;
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_drivers::emulator::RobotEmulator;
 use draisine_drivers::sim_physics::SimPhysics;
@@ -18,7 +19,6 @@ use draisine_drivers::transport::candump::Recording;
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
-use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, EventEntry, RunConfig};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
@@ -178,18 +178,19 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     let mut runtime = prepared.runtime;
     let wall = std::time::Instant::now();
+    let config = RunConfig::default();
     let mut summary = {
-        let recorder: &mut dyn Recorder = match log.as_mut() {
-            Some(l) => l,
-            None => &mut NullRecorder,
-        };
-        runner::run(
-            &mut runtime,
-            &mut plant,
-            &|_| None,
-            recorder,
-            &RunConfig::default(),
-        )
+        // On the robot the loop is real time: no bar (nothing but the log in a tick).
+        let quiet = args.record.quiet || args.can.is_some();
+        let mut recorder = Progress::new(
+            log.as_mut(),
+            config.max_time_s,
+            quiet,
+            args.record.progress_trace,
+        );
+        let summary = runner::run(&mut runtime, &mut plant, &|_| None, &mut recorder, &config);
+        recorder.finish();
+        summary
     };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     let o = plant.observe();

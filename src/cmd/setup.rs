@@ -79,6 +79,11 @@ pub struct RecordArgs {
     /// a few seconds).
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// For tests: print a line to stderr each time a chunk of the log is handed to its
+    /// recording thread (the time of its last tick), so a test that kills the run knows
+    /// how far it had got.
+    #[arg(long, hide = true)]
+    pub progress_trace: bool,
 }
 
 impl RecordArgs {

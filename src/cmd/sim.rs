@@ -10,10 +10,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use draisine_behaviours::estimator::StateEstimator;
-use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
+use super::progress::Progress;
 use super::setup;
 
 /// Arguments of `draisine sim`.
@@ -75,11 +75,21 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let wall = std::time::Instant::now();
     let truth = |p: &SimPlant| Some(p.truth());
     let mut summary: Summary = {
-        let recorder: &mut dyn Recorder = match log.as_mut() {
-            Some(l) => l,
-            None => &mut NullRecorder,
-        };
-        runner::run(&mut prepared.runtime, &mut plant, &truth, recorder, &config)
+        let mut recorder = Progress::new(
+            log.as_mut(),
+            config.max_time_s,
+            args.record.quiet,
+            args.record.progress_trace,
+        );
+        let summary = runner::run(
+            &mut prepared.runtime,
+            &mut plant,
+            &truth,
+            &mut recorder,
+            &config,
+        );
+        recorder.finish();
+        summary
     };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     setup::finish_run(

@@ -20,10 +20,12 @@
 //!
 //! Crash safety: chunks are built in memory and written whole, and a chunk is closed and
 //! handed to the operating system every [`LogOptions::flush_interval_s`] of simulated time
-//! (0.05 s by default). The tick that closes a batch waits until the recording thread has
+//! (0.04 s by default). The tick that closes a batch waits until the recording thread has
 //! written the previous one, so at any instant at most two batches are not yet in the
 //! file: the one being written and the one being filled. A process killed at any instant
-//! therefore loses at most twice the flush interval (0.1 s by default) of simulated time.
+//! therefore loses at most two batches of simulated time, each the flush interval rounded
+//! up to a whole tick: 0.08 s at 1 kHz, within issue 5's 0.1 s at any control rate from
+//! 100 Hz up.
 //! Metadata and attachments are written first, so even a file cut short keeps what is
 //! needed to re-run it.
 
@@ -131,7 +133,7 @@ impl Default for LogOptions {
     fn default() -> Self {
         LogOptions {
             decimation: 1,
-            flush_interval_s: 0.05,
+            flush_interval_s: 0.04,
             scene_rate_hz: 50.0,
             driven_path_piece_s: 1.0,
             compression: LogCompression::Lz4,
