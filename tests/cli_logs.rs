@@ -33,6 +33,7 @@ fn write_log(path: &Path) {
         .finish(&RunEnd {
             outcome: "failsafe".into(),
             reason: "abs(roll) > 8 deg for 50 ms".into(),
+            expected: true,
             wall_time_s: 0.1,
         })
         .expect("finishes");
@@ -244,9 +245,11 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
          lost at most {:.3} s",
         reached_at_most - recovered
     );
+    // (The process may have been frozen between a hand-over and its line: then the log
+    // holds one batch more than the lines say.)
     assert!(
-        recovered <= handed_over + 1e-9,
-        "recovered {recovered} s, handed over {handed_over} s"
+        recovered <= reached_at_most + 1e-9,
+        "recovered {recovered} s, reached at most {reached_at_most} s"
     );
     assert!(
         reached_at_most - recovered <= 0.1 + 1e-9,
@@ -283,5 +286,76 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
     let clean = LogReader::open(&repaired).expect("the repaired copy reads");
     assert!(clean.recovery.complete, "{}", clean.recovery.describe());
     assert_eq!(clean.signals("/estimate").expect("estimate").len(), ticks);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The keys of a JSON object, sorted.
+fn keys(v: &serde_json::Value) -> Vec<String> {
+    let mut k: Vec<String> = v
+        .as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    k.sort();
+    k
+}
+
+#[test]
+fn review_json_has_every_key_of_the_sim_summary() {
+    // sensor-fault: 8 s simulated, a failsafe it declares as expected.
+    let dir = temp_dir("keys");
+    let log = dir.join("run.mcap");
+    let summary = dir.join("summary.json");
+    let mission = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/sensor-fault.ron");
+    let out = Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .arg("sim")
+        .arg(&mission)
+        .arg("--log")
+        .arg(&log)
+        .arg("--summary-json")
+        .arg(&summary)
+        .output()
+        .expect("the sim runs");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let sim: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("JSON");
+    let out = draisine(&["review", log.to_str().expect("utf-8 path"), "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let review: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+
+    // Every key of the sim summary is in the review's, and the per-mode and per-event
+    // entries have the same keys on both sides.
+    let review_keys = keys(&review);
+    for k in keys(&sim) {
+        assert!(review_keys.contains(&k), "review --json lacks {k}");
+    }
+    for list in ["modes", "events"] {
+        let first = |v: &serde_json::Value| v[list][0].clone();
+        assert!(
+            !first(&sim).is_null() && !first(&review).is_null(),
+            "{list}"
+        );
+        assert_eq!(keys(&first(&sim)), keys(&first(&review)), "{list}");
+    }
+    // And they say the same about the run.
+    for k in ["mission", "outcome", "expected"] {
+        assert_eq!(sim[k], review[k], "{k}");
+    }
+    assert_eq!(review["expected"], true);
+    let names = |v: &serde_json::Value| -> Vec<String> {
+        v["modes"]
+            .as_array()
+            .expect("modes")
+            .iter()
+            .map(|m| m["name"].as_str().unwrap_or("").to_string())
+            .collect()
+    };
+    assert_eq!(names(&sim), names(&review));
+    let t = |v: &serde_json::Value| v["sim_time_s"].as_f64().expect("sim_time_s");
+    assert!(
+        (t(&sim) - t(&review)).abs() < 1e-6,
+        "{} {}",
+        t(&sim),
+        t(&review)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

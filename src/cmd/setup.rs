@@ -199,6 +199,7 @@ pub fn finish_run(
                 .last()
                 .map(|e| format!("{}: {}", e.kind, e.detail))
                 .unwrap_or_default(),
+            expected: summary.expected,
             wall_time_s: 0.0,
         };
         log.finish(&end)

@@ -14,7 +14,7 @@ use crate::log::writer::{
     END_METADATA, EVENTS_TOPIC, LogError, PLANNED_PATH_TOPIC, RUN_METADATA, TF_TOPIC,
 };
 
-/// One stay in a mode.
+/// One stay in a mode: the sim summary's [`crate::runner::ModeSpan`] and its duration.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModeSpan {
     /// The mode's name.
@@ -23,20 +23,15 @@ pub struct ModeSpan {
     pub enter_s: f64,
     /// Exit time, s (the end of the log for the last mode).
     pub exit_s: f64,
-    /// `exit_s - enter_s`.
+    /// `exit_s - enter_s` (not in the JSON, whose modes have the sim summary's keys).
+    #[serde(skip_serializing)]
     pub duration_s: f64,
 }
 
-/// One event of the log.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct EventLine {
-    /// Time, s.
-    pub t_s: f64,
-    /// The event's kind (`"failsafe"`, `"transition"`, ...).
-    pub kind: String,
-    /// What happened.
-    pub message: String,
-}
+/// One event of the log: the sim summary's own event type (`t_s`, `kind`, `detail`), so
+/// `draisine review --json` and `draisine sim --summary-json` agree on its keys. The kind is
+/// the log's [`EventKind`] name (`"failsafe"`, `"transition"`, ...).
+pub type EventLine = crate::runner::EventEntry;
 
 /// Time each command channel spent clamped by the robot's limits, and its peak.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -90,13 +85,20 @@ pub struct LogHealth {
     pub lost_span_s: Option<[f64; 2]>,
 }
 
-/// The summary of a run, read from its log. The keys of the sim summary (`outcome`,
-/// `sim_time_s`, `wall_time_s`, `distance_m`, `max_abs_roll_deg`, `path_error_rms_m`,
-/// `path_error_max_m`, `modes`, `events`) come first; the rest is what only a log tells.
+/// The summary of a run, read from its log. Every key of the sim summary
+/// ([`crate::runner::Summary`]: `mission`, `outcome`, `expected`, `sim_time_s`,
+/// `wall_time_s`, `distance_m`, `max_abs_roll_deg`, `path_error_rms_m`, `path_error_max_m`,
+/// `modes`, `events`, the last two with the same keys per entry) comes first, in its order;
+/// the rest is what only a log tells.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
+    /// The mission's name.
+    pub mission: String,
     /// How the run ended (`"incomplete"` when the log was cut short before the end).
     pub outcome: String,
+    /// The mission declared this end as expected (from the log's end record; false for a
+    /// log cut short).
+    pub expected: bool,
     /// Simulated (or robot) time covered, s.
     pub sim_time_s: f64,
     /// Wall-clock time of the run, s, when the log was finished.
@@ -113,8 +115,6 @@ pub struct Summary {
     pub modes: Vec<ModeSpan>,
     /// Every event.
     pub events: Vec<EventLine>,
-    /// The mission's name.
-    pub mission: String,
     /// The robot's name.
     pub robot: String,
     /// The run's seed.
@@ -165,7 +165,7 @@ pub fn events(log: &LogReader) -> Vec<EventLine> {
             Some(EventLine {
                 t_s: m.log_time as f64 * 1e-9,
                 kind: l.name,
-                message: l.message,
+                detail: l.message,
             })
         })
         .collect()
@@ -304,7 +304,9 @@ impl Summary {
                 }
             });
         Summary {
+            mission: log.meta(RUN_METADATA, "mission").unwrap_or("").to_string(),
             outcome,
+            expected: end.and_then(|m| m.get("expected")).map(String::as_str) == Some("true"),
             sim_time_s: end_s,
             wall_time_s: end
                 .and_then(|m| m.get("wall_time_s"))
@@ -319,7 +321,6 @@ impl Summary {
             path_error_max_m: err_max,
             modes: mode_spans(log.modes(), end_s),
             events,
-            mission: log.meta(RUN_METADATA, "mission").unwrap_or("").to_string(),
             robot: log.meta(RUN_METADATA, "robot").unwrap_or("").to_string(),
             seed: log.meta(RUN_METADATA, "seed").and_then(|s| s.parse().ok()),
             reason,
@@ -390,7 +391,7 @@ impl Summary {
         } else {
             line("failsafes".to_string());
             for f in &self.failsafes {
-                line(format!("  {:>9.3} s  {}", f.t_s, f.message));
+                line(format!("  {:>9.3} s  {}", f.t_s, f.detail));
             }
         }
         let sm = &self.sampling;
@@ -409,7 +410,7 @@ impl Summary {
         if !self.events.is_empty() {
             line("events".to_string());
             for e in &self.events {
-                line(format!("  {:>9.3} s  {:<12} {}", e.t_s, e.kind, e.message));
+                line(format!("  {:>9.3} s  {:<12} {}", e.t_s, e.kind, e.detail));
             }
         }
         s
@@ -471,7 +472,7 @@ pub fn write_csv(log: &LogReader, dir: &Path) -> Result<Vec<PathBuf>, LogError> 
                         "{},{},{}\n",
                         e.t_s,
                         csv_field(&e.kind),
-                        csv_field(&e.message)
+                        csv_field(&e.detail)
                     ));
                 }
             }

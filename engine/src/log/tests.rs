@@ -30,6 +30,7 @@ fn finish_to_vec(recorder: McapRecorder<Cursor<Vec<u8>>>) -> Vec<u8> {
     let end = RunEnd {
         outcome: "failsafe".into(),
         reason: "abs(roll) > 8 deg for 50 ms".into(),
+        expected: true,
         wall_time_s: 0.5,
     };
     let (_, cursor) = recorder.finish_into_inner(&end).expect("finishes");

@@ -200,6 +200,8 @@ pub struct RunEnd {
     pub outcome: String,
     /// A sentence for people: why it ended so.
     pub reason: String,
+    /// The mission declared this end as expected (the sim summary's `expected`).
+    pub expected: bool,
     /// Wall-clock duration of the run, s.
     pub wall_time_s: f64,
 }
@@ -854,6 +856,7 @@ impl<W: Write> Sink<W> {
         let mut meta = BTreeMap::new();
         meta.insert("outcome".to_string(), end.outcome.clone());
         meta.insert("reason".to_string(), end.reason.clone());
+        meta.insert("expected".to_string(), end.expected.to_string());
         meta.insert("sim_time_s".to_string(), t.to_string());
         if end.wall_time_s.is_finite() {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
