@@ -3,6 +3,7 @@
 pub mod graph;
 pub mod model;
 pub mod plot;
+pub mod progress;
 pub mod review;
 pub mod run;
 pub mod setup;

@@ -10,10 +10,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use draisine::dry_run;
-use draisine_engine::log::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_sim::{ModelParams, SimPlant};
 
+use super::progress::Progress;
 use super::setup;
 
 /// Arguments of `draisine sim`.
@@ -33,9 +33,9 @@ pub struct Args {
     /// Write the MCAP log of the run here (Foxglove opens it; `draisine review` reads it).
     #[arg(long, value_name = "FILE.mcap")]
     pub log: Option<PathBuf>,
-    /// Write every N-th tick's numeric channels to the log (1: the full control rate).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub decimation: u32,
+    /// How the run is logged and its progress shown.
+    #[command(flatten)]
+    pub record: setup::RecordArgs,
     /// Write the outcome summary as JSON.
     #[arg(long, value_name = "FILE")]
     pub summary_json: Option<PathBuf>,
@@ -60,7 +60,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     );
     let mut log = match &args.log {
         Some(path) => {
-            Some(prepared.open_log(path, &args.mission, args.seed, "sim", args.decimation)?)
+            Some(prepared.open_log(path, &args.mission, args.seed, "sim", &args.record)?)
         }
         None => None,
     };
@@ -70,11 +70,21 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let wall = std::time::Instant::now();
     let truth = |p: &SimPlant| Some(p.truth());
     let mut summary: Summary = {
-        let recorder: &mut dyn Recorder = match log.as_mut() {
-            Some(l) => l,
-            None => &mut NullRecorder,
-        };
-        runner::run(&mut prepared.runtime, &mut plant, &truth, recorder, &config)
+        let mut recorder = Progress::new(
+            log.as_mut(),
+            config.max_time_s,
+            args.record.quiet,
+            args.record.progress_trace,
+        );
+        let summary = runner::run(
+            &mut prepared.runtime,
+            &mut plant,
+            &truth,
+            &mut recorder,
+            &config,
+        );
+        recorder.finish();
+        summary
     };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     setup::finish_run(
