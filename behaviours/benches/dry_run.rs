@@ -35,11 +35,12 @@ use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 #[path = "../../sim/benches/common/cpu.rs"]
 mod cpu;
 
-/// CPU time of the calling thread, s (wall time where there is no such clock).
+/// CPU time of the whole process, s: every thread, so the log's recording thread counts
+/// (0 where there is no such clock).
 fn cpu_s() -> f64 {
     #[cfg(target_os = "linux")]
     {
-        cpu::now().as_secs_f64()
+        cpu::process_now().as_secs_f64()
     }
     #[cfg(not(target_os = "linux"))]
     {
@@ -127,7 +128,8 @@ fn bench(c: &mut Criterion) {
     for mission in ["standstill.ron", "path-tour.ron", "disaster-area.ron"] {
         let s = setup(mission);
         // Three runs of each kind outside criterion, for the printed figures (the
-        // fastest of three, in wall and in the thread's CPU time).
+        // fastest of three, in wall time and in the process's CPU time: the recorder
+        // encodes and writes on a thread of its own, whose work counts too).
         let (mut bare, mut bare_cpu, mut logged, mut logged_cpu) =
             (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
         let mut summary = None;
@@ -154,14 +156,15 @@ fn bench(c: &mut Criterion) {
         eprintln!(
             "{mission}: {t:.1} s simulated ({}). Without log: {bare:.3} s wall = {:.0}x real \
              time, {bare_cpu:.3} s CPU = {:.0}x. With log: {logged:.3} s wall = {:.0}x, \
-             {logged_cpu:.3} s CPU = {:.0}x; logging costs +{:.0} % (CPU); {:.1} MB, \
-             {:.1} MB per simulated minute",
+             {logged_cpu:.3} s CPU (all threads) = {:.0}x; logging costs +{:.0} % CPU, \
+             +{:.0} % wall; {:.1} MB, {:.1} MB per simulated minute",
             summary.outcome.name(),
             t / bare,
             t / bare_cpu,
             t / logged,
             t / logged_cpu,
             100.0 * (logged_cpu - bare_cpu) / bare_cpu,
+            100.0 * (logged - bare) / bare,
             bytes as f64 / 1e6,
             bytes as f64 / 1e6 / (t / 60.0),
         );

@@ -20,6 +20,7 @@ use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 
 /// The calling thread's CPU time, as a criterion measurement.
 #[cfg(target_os = "linux")]
+#[allow(dead_code)] // every bench uses a part of it
 #[path = "common/cpu.rs"]
 mod cpu;
 

@@ -12,20 +12,30 @@ struct Timespec {
     tv_sec: i64,
     tv_nsec: i64,
 }
+const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
 const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
 unsafe extern "C" {
     fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
 }
 
+/// The CPU time of the whole process (every thread) since it started.
+pub fn process_now() -> Duration {
+    clock(CLOCK_PROCESS_CPUTIME_ID)
+}
+
 /// The calling thread's CPU time since it started.
 pub fn now() -> Duration {
+    clock(CLOCK_THREAD_CPUTIME_ID)
+}
+
+fn clock(id: i32) -> Duration {
     let mut ts = Timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: `ts` is a valid, writable timespec; the clock id is Linux's.
-    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    let rc = unsafe { clock_gettime(id, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime({id}) failed");
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
