@@ -9,7 +9,15 @@
 //! | `Stop` | [`StopAndBalance`]: the balance of the spec, the rear wheel decelerating at `decel`, then braked |
 //! | `Track`, balancer mode | [`Tracker`] with [`CooperativeBalance`] weighted by the spec's γ |
 //! | `Track`, flywheel / switching | refused: the tracker balances with the mass out |
-//! | `Wheelie` | not this crate's (the wheelie issue provides it) |
+//! | `Wheelie`, phase `Lift` | [`WheelieSequence`] from `Lift`, stopping there (the mode ends on `front_wheel_lifted`) |
+//! | `Wheelie`, phase `Turn` | [`WheelieSequence`] from `Lift` (it is entered the tick the front wheel leaves the ground and must catch the pitch) to the end of `Turn` (`segment_done`) |
+//! | `Wheelie`, phase `Land` | [`WheelieSequence`] from `SetDown` to `Land` (the mode ends on `landed`) |
+//!
+//! The wheelie's design ([`WheelieBalance::nominal`]) is made once, in [`Registry::new`],
+//! from the robot file's Table 2.1 and the wheelie section's nominal values
+//! ([`WheelieParams::default`], the same as `missions/robots/passol-wheelie.ron`, until the
+//! section is merged into the robot file). The registry's envelope carries
+//! [`TurnEnvelope::TESTED`]: its wheelie speed and largest turn.
 //!
 //! γ > 0 at a standstill changes nothing (the steering cannot balance without speed: the
 //! balancer works alone, as CONTROL-NOTES says).
@@ -20,12 +28,18 @@ use crate::flywheel::{FlywheelBalance, ShiftPolicy};
 use crate::gains::GainTable;
 use crate::model::{BalancerGeometry, DesignParams};
 use crate::track::Tracker;
+use crate::wheelie::balance::WheelieBalance;
+use crate::wheelie::check::TurnEnvelope;
+use crate::wheelie::phases::{Phase, SequenceSettings, WheelieSequence};
 use draisine_engine::limits::Envelope;
+use draisine_engine::registry::WheeliePhase;
 use draisine_engine::registry::{
     BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
 };
 use draisine_engine::robot::Robot;
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
+use draisine_sim::params::ModelParams;
+use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// The behaviours of `draisine-behaviours`, for one robot and gain table.
 #[derive(Debug, Clone)]
@@ -33,16 +47,19 @@ pub struct Registry {
     params: DesignParams,
     geometry: BalancerGeometry,
     gains: GainTable,
+    wheelie: Result<WheelieBalance, String>,
 }
 
 impl Registry {
     /// A registry for this robot (nominal parameters) with these gains.
     pub fn new(robot: &Robot, gains: GainTable) -> Registry {
         let params = DesignParams::from_robot(robot);
+        let model = WheelieModel::new(&ModelParams::from_robot(robot), &WheelieParams::default());
         Registry {
             params,
             geometry: BalancerGeometry::from_robot(robot, &params),
             gains,
+            wheelie: WheelieBalance::nominal(model).map_err(|e| format!("wheelie balance: {e}")),
         }
     }
 
@@ -141,8 +158,26 @@ impl BehaviourRegistry for Registry {
                     self.params.m + self.params.m_b,
                 )))
             }
-            BehaviourSpec::Wheelie { .. } => {
-                Err("wheelie behaviours are not provided by draisine-behaviours".to_string())
+            BehaviourSpec::Wheelie {
+                phase,
+                angle_rad,
+                turn,
+                ..
+            } => {
+                let balance = self.wheelie.clone()?;
+                let (start, last_phase) = match phase {
+                    WheeliePhase::Lift => (Phase::Lift, Phase::Lift),
+                    WheeliePhase::Turn => (Phase::Lift, Phase::Turn),
+                    WheeliePhase::Land => (Phase::SetDown, Phase::Land),
+                };
+                let settings = SequenceSettings {
+                    turn_rad: turn.sign() * angle_rad,
+                    last_phase,
+                    ..SequenceSettings::default()
+                };
+                Ok(Box::new(
+                    WheelieSequence::new(balance, settings).starting_at(start),
+                ))
             }
         }
     }
@@ -154,10 +189,15 @@ impl BehaviourRegistry for Registry {
 
 /// The controllers' tested envelope for a gain table: the cooperative gains are scheduled
 /// up to the last grid speed, and the tracker's curvature is bounded by its `sigma_max`.
+///
+/// The wheelie turn's envelope is [`TurnEnvelope::TESTED`]: the fastest approach tested
+/// and the largest turn the closed-loop tests validate as a whole step.
 pub fn envelope_of(g: &GainTable) -> Envelope {
     Envelope {
         max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
         max_curvature_per_m: g.tracker.sigma_max,
+        max_wheelie_speed_m_s: TurnEnvelope::TESTED.speed_max,
+        max_wheelie_angle_rad: TurnEnvelope::TESTED.angle_max_rad,
         ..Envelope::default()
     }
 }

@@ -100,3 +100,51 @@ fn track_spec_builds_and_tracks() {
     assert!(b.status().segment_done, "{:?}", b.status());
     assert!(reg.envelope().max_curvature_per_m <= 0.5);
 }
+
+#[test]
+fn wheelie_specs_build_the_phases_and_the_envelope_holds_no_turn() {
+    use draisine_behaviours::wheelie::check::TurnEnvelope;
+    use draisine_engine::mission::path::Turn;
+    use draisine_engine::registry::WheeliePhase;
+    use draisine_engine::{Channels, Plant};
+    use draisine_sim::wheelie::{WheelieModel, WheeliePlant};
+    let r = robot();
+    let reg = Registry::new(&r, gains());
+    let limits = ctx_limits();
+    let ctx = BuildContext {
+        mode: "about.lift",
+        dt: 1e-3,
+        limits: &limits,
+    };
+    let spec = |phase| BehaviourSpec::Wheelie {
+        balance: BalanceSpec::default(),
+        phase,
+        angle_rad: std::f64::consts::PI,
+        turn: Turn::Left,
+        speed_m_s: 1.0,
+    };
+    for phase in [WheeliePhase::Lift, WheeliePhase::Turn, WheeliePhase::Land] {
+        let b = reg.build(&spec(phase), &ctx).expect("builds");
+        assert!(b.drives().contains(Channels::TAU_B2), "{phase:?}");
+        assert!(b.drives().contains(Channels::F_R) && b.drives().contains(Channels::TAU_B));
+    }
+    // The lift mode's behaviour lifts the front wheel on the wheelie plant (the mode
+    // ends there, on `front_wheel_lifted`).
+    let mut lift = reg.build(&spec(WheeliePhase::Lift), &ctx).expect("builds");
+    let mut plant = WheeliePlant::riding(WheelieModel::nominal(), 1.0, 0.0);
+    lift.reset(&plant.observe());
+    let mut lifted = false;
+    for _ in 0..200 {
+        let obs = plant.observe();
+        lifted |= !obs.front_contact;
+        let c = lift.update(&obs, &Reference::default(), 1e-3);
+        plant.actuate(&c);
+        plant.advance(1e-3).expect("advances");
+    }
+    assert!(lifted);
+    // The envelope: TurnEnvelope::TESTED, which holds no turn (docs/wheelie.md §4).
+    let e = reg.envelope();
+    assert_eq!(e.max_wheelie_angle_rad, TurnEnvelope::TESTED.angle_max_rad);
+    assert_eq!(e.max_wheelie_angle_rad, 0.0);
+    assert_eq!(e.max_wheelie_speed_m_s, 1.0);
+}

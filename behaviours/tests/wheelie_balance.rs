@@ -12,23 +12,37 @@ use draisine_engine::{Behaviour, Plant, Reference};
 use draisine_sim::wheelie::model::{join, q};
 use draisine_sim::wheelie::{Contact, WheelieModel, WheeliePlant};
 
+/// The wheelie's design on the nominal plant (balancer mass at the centre, roll axis
+/// 60° up, tyre scrub on).
 fn balance() -> WheelieBalance {
-    let m = WheelieModel::nominal().without_scrub();
-    WheelieBalance::new(m, WheelieBalance::levelled_beta2(&m)).expect("design")
+    WheelieBalance::nominal(WheelieModel::nominal()).expect("design")
+}
+
+/// The robot with the balancer's mass out (Table 2.1's balancer): where the balancer
+/// moves weight, so the geometric phase of a swing is large.
+fn mass_out() -> WheelieModel {
+    let w = draisine_sim::wheelie::WheelieParams {
+        balancer_shift_m: 0.25,
+        ..draisine_sim::wheelie::WheelieParams::default()
+    };
+    WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &w)
 }
 
 #[test]
 fn the_designs_stabilise_their_linearisations() {
     // Every closed-loop discrete eigenvalue is inside the unit circle except the modes
-    // the ground or the symmetry leave free: the yaw rate in the wheelie (no yaw
-    // stiffness without scrub), and pitch, pitch rate and yaw rate with both wheels down
-    // (held by the ground, so not states there).
+    // the ground or the symmetry leave free: in the wheelie, the balancer wheel's angle
+    // (its mass at the centre, it moves no weight and has no weight in the cost) and the
+    // yaw momentum about the contact (no internal torque changes it without scrub); with
+    // both wheels down pitch, pitch rate, yaw rate and heading (held by the ground, so
+    // not states there).
     let b = balance();
     for (law, contact, free) in [
-        (&b.law, Contact::RearOnly, 1),
-        (&b.ground, Contact::BothWheels, 3),
+        (&b.law, Contact::RearOnly, 2),
+        (&b.ground, Contact::BothWheels, 4),
     ] {
-        let (a, bm) = lqr::linearise(&b.model, contact, &law.q0, &law.w0);
+        // The design model: the scrub is a disturbance to the law (balance.rs).
+        let (a, bm) = lqr::linearise(&b.model.without_scrub(), contact, &law.q0, &law.w0);
         let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
         let cl = ad - bd * law.k;
         let eig = cl.complex_eigenvalues();
@@ -48,7 +62,16 @@ fn the_designs_stabilise_their_linearisations() {
 /// returns the largest pitch error after `settle_s`, the final pitch error and the
 /// largest roll, rad.
 fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64, f64) {
-    let b = balance();
+    hold_with(balance(), d_psi, d_alpha, seconds, settle_s)
+}
+
+fn hold_with(
+    b: WheelieBalance,
+    d_psi: f64,
+    d_alpha: f64,
+    seconds: f64,
+    settle_s: f64,
+) -> (f64, f64, f64) {
     let (mut q0, _) = b.model.static_wheelie(0.0, b.beta2_0).expect("equilibrium");
     let psi_ref = q0[q::PSI];
     q0[q::PSI] += d_psi;
@@ -63,11 +86,10 @@ fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64
     let n = (seconds / dt) as usize;
     for i in 0..n {
         let obs = plant.observe();
-        assert!(
-            !obs.front_contact,
-            "the front wheel came down at {} s",
-            obs.t_s
-        );
+        if obs.front_contact {
+            // The wheelie was lost: report it as a roll beyond any limit.
+            return (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        }
         if i as f64 * dt >= settle_s {
             worst = worst.max((obs.pitch - psi_ref).abs());
         }
@@ -96,25 +118,37 @@ fn the_hold_recovers_a_three_degree_pitch_error() {
 }
 
 #[test]
-fn the_hold_recovers_a_small_roll_error() {
-    // The frontal block's region of attraction is small (docs/wheelie.md, "Status"):
-    // from 0.1° of roll it recovers with a 12° swing of the balancer; from 0.57° it
-    // does not. This checks the part that works.
-    let (worst, last, roll) = hold_from(0.0, 0.1f64.to_radians(), 4.0, 0.0);
+fn the_hold_recovers_a_three_degree_roll_error() {
+    // Brief of issue 7's second round: a region of attraction of at least 3° of roll
+    // with |roll| < 10° throughout, under the robot file's 80 N·m. With the balancer's
+    // mass at the centre (a reaction wheel, docs/wheelie.md §3.1) the roll never grows
+    // past its initial value.
+    let (worst, last, roll) = hold_from(0.0, 3f64.to_radians(), 6.0, 0.0);
     assert!(
         worst < 3f64.to_radians(),
         "pitch error {}",
         worst.to_degrees()
     );
     assert!(last < 0.5f64.to_radians());
-    assert!(roll < 1f64.to_radians(), "roll {}", roll.to_degrees());
+    assert!(roll < 10f64.to_radians(), "roll {}", roll.to_degrees());
+}
+
+#[test]
+fn with_the_mass_out_the_roll_region_is_tiny() {
+    // docs/wheelie.md §3.1: with Table 2.1's balancer (mass out, 0.25 m) the frontal
+    // block has a right-half-plane zero at 2.96 rad/s just below its slow unstable pole
+    // at 3.47 rad/s; the same law loses 1° of roll (the robot falls).
+    let m = mass_out();
+    let b = WheelieBalance::nominal(m).expect("design");
+    let (_, _, roll) = hold_with(b, 0.0, 1f64.to_radians(), 4.0, 0.0);
+    assert!(roll > 10f64.to_radians(), "roll {}", roll.to_degrees());
 }
 
 #[test]
 fn the_swing_leaves_a_net_yaw_that_reverses_with_its_orientation() {
     // A geometric phase: odd in the loop's orientation, growing with the loop's area
     // (for small loops, proportional to it: doubling both amplitudes about quadruples it).
-    let m = WheelieModel::nominal();
+    let m = mass_out();
     let swing = |a: f64, b: f64, sign: f64| SwingLoop {
         beta_amp: a,
         beta2_amp: b,
@@ -141,16 +175,17 @@ fn the_swing_leaves_a_net_yaw_that_reverses_with_its_orientation() {
 fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     let m = WheelieModel::nominal();
     let env = TurnEnvelope::TESTED;
-    // Footprint at 1 m/s: the front wheel's reach at the ~55° wheelie, b cos(psi_e) + r
-    // = 0.86 m, against a U-turn's outer radius of sqrt(R² + b²) + r = 1.90 m with
-    // R = b / tan(40°) = 1.26 m.
+    // Footprint at 1 m/s: the front wheel's reach at the 54° wheelie, b cos(psi_e) + r
+    // = 1.06 cos(54.3°) + 0.212 = 0.83 m, against a U-turn's outer radius of
+    // sqrt(R² + b²) + r = 1.86 m with R = b / tan(40°) = 1.26 m.
     let fp = footprint(&m, 1.0, &env);
-    assert!((fp.radius_m - 0.86).abs() < 0.02, "{fp:?}");
-    assert!((fp.turning_circle_radius_m - 1.90).abs() < 0.02, "{fp:?}");
+    assert!((fp.radius_m - 0.83).abs() < 0.02, "{fp:?}");
+    assert!((fp.turning_circle_radius_m - 1.86).abs() < 0.02, "{fp:?}");
     assert!(fp.radius_m < fp.turning_circle_radius_m);
-    // Lift-off force of the rigid robot: M g c_tot / h_tot = 61.6 × 9.81 × 0.35 / 0.50.
+    // Lift-off force of the rigid robot: M g c_tot / h_tot = 61.6 × 9.81 × 0.35 / 0.464
+    // (the balancer's mass at the centre, on the joint at l = 0.68 m).
     let f = lift_off_force(&m);
-    assert!((f - 422.0).abs() < 5.0, "{f}");
+    assert!((f - 456.0).abs() < 5.0, "{f}");
     // The closed-loop turn is not validated: every turn is rejected, with the reason.
     let f_max = m.params.rear_force_max_n;
     let err =
@@ -173,7 +208,7 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     // ... unless the rear wheel cannot lift the front.
     let err =
         check_wheelie_turn_in(&m, &wide, 150.0, 180f64.to_radians(), 1.0).expect_err("too weak");
-    assert!(err.contains("422 N") && err.contains("150 N"), "{err}");
+    assert!(err.contains("456 N") && err.contains("150 N"), "{err}");
 }
 
 #[test]
@@ -194,7 +229,7 @@ fn the_check_reads_the_robot_file() {
 fn yaw_per_cycle_table() {
     // Loops about the levelled second axis (arm vertical, roll axis level at the top
     // of the loop): beta2 from beta2_0 - 2B .. beta2_0, so the axis tilts up to 2B.
-    let m = WheelieModel::nominal();
+    let m = mass_out();
     let level = WheelieBalance::levelled_beta2(&m);
     println!("levelled beta2 = {:.1}°", level.to_degrees());
     for (a, b) in [(0.1, 0.1), (0.2, 0.2), (0.3, 0.3), (0.4, 0.4), (0.5, 0.4)] {

@@ -89,7 +89,7 @@ fn the_robot_file_section_loads_and_bad_values_are_rejected() {
     .expect("file exists");
     let p = WheelieParams::from_ron_str(&text).expect("parses");
     assert_eq!(p, WheelieParams::default());
-    let bad = text.replace("wheel_radius_m: 0.254", "wheel_radius_m: -0.254");
+    let bad = text.replace("wheel_radius_m: 0.212", "wheel_radius_m: -0.212");
     let err = WheelieParams::from_ron_str(&bad).expect_err("negative radius");
     assert!(err.to_string().contains("wheel_radius_m"), "{err}");
     let typo = text.replace("wheel_mass_kg", "wheel_mas_kg");
@@ -112,9 +112,32 @@ fn scrub_dissipates_yaw_motion() {
     assert!(total_energy(&m, &x1) < total_energy(&m, &x0) - 1e-3);
 }
 
+/// The robot with the balancer's mass out (Table 2.1's balancer, the robot file's
+/// `flywheel.shift_out_m` = 0.25 m), where the balancer's angles move its weight: the
+/// plant's mechanics are checked there (the nominal wheelie has the mass at the centre).
+fn mass_out() -> WheelieModel {
+    let w = draisine_sim::wheelie::WheelieParams {
+        balancer_shift_m: 0.25,
+        ..draisine_sim::wheelie::WheelieParams::default()
+    };
+    WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &w)
+}
+
+#[test]
+fn the_shift_out_is_table_2_1s_balancer() {
+    // At the robot file's shift_out the balancer is Table 2.1's (h_b = 0.22 m,
+    // I_b = 0.18 kg m²); at the centre its centre of mass is on the joint and its
+    // inertia about the joint is the fixed part's, 0.68288 - 9.1432 * 0.25² = 0.1114.
+    let c = mass_out().consts;
+    assert!((c.h_b - 0.22).abs() < 1e-12 && (c.i_b - 0.18).abs() < 1e-12);
+    let c0 = WheelieModel::nominal().consts;
+    assert_eq!(c0.h_b, 0.0);
+    assert!((c0.i_b - 0.1114).abs() < 1e-4, "{}", c0.i_b);
+}
+
 #[test]
 fn static_wheelie_puts_the_centre_of_mass_over_the_rear_contact() {
-    let m = WheelieModel::nominal();
+    let m = mass_out();
     // Symmetric case: the closed form tan(psi_e) = X / Z and the Newton solve agree.
     let (qe, w) = m.static_wheelie(0.0, 0.0).expect("equilibrium");
     assert!((qe[q::PSI] - m.wheelie_pitch(0.0)).abs() < 1e-9);
@@ -199,7 +222,7 @@ fn lift_off_is_located_to_a_microsecond() {
     // (about 420 N, params.rs) with the balancer joints free: the arm swings back under
     // the acceleration, moving the centre of mass back, and the front normal force falls
     // through zero some time later.
-    let m = WheelieModel::nominal();
+    let m = mass_out();
     let inputs = Inputs {
         f_r: 380.0,
         ..Inputs::default()

@@ -30,15 +30,16 @@ use nalgebra::{SMatrix, SVector};
 
 use super::lqr::{self, DesignError, NW, NZ};
 
-/// LQR weights: the inverse squares of the acceptable excursions (Bryson's rule). The
-/// roll axis's torque is weighted heavily (4 N·m): the frontal block of the wheelie is
-/// weakly controllable (its transmission zeros, where the reaction torque and the shift
-/// of the balancer's weight cancel, lie among its unstable poles), and the
-/// minimum-energy gain on roll is already about 4,000 N·m/rad.
+/// LQR weights: the inverse squares of the acceptable excursions (Bryson's rule).
+///
+/// In the wheelie the balancer's mass is at the centre (a reaction wheel about the roll
+/// axis, `docs/wheelie.md` §3): its angle `beta` carries no weight (it moves no mass),
+/// its rate a loose one (the wheel must spin to balance and to turn), and the heading
+/// is a state, so that the turn is a heading reference the same law tracks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BalanceWeights {
     /// Acceptable excursion of each balance state
-    /// `(alpha, psi, beta, beta2, theta', alpha', psi', phi', beta', beta2')`
+    /// `(alpha, psi, beta, beta2, theta', alpha', psi', phi', beta', beta2', theta)`
     /// (rad, rad/s); `f64::INFINITY` for no weight.
     pub state: [f64; NZ],
     /// Acceptable effort of `(F_r, tau_b, tau_b2)` (N, N·m, N·m).
@@ -46,11 +47,25 @@ pub struct BalanceWeights {
 }
 
 impl BalanceWeights {
-    /// The wheelie's weights: pitch and roll held to a few degrees, the balancer free to
-    /// swing, the wheel speed loosely held.
+    /// The wheelie's weights: pitch and roll held to a few degrees, heading to 3°, the
+    /// roll axis's torque to a quarter of its 80 N·m, the balancer wheel's rate loosely
+    /// (60 rad/s), the rear wheel's speed loosely. Chosen by the search in
+    /// `behaviours/tests/wheelie_balance.rs` (`turn_weight_search`, ignored).
     pub const WHEELIE: BalanceWeights = BalanceWeights {
-        state: [0.1, 0.1, 1.0, 1.0, f64::INFINITY, 1.0, 1.0, 4.0, 6.0, 6.0],
-        input: [600.0, 4.0, 40.0],
+        state: [
+            0.1,
+            0.1,
+            f64::INFINITY,
+            1.0,
+            0.5,
+            1.0,
+            1.0,
+            4.0,
+            60.0,
+            6.0,
+            0.05,
+        ],
+        input: [600.0, 20.0, 40.0],
     };
     /// Both wheels down: roll and the balancer; pitch and yaw are held by the ground.
     pub const GROUND: BalanceWeights = BalanceWeights {
@@ -65,6 +80,7 @@ impl BalanceWeights {
             1.0,
             3.0,
             3.0,
+            f64::INFINITY,
         ],
         input: [200.0, 15.0, 15.0],
     };
@@ -99,7 +115,11 @@ pub struct BalanceLaw {
 }
 
 impl BalanceLaw {
-    /// Design the law at `(q0, w0)` under `contact`.
+    /// Design the law at `(q0, w0)` under `contact`. The tyre's scrub is left out of the
+    /// design model (it is a Coulomb torque: linearised at rest it would be a viscous
+    /// yaw damper of `(2/3) mu N a / omega_eps` = 64 N·m·s/rad, which the turn must
+    /// overcome, not rely on); the plant keeps it and the law rejects it as a
+    /// disturbance.
     pub fn design(
         model: &WheelieModel,
         contact: Contact,
@@ -107,7 +127,7 @@ impl BalanceLaw {
         w0: Inputs,
         weights: &BalanceWeights,
     ) -> Result<Self, DesignError> {
-        let (a, b) = lqr::linearise(model, contact, &q0, &w0);
+        let (a, b) = lqr::linearise(&model.without_scrub(), contact, &q0, &w0);
         let (ad, bd) = lqr::discretise(&a, &b, DESIGN_STEP_S);
         let (qd, rd) = weights.diag();
         let k = lqr::dlqr(&ad, &bd, &qd, &rd)?;
@@ -154,17 +174,34 @@ pub struct WheelieBalance {
     pub beta2_0: f64,
 }
 
+/// Elevation of the balancer's roll axis above the horizontal in the wheelie, rad
+/// (`psi - beta2`): 60°, so that the balancer wheel's reaction torque has a roll part
+/// (`cos 60°` = 0.5 of it) and a yaw part (`sin 60°` = 0.87). From the search in
+/// `docs/wheelie.md` §3.3: 40°–60° turn; 60° gave the smallest roll and pitch
+/// excursions against the scrub.
+pub const ROLL_AXIS_ELEVATION_RAD: f64 = 60.0 * std::f64::consts::PI / 180.0;
+
 impl WheelieBalance {
-    /// The second axis's angle that makes the balancer arm vertical and the roll axis
-    /// level at the static wheelie (`beta2 = psi_e(beta2)`, a fixed point found by
-    /// iteration; about 59° for the nominal robot). There the roll axis's reaction
-    /// torque acts wholly in roll, as on the upright bicycle of chapter 2.
-    pub fn levelled_beta2(model: &WheelieModel) -> f64 {
-        let mut b2 = model.wheelie_pitch(0.0);
+    /// The second axis's angle that puts the roll axis `elevation` above the horizontal
+    /// at the static wheelie (`beta2 = psi_e(beta2) - elevation`, a fixed point found by
+    /// iteration; with the mass at the centre `psi_e` does not depend on `beta2`).
+    pub fn tilted_beta2(model: &WheelieModel, elevation: f64) -> f64 {
+        let mut b2 = model.wheelie_pitch(0.0) - elevation;
         for _ in 0..50 {
-            b2 = model.wheelie_pitch(b2);
+            b2 = model.wheelie_pitch(b2) - elevation;
         }
         b2
+    }
+
+    /// The second axis's angle that levels the roll axis (`elevation = 0`): its reaction
+    /// acts wholly in roll, as on the upright bicycle of chapter 2.
+    pub fn levelled_beta2(model: &WheelieModel) -> f64 {
+        Self::tilted_beta2(model, 0.0)
+    }
+
+    /// The wheelie's design: the roll axis at [`ROLL_AXIS_ELEVATION_RAD`].
+    pub fn nominal(model: WheelieModel) -> Result<Self, DesignError> {
+        Self::new(model, Self::tilted_beta2(&model, ROLL_AXIS_ELEVATION_RAD))
     }
 
     /// Design both laws for `model`, with the nominal wheelie at `beta2_0`.
@@ -187,7 +224,9 @@ impl WheelieBalance {
     }
 
     /// The reference for balancer angles `(beta, beta2)` moving at `(beta', beta2')`,
-    /// at wheel speed `v` m/s. `None` if the static equilibrium does not exist there.
+    /// at wheel speed `v` m/s, heading `theta` turning at `theta_dot`. `None` if the
+    /// static equilibrium does not exist there.
+    #[allow(clippy::too_many_arguments)]
     pub fn reference(
         &self,
         beta: f64,
@@ -195,12 +234,16 @@ impl WheelieBalance {
         beta_dot: f64,
         beta2_dot: f64,
         v: f64,
+        theta: f64,
+        theta_dot: f64,
     ) -> Option<WheelieReference> {
-        let (qe, w) = self.model.static_wheelie(beta, beta2)?;
+        let (mut qe, w) = self.model.static_wheelie(beta, beta2)?;
+        qe[q::THETA] = theta;
         let mut ue = [0.0; NU];
         ue[u::BETA] = beta_dot;
         ue[u::BETA2] = beta2_dot;
         ue[u::PHI] = v / self.model.consts.r;
+        ue[u::THETA] = theta_dot;
         Some(WheelieReference {
             z: lqr::state_of(&qe, &ue),
             w_ff: w,

@@ -17,6 +17,7 @@ pub struct WheelieHold {
     balance: WheelieBalance,
     last_theta: Option<f64>,
     yaw_rate: f64,
+    heading: f64,
 }
 
 impl WheelieHold {
@@ -26,6 +27,7 @@ impl WheelieHold {
             balance,
             last_theta: None,
             yaw_rate: 0.0,
+            heading: 0.0,
         }
     }
 
@@ -52,14 +54,21 @@ impl WheelieHold {
 }
 
 impl WheelieHold {
+    /// The yaw rate estimate (the difference of the last two headings), rad/s.
+    pub fn yaw_rate(&self) -> f64 {
+        self.yaw_rate
+    }
+
     /// One step of the hold towards the static wheelie with the second axis at `beta2`
-    /// moving at `beta2_dot` (the pitch follows the equilibrium manifold), at `speed`.
+    /// moving at `beta2_dot` (the pitch follows the equilibrium manifold), at `speed`,
+    /// with the heading at `heading.0` turning at `heading.1` rad/s.
     pub fn update_towards(
         &mut self,
         observation: &Observation,
         speed: f64,
         beta2: f64,
         beta2_dot: f64,
+        heading: (f64, f64),
         dt: f64,
     ) -> Command {
         if let Some(prev) = self.last_theta
@@ -70,7 +79,10 @@ impl WheelieHold {
         self.last_theta = Some(observation.theta);
         let (qv, uv) = self.model_state(observation);
         let z = state_of(&qv, &uv);
-        let Some(r) = self.balance.reference(0.0, beta2, 0.0, beta2_dot, speed) else {
+        let Some(r) = self
+            .balance
+            .reference(0.0, beta2, 0.0, beta2_dot, speed, heading.0, heading.1)
+        else {
             return Command::default();
         };
         command_of(
@@ -92,11 +104,13 @@ impl Behaviour for WheelieHold {
     fn reset(&mut self, observation: &Observation) {
         self.last_theta = Some(observation.theta);
         self.yaw_rate = 0.0;
+        self.heading = observation.theta;
     }
 
     fn update(&mut self, observation: &Observation, reference: &Reference, dt: f64) -> Command {
         let beta2 = self.balance.beta2_0;
-        self.update_towards(observation, reference.speed, beta2, 0.0, dt)
+        let heading = (self.heading, 0.0);
+        self.update_towards(observation, reference.speed, beta2, 0.0, heading, dt)
     }
 
     fn status(&self) -> BehaviourStatus {

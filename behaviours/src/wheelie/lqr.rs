@@ -6,9 +6,13 @@ use draisine_sim::wheelie::{Contact, Inputs, WheelieModel};
 use nalgebra::{SMatrix, SVector};
 
 /// Dimension of the balance state
-/// `z = (alpha, psi, beta, beta2, theta', alpha', psi', phi', beta', beta2')`
-/// (position and yaw are left free: the balance does not care where or which way).
-pub const NZ: usize = 10;
+/// `z = (alpha, psi, beta, beta2, theta', alpha', psi', phi', beta', beta2', theta)`
+/// (the position is left free: the balance does not care where; the heading `theta` is
+/// last, so that the turn can hold and steer it, and a zero weight leaves it free).
+pub const NZ: usize = 11;
+
+/// Index of the heading `theta` in the balance state.
+pub const Z_THETA: usize = 10;
 /// Number of inputs `w = (F_r, tau_b, tau_b2)`.
 pub const NW: usize = 3;
 
@@ -24,6 +28,7 @@ pub fn state_of(qv: &[f64; NQ], uv: &[f64; NU]) -> SVector<f64, NZ> {
     for k in 0..NU {
         z[4 + k] = uv[k];
     }
+    z[Z_THETA] = qv[q::THETA];
     z
 }
 
@@ -47,6 +52,7 @@ fn z_dot(
     for (i, &k) in Z_Q.iter().enumerate() {
         qv[k] = z[i];
     }
+    qv[q::THETA] = z[Z_THETA];
     let mut uv = [0.0; NU];
     for k in 0..NU {
         uv[k] = z[4 + k];
@@ -62,6 +68,7 @@ fn z_dot(
     for k in 0..NU {
         d[4 + k] = acc.u_dot[k];
     }
+    d[Z_THETA] = uv[u::THETA];
     d
 }
 
@@ -87,9 +94,9 @@ pub fn linearise(
         a.set_column(j, &col);
     }
     if contact == Contact::BothWheels {
-        // Pitch, its rate and the yaw rate are held at zero by the ground: they are not
-        // states there (left in, they would be uncontrollable modes with a cost).
-        for j in [1, 4, 6] {
+        // Pitch, its rate, the yaw rate and the heading are held by the ground: they are
+        // not states there (left in, they would be uncontrollable modes with a cost).
+        for j in [1, 4, 6, Z_THETA] {
             a.set_column(j, &SVector::<f64, NZ>::zeros());
         }
     }

@@ -1245,8 +1245,35 @@ fn build_spec(
         }
         Step::WheelieTurn(s) => {
             let angle = if r.phase == Some(WheeliePhase::Turn) {
-                ctx.positive(f, &s.angle, Dim::ANGLE, a, "the turn angle")
-                    .unwrap_or(0.0)
+                let angle = ctx
+                    .positive(f, &s.angle, Dim::ANGLE, a, "the turn angle")
+                    .unwrap_or(0.0);
+                let lim = ctx.limits.max_wheelie_angle_rad;
+                if angle > lim {
+                    ctx.error(
+                        &Loc {
+                            file: f,
+                            span: s.angle.span(),
+                        },
+                        if lim == 0.0 {
+                            format!(
+                                "wheelie turn of {:.0}°: no wheelie turn is inside the \
+                                 wheelie controller's tested envelope",
+                                angle.to_degrees()
+                            )
+                        } else {
+                            format!(
+                                "wheelie turn of {:.0}° exceeds the largest tested turn, {:.0}°",
+                                angle.to_degrees(),
+                                lim.to_degrees()
+                            )
+                        },
+                        "the registry's envelope holds the turns its closed-loop tests \
+                         validate (lift, turn, landing and ride on); docs/wheelie.md says \
+                         what works and what does not",
+                    );
+                }
+                angle
             } else {
                 units::parse_dim(&subst_quiet(&s.angle, a), Dim::ANGLE).unwrap_or(0.0)
             };

@@ -157,10 +157,18 @@ impl WheelieModel {
     /// whole bicycle. The frame gets `m_f = m - m_w` with `c_f = m c / m_f` and
     /// `h_f = (m h - m_w r) / m_f`, so the bicycle's centre of mass stays where Table 2.1
     /// puts it.
+    ///
+    /// The balancer's moving mass sits at `wheelie.balancer_shift_m` from the joint.
+    /// Table 2.1's `(h_b, I_b)` is the balancer with the mass out, at
+    /// `s_out = m_b h_b / m_s` (`m_s` the moving mass; the fixed part balanced on the
+    /// joint, as the robot file's flywheel section): at shift `s` the balancer's centre
+    /// of mass is `m_s s / m_b` from the joint and its inertia about the joint
+    /// `I_fixed + m_s s²` with `I_fixed = I_b + m_b h_b² - m_s s_out²` (0.1114 kg m²).
     pub fn new(thesis: &ModelParams, wheelie: &WheelieParams) -> Self {
         let r = wheelie.wheel_radius_m;
         let m_w = wheelie.wheel_mass_kg;
         let m_f = thesis.m - m_w;
+        let (h_b, i_b) = balancer_at_shift(thesis, wheelie);
         let consts = Consts {
             r,
             m_w,
@@ -175,8 +183,8 @@ impl WheelieModel {
             a_b: wheelie.balancer_joint_forward_m,
             l: thesis.l,
             m_b: thesis.m_b,
-            h_b: thesis.h_b,
-            i_b: thesis.i_b,
+            h_b,
+            i_b,
             i_bz: wheelie.balancer_axial_inertia_kg_m2,
             g: thesis.g,
         };
@@ -437,6 +445,18 @@ impl WheelieModel {
             energy_loss_j: 0.5 * (du.transpose() * m * du)[0],
         })
     }
+}
+
+/// The balancer's `(h_b, I_b)` (centre of mass from the joint, inertia about it
+/// perpendicular to the arm) with its moving mass at `wheelie.balancer_shift_m` (see
+/// [`WheelieModel::new`]). At the robot file's `shift_out` it is Table 2.1's.
+pub fn balancer_at_shift(thesis: &ModelParams, wheelie: &WheelieParams) -> (f64, f64) {
+    let m_s = wheelie.balancer_moving_mass_kg;
+    let s_out = thesis.m_b * thesis.h_b / m_s;
+    let i_fixed = thesis.i_b + thesis.m_b * thesis.h_b * thesis.h_b - m_s * s_out * s_out;
+    let s = wheelie.balancer_shift_m;
+    let h_b = m_s * s / thesis.m_b;
+    (h_b, i_fixed + m_s * s * s - thesis.m_b * h_b * h_b)
 }
 
 /// Split a state into `(q, u)`.

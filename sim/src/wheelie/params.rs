@@ -29,8 +29,10 @@ pub struct ScrubParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WheelieParams {
-    /// Rear wheel radius `r`, m. A 20-inch wheel (ISO 406 rim and tyre): b = 1.06 m and
-    /// h = 0.42 m of Table 2.1 are those of a small bicycle.
+    /// Rear wheel radius `r`, m. The robot is built on a Yamaha Passol (2002) electric
+    /// scooter: wheelbase 1,040 mm (Table 2.1: b = 1.06 m), tyres 60/100-12, so
+    /// `r = (12 × 25.4 mm + 2 × 60 mm) / 2 = 212 mm` (unloaded; the same value is in the
+    /// robot file's encoder and drive sections).
     pub wheel_radius_m: f64,
     /// Rear wheel mass `m_w`, kg (a 20-inch wheel with tyre and sprocket: 1.5–2.5 kg). Part
     /// of Table 2.1's `m`: the frame gets `m - m_w`.
@@ -53,17 +55,31 @@ pub struct WheelieParams {
     /// of `I_b`). The second, sagittal axis crosses the first at the joint (a gimbal), so
     /// the pitch arm of the balancer is the same `h_b` as its roll arm.
     pub balancer_axial_inertia_kg_m2: f64,
-    /// Torque limit of the balancer's roll axis, N·m (the RKS-25 actuator's rating is in
-    /// the missing Table 3.4; 40 N·m is the order that the frontal controller needs
-    /// (CONTROL-NOTES: tens of N·m per degree of initial roll)).
+    /// Position of the balancer's moving mass along its arm during the wheelie, m from
+    /// the joint (the linear stage of the flywheel balancer, chapter 5: 0 is the
+    /// "centre", the robot file's `flywheel.shift_out_m` = 0.25 m is Table 2.1's
+    /// balancer). A design choice, `docs/wheelie.md` §3.1: with the mass out the wheelie's
+    /// frontal block has a right-half-plane zero just below its slow unstable pole and
+    /// its region of attraction is 0.3°; at the centre the balancer is a reaction wheel
+    /// and the region is 5° (80 N·m).
+    pub balancer_shift_m: f64,
+    /// The balancer's moving mass, kg (the robot file's `flywheel.moving_mass_kg`:
+    /// `m_b h_b / 0.25 m`, so that the fixed part is balanced on the joint).
+    pub balancer_moving_mass_kg: f64,
+    /// Torque limit of the balancer's roll axis, N·m: the robot file's
+    /// `limits.tau_b_max` (80 N·m, a 200 W class motor through a ~100:1 reduction).
     pub tau_b_max_nm: f64,
     /// Torque limit of the second (sagittal) balancer axis, N·m: the same actuator as
     /// the roll axis is assumed.
     pub tau_b2_max_nm: f64,
-    /// Rear wheel force limit in the wheelie, N. Lift-off needs a forward acceleration
-    /// of about `g c_tot / h_tot` (the front normal force is zero when the inertial
-    /// moment `M a h_tot` balances the weight's `M g c_tot`): about 6.9 m/s², 420 N for
-    /// Table 2.1 with the balancer; 600 N leaves a margin (152 N·m at the wheel).
+    /// Rear wheel force the wheelie needs the drive to deliver, N. Lift-off needs a
+    /// forward acceleration of about `g c_tot / h_tot` (the front normal force is zero
+    /// when the inertial moment `M a h_tot` balances the weight's `M g c_tot`): about
+    /// 7.4 m/s², 456 N with the balancer's mass at the centre. The tyre's grip bounds it
+    /// at `mu N` = 0.8 × 604 N = 483 N (the front unloaded, the whole weight on the
+    /// rear tyre): 480 N, 102 N·m at the 0.212 m wheel. This is what a wheelie drive
+    /// needs (a geared hub motor); the robot file's `limits.f_r_max` is what the drive
+    /// fitted gives, and the feasibility check uses the smaller of the two.
     pub rear_force_max_n: f64,
     /// Largest travel of the balancer's roll axis from the frame, rad (mechanical stops).
     pub beta_max_rad: f64,
@@ -101,7 +117,7 @@ impl WheelieParams {
 
     /// Check that every value is finite and in its physical range.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        let positive: [(&'static str, f64); 13] = [
+        let positive: [(&'static str, f64); 14] = [
             ("wheel_radius_m", self.wheel_radius_m),
             ("wheel_mass_kg", self.wheel_mass_kg),
             ("wheel_spin_inertia_kg_m2", self.wheel_spin_inertia_kg_m2),
@@ -116,6 +132,7 @@ impl WheelieParams {
                 "balancer_axial_inertia_kg_m2",
                 self.balancer_axial_inertia_kg_m2,
             ),
+            ("balancer_moving_mass_kg", self.balancer_moving_mass_kg),
             ("tau_b_max_nm", self.tau_b_max_nm),
             ("tau_b2_max_nm", self.tau_b2_max_nm),
             ("rear_force_max_n", self.rear_force_max_n),
@@ -131,8 +148,9 @@ impl WheelieParams {
                 });
             }
         }
-        let non_negative: [(&'static str, f64); 4] = [
+        let non_negative: [(&'static str, f64); 5] = [
             ("balancer_joint_forward_m", self.balancer_joint_forward_m),
+            ("balancer_shift_m", self.balancer_shift_m),
             ("scrub.mu", self.scrub.mu),
             ("scrub.patch_radius_m", self.scrub.patch_radius_m),
             ("scrub.rate_eps_rad_s", self.scrub.rate_eps_rad_s),
@@ -168,16 +186,18 @@ impl WheelieParams {
 impl Default for WheelieParams {
     fn default() -> Self {
         WheelieParams {
-            wheel_radius_m: 0.254,
+            wheel_radius_m: 0.212,
             wheel_mass_kg: 2.0,
             wheel_spin_inertia_kg_m2: 0.10,
             wheel_diametral_inertia_kg_m2: 0.05,
             frame_inertia_kg_m2: [1.1, 4.5, 3.9],
             balancer_joint_forward_m: 0.35,
             balancer_axial_inertia_kg_m2: 0.045,
-            tau_b_max_nm: 40.0,
-            tau_b2_max_nm: 40.0,
-            rear_force_max_n: 600.0,
+            balancer_shift_m: 0.0,
+            balancer_moving_mass_kg: 9.1432,
+            tau_b_max_nm: 80.0,
+            tau_b2_max_nm: 80.0,
+            rear_force_max_n: 480.0,
             beta_max_rad: 1.2,
             beta2_max_rad: 1.2,
             scrub: ScrubParams {
