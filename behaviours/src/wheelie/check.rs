@@ -41,9 +41,10 @@ pub struct TurnEnvelope {
 }
 
 impl TurnEnvelope {
-    /// What has been tested so far (see `docs/wheelie.md`, "Status"): the closed-loop
-    /// turn has not reached the issue's done-means, so no angle is inside the envelope
-    /// and every `WheelieTurn` step is rejected with that reason. The speeds are the
+    /// What has been tested so far (see `docs/wheelie.md` §4): the turn on the spot meets
+    /// 180° ± 5° and 90° ± 5° in closed loop, but the whole step (lift, turn, set-down,
+    /// landing, ride on) does not, so no angle is inside the envelope and every
+    /// `WheelieTurn` step is rejected with that reason. The speeds are the
     /// issue's 1 m/s approach; the riding limits are 40° of steering (a bicycle's usual
     /// stop; the robot file's value replaces it) and 10° of roll (the failsafe of the
     /// example missions).
@@ -121,8 +122,9 @@ pub fn check_wheelie_turn_in(
     }
     if angle_rad > envelope.angle_max_rad {
         return Err(if envelope.angle_max_rad == 0.0 {
-            "wheelie turns are not yet validated in closed loop (issue 7: the plant and the \
-             hold are; the turning swing is not), so no wheelie turn can be planned"
+            "wheelie turns are not yet validated in closed loop as a whole step (issue 7: \
+             the hold and the turn on the spot are; lift, turn and landing together are \
+             not, docs/wheelie.md §4), so no wheelie turn can be planned"
                 .to_string()
         } else {
             format!(
