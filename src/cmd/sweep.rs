@@ -117,6 +117,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let (Some(mission), Some(runs)) = (args.mission.clone(), args.runs) else {
         return Err(miette!("draisine sweep needs MISSION and --runs N"));
     };
+    if runs == 0 {
+        return Err(miette!("--runs 0: a sweep needs at least one run"));
+    }
     if let Some(rate) = args.min_success
         && !(0.0..=1.0).contains(&rate)
     {

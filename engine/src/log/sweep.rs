@@ -1,6 +1,8 @@
-//! Monte Carlo dry runs: the runs of a sweep (seeds and parameters drawn over their
-//! ranges), their execution in parallel behind a [`SweepRunner`], sharding over machines,
-//! merging shard results, and the result table.
+//! Monte Carlo dry runs: what a sweep varies ([`Variation`]: Table 2.1's ranges from the
+//! robot file, or a variation file), the runs of a sweep (seeds and parameters drawn over
+//! their ranges), their execution in parallel behind a [`SweepRunner`] (the CLI's is
+//! `draisine::dry_run::DryRun`), per-segment statistics of a run ([`SegmentRecorder`]),
+//! sharding over machines, merging shard results, and the result table.
 //!
 //! Reproducibility: run `i` of a sweep with master seed `S` draws its seed and parameters
 //! from a ChaCha8 generator seeded with `S` on stream `i`, so a run's draw depends only on
