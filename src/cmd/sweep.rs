@@ -201,6 +201,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         shards: vec![shard],
         records,
         rerun: rerun.base.clone(),
+        modes: prepared.runtime.mode_names().to_vec(),
     };
     if let Some(path) = &args.out {
         write_json(path, &results)?;

@@ -510,6 +510,10 @@ pub struct SweepResults {
     /// (`draisine sweep MISSION --runs N --seed S`; append `--only I --log FILE.mcap`).
     #[serde(default)]
     pub rerun: String,
+    /// The mission's modes in mission order (the step sequence, then recovery modes and
+    /// the safe stop): the order of the table's segments.
+    #[serde(default)]
+    pub modes: Vec<String>,
 }
 
 impl SweepResults {
@@ -620,7 +624,7 @@ pub struct SweepTable {
     pub success_rate: f64,
     /// Failure causes and how many runs each ended.
     pub failure_causes: BTreeMap<String, u64>,
-    /// Per segment, in the order segments are first met.
+    /// Per segment, in mission order ([`SweepResults::modes`]).
     pub segments: Vec<SegmentStats>,
     /// The worst runs (failures first, then the largest path error), to re-run alone.
     pub worst: Vec<RunRecord>,
@@ -653,6 +657,15 @@ pub fn table(results: &SweepResults, worst: usize) -> SweepTable {
             e[2].push(s.max_abs_roll_deg);
         }
     }
+    // Mission order; a segment the mission does not list goes last, as first met.
+    let rank = |name: &str| {
+        results
+            .modes
+            .iter()
+            .position(|m| m == name)
+            .unwrap_or(usize::MAX)
+    };
+    order.sort_by_key(|name| rank(name));
     let segments = order
         .into_iter()
         .map(|name| {
@@ -852,6 +865,7 @@ mod tests {
             shards: vec![shard],
             records,
             rerun: format!("draisine sweep m1.ron --runs {runs} --seed {seed}"),
+            modes: vec!["straight".into(), "arc".into()],
         }
     }
 
@@ -943,6 +957,18 @@ mod tests {
         assert!(t.worst[first_success..].iter().all(|r| r.result.success));
         assert_eq!(first_success as u64, t.runs - t.successes);
         assert_eq!(t.failure_causes.values().sum::<u64>(), t.runs - t.successes);
+    }
+
+    #[test]
+    fn segments_are_listed_in_mission_order() {
+        let mut r = sweep(8, 3, Shard::ALL, 1);
+        let names =
+            |t: &SweepTable| -> Vec<String> { t.segments.iter().map(|g| g.name.clone()).collect() };
+        assert_eq!(names(&table(&r, 0)), ["straight", "arc"]);
+        r.modes = vec!["arc".into(), "straight".into()];
+        assert_eq!(names(&table(&r, 0)), ["arc", "straight"]);
+        r.modes.clear();
+        assert_eq!(names(&table(&r, 0)), ["straight", "arc"], "first met");
     }
 
     #[test]
