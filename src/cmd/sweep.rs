@@ -264,6 +264,7 @@ fn logged_run(
     let end = RunEnd {
         outcome: result.outcome.clone(),
         reason: result.cause.clone(),
+        expected: result.success,
         wall_time_s: 0.0,
     };
     log.finish(&end)

@@ -30,6 +30,7 @@ fn finish_to_vec(recorder: McapRecorder<Cursor<Vec<u8>>>) -> Vec<u8> {
     let end = RunEnd {
         outcome: "failsafe".into(),
         reason: "abs(roll) > 8 deg for 50 ms".into(),
+        expected: true,
         wall_time_s: 0.5,
     };
     let (_, cursor) = recorder.finish_into_inner(&end).expect("finishes");
@@ -278,10 +279,26 @@ fn full_time_at(bytes: &[u8], cut: usize) -> f64 {
     reached
 }
 
+/// A byte in the middle of the first chunk that starts at or after `from`.
+fn chunk_middle_after(bytes: &[u8], from: usize) -> usize {
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes")) as usize;
+        if op == mcap::records::op::CHUNK && pos >= from {
+            return pos + 9 + len / 2;
+        }
+        pos += 9 + len;
+    }
+    panic!("no chunk after byte {from}")
+}
+
 #[test]
 fn a_truncated_log_says_what_was_lost_and_repairs() {
     let (bytes, _, _) = write_log(3.0, LogOptions::default());
-    let cut = bytes.len() * 2 / 3;
+    // Cut inside the chunk that holds the byte two thirds through the file (a cut between
+    // chunks, in the message index records that follow each, loses no message).
+    let cut = chunk_middle_after(&bytes, bytes.len() * 2 / 3);
     let log = LogReader::from_bytes(&bytes[..cut]).expect("reads");
     assert!(!log.recovery.complete);
     let text = log.recovery.describe();
@@ -290,7 +307,11 @@ fn a_truncated_log_says_what_was_lost_and_repairs() {
         .recovery
         .lost_span_s
         .expect("the partial chunk's header is readable");
-    assert!(lost[1] - lost[0] <= 0.1, "{lost:?}");
+    // One chunk spans one flush interval.
+    assert!(
+        lost[1] - lost[0] <= LogOptions::default().flush_interval_s + 1e-9,
+        "{lost:?}"
+    );
     let s = Summary::of(&log);
     assert_eq!(s.outcome, "incomplete");
     assert!(!s.log.complete);
@@ -426,5 +447,87 @@ fn the_foxglove_layout_names_only_what_the_recorder_writes() {
         .keys()
     {
         assert!(log.channel(topic).is_some(), "{topic}");
+    }
+}
+
+#[test]
+fn the_mcap_crate_reads_every_log_through_its_summary_and_indexes() {
+    // The recorder writes MCAP itself (log::mcap_out); the `mcap` crate, the reference
+    // Rust implementation, must read every compression's file linearly (checking each
+    // chunk's CRC) and through the summary section the way an indexed reader (Foxglove's)
+    // does.
+    for compression in LogCompression::ALL {
+        let options = LogOptions {
+            compression,
+            ..LogOptions::default()
+        };
+        let mut recorder =
+            McapRecorder::new(Cursor::new(Vec::new()), &info(), options).expect("recorder");
+        synthetic_run(&mut recorder, 2.0, 1000.0);
+        let end = RunEnd::default();
+        let (stats, out) = recorder.finish_into_inner(&end).expect("finishes");
+        let bytes = out.into_inner();
+        let name = compression.name();
+
+        let linear = mcap::MessageStream::new(&bytes)
+            .expect("a linear reader")
+            .collect::<Result<Vec<_>, _>>()
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(linear.len() as u64, stats.messages, "{name}");
+
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary parses")
+            .expect("summary present");
+        let s = summary.stats.as_ref().expect("statistics");
+        assert_eq!(s.message_count, stats.messages, "{name}");
+        assert_eq!(s.channel_count as usize, summary.channels.len());
+        assert_eq!(s.schema_count as usize, summary.schemas.len());
+        assert_eq!(s.attachment_count, 2);
+        assert_eq!(s.metadata_count, 2);
+        assert_eq!(s.chunk_count as usize, summary.chunk_indexes.len());
+        let ours = LogReader::from_bytes(&bytes).expect("reads");
+        for (id, c) in &summary.channels {
+            let n = s.channel_message_counts.get(id).copied().unwrap_or(0);
+            assert_eq!(
+                n,
+                ours.channel(&c.topic).expect("channel").message_count,
+                "{name} {}",
+                c.topic
+            );
+        }
+        assert_eq!(summary.attachment_indexes.len(), 2);
+        assert_eq!(summary.metadata_indexes.len(), 2);
+        let mut indexed = 0;
+        for index in &summary.chunk_indexes {
+            let messages = summary
+                .stream_chunk(&bytes, index)
+                .expect("chunk")
+                .collect::<Result<Vec<_>, _>>()
+                .expect("chunk messages");
+            let entries = summary
+                .read_message_indexes(&bytes, index)
+                .expect("message indexes");
+            let n: usize = entries.values().map(Vec::len).sum();
+            assert_eq!(n, messages.len(), "{name}");
+            for (channel, list) in &entries {
+                for e in list {
+                    let m = summary
+                        .seek_message(&bytes, index, e)
+                        .expect("the index entry points at a message");
+                    assert_eq!(m.channel.id, channel.id);
+                    assert_eq!(m.log_time, e.log_time);
+                }
+            }
+            assert!(index.message_start_time <= index.message_end_time);
+            indexed += messages.len();
+        }
+        assert_eq!(indexed as u64, stats.messages, "{name}");
+        for a in &summary.attachment_indexes {
+            let attachment = mcap::read::attachment(&bytes, a).expect("attachment (its CRC)");
+            assert_eq!(attachment.name, a.name);
+        }
+        for m in &summary.metadata_indexes {
+            mcap::read::metadata(&bytes, m).expect("metadata");
+        }
     }
 }

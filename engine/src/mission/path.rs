@@ -111,6 +111,12 @@ pub struct PathPoint {
 /// Why a shape cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ShapeError {
+    /// The segment is longer than a path table may be ([`MAX_SEGMENT_LENGTH_M`]).
+    #[error("the segment is {length:.3e} m long; a segment may be at most {max} m", max = MAX_SEGMENT_LENGTH_M)]
+    TooLong {
+        /// Its length (or, for a sinusoid, the bound on it), m.
+        length: f64,
+    },
     /// A length, radius or angle is not positive.
     #[error("{what} must be positive, found {value}")]
     NotPositive {
@@ -145,6 +151,21 @@ pub enum ShapeError {
 
 /// Sample spacing of path tables, m.
 pub const DS: f64 = 0.02;
+
+/// Longest segment a mission may have, m. A bound on the path table
+/// (`20 km / DS` = 10⁶ samples of 40 bytes, 40 MB), set so that a typing slip
+/// (`"50000000 m"`) is a located error, not an allocation that exhausts memory (found by
+/// fuzzing the loader). It is far beyond a field mission of this robot: 20 km is almost
+/// two hours at the 3 m/s top speed of the thesis' experiments.
+pub const MAX_SEGMENT_LENGTH_M: f64 = 20_000.0;
+
+fn bounded(length: f64) -> Result<(), ShapeError> {
+    if length <= MAX_SEGMENT_LENGTH_M {
+        Ok(())
+    } else {
+        Err(ShapeError::TooLong { length })
+    }
+}
 
 /// A sampled path segment in world coordinates.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,6 +284,7 @@ impl Shape {
         match self {
             Shape::Straight { length } => {
                 positive("length", *length)?;
+                bounded(*length)?;
                 sample_pieces(
                     &[Piece::Line {
                         x: 0.0,
@@ -280,6 +302,7 @@ impl Shape {
             } => {
                 positive("radius", *radius)?;
                 positive("angle", *angle)?;
+                bounded(radius * angle)?;
                 sample_pieces(
                     &[Piece::Arc {
                         x: 0.0,
@@ -300,6 +323,8 @@ impl Shape {
                 positive("wavelength", *wavelength)?;
                 positive("length", *length)?;
                 let (a, k) = (*amplitude, TAU / wavelength);
+                // The weave's arc length is at most `length (1 + A k)`.
+                bounded(length * (1.0 + a * k))?;
                 let rot = -(a * k).atan();
                 let (c, s) = (rot.cos(), rot.sin());
                 let f = move |u: f64| {
@@ -312,6 +337,8 @@ impl Shape {
             Shape::FigureEight { half_width, turn } => {
                 positive("half width", *half_width)?;
                 let a = *half_width;
+                // The lemniscate's length is 5.2441 a (below).
+                bounded(5.3 * a)?;
                 // Bernoulli: (a cos t, a sin t cos t) / (1 + sin² t); the crossing is at
                 // t = π/2, where the tangent points along (-1, -1)/√2: rotate it onto +x.
                 let sign = turn.sign();
@@ -361,6 +388,7 @@ impl Shape {
                     dirs.push(dy.atan2(dx));
                     lens.push(l);
                 }
+                bounded(lens.iter().sum())?;
                 // Tangent length taken from each leg by each corner.
                 let mut cut = vec![0.0; wp.len()];
                 let mut turns = vec![0.0; wp.len()];
@@ -509,27 +537,42 @@ impl Path {
     /// The nearest point to `(x, y)` searched in a window of `window` m around `s_hint`:
     /// its arc length and the signed lateral offset (positive to the left of the path).
     /// Does not allocate.
+    ///
+    /// The search starts at the sample nearest to `s_hint` and walks downhill in distance
+    /// (to either side) without leaving the window: the nearest sample of the window when
+    /// the distance has one minimum there, which holds where the path's radius of curvature
+    /// exceeds the distance to it (always, for a tracked robot within its tracking bounds).
+    /// A tracker calls this every tick with the last projection as the hint, so the walk is
+    /// a step or two instead of a scan of the window.
     pub fn project(&self, x: f64, y: f64, s_hint: f64, window: f64) -> (f64, f64) {
         let pts = &self.points;
         if pts.is_empty() {
             return (0.0, 0.0);
         }
-        let lo = pts.partition_point(|p| p.s < s_hint - window);
-        let hi = pts
-            .partition_point(|p| p.s <= s_hint + window)
-            .max(lo + 1)
-            .min(pts.len());
-        let mut best = (f64::INFINITY, 0usize);
-        for (i, p) in pts[lo..hi].iter().enumerate() {
-            let d = (p.x - x).powi(2) + (p.y - y).powi(2);
-            if d < best.0 {
-                best = (d, lo + i);
+        let d2 = |p: &PathPoint| (p.x - x).powi(2) + (p.y - y).powi(2);
+        let (s_lo, s_hi) = (s_hint - window, s_hint + window);
+        let mut i = pts.partition_point(|p| p.s < s_hint).min(pts.len() - 1);
+        let mut best = d2(&pts[i]);
+        // Downhill forward, else backward, staying inside the window.
+        while i + 1 < pts.len() && pts[i + 1].s <= s_hi {
+            let d = d2(&pts[i + 1]);
+            if d >= best {
+                break;
             }
+            (i, best) = (i + 1, d);
         }
-        let p = pts[best.1];
+        while i > 0 && pts[i - 1].s >= s_lo {
+            let d = d2(&pts[i - 1]);
+            if d >= best {
+                break;
+            }
+            (i, best) = (i - 1, d);
+        }
+        let p = pts[i];
         let (dx, dy) = (x - p.x, y - p.y);
-        let along = dx * p.theta.cos() + dy * p.theta.sin();
-        let lateral = -dx * p.theta.sin() + dy * p.theta.cos();
+        let (sin, cos) = p.theta.sin_cos();
+        let along = dx * cos + dy * sin;
+        let lateral = -dx * sin + dy * cos;
         ((p.s + along).clamp(0.0, self.length()), lateral)
     }
 }
