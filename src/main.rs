@@ -36,7 +36,26 @@ enum Command {
     Review(cmd::review::Args),
 }
 
+/// Restore the default action of SIGPIPE (Rust ignores it, so a `print!` to a closed pipe
+/// panics): `draisine review LOG | head` then ends quietly, as Unix tools do. Logs and
+/// output files are written and closed before the summary is printed, so nothing is left
+/// half-written.
+#[cfg(unix)]
+fn default_sigpipe() {
+    const SIGPIPE: i32 = 13;
+    const SIG_DFL: usize = 0;
+    unsafe extern "C" {
+        fn signal(signum: i32, handler: usize) -> usize;
+    }
+    // SAFETY: setting a signal's disposition to its default, before any other thread runs.
+    unsafe {
+        signal(SIGPIPE, SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    default_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(c) => cmd::model::run(c),
