@@ -949,6 +949,10 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
 }
 
 impl<P: EmulatedPhysics> EmulatedNodes for RobotEmulator<P> {
+    fn inject_fault(&mut self, fault: NodeFault) -> bool {
+        self.inject(fault)
+    }
+
     fn on_frame(&mut self, t_s: f64, frame: &Frame, out: &mut Outbox) {
         if let Some((cmd, node)) = nmt::decode_command(frame) {
             for d in &mut self.drives {

@@ -27,5 +27,8 @@ pub mod transport;
 pub use config::{BusConfig, ConfigError};
 pub use emulator::{EmulatedPhysics, RobotEmulator};
 pub use frame::{BusEvent, Frame, Received};
-pub use plant::{Arming, Diagnostics, DriverError, RobotPlant, SteeringGeometry};
-pub use transport::{BusError, CanBus};
+pub use plant::{
+    Arming, Diagnostics, DriverError, FaultError, RobotPlant, SteeringGeometry, Trouble,
+    TroubleChange,
+};
+pub use transport::{BusError, CanBus, FaultInjection};

@@ -14,7 +14,7 @@
 //! Unarmed, the drives are never enabled and no receive PDO is sent at all.
 
 use draisine_engine::robot_bus::{DriveMode, SensorSignal};
-use draisine_engine::scenario::Actuator;
+use draisine_engine::scenario::{Actuator, Scenario, ScenarioItem};
 use draisine_engine::{
     Command, DriveState, Estimator, Health, Measurement, Observation, Plant, PlantError,
 };
@@ -90,6 +90,38 @@ pub enum DriverError {
     Startup(String),
 }
 
+/// Why a mission's bus and node faults could not be applied.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FaultError {
+    /// The bus is not the emulated one.
+    #[error("this bus takes no injected faults (only the emulated robot, `--emulate`, does)")]
+    NotEmulated,
+    /// A node fault names a node the robot file does not have.
+    #[error("scenario item {item}: node {node} is not on the robot's bus (its nodes: {known})")]
+    UnknownNode {
+        /// Position of the item in the scenario, from 1.
+        item: usize,
+        /// The node id.
+        node: u8,
+        /// The nodes the robot file declares.
+        known: String,
+    },
+    /// A drive fault names an actuator the robot file has no drive for.
+    #[error("scenario item {item}: the robot's bus has no {actuator:?} drive")]
+    NoDrive {
+        /// Position of the item in the scenario, from 1.
+        item: usize,
+        /// The actuator.
+        actuator: Actuator,
+    },
+    /// More faults than the emulator holds.
+    #[error("scenario item {item}: too many bus or node faults (the emulator holds 32 of each)")]
+    TooMany {
+        /// Position of the item in the scenario, from 1.
+        item: usize,
+    },
+}
+
 /// Counters and last events, for the log and the run summary: the causes behind the
 /// health flags.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -100,6 +132,9 @@ pub struct Diagnostics {
     pub overruns: u64,
     /// Transmit PDOs or sensor frames that came after their cycle's window.
     pub late_frames: u64,
+    /// Cycles whose window ended before every transmit PDO and sensor frame had come
+    /// (frames lost, delayed or corrupted).
+    pub incomplete_cycles: u64,
     /// Frames with a known COB-ID but a wrong length or an undefined statusword.
     pub malformed_frames: u32,
     /// Frames nobody on this robot sends (other ids, extended or remote frames).
@@ -126,39 +161,159 @@ pub struct Diagnostics {
     pub faulted_drive: Option<usize>,
 }
 
-impl Diagnostics {
-    /// A one-line description of what is wrong, for the log (`None` when all is well).
-    pub fn cause(&self, health: &Health) -> Option<String> {
+/// Cycles without a sample after which the trouble log calls a sensor stream stale: more
+/// than one or two lost frames explain. (The mission's own bound, `sensor_age > 50 ms`,
+/// decides the failsafe; this one only says what the log reports.)
+pub const STALE_AFTER_CYCLES: f64 = 5.0;
+
+/// Changes the trouble log keeps (later ones are counted, not kept).
+pub const TROUBLE_LOG_CAPACITY: usize = 64;
+
+/// What the watchdog sees wrong at one cycle, in a form compared cycle to cycle: a change
+/// is a line of the log ([`TroubleChange`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Trouble {
+    /// Nodes whose heartbeat is lost (bit `n` for node `n`).
+    pub heartbeat_lost: u128,
+    /// Drive slots in fault (bit `i` for [`Health::DRIVE_NAMES`]`[i]`).
+    pub drive_faults: u8,
+    /// The controller is bus-off.
+    pub bus_off: bool,
+    /// The IMU's newest sample is older than [`STALE_AFTER_CYCLES`] cycles.
+    pub imu_stale: bool,
+    /// The encoders' newest sample is older than [`STALE_AFTER_CYCLES`] cycles.
+    pub encoders_stale: bool,
+    /// Malformed frames were seen (and ignored) since the start.
+    pub malformed: bool,
+    /// Error frames or controller errors were seen since the start.
+    pub bus_errors: bool,
+}
+
+impl Trouble {
+    /// True when nothing is wrong.
+    pub fn is_clear(&self) -> bool {
+        *self == Trouble::default()
+    }
+
+    /// What is wrong, one clause per item ("heartbeat lost (node 3)"), with the counters
+    /// and last events of `diag` and the sample ages of `health`; `"all clear"` when
+    /// nothing is.
+    pub fn describe(&self, health: &Health, diag: &Diagnostics) -> String {
         let mut parts = Vec::new();
+        self.clauses(health, diag, &mut parts);
+        if parts.is_empty() {
+            "all clear".to_string()
+        } else {
+            parts.join("; ")
+        }
+    }
+
+    fn clauses(&self, health: &Health, diag: &Diagnostics, parts: &mut Vec<String>) {
+        let stale = |what: &str, age: f64| {
+            let age = if age.is_finite() {
+                format!("{:.0} ms", age * 1e3)
+            } else {
+                "ever".to_string()
+            };
+            format!(
+                "{what} stale (no sample for {age}; {} incomplete cycles, {} late frames so far)",
+                diag.incomplete_cycles, diag.late_frames
+            )
+        };
+        if self.imu_stale {
+            parts.push(stale("IMU", health.imu_age_s));
+        }
+        if self.encoders_stale {
+            parts.push(stale("encoders", health.encoder_age_s));
+        }
         if self.bus_off {
             parts.push("CAN controller bus-off".to_string());
         }
-        if health.heartbeat_lost {
-            parts.push(format!(
-                "heartbeat lost (node {})",
-                self.heartbeat_lost_node
-                    .map_or_else(|| "?".to_string(), |n| n.to_string())
-            ));
+        for node in 0..128u8 {
+            if self.heartbeat_lost & (1u128 << node) != 0 {
+                parts.push(format!("heartbeat lost (node {node})"));
+            }
         }
-        for (i, s) in health.drives.iter().enumerate() {
-            if *s == DriveState::Fault {
-                let emcy = self
+        for (i, name) in Health::DRIVE_NAMES.iter().enumerate() {
+            if self.drive_faults & (1 << i) != 0 {
+                let emcy = diag
                     .last_emergency
                     .map(|e| format!(", last EMCY {:#06X} {}", e.code, e.class()))
                     .unwrap_or_default();
-                parts.push(format!("{} drive in fault{emcy}", Health::DRIVE_NAMES[i]));
+                parts.push(format!("{name} drive in fault{emcy}"));
             }
         }
-        if health.malformed_frames > 0 {
+        if self.malformed {
             parts.push(format!(
-                "{} malformed frames ignored",
+                "{} malformed frames ignored so far",
                 health.malformed_frames
             ));
         }
-        if health.bus_errors > 0 {
-            parts.push(format!("{} bus errors", health.bus_errors));
+        if self.bus_errors {
+            parts.push(format!("{} bus errors so far", health.bus_errors));
         }
-        (!parts.is_empty()).then(|| parts.join("; "))
+    }
+}
+
+/// One change of the watchdog's [`Trouble`], at a cycle (mission time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TroubleChange {
+    /// Time of the cycle, s since the nodes were started (the observation's time).
+    pub t_s: f64,
+    /// The trouble before this cycle.
+    pub before: Trouble,
+    /// The trouble from this cycle on.
+    pub after: Trouble,
+    /// Health at this cycle.
+    pub health: Health,
+    /// Counters at this cycle.
+    pub diagnostics: Diagnostics,
+}
+
+impl TroubleChange {
+    /// What changed, for the log: new items as [`Trouble::describe`] says them, items
+    /// gone as "... cleared".
+    pub fn describe(&self) -> String {
+        let new = Trouble {
+            heartbeat_lost: self.after.heartbeat_lost & !self.before.heartbeat_lost,
+            drive_faults: self.after.drive_faults & !self.before.drive_faults,
+            bus_off: self.after.bus_off && !self.before.bus_off,
+            imu_stale: self.after.imu_stale && !self.before.imu_stale,
+            encoders_stale: self.after.encoders_stale && !self.before.encoders_stale,
+            malformed: self.after.malformed && !self.before.malformed,
+            bus_errors: self.after.bus_errors && !self.before.bus_errors,
+        };
+        let gone = Trouble {
+            heartbeat_lost: self.before.heartbeat_lost & !self.after.heartbeat_lost,
+            drive_faults: self.before.drive_faults & !self.after.drive_faults,
+            bus_off: self.before.bus_off && !self.after.bus_off,
+            imu_stale: self.before.imu_stale && !self.after.imu_stale,
+            encoders_stale: self.before.encoders_stale && !self.after.encoders_stale,
+            malformed: false,
+            bus_errors: false,
+        };
+        let mut parts = Vec::new();
+        new.clauses(&self.health, &self.diagnostics, &mut parts);
+        if gone.imu_stale {
+            parts.push("IMU samples back".into());
+        }
+        if gone.encoders_stale {
+            parts.push("encoder samples back".into());
+        }
+        if gone.bus_off {
+            parts.push("bus-off ended".into());
+        }
+        for node in 0..128u8 {
+            if gone.heartbeat_lost & (1u128 << node) != 0 {
+                parts.push(format!("heartbeat of node {node} back"));
+            }
+        }
+        for (i, name) in Health::DRIVE_NAMES.iter().enumerate() {
+            if gone.drive_faults & (1 << i) != 0 {
+                parts.push(format!("{name} drive out of fault"));
+            }
+        }
+        parts.join("; ")
     }
 }
 
@@ -266,6 +421,9 @@ pub struct RobotPlant<B: CanBus> {
     diag: Diagnostics,
     frames: u64,
     pending_s: f64,
+    trouble: Trouble,
+    trouble_log: Vec<TroubleChange>,
+    trouble_dropped: u32,
 }
 
 impl<B: CanBus> std::fmt::Debug for RobotPlant<B> {
@@ -353,6 +511,9 @@ impl<B: CanBus> RobotPlant<B> {
             diag: Diagnostics::default(),
             frames: 0,
             pending_s: 0.0,
+            trouble: Trouble::default(),
+            trouble_log: Vec::with_capacity(TROUBLE_LOG_CAPACITY),
+            trouble_dropped: 0,
         }
     }
 
@@ -585,9 +746,180 @@ impl<B: CanBus> RobotPlant<B> {
             .all(|d| d.state == Some(State402::OperationEnabled))
     }
 
+    /// Apply a mission scenario's bus and node faults ([`ScenarioItem::BusFault`],
+    /// [`ScenarioItem::NodeFault`]; other items are the simulator's and are skipped).
+    /// Their times are mission times (the observation's `t_s`, from the start of the
+    /// nodes). Every item is checked against the robot file before any is applied: a
+    /// node fault must name a node of the bus, a drive fault an actuator with a drive.
+    /// Returns how many faults were scheduled. Call after [`RobotPlant::start`].
+    pub fn inject_scenario(&mut self, scenario: &Scenario) -> Result<usize, FaultError> {
+        use crate::emulator::{NodeFault, NodeFaultKind};
+        use crate::transport::emulated::{BusFault, BusFaultKind};
+        use draisine_engine::scenario as sc;
+        enum Planned {
+            Bus(BusFault),
+            Node(NodeFault),
+        }
+        let epoch = self.t0_s;
+        let mut nodes: Vec<u8> = self.config.drives.iter().map(|d| d.node_id).collect();
+        nodes.push(self.config.imu.node_id);
+        nodes.push(self.config.wheel_encoder.node_id);
+        let known = || {
+            nodes
+                .iter()
+                .map(u8::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let check_node = |item: usize, node: u8| {
+            if nodes.contains(&node) {
+                Ok(node)
+            } else {
+                Err(FaultError::UnknownNode {
+                    item,
+                    node,
+                    known: known(),
+                })
+            }
+        };
+        let mut plan = Vec::new();
+        for (i, it) in scenario.items.iter().enumerate() {
+            let item = i + 1;
+            match *it {
+                ScenarioItem::BusFault {
+                    kind,
+                    from_s,
+                    until_s,
+                } => {
+                    let kind = match kind {
+                        sc::BusFaultKind::Loss {
+                            probability,
+                            node: None,
+                        } => BusFaultKind::Loss {
+                            probability,
+                            cob_ids: (0, 0x7FF),
+                        },
+                        sc::BusFaultKind::Loss {
+                            probability,
+                            node: Some(node),
+                        } => BusFaultKind::LossFrom {
+                            probability,
+                            node: check_node(item, node)?,
+                        },
+                        sc::BusFaultKind::Delay { delay_s } => BusFaultKind::Delay { delay_s },
+                        sc::BusFaultKind::Malformed { probability } => {
+                            BusFaultKind::Malformed { probability }
+                        }
+                        sc::BusFaultKind::BusOff => BusFaultKind::BusOff,
+                    };
+                    plan.push((
+                        item,
+                        Planned::Bus(BusFault {
+                            from_s: epoch + from_s,
+                            until_s: epoch + until_s,
+                            kind,
+                        }),
+                    ));
+                }
+                ScenarioItem::NodeFault {
+                    kind,
+                    from_s,
+                    until_s,
+                } => {
+                    let kind = match kind {
+                        sc::NodeFaultKind::NoHeartbeat { node } => NodeFaultKind::NoHeartbeat {
+                            node: check_node(item, node)?,
+                        },
+                        sc::NodeFaultKind::Silent { node } => NodeFaultKind::Silent {
+                            node: check_node(item, node)?,
+                        },
+                        sc::NodeFaultKind::DriveFault {
+                            actuator,
+                            emcy_code,
+                        } => {
+                            if !self.config.drives.iter().any(|d| d.actuator == actuator) {
+                                return Err(FaultError::NoDrive { item, actuator });
+                            }
+                            NodeFaultKind::DriveFault {
+                                actuator,
+                                emcy_code,
+                            }
+                        }
+                    };
+                    plan.push((
+                        item,
+                        Planned::Node(NodeFault {
+                            from_s: epoch + from_s,
+                            until_s: epoch + until_s,
+                            kind,
+                        }),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        if plan.is_empty() {
+            return Ok(0);
+        }
+        let target = self.bus.fault_injection().ok_or(FaultError::NotEmulated)?;
+        for (item, p) in &plan {
+            let ok = match p {
+                Planned::Bus(f) => target.inject_bus_fault(*f),
+                Planned::Node(f) => target.inject_node_fault(*f),
+            };
+            if !ok {
+                return Err(FaultError::TooMany { item: *item });
+            }
+        }
+        Ok(plan.len())
+    }
+
     /// Counters and last events behind the health flags.
     pub fn diagnostics(&self) -> &Diagnostics {
         &self.diag
+    }
+
+    /// What the watchdog sees wrong at the last cycle.
+    pub fn trouble(&self) -> Trouble {
+        self.trouble
+    }
+
+    /// What is wrong now, in words ([`Trouble::describe`]); `None` when all is well.
+    pub fn cause(&self) -> Option<String> {
+        (!self.trouble.is_clear())
+            .then(|| self.trouble.describe(&self.measurement.health, &self.diag))
+    }
+
+    /// Every change of the watchdog's [`Trouble`] since the start, in order (the first
+    /// [`TROUBLE_LOG_CAPACITY`]; [`RobotPlant::trouble_dropped`] counts the rest).
+    pub fn trouble_log(&self) -> &[TroubleChange] {
+        &self.trouble_log
+    }
+
+    /// Changes that came after the trouble log was full.
+    pub fn trouble_dropped(&self) -> u32 {
+        self.trouble_dropped
+    }
+
+    /// What was wrong at time `t_s` (s, the observation's time) in words, with the time
+    /// it began: the cause behind a failsafe that fired then. `None` when all was well.
+    pub fn cause_at(&self, t_s: f64) -> Option<String> {
+        let log = &self.trouble_log;
+        let i = log.iter().rposition(|c| c.t_s <= t_s + 1e-9)?;
+        let c = &log[i];
+        if c.after.is_clear() {
+            return None;
+        }
+        // The episode began at the last change before it that started from all clear.
+        let since = log[..=i]
+            .iter()
+            .rev()
+            .find(|x| x.before.is_clear())
+            .map_or(c.t_s, |x| x.t_s);
+        Some(format!(
+            "{} (since {since:.3} s)",
+            c.after.describe(&c.health, &c.diagnostics)
+        ))
     }
 
     /// The heartbeat consumer (per-node last heartbeat, state, losses).
@@ -660,9 +992,54 @@ impl<B: CanBus> RobotPlant<B> {
         // 3. The frames the SYNC triggers.
         let window_end = self.cycle_sync_s + self.config.sync_window_s;
         self.receive_until(window_end, true);
+        if !self.cycle_complete() {
+            self.diag.incomplete_cycles += 1;
+        }
         // 4. Measurement and health.
         self.diag.cycles += 1;
         self.build_measurement();
+        self.update_trouble();
+    }
+
+    /// Compare what is wrong now with the last cycle; log a change (no allocation: the
+    /// log has a fixed capacity).
+    fn update_trouble(&mut self) {
+        let h = self.measurement.health;
+        let stale_s = STALE_AFTER_CYCLES * self.config.sync_period_s;
+        let mut now = Trouble {
+            bus_off: self.diag.bus_off,
+            imu_stale: h.imu_age_s > stale_s,
+            encoders_stale: h.encoder_age_s > stale_s,
+            malformed: h.malformed_frames > 0,
+            bus_errors: h.bus_errors > 0,
+            ..Trouble::default()
+        };
+        for m in self.heartbeats.nodes() {
+            if m.lost {
+                now.heartbeat_lost |= 1u128 << (m.node & 0x7F);
+            }
+        }
+        for (i, d) in h.drives.iter().enumerate() {
+            if *d == DriveState::Fault {
+                now.drive_faults |= 1 << i;
+            }
+        }
+        if now == self.trouble {
+            return;
+        }
+        let change = TroubleChange {
+            t_s: self.measurement.t_s,
+            before: self.trouble,
+            after: now,
+            health: h,
+            diagnostics: self.diag,
+        };
+        self.trouble = now;
+        if self.trouble_log.len() < TROUBLE_LOG_CAPACITY {
+            self.trouble_log.push(change);
+        } else {
+            self.trouble_dropped = self.trouble_dropped.saturating_add(1);
+        }
     }
 
     fn cycle_complete(&self) -> bool {

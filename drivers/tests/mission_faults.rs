@@ -1,9 +1,13 @@
 //! Bus faults injected during an emulated mission end in the mission's declared
 //! failsafe, through the whole chain: emulated node or bus → drivers' watchdog →
-//! `Observation::health` → the engine's failsafe guards. The simulator is the physics
-//! (feature `emulator-sim`), the behaviours and estimator are `draisine-behaviours'`.
-
-mod common;
+//! `Observation::health` → the engine's failsafe guards; and the drivers say what was
+//! wrong when the failsafe fired ([`RobotPlant::cause_at`]). The simulator is the physics
+//! (feature `emulator-sim`), the behaviours and estimator are `draisine-behaviours'`,
+//! the bus section is `missions/robots/passol.ron`'s.
+//!
+//! Bounds used below: standstill.ron's failsafes (`sensor_age > 50 ms`, `drive_fault`;
+//! tilt at 12°), bus-fault.ron's `heartbeat_lost`; passol.ron's bus: 2 ms SYNC period,
+//! heartbeats every 50 ms, consumer time 150 ms, IMU node 10 with two frames a cycle.
 
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_behaviours::gains::GainTable;
@@ -12,6 +16,7 @@ use draisine_drivers::emulator::{NodeFault, NodeFaultKind, RobotEmulator};
 use draisine_drivers::sim_physics::SimPhysics;
 use draisine_drivers::transport::emulated::{BusFault, BusFaultKind, EmulatedBus};
 use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
+use draisine_engine::automaton::Outcome;
 use draisine_engine::limits::Limits;
 use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::{check, compile, parse};
@@ -26,9 +31,44 @@ enum Fault {
     Bus(BusFault),
 }
 
-fn run_standstill(fault: Fault) -> Summary {
+/// How an emulated run ended: the summary, the first failsafe and what the drivers'
+/// watchdog said was wrong when it fired.
+struct Run {
+    summary: Summary,
+    failsafe: Option<(f64, String)>,
+    cause: Option<String>,
+    malformed_frames: u32,
+    trouble_log: Vec<String>,
+}
+
+impl Run {
+    /// The first failsafe's name (`"sensor_stale: checkpoint -> safe_stop"` gives
+    /// `sensor_stale`), `"none"` without one.
+    fn failsafe_name(&self) -> &str {
+        match &self.failsafe {
+            Some((_, d)) => d.split(':').next().unwrap_or(""),
+            None => "none",
+        }
+    }
+    fn cause(&self) -> &str {
+        self.cause.as_deref().unwrap_or("")
+    }
+    fn text(&self) -> String {
+        format!(
+            "{}\ncause: {:?}\ntrouble log:\n  {}",
+            self.summary.to_text(),
+            self.cause,
+            self.trouble_log.join("\n  ")
+        )
+    }
+}
+
+/// Run `mission` (under missions/) on the emulated robot with its own scenario (bus and
+/// node faults applied by the drivers) and `faults`, whose times count from half a
+/// second into the mission.
+fn run_mission(mission: &str, faults: Vec<Fault>, seed: u64) -> Run {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let loaded = parse::load_file(&root.join("missions/standstill.ron")).unwrap();
+    let loaded = parse::load_file(&root.join("missions").join(mission)).unwrap();
     let robot = parse::load_robot(&loaded, None).unwrap();
     let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron")).unwrap();
     let registry = Registry::new(&robot, gains.clone());
@@ -41,18 +81,20 @@ fn run_standstill(fault: Fault) -> Summary {
         1.0 / robot.control_rate_hz,
     )
     .unwrap();
-    let config = BusConfig::compile(&common::bus_section()).unwrap();
+    let section = robot.bus.as_ref().expect("passol.ron has a bus section");
+    let config = BusConfig::compile(section).unwrap();
     let geometry = SteeringGeometry {
         wheelbase_m: robot.params.b.value,
         head_angle_rad: robot.eta_rad(),
         nominal_shift_m: robot.params.h_b.value,
     };
-    let physics = SimPhysics::new(&robot, &checked.scenario, 1);
+    let physics = SimPhysics::new(&robot, &checked.scenario, seed);
     let emulator = RobotEmulator::new(&config, geometry, physics);
-    let bus = EmulatedBus::new(emulator, config.bitrate_bps, 1);
+    let bus = EmulatedBus::new(emulator, config.bitrate_bps, seed);
     let estimator = Box::new(StateEstimator::new(robot.params.b.value, &gains.estimator));
     let mut plant = RobotPlant::new(bus, config, geometry, estimator);
     plant.start().unwrap();
+    plant.inject_scenario(&checked.scenario).unwrap();
     plant.arm();
     while !plant.all_enabled() {
         plant.actuate(&Command::default());
@@ -60,36 +102,70 @@ fn run_standstill(fault: Fault) -> Summary {
     }
     // Half a second into the mission (the bus clock started before the mission did).
     let t = draisine_drivers::CanBus::now_s(plant.bus()) + 0.5;
-    match fault {
-        Fault::Node(mut f) => {
-            f.from_s += t;
-            plant.bus_mut().nodes_mut().inject(f);
-        }
-        Fault::Bus(mut f) => {
-            f.from_s += t;
-            plant.bus_mut().inject(f);
+    for fault in faults {
+        match fault {
+            Fault::Node(mut f) => {
+                f.from_s += t;
+                f.until_s += t;
+                plant.bus_mut().nodes_mut().inject(f);
+            }
+            Fault::Bus(mut f) => {
+                f.from_s += t;
+                f.until_s += t;
+                plant.bus_mut().inject(f);
+            }
         }
     }
-    runner::run(
+    let summary = runner::run(
         &mut runtime,
         &mut plant,
         &|_| None,
         &mut NullRecorder,
         &RunConfig { max_time_s: 20.0 },
-    )
-}
-
-fn first_failsafe(s: &Summary) -> String {
-    s.events
+    );
+    let failsafe = summary
+        .events
         .iter()
         .find(|e| e.kind == "failsafe")
-        .map(|e| e.detail.clone())
-        .unwrap_or_else(|| format!("no failsafe: {}", s.to_text()))
+        .map(|e| (e.t_s, e.detail.clone()));
+    let cause = failsafe.as_ref().and_then(|(t, _)| plant.cause_at(*t));
+    Run {
+        malformed_frames: plant.observe().health.malformed_frames,
+        trouble_log: plant
+            .trouble_log()
+            .iter()
+            .map(|c| format!("{:.3} s: {}", c.t_s, c.describe()))
+            .collect(),
+        summary,
+        failsafe,
+        cause,
+    }
+}
+
+fn run_standstill(fault: Fault) -> Run {
+    run_mission("standstill.ron", vec![fault], 1)
+}
+
+/// A bus fault for the rest of the run.
+fn bus(kind: BusFaultKind) -> Fault {
+    Fault::Bus(BusFault {
+        from_s: 0.0,
+        until_s: f64::INFINITY,
+        kind,
+    })
+}
+
+/// Assert the run ended in its safe stop through failsafe `name`, with `cause` in what
+/// the drivers said was wrong when it fired.
+fn assert_failsafe(r: &Run, name: &str, cause: &str) {
+    assert_eq!(r.failsafe_name(), name, "{}", r.text());
+    assert_eq!(r.summary.outcome, Outcome::Failsafe, "{}", r.text());
+    assert!(r.cause().contains(cause), "{}", r.text());
 }
 
 #[test]
 fn a_drive_fault_ends_in_the_drive_fault_failsafe() {
-    let s = run_standstill(Fault::Node(NodeFault {
+    let r = run_standstill(Fault::Node(NodeFault {
         from_s: 0.0,
         until_s: f64::INFINITY,
         kind: NodeFaultKind::DriveFault {
@@ -98,38 +174,139 @@ fn a_drive_fault_ends_in_the_drive_fault_failsafe() {
         },
     }));
     // standstill.ron: Failsafe(name: "drive_fault", when: "drive_fault", then: SafeStop).
+    // At zero speed the balancer is the only thing holding the robot up: with its drive in
+    // fault the safe stop cannot balance and the run ends `fell`, after the failsafe.
+    assert_eq!(r.failsafe_name(), "drive_fault", "{}", r.text());
     assert!(
-        first_failsafe(&s).starts_with("drive_fault"),
+        r.cause()
+            .contains("balancer drive in fault, last EMCY 0x2310"),
         "{}",
-        s.to_text()
+        r.text()
+    );
+}
+
+#[test]
+fn a_rear_drive_fault_ends_in_the_drive_fault_failsafe_and_its_safe_stop() {
+    let r = run_standstill(Fault::Node(NodeFault {
+        from_s: 0.0,
+        until_s: f64::INFINITY,
+        kind: NodeFaultKind::DriveFault {
+            actuator: Actuator::RearWheel,
+            emcy_code: 0x3210,
+        },
+    }));
+    // The balancer still holds the robot up: the safe stop finishes.
+    assert_failsafe(
+        &r,
+        "drive_fault",
+        "rear_wheel drive in fault, last EMCY 0x3210",
     );
 }
 
 #[test]
 fn a_silent_imu_ends_in_the_sensor_stale_failsafe() {
-    let s = run_standstill(Fault::Node(NodeFault {
+    let r = run_standstill(Fault::Node(NodeFault {
         from_s: 0.0,
         until_s: f64::INFINITY,
         kind: NodeFaultKind::Silent { node: 10 },
     }));
     // standstill.ron: Failsafe(name: "sensor_stale", when: "sensor_age > 50 ms", …).
-    assert!(
-        first_failsafe(&s).starts_with("sensor_stale"),
-        "{}",
-        s.to_text()
-    );
+    assert_failsafe(&r, "sensor_stale", "IMU stale");
 }
 
 #[test]
 fn bus_off_ends_in_the_sensor_stale_failsafe() {
-    let s = run_standstill(Fault::Bus(BusFault {
-        from_s: 0.0,
-        until_s: f64::INFINITY,
-        kind: BusFaultKind::BusOff,
-    }));
+    let r = run_standstill(bus(BusFaultKind::BusOff));
+    assert_failsafe(&r, "sensor_stale", "CAN controller bus-off");
+}
+
+#[test]
+fn a_lost_heartbeat_ends_in_the_heartbeat_failsafe() {
+    // bus-fault.ron: NodeFault(kind: NoHeartbeat(node: 3), from: "2 s") from its own
+    // scenario, and Failsafe(name: "node_lost", when: "heartbeat_lost", then: SafeStop).
+    let r = run_mission("bus-fault.ron", vec![], 1);
+    assert_failsafe(&r, "node_lost", "heartbeat lost (node 3)");
+    // Within the consumer time (150 ms) after the last heartbeat, which came at most one
+    // heartbeat period (50 ms) before the fault began at 2 s; plus one 2 ms cycle.
+    let (t, _) = r.failsafe.clone().unwrap_or_default();
     assert!(
-        first_failsafe(&s).starts_with("sensor_stale"),
+        t > 2.0 + 0.150 - 0.050 && t <= 2.0 + 0.150 + 0.002,
         "{}",
-        s.to_text()
+        r.text()
+    );
+    assert!(r.summary.expected, "{}", r.text());
+}
+
+#[test]
+fn a_lost_imu_heartbeat_ends_in_the_heartbeat_failsafe() {
+    // The IMU (node 10) stops its heartbeat but keeps sending its frames: only the
+    // heartbeat consumer can see it.
+    let r = run_mission(
+        "bus-fault.ron",
+        vec![Fault::Node(NodeFault {
+            from_s: 0.0,
+            until_s: f64::INFINITY,
+            kind: NodeFaultKind::NoHeartbeat { node: 10 },
+        })],
+        2,
+    );
+    assert_failsafe(&r, "node_lost", "heartbeat lost (node 10)");
+    let (t, _) = r.failsafe.clone().unwrap_or_default();
+    // The fault began 0.5 s into the mission, before the scenario's node 3 fault at 2 s.
+    assert!(t < 2.0, "{}", r.text());
+}
+
+#[test]
+fn heavy_loss_of_the_imu_frames_ends_in_the_sensor_stale_failsafe() {
+    // 95% of the frames the IMU (node 10) sends lost: from any cycle, one of its frames is
+    // lost 25 cycles running (the 50 ms bound) with probability 0.95^25 = 0.28, so the
+    // stale bound is crossed within a few tenths of a second.
+    let r = run_standstill(bus(BusFaultKind::LossFrom {
+        probability: 0.95,
+        node: 10,
+    }));
+    assert_failsafe(&r, "sensor_stale", "IMU stale");
+}
+
+#[test]
+fn light_frame_loss_does_not_end_the_mission() {
+    // 5% of every frame lost for the whole 10 s balance: a sample older than 50 ms needs
+    // one frame missing 25 cycles in a row (it or the SYNC lost: 0.0975^25 = 5e-26), and
+    // a drive's SYNC monitor 10 lost SYNCs in a row (0.05^10 = 1e-13 a cycle).
+    let r = run_standstill(bus(BusFaultKind::Loss {
+        probability: 0.05,
+        cob_ids: (0, 0x7FF),
+    }));
+    assert_eq!(r.summary.outcome, Outcome::Completed, "{}", r.text());
+    assert_eq!(r.failsafe_name(), "none", "{}", r.text());
+}
+
+#[test]
+fn a_delay_beyond_the_stale_bound_ends_in_the_sensor_stale_failsafe() {
+    // Every frame to the computer 80 ms late: when the delay begins no frame comes for
+    // 80 ms, more than standstill.ron's 50 ms bound.
+    let r = run_standstill(bus(BusFaultKind::Delay { delay_s: 0.080 }));
+    assert_failsafe(&r, "sensor_stale", "stale");
+}
+
+#[test]
+fn malformed_frames_are_counted_and_ignored_and_the_mission_completes() {
+    // 20% of the frames to the computer cut or garbled for 2 s of the balance.
+    let r = run_standstill(Fault::Bus(BusFault {
+        from_s: 0.0,
+        until_s: 2.0,
+        kind: BusFaultKind::Malformed { probability: 0.2 },
+    }));
+    assert_eq!(r.summary.outcome, Outcome::Completed, "{}", r.text());
+    // About 0.2 × 9 frames a cycle (6 TPDOs, 2 IMU, 1 encoder) × 1000 cycles were
+    // corrupted; one whose random length (0..=8) happens to fit passes as a good one, so
+    // 8/9 of them are caught: ask for a tenth at least.
+    assert!(r.malformed_frames > 180, "{}", r.malformed_frames);
+    assert!(
+        r.trouble_log
+            .iter()
+            .any(|l| l.contains("malformed frames ignored")),
+        "{}",
+        r.text()
     );
 }

@@ -235,7 +235,7 @@ fn drive_fault_is_reported_with_its_emcy_and_reset_on_arming() {
     let o = plant.observe();
     assert_eq!(o.health.drives[1], DriveState::Fault);
     assert!(o.health.any_drive_fault());
-    let cause = plant.diagnostics().cause(&o.health).unwrap();
+    let cause = plant.cause().unwrap();
     assert!(cause.contains("steering drive in fault"), "{cause}");
     assert!(cause.contains("0x2310"), "{cause}");
     // The computer never resets a fault by itself...
@@ -268,6 +268,61 @@ fn heartbeat_loss_is_flagged_within_the_consumer_time() {
 }
 
 #[test]
+fn every_nodes_lost_heartbeat_is_detected_within_its_consumer_time() {
+    // Every node the bus section monitors (the drives, the IMU, the wheel encoder), each
+    // in its own run: the heartbeat stops at t; the consumer (CiA 301 §7.2.8.3.2.1) must
+    // flag it once its consumer time has passed since the last heartbeat, not before,
+    // and no later than the cycle after (a 2 ms SYNC period).
+    let config = bus_config();
+    let mut nodes: Vec<(u8, f64)> = config
+        .drives
+        .iter()
+        .map(|d| (d.node_id, d.heartbeat_timeout_s))
+        .collect();
+    nodes.push((config.imu.node_id, config.imu.heartbeat_timeout_s));
+    nodes.push((
+        config.wheel_encoder.node_id,
+        config.wheel_encoder.heartbeat_timeout_s,
+    ));
+    assert_eq!(nodes.len(), config.drives.len() + 2);
+    for (i, &(node, timeout_s)) in nodes.iter().enumerate() {
+        let mut plant = armed(20 + i as u64);
+        let t = plant.bus().now_s();
+        plant.bus_mut().nodes_mut().inject(NodeFault {
+            from_s: t,
+            until_s: f64::INFINITY,
+            kind: NodeFaultKind::NoHeartbeat { node },
+        });
+        let last = plant
+            .heartbeats()
+            .node(node)
+            .and_then(|m| m.last_s)
+            .expect("every node sent a heartbeat during start-up");
+        let mut flagged = None;
+        for _ in 0..200 {
+            run(&mut plant, 1);
+            let now = plant.bus().now_s();
+            if plant.observe().health.heartbeat_lost {
+                flagged = Some(now);
+                break;
+            }
+        }
+        let flagged = flagged.unwrap_or_else(|| panic!("node {node}: never flagged"));
+        let after = flagged - last;
+        assert!(
+            after > timeout_s && after <= timeout_s + 2.0 * PERIOD,
+            "node {node}: flagged {after:.4} s after its last heartbeat (consumer time {timeout_s} s)"
+        );
+        assert_eq!(plant.diagnostics().heartbeat_lost_node, Some(node));
+        let cause = plant.cause().unwrap_or_default();
+        assert!(
+            cause.contains(&format!("heartbeat lost (node {node})")),
+            "{cause}"
+        );
+    }
+}
+
+#[test]
 fn silent_imu_shows_as_a_stale_sensor() {
     let mut plant = armed(8);
     let t = plant.bus().nodes().truth().t_s;
@@ -296,9 +351,8 @@ fn malformed_frames_are_counted_and_ignored() {
     let corrupted = plant.bus().stats().corrupted;
     assert!(corrupted > 10, "some frames were corrupted: {corrupted}");
     assert!(o.health.malformed_frames > 0);
-    // A corrupted frame keeps its id but gets a random length; one whose length happens
-    // to fit is indistinguishable from a good one, so counted ≤ corrupted.
-    assert!(u64::from(o.health.malformed_frames) <= corrupted);
+    // A corrupted frame keeps its id and gets another length: every one is caught.
+    assert_eq!(u64::from(o.health.malformed_frames), corrupted);
     // The robot keeps running: drives enabled, samples fresh after the fault ends.
     run(&mut plant, 10);
     let o = plant.observe();
@@ -320,7 +374,7 @@ fn bus_off_is_a_bus_error_and_stales_every_sample() {
     assert!(plant.diagnostics().bus_off);
     assert!(o.health.imu_age_s > 0.15);
     assert!(o.health.heartbeat_lost);
-    let cause = plant.diagnostics().cause(&o.health).unwrap();
+    let cause = plant.cause().unwrap();
     assert!(cause.contains("bus-off"), "{cause}");
     // The drives lost their SYNC for more than 10 periods and faulted (EMCY 0x8100).
     run(&mut plant, 200);

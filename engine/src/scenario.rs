@@ -1,6 +1,10 @@
 //! Scenario items for dry runs: disturbances and faults, declared by a mission and applied
 //! by the simulator (the robot ignores them; the robot emulator applies bus faults).
 //!
+//! Bus and node faults ([`ScenarioItem::BusFault`], [`ScenarioItem::NodeFault`]) act on
+//! the robot's CAN bus: only the robot emulator (`draisine run --emulate`) applies them;
+//! the simulator, which has no bus, and the real robot ignore them.
+//!
 //! These are the *resolved* forms, in SI units, that the mission loader produces from the
 //! mission's `scenario: [...]` list and the simulator consumes. Everything random in them
 //! is drawn from the run's seed, so a run is reproducible.
@@ -70,6 +74,54 @@ pub enum ActuatorFault {
     DriveFault,
 }
 
+/// What a bus fault does to the emulated CAN bus.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum BusFaultKind {
+    /// Each frame is lost with this probability (0..=1), drawn from the run's seed;
+    /// with `node`, only the frames that node sends.
+    Loss {
+        /// Probability of losing a frame.
+        probability: f64,
+        /// Only the frames of this node (CANopen node id); `None` for every frame.
+        node: Option<u8>,
+    },
+    /// Every frame to the computer arrives this much later, s.
+    Delay {
+        /// Extra delay, s.
+        delay_s: f64,
+    },
+    /// Each frame to the computer is corrupted (cut or garbled) with this probability.
+    Malformed {
+        /// Probability of corrupting a frame.
+        probability: f64,
+    },
+    /// The computer's CAN controller goes bus-off: it neither sends nor receives.
+    BusOff,
+}
+
+/// What a node fault does to one emulated bus node.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum NodeFaultKind {
+    /// The node stops its heartbeat only (CANopen node id 1..=127).
+    NoHeartbeat {
+        /// Node id.
+        node: u8,
+    },
+    /// The node sends nothing at all (a dead node or a broken wire).
+    Silent {
+        /// Node id.
+        node: u8,
+    },
+    /// The drive of this actuator goes to fault, sending an EMCY with this error code
+    /// (CiA 301 §7.2.7.1; e.g. 0x2310, continuous over-current).
+    DriveFault {
+        /// The actuator.
+        actuator: Actuator,
+        /// The EMCY error code.
+        emcy_code: u16,
+    },
+}
+
 /// One disturbance or fault of a dry run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ScenarioItem {
@@ -129,6 +181,36 @@ pub enum ScenarioItem {
         /// How long, s.
         duration_s: f64,
     },
+    /// A fault of the robot's CAN bus from a start time to an end time (s, mission time;
+    /// `f64::INFINITY` for the rest of the run). Applied by the robot emulator only.
+    BusFault {
+        /// What happens.
+        kind: BusFaultKind,
+        /// Start, s.
+        from_s: f64,
+        /// End, s.
+        until_s: f64,
+    },
+    /// A fault of one bus node from a start time to an end time (s, mission time;
+    /// `f64::INFINITY` for the rest of the run). Applied by the robot emulator only.
+    NodeFault {
+        /// What happens.
+        kind: NodeFaultKind,
+        /// Start, s.
+        from_s: f64,
+        /// End, s.
+        until_s: f64,
+    },
+}
+
+impl ScenarioItem {
+    /// True for the items only the robot emulator applies (bus and node faults).
+    pub fn is_bus_fault(&self) -> bool {
+        matches!(
+            self,
+            ScenarioItem::BusFault { .. } | ScenarioItem::NodeFault { .. }
+        )
+    }
 }
 
 /// The scenario of a dry run: all its items, in the order the mission declared them.

@@ -259,6 +259,9 @@ impl ScenarioRun {
                         }
                     }
                 }
+                // Bus and node faults act on the CAN bus, which the simulator has not:
+                // the robot emulator applies them.
+                ScenarioItem::BusFault { .. } | ScenarioItem::NodeFault { .. } => {}
             }
         }
         fx

@@ -19,7 +19,7 @@ use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
 use draisine_engine::log::{NullRecorder, Recorder};
-use draisine_engine::runner::{self, EventEntry, RunConfig};
+use draisine_engine::runner::{self, EventEntry, RunConfig, Summary};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// Arguments of `draisine run`.
@@ -130,6 +130,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         plant.config().drives.len(),
         100.0 * plant.config().bus_load()
     );
+    apply_bus_faults(&mut plant, &prepared.checked.scenario, args.emulate)?;
     if !args.arm {
         finish_bus(plant, candump_path.as_deref())?;
         return Err(miette!(
@@ -187,14 +188,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         )
     };
     summary.wall_time_s = wall.elapsed().as_secs_f64();
-    let o = plant.observe();
-    if let Some(cause) = plant.diagnostics().cause(&o.health) {
-        summary.events.push(EventEntry {
-            t_s: o.t_s,
-            kind: "drivers".into(),
-            detail: cause,
-        });
-    }
+    add_driver_events(&mut summary, &plant);
     plant.disarm();
     for _ in 0..10 {
         plant.actuate(&draisine_engine::Command::default());
@@ -207,6 +201,83 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         log.zip(args.log.as_deref()),
         args.summary_json.as_deref(),
     )
+}
+
+/// Apply the mission's bus and node faults on the emulated robot; on the robot, say they
+/// are ignored.
+fn apply_bus_faults<B: CanBus>(
+    plant: &mut RobotPlant<B>,
+    scenario: &draisine_engine::scenario::Scenario,
+    emulate: bool,
+) -> miette::Result<()> {
+    let n = scenario.items.iter().filter(|i| i.is_bus_fault()).count();
+    if n == 0 {
+        return Ok(());
+    }
+    if !emulate {
+        eprintln!(
+            "note: the mission's {n} bus/node fault(s) are ignored: only the emulated robot \
+             (--emulate) applies them"
+        );
+        return Ok(());
+    }
+    let applied = plant
+        .inject_scenario(scenario)
+        .into_diagnostic()
+        .wrap_err("applying the mission's bus and node faults to the emulated robot")?;
+    eprintln!("emulated robot: {applied} bus/node fault(s) from the mission's scenario");
+    Ok(())
+}
+
+/// The drivers' side of the run in its summary: a `drivers` event at every change of what
+/// the watchdog saw wrong (before the failsafe it caused, at the same tick), and last the
+/// cause of the first failsafe (or what was still wrong at the end), which the log's end
+/// record repeats.
+fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
+    for c in plant.trouble_log() {
+        let at = summary.events.partition_point(|e| e.t_s < c.t_s);
+        summary.events.insert(
+            at,
+            EventEntry {
+                t_s: c.t_s,
+                kind: "drivers".into(),
+                detail: c.describe(),
+            },
+        );
+    }
+    if plant.trouble_dropped() > 0 {
+        summary.events.push(EventEntry {
+            t_s: summary.sim_time_s,
+            kind: "drivers".into(),
+            detail: format!(
+                "{} later changes of the bus health not listed",
+                plant.trouble_dropped()
+            ),
+        });
+    }
+    let failsafe = summary
+        .events
+        .iter()
+        .find(|e| e.kind == "failsafe")
+        .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
+    let last = match failsafe {
+        Some((t, name)) => plant.cause_at(t).map(|c| {
+            (
+                summary.sim_time_s,
+                format!("cause of failsafe {name} at {t:.3} s: {c}"),
+            )
+        }),
+        None => plant
+            .cause()
+            .map(|c| (summary.sim_time_s, format!("at the end: {c}"))),
+    };
+    if let Some((t_s, detail)) = last {
+        summary.events.push(EventEntry {
+            t_s,
+            kind: "drivers".into(),
+            detail,
+        });
+    }
 }
 
 fn finish_bus<B: CanBus, W: Write>(

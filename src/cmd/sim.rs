@@ -51,6 +51,19 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             Ok(p) => p?,
             Err(code) => return Ok(code),
         };
+    let bus_faults = prepared
+        .checked
+        .scenario
+        .items
+        .iter()
+        .filter(|i| i.is_bus_fault())
+        .count();
+    if bus_faults > 0 {
+        eprintln!(
+            "note: the mission's {bus_faults} bus/node fault(s) are ignored: the simulator has \
+             no CAN bus (`draisine run MISSION --emulate --arm` applies them)"
+        );
+    }
     let estimator = StateEstimator::new(prepared.robot.params.b.value, &prepared.gains.estimator);
     let options = SimOptions {
         seed: args.seed,

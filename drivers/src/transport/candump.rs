@@ -427,6 +427,10 @@ impl<B: CanBus, W: Write> Recording<B, W> {
 }
 
 impl<B: CanBus, W: Write> CanBus for Recording<B, W> {
+    fn fault_injection(&mut self) -> Option<&mut dyn super::FaultInjection> {
+        self.bus.fault_injection()
+    }
+
     fn now_s(&self) -> f64 {
         self.bus.now_s()
     }

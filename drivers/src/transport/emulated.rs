@@ -58,6 +58,10 @@ pub trait EmulatedNodes {
     fn advance_to(&mut self, t_s: f64, out: &mut Outbox);
     /// The next time the nodes want to act by themselves (`f64::INFINITY` for never).
     fn next_wakeup_s(&self) -> f64;
+    /// Schedule a node fault; `false` (the default) when these nodes take none.
+    fn inject_fault(&mut self, _fault: crate::emulator::NodeFault) -> bool {
+        false
+    }
 }
 
 /// What a scheduled bus fault does.
@@ -71,13 +75,21 @@ pub enum BusFaultKind {
         /// Inclusive id range the fault applies to.
         cob_ids: (u32, u32),
     },
+    /// Each frame node `node` sends (every COB-ID whose low 7 bits are the node id:
+    /// PDOs, heartbeat, EMCY, SDO answers) is lost with this probability.
+    LossFrom {
+        /// Probability of losing a frame, 0..=1.
+        probability: f64,
+        /// The sending node's id.
+        node: u8,
+    },
     /// Frames to the master arrive this much later, s (a gateway or a slow driver).
     Delay {
         /// Extra delay, s.
         delay_s: f64,
     },
-    /// Each frame to the master is corrupted with this probability: its length is cut or
-    /// its bytes replaced by random ones (what a faulty node or a gateway might pass on).
+    /// Each frame to the master is corrupted with this probability: another length and
+    /// random bytes (what a faulty node or a gateway might pass on).
     Malformed {
         /// Probability of corrupting a frame, 0..=1.
         probability: f64,
@@ -306,6 +318,15 @@ impl<N: EmulatedNodes> EmulatedBus<N> {
                         lost = true;
                     }
                 }
+                BusFaultKind::LossFrom { probability, node } => {
+                    if !p.from_master
+                        && !frame.is_extended()
+                        && frame.id() & 0x7F == u32::from(node)
+                        && self.rng.random::<f64>() < probability
+                    {
+                        lost = true;
+                    }
+                }
                 BusFaultKind::Delay { delay_s } => delay += delay_s,
                 BusFaultKind::Malformed { probability } => {
                     if !p.from_master && self.rng.random::<f64>() < probability {
@@ -340,9 +361,18 @@ impl<N: EmulatedNodes> EmulatedBus<N> {
         }
     }
 
+    /// A malformed copy of `frame`: the same identifier, another length (0..=8, never the
+    /// original one), random bytes. CAN's CRC catches bit errors on the wire, so what
+    /// reaches a CANopen stack malformed is a frame of the wrong length for its COB-ID (a
+    /// wrong mapping, a faulty node or gateway); random bytes at the right length would be
+    /// a node sending wrong values, which no receiver can tell from right ones.
     fn corrupt(&mut self, frame: Frame) -> Frame {
         let mut data = [0u8; 8];
-        let len = self.rng.random_range(0..=8usize);
+        let original = frame.data().len();
+        let mut len = self.rng.random_range(0..8usize);
+        if len >= original {
+            len += 1;
+        }
         for b in data.iter_mut().take(len) {
             *b = self.rng.random();
         }
@@ -386,9 +416,22 @@ impl<N: EmulatedNodes> EmulatedBus<N> {
     }
 }
 
+impl<N: EmulatedNodes> super::FaultInjection for EmulatedBus<N> {
+    fn inject_bus_fault(&mut self, fault: BusFault) -> bool {
+        self.inject(fault)
+    }
+    fn inject_node_fault(&mut self, fault: crate::emulator::NodeFault) -> bool {
+        self.nodes.inject_fault(fault)
+    }
+}
+
 impl<N: EmulatedNodes> CanBus for EmulatedBus<N> {
     fn now_s(&self) -> f64 {
         self.now_s
+    }
+
+    fn fault_injection(&mut self) -> Option<&mut dyn super::FaultInjection> {
+        Some(self)
     }
 
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {

@@ -50,9 +50,27 @@ pub trait CanBus {
     /// clock has reached the deadline with nothing received. Returns at once when an
     /// event is already waiting; never blocks past the deadline.
     fn recv_until(&mut self, deadline_s: f64) -> Result<Option<Received>, BusError>;
+    /// Where faults can be injected into this bus and its nodes: the emulated bus, for
+    /// a mission's scenario in `draisine run --emulate`. `None` (the default) for a
+    /// real bus or a replay.
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        None
+    }
+}
+
+/// A bus that takes injected faults ([`emulated::EmulatedBus`]). Times are the bus
+/// clock's ([`CanBus::now_s`]).
+pub trait FaultInjection {
+    /// Schedule a bus fault; `false` when the bus holds no more.
+    fn inject_bus_fault(&mut self, fault: emulated::BusFault) -> bool;
+    /// Schedule a node fault; `false` when the nodes take none or no more.
+    fn inject_node_fault(&mut self, fault: crate::emulator::NodeFault) -> bool;
 }
 
 impl<B: CanBus + ?Sized> CanBus for Box<B> {
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        (**self).fault_injection()
+    }
     fn now_s(&self) -> f64 {
         (**self).now_s()
     }

@@ -387,6 +387,58 @@ pub enum ActuatorFaultDecl {
     DriveFault,
 }
 
+/// What a bus fault does, as written (`Loss(probability: 0.3)`, `Delay(by: "60 ms")`,
+/// `Malformed(probability: 0.2)`, `BusOff`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum BusFaultDecl {
+    /// Each frame (or each frame one node sends) is lost with this probability, in [0, 1].
+    Loss {
+        /// Probability of losing a frame.
+        probability: Spanned<f64>,
+        /// Only the frames this node sends (default: every frame).
+        #[serde(default)]
+        node: Option<Spanned<i64>>,
+    },
+    /// Frames to the computer arrive this much later.
+    Delay {
+        /// Extra delay (a time).
+        by: Text,
+    },
+    /// Each frame to the computer is corrupted with this probability, in [0, 1].
+    Malformed {
+        /// Probability of corrupting a frame.
+        probability: Spanned<f64>,
+    },
+    /// The computer's CAN controller goes bus-off.
+    BusOff,
+}
+
+/// What a node fault does, as written (`NoHeartbeat(node: 3)`, `Silent(node: 10)`,
+/// `DriveFault(actuator: Balancer, emcy: 0x2310)`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum NodeFaultDecl {
+    /// The node stops its heartbeat only.
+    NoHeartbeat {
+        /// CANopen node id, 1..=127.
+        node: Spanned<i64>,
+    },
+    /// The node sends nothing.
+    Silent {
+        /// CANopen node id, 1..=127.
+        node: Spanned<i64>,
+    },
+    /// The actuator's drive goes to fault.
+    DriveFault {
+        /// The actuator.
+        actuator: crate::scenario::Actuator,
+        /// The EMCY error code it sends (default 0x1000, generic error).
+        #[serde(default)]
+        emcy: Option<Spanned<i64>>,
+    },
+}
+
 /// A scenario item as written. `at` is a time (`"3 s"`) or a distance (`"12 m"`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -448,5 +500,25 @@ pub enum ScenarioDecl {
         /// How long (default: the rest of the run).
         #[serde(default)]
         duration: Option<Text>,
+    },
+    /// A fault of the robot's CAN bus (applied by `draisine run --emulate` only).
+    BusFault {
+        /// What happens.
+        kind: Spanned<BusFaultDecl>,
+        /// Start time.
+        from: Text,
+        /// End time (default: the end of the run).
+        #[serde(default)]
+        until: Option<Text>,
+    },
+    /// A fault of one bus node (applied by `draisine run --emulate` only).
+    NodeFault {
+        /// What happens.
+        kind: Spanned<NodeFaultDecl>,
+        /// Start time.
+        from: Text,
+        /// End time (default: the end of the run).
+        #[serde(default)]
+        until: Option<Text>,
     },
 }

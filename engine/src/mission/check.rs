@@ -1740,8 +1740,162 @@ fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                     _ => None,
                 }
             }
+            ast::ScenarioDecl::BusFault { kind, from, until } => {
+                let kind = match kind.get() {
+                    ast::BusFaultDecl::Loss { probability, node } => {
+                        let p = probability_in(ctx, probability, "a frame loss");
+                        let node = match node {
+                            Some(n) => node_id(ctx, n).map(Some),
+                            None => Some(None),
+                        };
+                        match (p, node) {
+                            (Some(probability), Some(node)) => {
+                                Some(scenario::BusFaultKind::Loss { probability, node })
+                            }
+                            _ => None,
+                        }
+                    }
+                    ast::BusFaultDecl::Malformed { probability } => {
+                        probability_in(ctx, probability, "a malformed-frame fault")
+                            .map(|probability| scenario::BusFaultKind::Malformed { probability })
+                    }
+                    ast::BusFaultDecl::Delay { by } => ctx
+                        .positive(0, by, Dim::TIME, &none, "a bus delay")
+                        .map(|delay_s| scenario::BusFaultKind::Delay { delay_s }),
+                    ast::BusFaultDecl::BusOff => Some(scenario::BusFaultKind::BusOff),
+                };
+                let window = fault_window(ctx, from, until);
+                match (kind, window) {
+                    (Some(kind), Some((from_s, until_s))) => Some(ScenarioItem::BusFault {
+                        kind,
+                        from_s,
+                        until_s,
+                    }),
+                    _ => None,
+                }
+            }
+            ast::ScenarioDecl::NodeFault { kind, from, until } => {
+                let kind = match kind.get() {
+                    ast::NodeFaultDecl::NoHeartbeat { node } => {
+                        node_id(ctx, node).map(|node| scenario::NodeFaultKind::NoHeartbeat { node })
+                    }
+                    ast::NodeFaultDecl::Silent { node } => {
+                        node_id(ctx, node).map(|node| scenario::NodeFaultKind::Silent { node })
+                    }
+                    ast::NodeFaultDecl::DriveFault { actuator, emcy } => {
+                        let code = match emcy {
+                            None => Some(0x1000),
+                            Some(c) => match u16::try_from(*c.get()) {
+                                Ok(v) if v != 0 => Some(v),
+                                _ => {
+                                    ctx.error(
+                                        &Loc { file: 0, span: c.span() },
+                                        format!("an EMCY error code is a non-zero 16-bit number, found {}", c.get()),
+                                        "CiA 301 §7.2.7.1, e.g. `0x2310` (continuous over-current); 0x0000 means \"no error\"",
+                                    );
+                                    None
+                                }
+                            },
+                        };
+                        code.map(|emcy_code| scenario::NodeFaultKind::DriveFault {
+                            actuator: *actuator,
+                            emcy_code,
+                        })
+                    }
+                };
+                let window = fault_window(ctx, from, until);
+                match (kind, window) {
+                    (Some(kind), Some((from_s, until_s))) => Some(ScenarioItem::NodeFault {
+                        kind,
+                        from_s,
+                        until_s,
+                    }),
+                    _ => None,
+                }
+            }
         };
         items.extend(item);
     }
     Scenario { items }
+}
+
+/// A probability in [0, 1] of a bus fault.
+fn probability_in(ctx: &mut Ctx<'_>, p: &crate::source::Spanned<f64>, what: &str) -> Option<f64> {
+    let v = *p.get();
+    if (0.0..=1.0).contains(&v) {
+        Some(v)
+    } else {
+        ctx.error(
+            &Loc {
+                file: 0,
+                span: p.span(),
+            },
+            format!("the probability of {what} must lie in [0, 1], found {v}"),
+            "a probability per frame, e.g. `0.3`",
+        );
+        None
+    }
+}
+
+/// A CANopen node id, 1..=127 (CiA 301 §7.2.8.2).
+fn node_id(ctx: &mut Ctx<'_>, n: &crate::source::Spanned<i64>) -> Option<u8> {
+    match u8::try_from(*n.get()) {
+        Ok(v) if (1..=127).contains(&v) => Some(v),
+        _ => {
+            ctx.error(
+                &Loc {
+                    file: 0,
+                    span: n.span(),
+                },
+                format!("a CANopen node id lies in 1..=127, found {}", n.get()),
+                "the node ids are in the robot file's `bus` section",
+            );
+            None
+        }
+    }
+}
+
+/// The `from`/`until` times of a bus or node fault: times ≥ 0, `until` after `from`
+/// (default: the rest of the run).
+fn fault_window(ctx: &mut Ctx<'_>, from: &Text, until: &Option<Text>) -> Option<(f64, f64)> {
+    let none = Args::new();
+    let f = ctx.qty(0, from, Dim::TIME, &none);
+    if let Some(v) = f
+        && v < 0.0
+    {
+        ctx.error(
+            &Loc {
+                file: 0,
+                span: from.span(),
+            },
+            format!("a fault starts at a time ≥ 0, found `{}`", from.get()),
+            "",
+        );
+        return None;
+    }
+    let u = match until {
+        Some(t) => {
+            let u = ctx.qty(0, t, Dim::TIME, &none)?;
+            if let Some(f) = f
+                && u <= f
+            {
+                ctx.error(
+                    &Loc {
+                        file: 0,
+                        span: t.span(),
+                    },
+                    format!(
+                        "a fault must end after it starts (from `{}`, until `{}`)",
+                        from.get(),
+                        t.get()
+                    ),
+                    "",
+                );
+                return None;
+            }
+            u
+        }
+        None => f64::INFINITY,
+    };
+    Some((f?, u))
 }
