@@ -582,7 +582,7 @@ impl<B: CanBus> RobotPlant<B> {
         self.next_sync_s = now;
         self.heartbeats.restart(now);
         // Run cycles until every frame and heartbeat has been seen once (at most 1 s);
-        // heartbeat monitoring starts with a node's first heartbeat (CiA 301 §7.2.8.3.2.1).
+        // heartbeat monitoring starts with a node's first heartbeat (CiA 301 §7.2.8.3.2.2).
         let cycles = (1.0 / self.config.sync_period_s).ceil() as u32;
         for _ in 0..cycles {
             self.cycle();

@@ -48,7 +48,7 @@ fn nmt_node_control_frames() {
 
 #[test]
 fn heartbeat_and_boot_up_frames() {
-    // §7.2.8.3.2.1 (heartbeat), §7.2.8.3.3 (boot-up): COB-ID 0x700 + id, one byte state:
+    // §7.2.8.3.2.2 (heartbeat), §7.2.8.3.3 (boot-up): COB-ID 0x700 + id, one byte state:
     // 0x00 boot-up, 0x04 stopped, 0x05 operational, 0x7F pre-operational.
     assert_eq!(heartbeat::decode(&f("705#00")), Some((5, NmtState::BootUp)));
     assert_eq!(
@@ -63,7 +63,7 @@ fn heartbeat_and_boot_up_frames() {
         heartbeat::decode(&f("77F#7F")),
         Some((127, NmtState::PreOperational))
     );
-    // Node guarding's toggle bit 7 is masked (§7.2.8.3.2.2).
+    // Node guarding's toggle bit 7 is masked (§7.2.8.3.2.1).
     assert_eq!(
         heartbeat::decode(&f("705#85")),
         Some((5, NmtState::Operational))
@@ -76,7 +76,7 @@ fn heartbeat_and_boot_up_frames() {
 
 #[test]
 fn heartbeat_consumer_times_out_after_its_consumer_time() {
-    // §7.2.8.3.2.1: the heartbeat event fires when no heartbeat comes within the
+    // §7.2.8.3.2.2: the heartbeat event fires when no heartbeat comes within the
     // consumer time (object 0x1016); monitoring starts with the first heartbeat.
     let mut c = heartbeat::HeartbeatConsumer::new(0.0, 1.0);
     assert!(c.add(5, 0.15));
@@ -171,7 +171,7 @@ fn sdo_segmented_upload() {
 
 #[test]
 fn sdo_segmented_download() {
-    // §7.2.4.3.4–5: initiate with s and the size (0x21), segments with t, n, c; the
+    // §7.2.4.3.3–4 (download initiate, download segment): initiate with s and the size (0x21), segments with t, n, c; the
     // server answers each segment with 0x20 | t << 4.
     let mut c = SdoClient::new(2);
     let data = b"steering-01";
@@ -435,8 +435,8 @@ fn statusword_decodes_every_state() {
 
 #[test]
 fn controlword_commands_and_the_state_machine() {
-    // CiA 402-2 controlword command coding and transitions 2, 3, 4 (enable), 5, 6, 8,
-    // 9, 11, 12, 16 and fault reset 15.
+    // CiA 402-2 controlword command coding and transitions 2, 3, 4 (enable), 5, 4, 11,
+    // 16, 8, 3, 6, 7 and fault reset 15.
     assert_eq!(Command402::Shutdown.controlword(), 0x0006);
     assert_eq!(Command402::SwitchOn.controlword(), 0x0007);
     assert_eq!(Command402::EnableOperation.controlword(), 0x000F);

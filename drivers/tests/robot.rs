@@ -270,7 +270,7 @@ fn heartbeat_loss_is_flagged_within_the_consumer_time() {
 #[test]
 fn every_nodes_lost_heartbeat_is_detected_within_its_consumer_time() {
     // Every node the bus section monitors (the drives, the IMU, the wheel encoder), each
-    // in its own run: the heartbeat stops at t; the consumer (CiA 301 §7.2.8.3.2.1) must
+    // in its own run: the heartbeat stops at t; the consumer (CiA 301 §7.2.8.3.2.2) must
     // flag it once its consumer time has passed since the last heartbeat, not before,
     // and no later than the cycle after (a 2 ms SYNC period).
     let config = bus_config();

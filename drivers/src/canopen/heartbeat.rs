@@ -1,4 +1,4 @@
-//! The heartbeat consumer (CiA 301 v4.2.0 §7.2.8.3.2.1, object 0x1016): each monitored
+//! The heartbeat consumer (CiA 301 v4.2.0 §7.2.8.3.2.2, object 0x1016): each monitored
 //! node must send a heartbeat (`[state]` on COB-ID 0x700+id) within its consumer time,
 //! or the heartbeat event ("heartbeat lost") is raised. The first heartbeat starts
 //! monitoring, as the standard says; a node that never sends one is caught by

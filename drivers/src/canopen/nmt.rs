@@ -2,7 +2,7 @@
 //! §7.3.2.2, Figure 48).
 //!
 //! The master sends `[command specifier, node id]` on COB-ID 0x000 (node id 0 addresses
-//! every node). A node's state is reported in its heartbeat (§7.2.8.3.2.1): 0x00
+//! every node). A node's state is reported in its heartbeat (§7.2.8.3.2.2): 0x00
 //! boot-up, 0x04 stopped, 0x05 operational, 0x7F pre-operational.
 
 use super::COB_NMT;

@@ -238,7 +238,7 @@ impl SdoClient {
     }
 
     /// Start writing `data` to `index:sub`: expedited for up to 4 bytes (§7.2.4.3.3),
-    /// segmented beyond (§7.2.4.3.4–5). Returns the first request.
+    /// segmented beyond (§7.2.4.3.3–4). Returns the first request.
     pub fn start_download(&mut self, index: u16, sub: u8, data: &[u8]) -> Frame {
         self.index = index;
         self.sub = sub;
