@@ -118,6 +118,20 @@ fn a_heartbeat_loss_from_the_mission_ends_in_its_declared_safe_stop() {
         first.is_some_and(|f| (f - t).abs() < 0.0011),
         "first heartbeat_lost at {first:?}, failsafe at {t}"
     );
+    // The events channel: the drivers' cause, then the failsafe, at the same tick.
+    let lines = draisine_engine::log::review::events(&reader);
+    let cause_at = lines
+        .iter()
+        .position(|e| e.message == "drivers: heartbeat lost (node 3)");
+    let failsafe_at = lines.iter().position(|e| e.kind == "failsafe");
+    match (cause_at, failsafe_at) {
+        (Some(c), Some(f)) => {
+            assert!(c < f, "{lines:?}");
+            assert!((lines[c].t_s - lines[f].t_s).abs() < 1e-6, "{lines:?}");
+            assert_eq!(lines[c].kind, "warning");
+        }
+        _ => panic!("no drivers cause or no failsafe in the log's events: {lines:?}"),
+    }
     // The raw bus beside it, in candump -L format.
     let candump = std::fs::read_to_string(log.with_extension("candump")).expect("bus log");
     assert!(candump.lines().count() > 1000);

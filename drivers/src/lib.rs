@@ -11,6 +11,7 @@
 //! - [`cia402`]: the drive profile's state machine, statusword and controlword;
 //! - [`config`]: the robot file's `bus` section, checked and compiled;
 //! - [`plant`]: [`plant::RobotPlant`], the SYNC-driven cycle, the watchdog and arming;
+//! - [`watch`]: the watchdog's changes as events of the run's log;
 //! - [`emulator`]: emulated CiA 402 drives, IMU and wheel encoder on the emulated bus,
 //!   with the physics behind them supplied through [`emulator::EmulatedPhysics`].
 
@@ -23,6 +24,7 @@ pub mod plant;
 #[cfg(feature = "emulator-sim")]
 pub mod sim_physics;
 pub mod transport;
+pub mod watch;
 
 pub use config::{BusConfig, ConfigError};
 pub use emulator::{EmulatedPhysics, RobotEmulator};

@@ -179,11 +179,13 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             Some(l) => l,
             None => &mut NullRecorder,
         };
+        // The drivers' trouble changes go into the log as events of the ticks that see them.
+        let (mut watched, mut recorder) = draisine_drivers::watch::watch(&mut plant, recorder);
         runner::run(
             &mut runtime,
-            &mut plant,
+            &mut watched,
             &|_| None,
-            recorder,
+            &mut recorder,
             &RunConfig::default(),
         )
     };
