@@ -2,7 +2,10 @@
 //!
 //! - `robot_cycle`: one cycle of the robot plant (receive and decode the cycle's PDOs
 //!   and sensor frames, build the measurement, estimate, watchdog, encode and send the
-//!   RPDOs and SYNC) over a bus that hands the frames over at once. Target ≤ 20 µs.
+//!   RPDOs and SYNC) over a bus that hands the frames over at once, with a pass-through
+//!   estimator. Target ≤ 20 µs.
+//! - `robot_cycle_state_estimator`: the same with `draisine-behaviours`' state estimator
+//!   and the gains of missions/robots/passol-gains.ron (what `draisine run` uses).
 //! - `emulated_cycle`: one 2 ms cycle of the whole emulated robot (the driver plus the
 //!   emulated bus, drives, sensors and a linear physics model). Real-time factor =
 //!   2 ms / this time; target ≥ 50×.
@@ -107,6 +110,32 @@ fn robot_cycle(c: &mut Criterion) {
     });
 }
 
+fn robot_cycle_state_estimator(c: &mut Criterion) {
+    let config = common::bus_config();
+    let frames = cycle_frames(&config);
+    let bus = Scripted {
+        cycle: frames,
+        next: 0,
+        now: 0.0,
+        pending: false,
+    };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let gains =
+        draisine_behaviours::gains::GainTable::load(&root.join("missions/robots/passol-gains.ron"))
+            .expect("the gain table loads");
+    let estimator = draisine_behaviours::estimator::StateEstimator::new(1.06, &gains.estimator);
+    let mut plant = RobotPlant::new(bus, config, common::geometry(), Box::new(estimator));
+    plant.arm();
+    let k = common::balance_gain();
+    c.bench_function("robot_cycle_state_estimator", |b| {
+        b.iter(|| {
+            let o = plant.observe();
+            plant.actuate(&common::balance(&k, &o));
+            plant.advance(black_box(0.002)).unwrap();
+        })
+    });
+}
+
 fn emulated_cycle(c: &mut Criterion) {
     let mut plant = common::emulated_plant(common::LinearPhysics::at_roll(0.0), 3);
     plant.arm();
@@ -121,5 +150,10 @@ fn emulated_cycle(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, robot_cycle, emulated_cycle);
+criterion_group!(
+    benches,
+    robot_cycle,
+    robot_cycle_state_estimator,
+    emulated_cycle
+);
 criterion_main!(benches);
