@@ -150,8 +150,7 @@ fn sim_has_no_bus_and_says_it_ignores_the_bus_faults() {
         err.contains("1 bus/node fault(s) are ignored") && err.contains("--emulate"),
         "{err}"
     );
-    // Without the bus nothing goes wrong: the balance completes (which this mission,
-    // expecting its safe stop, does not count as its expected end).
+    // Without the bus nothing goes wrong: the balance completes.
     assert_eq!(summary(&json)["outcome"], "completed", "{out}");
 }
 
