@@ -68,7 +68,13 @@ impl Run {
 /// second into the mission.
 fn run_mission(mission: &str, faults: Vec<Fault>, seed: u64) -> Run {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let loaded = parse::load_file(&root.join("missions").join(mission)).unwrap();
+    run_mission_file(&root.join("missions").join(mission), faults, seed)
+}
+
+/// [`run_mission`] for a mission file anywhere.
+fn run_mission_file(path: &std::path::Path, faults: Vec<Fault>, seed: u64) -> Run {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let loaded = parse::load_file(path).unwrap();
     let robot = parse::load_robot(&loaded, None).unwrap();
     let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron")).unwrap();
     let registry = Registry::new(&robot, gains.clone());
@@ -309,4 +315,27 @@ fn malformed_frames_are_counted_and_ignored_and_the_mission_completes() {
         "{}",
         r.text()
     );
+}
+
+#[test]
+fn a_bus_error_failsafe_fires_on_bus_off_before_the_samples_go_stale() {
+    // A mission with a failsafe on the `bus_errors` count: bus-off is reported as a bus
+    // error at once, 50 ms before the stale bound would fire.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let text = std::fs::read_to_string(root.join("missions/standstill.ron"))
+        .unwrap()
+        .replace(
+            "robots/passol.ron",
+            &root.join("missions/robots/passol.ron").display().to_string(),
+        )
+        .replace(
+            "    failsafes: [\n",
+            "    failsafes: [\n        Failsafe(name: \"bus\", when: \"bus_errors > 0\", then: SafeStop),\n",
+        );
+    let dir = std::env::temp_dir().join(format!("draisine-mission-faults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bus-errors.ron");
+    std::fs::write(&path, text).unwrap();
+    let r = run_mission_file(&path, vec![bus(BusFaultKind::BusOff)], 1);
+    assert_failsafe(&r, "bus", "CAN controller bus-off");
 }

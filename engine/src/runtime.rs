@@ -464,6 +464,8 @@ impl Runtime {
         v.set(Signal::SensorAge, h.imu_age_s.max(h.encoder_age_s));
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
+        v.set(Signal::BusErrors, f64::from(h.bus_errors));
+        v.set(Signal::MalformedFrames, f64::from(h.malformed_frames));
         v.set_bool(Signal::FrontContact, o.front_contact);
         v.set_bool(Signal::SegmentDone, self.segment_done);
         let prev = self.front_contact_prev.unwrap_or(o.front_contact);

@@ -87,6 +87,8 @@ signals! {
     FrontWheelLifted = "front_wheel_lifted", SignalKind::Event, [0.0, 1.0], "The front wheel left the ground at this tick.";
     Landed = "landed", SignalKind::Event, [0.0, 1.0], "The front wheel came back to the ground at this tick.";
     Abort = "abort", SignalKind::Event, [0.0, 1.0], "The operator asked to abort (latched).";
+    BusErrors = "bus_errors", SignalKind::Number(Dim::NONE), [0.0, INF], "Bus errors (error frames, bus-off) since the start of the run (robot only; 0 in the simulator).";
+    MalformedFrames = "malformed_frames", SignalKind::Number(Dim::NONE), [0.0, INF], "Malformed frames counted and ignored since the start of the run (robot only; 0 in the simulator).";
 }
 
 impl Signal {
