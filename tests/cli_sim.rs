@@ -74,6 +74,25 @@ fn every_example_mission_ends_as_it_declares() {
 }
 
 #[test]
+fn a_mission_that_expects_its_safe_stop_fails_when_it_completes() {
+    // bus-fault.ron declares `expect: SafeStop` for a heartbeat loss that only the emulated
+    // bus can inject: the simulator ignores it (and says so), the balance completes, and
+    // that is not the end the mission declares.
+    let json = scratch("bus-fault-sim.json");
+    let (code, out, err) = draisine(&[
+        "sim",
+        "missions/bus-fault.ron",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(err.contains("ignored"), "{err}");
+    let s = summary(&json);
+    assert_eq!(s["outcome"], "completed", "{out}");
+    assert_eq!(s["expected"], false, "{out}");
+}
+
+#[test]
 fn path_tour_tracks_within_the_issue_bounds() {
     // Issue 3's tracking bounds (RMS <= 0.10 m, max <= 0.30 m, |alpha| <= 20 deg) hold
     // over the whole tour, start and joins included.

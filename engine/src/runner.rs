@@ -63,8 +63,8 @@ pub struct Summary {
     pub mission: String,
     /// `completed`, `failsafe`, `aborted` or `fell`.
     pub outcome: Outcome,
-    /// The mission declared this end as expected (`expect: SafeStop` and outcome
-    /// `failsafe`, or outcome `completed`).
+    /// The run ended as the mission declares: outcome `failsafe` for a mission with
+    /// `expect: SafeStop`, else outcome `completed`.
     pub expected: bool,
     /// Simulated time, s.
     pub sim_time_s: f64,
@@ -229,8 +229,13 @@ impl SummaryBuilder {
     pub fn finish(mut self, outcome: Outcome, expect_safe_stop: bool, distance_m: f64) -> Summary {
         let s = &mut self.summary;
         s.outcome = outcome;
-        s.expected =
-            outcome == Outcome::Completed || (expect_safe_stop && outcome == Outcome::Failsafe);
+        // A mission that declares its safe stop as its end (fault injection) has not met
+        // its expectation when it completes: the fault did not bring it there.
+        s.expected = if expect_safe_stop {
+            outcome == Outcome::Failsafe
+        } else {
+            outcome == Outcome::Completed
+        };
         s.sim_time_s = self.last_t;
         s.distance_m = distance_m;
         s.path_error_rms_m = if self.tracked > 0 {

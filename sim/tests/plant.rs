@@ -3,7 +3,7 @@
 //! (`missions/robots/passol.ron`) or a derivation stated in each test.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use draisine_engine::plant::DriveState;
 use draisine_engine::robot::{Robot, load_str};
@@ -15,10 +15,14 @@ use draisine_sim::full::{Locks, ix};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Allocations of the calling thread only: the other tests of this file run on threads of
+// their own at the same time, and a process-wide count saw their allocations too.
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        ALLOCS.with(|a| a.set(a.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -117,7 +121,7 @@ fn ticks_do_not_allocate() {
     let mut x = [0.0; 10];
     x[ix::V_R] = 2.0;
     p.set_state(x, 0.25);
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = ALLOCS.with(Cell::get);
     for k in 0..500 {
         let o = p.observe();
         p.actuate(&Command {
@@ -135,7 +139,7 @@ fn ticks_do_not_allocate() {
         }
     }
     assert_eq!(
-        ALLOCS.load(Ordering::Relaxed) - before,
+        ALLOCS.with(Cell::get) - before,
         0,
         "allocations in 500 ticks"
     );

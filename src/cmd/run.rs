@@ -193,7 +193,13 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         let summary = {
             let (mut watched, mut recorder) =
                 draisine_drivers::watch::watch(&mut plant, &mut progress);
-            runner::run(&mut runtime, &mut watched, &|_| None, &mut recorder, &config)
+            runner::run(
+                &mut runtime,
+                &mut watched,
+                &|_| None,
+                &mut recorder,
+                &config,
+            )
         };
         progress.finish();
         summary
