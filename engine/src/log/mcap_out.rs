@@ -102,6 +102,9 @@ pub struct McapOut<W: Write> {
     pos: u64,
     compression: LogCompression,
     zstd: Option<zstd::bulk::Compressor<'static>>,
+    /// The LZ4 frame header every chunk starts with (empty unless LZ4).
+    lz4_header: Vec<u8>,
+    scratch: Vec<u8>,
     /// Records of the open chunk, uncompressed.
     chunk: Vec<u8>,
     /// Time span of the open chunk's messages.
@@ -129,11 +132,17 @@ impl<W: Write> McapOut<W> {
             LogCompression::Zstd => Some(zstd::bulk::Compressor::new(0).map_err(io)?),
             _ => None,
         };
+        let lz4_header = match compression {
+            LogCompression::Lz4 => lz4_frame_header()?,
+            _ => Vec::new(),
+        };
         let mut w = McapOut {
             out,
             pos: 0,
             compression,
             zstd,
+            lz4_header,
+            scratch: Vec::new(),
             chunk: Vec::with_capacity(1 << 16),
             chunk_span: None,
             index: Vec::new(),
@@ -253,17 +262,12 @@ impl<W: Write> McapOut<W> {
         let name = match self.compression {
             LogCompression::None => "",
             LogCompression::Lz4 => {
-                let mut enc = lz4::EncoderBuilder::new()
-                    // MCAP's chunk CRC covers the data; frame and block checksums would
-                    // only repeat it.
-                    .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
-                    .checksum(lz4::liblz4::ContentChecksum::NoChecksum)
-                    .build(std::mem::take(&mut self.compressed))
-                    .map_err(io)?;
-                enc.write_all(&self.chunk).map_err(io)?;
-                let (out, result) = enc.finish();
-                result.map_err(io)?;
-                self.compressed = out;
+                lz4_frame(
+                    &self.chunk,
+                    &self.lz4_header,
+                    &mut self.scratch,
+                    &mut self.compressed,
+                )?;
                 "lz4"
             }
             LogCompression::Zstd => {
@@ -523,6 +527,62 @@ fn write_channel(b: &mut Vec<u8>, c: &Channel) {
     put_str(b, &c.message_encoding);
     put_map(b, &c.metadata);
     end(b, at);
+}
+
+/// Acceleration of LZ4's fast mode (1 is LZ4's default): on a log's doubles, 4 compresses
+/// about twice as fast for a file about a tenth larger.
+const LZ4_ACCELERATION: i32 = 4;
+/// Block size of the LZ4 frames (the frame header says 64 KiB).
+const LZ4_BLOCK: usize = 64 * 1024;
+
+/// The header of an LZ4 frame of independent 64 KiB blocks with no checksums (MCAP's chunk
+/// CRC covers the data), as liblz4 writes it.
+fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
+    use lz4::liblz4::{BlockChecksum, BlockMode, BlockSize, ContentChecksum};
+    let encoder = lz4::EncoderBuilder::new()
+        .block_size(BlockSize::Max64KB)
+        .block_mode(BlockMode::Independent)
+        .block_checksum(BlockChecksum::NoBlockChecksum)
+        .checksum(ContentChecksum::NoChecksum)
+        .build(Vec::new())
+        .map_err(io)?;
+    let (mut frame, result) = encoder.finish();
+    result.map_err(io)?;
+    // An empty frame: the 7-byte header and the 4-byte end mark.
+    if frame.len() != 11 || frame[7..] != [0, 0, 0, 0] {
+        return Err(LogError::Encode {
+            what: "LZ4 frame header",
+            reason: format!("liblz4 wrote an unexpected empty frame: {frame:?}"),
+        });
+    }
+    frame.truncate(7);
+    Ok(frame)
+}
+
+/// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
+/// with [`LZ4_ACCELERATION`] (a block that does not shrink is stored), the end mark.
+fn lz4_frame(
+    src: &[u8],
+    header: &[u8],
+    scratch: &mut Vec<u8>,
+    out: &mut Vec<u8>,
+) -> Result<(), LogError> {
+    out.extend_from_slice(header);
+    scratch.resize(lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?, 0);
+    let mode = Some(lz4::block::CompressionMode::FAST(LZ4_ACCELERATION));
+    for block in src.chunks(LZ4_BLOCK) {
+        let n = lz4::block::compress_to_buffer(block, mode, false, scratch).map_err(io)?;
+        if n > 0 && n < block.len() {
+            put_u32(out, n as u32);
+            out.extend_from_slice(&scratch[..n]);
+        } else {
+            // The high bit marks a stored block.
+            put_u32(out, block.len() as u32 | 0x8000_0000);
+            out.extend_from_slice(block);
+        }
+    }
+    put_u32(out, 0);
+    Ok(())
 }
 
 fn io(source: std::io::Error) -> LogError {

@@ -239,7 +239,19 @@ fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
 /// costs next to nothing.
 pub fn encode_flat(buf: &mut Vec<u8>, values: &[f64]) {
     buf.clear();
-    for (value, number) in values.iter().zip(1u32..) {
+    // Fields 1 to 15 have one-byte keys: assemble them on the stack and append once.
+    let (short, long) = values.split_at(values.len().min(15));
+    let mut tmp = [0u8; 15 * 9];
+    let mut n = 0;
+    for (value, number) in short.iter().zip(1u8..) {
+        if value.to_bits() != 0 {
+            tmp[n] = number << 3 | 1;
+            tmp[n + 1..n + 9].copy_from_slice(&value.to_le_bytes());
+            n += 9;
+        }
+    }
+    buf.extend_from_slice(&tmp[..n]);
+    for (value, number) in long.iter().zip(16u32..) {
         if value.to_bits() != 0 {
             put_double(buf, number, *value);
         }
@@ -514,6 +526,20 @@ mod tests {
         expect.push(0x11);
         expect.extend_from_slice(&(-2.0f64).to_le_bytes());
         assert_eq!(buf, expect);
+    }
+
+    #[test]
+    fn fields_past_fifteen_take_two_byte_keys() {
+        // 16 fields (an observation): field 16's key is the varint of 16 << 3 | 1 = 129.
+        let values: Vec<f64> = (1..=16).map(f64::from).collect();
+        let mut buf = Vec::new();
+        encode_flat(&mut buf, &values);
+        assert_eq!(buf.len(), 15 * 9 + 10);
+        assert_eq!(&buf[135..137], &[0x81, 0x01]);
+        let numbers: Vec<u32> = (1..=16).collect();
+        let mut out = [0.0; 16];
+        decode_flat(&buf, &numbers, &mut out).expect("decodes");
+        assert_eq!(&out[..], &values[..]);
     }
 
     #[test]

@@ -31,7 +31,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
@@ -329,7 +329,7 @@ type Ended<W> = Result<(u64, W), LogError>;
 ///
 /// Writing never fails a tick: the first error is kept, later ticks are skipped, and
 /// [`McapRecorder::finish`] returns it.
-pub struct McapRecorder<W: Write + Send + 'static = BufWriter<File>> {
+pub struct McapRecorder<W: Write + Send + 'static = File> {
     options: LogOptions,
     batch: Batch,
     batch_capacity: usize,
@@ -343,15 +343,16 @@ pub struct McapRecorder<W: Write + Send + 'static = BufWriter<File>> {
     closed: bool,
 }
 
-impl McapRecorder<BufWriter<File>> {
+impl McapRecorder<File> {
     /// Create the log file at `path` and write the run's metadata, attachments and static
-    /// scene.
+    /// scene. The file is not buffered: the recorder hands it whole records (a chunk with
+    /// its indexes is one write).
     pub fn create(path: &Path, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         let file = File::create(path).map_err(|source| LogError::Io {
             path: path.display().to_string(),
             source,
         })?;
-        McapRecorder::new(BufWriter::with_capacity(1 << 16, file), info, options)
+        McapRecorder::new(file, info, options)
     }
 }
 
