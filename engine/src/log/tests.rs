@@ -135,6 +135,56 @@ fn every_channel_reads_back_with_its_schema_and_count() {
     // Driven path: one piece per second (4 while running, the last at finish).
     assert_eq!(log.raw(DRIVEN_PATH_TOPIC).len(), 5);
 
+    // Foxglove's definitions hold every field written: decoding with Foxglove's own types
+    // and encoding again gives the same bytes (an unknown field, or a known one with the
+    // wrong wire type, would be dropped or rewritten by the round trip).
+    fn round_trips<T: Decode + Encode>(log: &LogReader, topic: &str) {
+        for m in log.raw(topic) {
+            let message = T::decode(&m.data[..]).expect(topic);
+            let mut again = Vec::new();
+            message.encode(&mut again).expect("encodes");
+            assert_eq!(again, m.data, "{topic}");
+        }
+    }
+    round_trips::<Log>(&log, EVENTS_TOPIC);
+    round_trips::<FrameTransforms>(&log, TF_TOPIC);
+    for topic in [PLANNED_PATH_TOPIC, DRIVEN_PATH_TOPIC, BICYCLE_TOPIC] {
+        round_trips::<SceneUpdate>(&log, topic);
+    }
+    // The mode schema is a descriptor set naming `draisine.Mode { string mode = 1; }`.
+    let mode_schema = log
+        .channel(MODE_TOPIC)
+        .and_then(|c| c.schema.as_ref())
+        .expect("mode schema");
+    let set = <prost_types::FileDescriptorSet as prost::Message>::decode(&mode_schema.data[..])
+        .expect("a FileDescriptorSet");
+    let file = &set.file[0];
+    assert_eq!(file.package.as_deref(), Some("draisine"));
+    let field = &file.message_type[0].field[0];
+    assert_eq!(
+        (field.name.as_deref(), field.number, field.r#type),
+        (
+            Some("mode"),
+            Some(1),
+            Some(prost_types::field_descriptor_proto::Type::String as i32)
+        )
+    );
+
+    // Every channel in the file is one checked above: nothing is written unchecked.
+    let mut topics: Vec<&str> = log.channels.values().map(|c| c.topic.as_str()).collect();
+    topics.sort();
+    let mut expected: Vec<&str> = GROUPS.iter().map(|g| g.topic).collect();
+    expected.extend([
+        MODE_TOPIC,
+        EVENTS_TOPIC,
+        TF_TOPIC,
+        PLANNED_PATH_TOPIC,
+        DRIVEN_PATH_TOPIC,
+        BICYCLE_TOPIC,
+    ]);
+    expected.sort();
+    assert_eq!(topics, expected);
+
     // Metadata and attachments say how to re-run it.
     assert_eq!(log.meta(RUN_METADATA, "seed"), Some("1234"));
     assert_eq!(log.meta(RUN_METADATA, "mission"), Some("circle"));
