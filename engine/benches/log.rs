@@ -1,19 +1,39 @@
 //! Cost of logging one tick at the full rate, and bytes per simulated minute.
 //!
 //! `cargo bench -p draisine-engine --bench log`. The synthetic run exercises every channel
-//! (see `draisine_engine::log::synthetic`); the dry run's own cost per tick is measured by
-//! the engine's and sim's benches, so the overhead ratio is this number over that one.
+//! (see `draisine_engine::log::synthetic`); `no_log` is the synthetic run's own cost, to
+//! subtract. Each compression's time is the work of both threads (the copies on the
+//! recording side, the encoding, compression and writing on the recording thread) and
+//! their 25 hand-overs per simulated second, so on a loaded machine it also measures the
+//! scheduler. The cost that matters, the dry run's wall time with and without `--log`,
+//! is measured end to end (README, "Logs and review"); `valgrind --tool=callgrind
+//! --separate-threads=yes` gives repeatable instruction counts per thread.
 
 use std::hint::black_box;
 use std::io::Cursor;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use draisine_engine::log::synthetic::{info, synthetic_run};
-use draisine_engine::log::{LogCompression, LogOptions, McapRecorder, NullRecorder, RunEnd};
+use draisine_engine::log::{
+    LogCompression, LogOptions, McapRecorder, Recorder, RunEnd, TickRecord,
+};
 
-fn one_second(options: LogOptions) -> usize {
-    let mut rec = McapRecorder::new(Cursor::new(Vec::with_capacity(1 << 20)), &info(), options)
-        .expect("recorder");
+/// A recorder that only makes the compiler keep each tick (the synthetic run's own cost).
+struct Keep;
+
+impl Recorder for Keep {
+    fn record(&mut self, tick: &TickRecord<'_>) {
+        black_box(tick);
+    }
+}
+
+fn recorder(options: LogOptions) -> McapRecorder<Cursor<Vec<u8>>> {
+    McapRecorder::new(Cursor::new(Vec::with_capacity(1 << 20)), &info(), options).expect("recorder")
+}
+
+/// Record one simulated second and finish the log (finish waits for the recording thread,
+/// so this is the work of both threads, and their hand-overs).
+fn one_second(mut rec: McapRecorder<Cursor<Vec<u8>>>) -> usize {
     synthetic_run(&mut rec, 1.0, 1000.0);
     let (_, out) = rec.finish_into_inner(&RunEnd::default()).expect("finish");
     out.into_inner().len()
@@ -39,18 +59,20 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("log_1s_at_1kHz");
     g.sample_size(20);
     g.bench_function("no_log", |b| {
-        b.iter(|| synthetic_run(&mut NullRecorder, black_box(1.0), 1000.0))
+        b.iter(|| synthetic_run(&mut Keep, black_box(1.0), 1000.0))
     });
-    // Each iteration records one simulated second and finishes the log, so it measures both
-    // threads: the copies on the recording side and the encoding, compression and writing
-    // on the recording thread (finish waits for it).
+    // Starting a log (the thread, the header, schemas, attachments) is not timed.
     for compression in LogCompression::ALL {
         let options = LogOptions {
             compression,
             ..LogOptions::default()
         };
         g.bench_function(compression.name(), |b| {
-            b.iter(|| one_second(black_box(options)))
+            b.iter_batched(
+                || recorder(options),
+                one_second,
+                criterion::BatchSize::SmallInput,
+            )
         });
     }
     g.finish();
