@@ -79,19 +79,19 @@ impl<'a> Progress<'a> {
         let Some(bar) = &self.bar else {
             return;
         };
-        if !self.shown {
-            if self.start.elapsed() < SHOW_AFTER {
-                return;
-            }
-            bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.shown = true;
+        if !self.shown && self.start.elapsed() < SHOW_AFTER {
+            return;
         }
+        bar.set_position((tick.t_s.max(0.0) * 1000.0) as u64);
         if self.mode != tick.mode {
             self.mode.clear();
             self.mode.push_str(tick.mode);
             bar.set_message(self.mode.clone());
         }
-        bar.set_position((tick.t_s.max(0.0) * 1000.0) as u64);
+        if !self.shown {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
     }
 }
 
