@@ -529,9 +529,10 @@ fn write_channel(b: &mut Vec<u8>, c: &Channel) {
     end(b, at);
 }
 
-/// Acceleration of LZ4's fast mode (1 is LZ4's default): on a log's doubles, 4 compresses
-/// about twice as fast for a file about a tenth larger.
-const LZ4_ACCELERATION: i32 = 4;
+/// Acceleration of LZ4's fast mode (1 is LZ4's default). Measured on disaster-area's dry
+/// run: the file is 9 % larger than at 1 (29 MB per simulated minute), and the recording
+/// thread runs 7 % fewer instructions than at 4, which keeps it below the simulator's own.
+const LZ4_ACCELERATION: i32 = 8;
 /// Block size of the LZ4 frames (the frame header says 64 KiB).
 const LZ4_BLOCK: usize = 64 * 1024;
 
