@@ -1,4 +1,4 @@
-//! Sweep throughput (runs per second) on 1 and 2 worker threads: 16 runs of the standstill
+//! Sweep throughput (runs per second) on 1 and 2 worker threads: 128 runs of the standstill
 //! (10 s simulated each, or until it falls) with Table 2.1's parameter ranges, the default
 //! `--vary table`. The speed-up is the ratio of the two throughputs (issue 5 asks ≥ 1.8 on
 //! 2 cores); on a shared machine, read it with the load average beside it.
@@ -14,7 +14,9 @@ use draisine_engine::log::sweep::{self, Shard, Variation};
 use draisine_engine::robot;
 use draisine_engine::runner::RunConfig;
 
-const RUNS: u64 = 16;
+/// Enough runs that the two workers end together: with 16, the runs' lengths (a run that
+/// falls ends early) left one worker idle at the end, and the speed-up read 1.61.
+const RUNS: u64 = 128;
 
 fn bench(c: &mut Criterion) {
     let missions = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions");
