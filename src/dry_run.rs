@@ -154,6 +154,22 @@ impl DryRun {
         .map_err(|e| DryRunError::Build(e.to_string()))
     }
 
+    /// The plant of a run with `seed` and the parameter `overrides` ([`plant`]).
+    pub fn plant(
+        &self,
+        seed: u64,
+        overrides: &BTreeMap<String, f64>,
+    ) -> Result<SimPlant, DryRunError> {
+        let params = model_params(&self.robot, overrides)?;
+        Ok(plant(
+            &self.robot,
+            &self.gains,
+            &self.scenario,
+            seed,
+            params,
+        ))
+    }
+
     /// The compiled mission.
     pub fn automaton(&self) -> &Automaton {
         &self.automaton
@@ -167,9 +183,8 @@ impl DryRun {
         overrides: &BTreeMap<String, f64>,
         recorder: &mut dyn Recorder,
     ) -> Result<Summary, DryRunError> {
-        let params = model_params(&self.robot, overrides)?;
         let mut runtime = self.runtime()?;
-        let mut plant = plant(&self.robot, &self.gains, &self.scenario, seed, params);
+        let mut plant = self.plant(seed, overrides)?;
         let truth = |p: &SimPlant| Some(p.truth());
         Ok(runner::run(
             &mut runtime,

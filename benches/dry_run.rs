@@ -2,37 +2,31 @@
 //! (issue 4: ≥ 1000× real time at 1 kHz without logging; the figure with logging on is
 //! reported too, issue 5: logging ≤ 30 % of the dry run's time).
 //!
-//! `cargo bench -p draisine-behaviours --bench dry_run`. Each iteration runs a whole
-//! example mission as `draisine sim` does (SimPlant with the full model (2.26), sensors
-//! and scenario, the state estimator, the behaviours' registry, the runtime at the robot
-//! file's 1 kHz); the set-up (loading, checks, compiling, gain design) is outside the
-//! timing. The real-time factor is the mission's simulated time over the measured time,
+//! `cargo bench -p draisine --bench dry_run`. Each iteration runs a whole example mission
+//! as `draisine sim --seed 1` does, through [`DryRun`] (SimPlant with the full model (2.26),
+//! sensors and scenario, the state estimator, the behaviours' registry, the runtime at the
+//! robot file's 1 kHz); the set-up (loading, checks, compiling, gain design) is outside
+//! the timing. The real-time factor is the mission's simulated time over the measured time,
 //! printed once per mission: criterion's time per iteration gives the same figure.
 
+use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use draisine_behaviours::estimator::StateEstimator;
-use draisine_behaviours::gains::GainTable;
-use draisine_behaviours::registry::Registry;
-use draisine_engine::limits::Limits;
+use draisine::dry_run::DryRun;
 use draisine_engine::log::synthetic::info;
 use draisine_engine::log::{LogOptions, McapRecorder, NullRecorder, Recorder, RunEnd};
-use draisine_engine::mission::check::Checked;
-use draisine_engine::mission::{check, compile, parse};
-use draisine_engine::registry::BehaviourRegistry;
-use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
-use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
+use draisine_sim::SimPlant;
 
 /// The thread's CPU time (the machine is shared: wall time counts waiting for a core).
 #[cfg(target_os = "linux")]
 #[allow(dead_code)]
-#[path = "../../sim/benches/common/cpu.rs"]
+#[path = "../sim/benches/common/cpu.rs"]
 mod cpu;
 
 /// CPU time of the whole process, s: every thread, so the log's recording thread counts
@@ -48,57 +42,19 @@ fn cpu_s() -> f64 {
     }
 }
 
-/// A mission ready to run many times.
-struct Setup {
-    robot: Robot,
-    gains: GainTable,
-    checked: Checked,
-    limits: Limits,
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn setup(mission: &str) -> Setup {
-    let root = root();
-    let loaded = parse::load_file(&root.join("missions").join(mission))
-        .unwrap_or_else(|e| panic!("{mission}: {e:?}"));
-    let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e:?}"));
-    let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron"))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let registry = Registry::new(&robot, gains.clone());
-    let limits = Limits::from_robot(&robot).within(&registry.envelope());
-    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e:?}"));
-    Setup {
-        robot,
-        gains,
-        checked,
-        limits,
-    }
+fn setup(mission: &str) -> DryRun {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("missions")
+        .join(mission);
+    DryRun::load(&path, RunConfig { max_time_s: 600.0 }).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The runtime and plant of one run, as `draisine sim --seed 1` builds them.
-fn build(s: &Setup) -> (Runtime, SimPlant) {
-    let registry = Registry::new(&s.robot, s.gains.clone());
-    let runtime = Runtime::new(
-        compile::compile(&s.checked),
-        &registry,
-        s.limits,
-        1.0 / s.robot.control_rate_hz,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let estimator = StateEstimator::new(s.robot.params.b.value, &s.gains.estimator);
-    let plant = SimPlant::new(
-        &s.robot,
-        &s.checked.scenario,
-        SimOptions {
-            seed: 1,
-            configuration: Configuration::Full(Default::default()),
-            ..SimOptions::default()
-        },
-        ObservationSource::Estimator(Box::new(estimator)),
-    );
+fn build(s: &DryRun) -> (Runtime, SimPlant) {
+    let runtime = s.runtime().unwrap_or_else(|e| panic!("{e}"));
+    let plant = s
+        .plant(1, &BTreeMap::new())
+        .unwrap_or_else(|e| panic!("{e}"));
     (runtime, plant)
 }
 
