@@ -5,38 +5,11 @@
 //! standstill and path-tour missions end like the direct simulation (issue 6: same
 //! outcome, path error within 10%).
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
 use draisine_engine::log::LogReader;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn draisine(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_draisine"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run draisine");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("draisine-cli-run-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir.join(name)
-}
-
-fn summary(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).expect("summary written");
-    serde_json::from_str(&text).expect("summary is JSON")
-}
+use common::{draisine, root, scratch, summary};
 
 /// The events of a summary of `kind`, as `(t_s, detail)`.
 fn events(s: &serde_json::Value, kind: &str) -> Vec<(f64, String)> {

@@ -4,36 +4,9 @@
 //! the same summary (but for its wall time); a mission that fails its checks never runs
 //! and leaves no log; the emulated robot refuses to move unarmed.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn draisine(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_draisine"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run draisine");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("draisine-cli-sim-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir.join(name)
-}
-
-fn summary(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).expect("summary written");
-    serde_json::from_str(&text).expect("summary is JSON")
-}
+use common::{draisine, root, scratch, summary};
 
 #[test]
 fn every_example_mission_ends_as_it_declares() {
