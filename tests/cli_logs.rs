@@ -2,27 +2,17 @@
 //! `--json`, `--plots`, `--csv` and `--repair`, and on bad input.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
 use draisine_engine::log::synthetic::{info, synthetic_run};
 use draisine_engine::log::{LogOptions, LogReader, McapRecorder, RunEnd};
 
-fn draisine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_draisine"))
-        .args(args)
-        .output()
-        .expect("the draisine binary runs")
-}
+mod common;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("draisine-cli-logs-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+use common::{draisine_output as draisine, temp_dir};
 
 /// Write the synthetic run (3 s at 1 kHz; see `draisine_engine::log::synthetic`) to `path`.
 fn write_log(path: &Path) {

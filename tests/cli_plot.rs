@@ -2,21 +2,10 @@
 //! SVG on request) of its planned path; a mission that fails its checks is not drawn.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn draisine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_draisine"))
-        .args(args)
-        .output()
-        .expect("the draisine binary runs")
-}
+mod common;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("draisine-cli-plot-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+use common::{draisine_output as draisine, temp_dir};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

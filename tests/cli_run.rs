@@ -9,7 +9,7 @@ use draisine_engine::log::LogReader;
 
 mod common;
 
-use common::{draisine, root, scratch, summary};
+use common::{draisine, scratch, summary};
 
 /// The events of a summary of `kind`, as `(t_s, detail)`.
 fn events(s: &serde_json::Value, kind: &str) -> Vec<(f64, String)> {
@@ -130,15 +130,7 @@ fn sim_has_no_bus_and_says_it_ignores_the_bus_faults() {
 #[test]
 fn a_node_fault_on_a_node_the_robot_has_not_is_an_error() {
     let mission = scratch("node-42.ron");
-    let text = std::fs::read_to_string(root().join("missions/bus-fault.ron"))
-        .unwrap()
-        .replace(
-            "robots/passol.ron",
-            &root()
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string(),
-        )
+    let text = common::example_mission_text("bus-fault.ron")
         .replace("NoHeartbeat(node: 3)", "NoHeartbeat(node: 42)");
     std::fs::write(&mission, text).unwrap();
     let (code, out, err) = draisine(&["run", mission.to_str().unwrap(), "--emulate", "--arm"]);

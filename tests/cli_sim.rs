@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{draisine, root, scratch, summary};
+use common::{draisine, scratch, summary};
 
 #[test]
 fn every_example_mission_ends_as_it_declares() {
@@ -119,19 +119,10 @@ fn same_seed_same_log_and_summary() {
 #[test]
 fn a_mission_that_fails_its_checks_does_not_run() {
     let bad = scratch("too-fast.ron");
-    let text = std::fs::read_to_string(root().join("missions/standstill.ron"))
-        .unwrap()
-        .replace(
-            "robots/passol.ron",
-            &root()
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string(),
-        )
-        .replace(
-            "Balance(name: \"checkpoint\", duration: \"10 s\"),",
-            "Straight(name: \"dash\", length: \"20 m\", speed: \"40 m/s\"),",
-        );
+    let text = common::example_mission_text("standstill.ron").replace(
+        "Balance(name: \"checkpoint\", duration: \"10 s\"),",
+        "Straight(name: \"dash\", length: \"20 m\", speed: \"40 m/s\"),",
+    );
     std::fs::write(&bad, text).unwrap();
     let log = scratch("too-fast.mcap");
     let (code, _out, err) =

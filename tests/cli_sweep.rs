@@ -3,23 +3,12 @@
 //! and bad input. The sweeps are of `missions/standstill.ron` (10 s simulated, a few tens
 //! of ms per run), a handful of runs each, so the whole file runs in seconds.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-fn draisine(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_draisine"))
-        .args(args)
-        .output()
-        .expect("the draisine binary runs")
-}
+mod common;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("draisine-cli-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+use common::{draisine_output as draisine, temp_dir};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

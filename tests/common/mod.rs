@@ -40,3 +40,38 @@ pub fn summary(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).expect("summary written");
     serde_json::from_str(&text).expect("summary is JSON")
 }
+
+/// Run `draisine ARGS` from the repository root, its whole output.
+pub fn draisine_output(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("the draisine binary runs")
+}
+
+/// A fresh, empty directory `name` in this test binary's temporary space.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "draisine-{}-{}-{name}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// The text of the example mission `missions/NAME` with its robot path made absolute, so
+/// a variant of it can be written anywhere.
+pub fn example_mission_text(name: &str) -> String {
+    std::fs::read_to_string(root().join("missions").join(name))
+        .expect("the example mission reads")
+        .replace(
+            "robots/passol.ron",
+            &root()
+                .join("missions/robots/passol.ron")
+                .display()
+                .to_string(),
+        )
+}
