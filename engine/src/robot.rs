@@ -124,8 +124,18 @@ pub struct Params {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
-    /// Peak balancer torque `|tau_b|`, N·m.
+    /// Peak balancer torque `|tau_b|`, N·m (the drive's static limit: the amplifier's
+    /// current limit through the gear).
     pub tau_b_max: f64,
+    /// The balancer drive's power limit `|tau_b beta'| <= P`, W (the amplifier's output, in
+    /// both quadrants). `sim::drive` applies it with `tau_b_max` and
+    /// [`Limits::beta_dot_no_load_rad_s`]; the wheelie's two balancer axes use the same
+    /// actuator.
+    pub tau_b_power_max_w: f64,
+    /// The balancer drive's no-load speed at the joint, rad/s (the motor's no-load speed
+    /// over the gear ratio): the motoring torque falls linearly from `tau_b_max` at rest
+    /// to zero there (the DC motor's voltage line, `sim::drive`).
+    pub beta_dot_no_load_rad_s: f64,
     /// Peak steering generalised torque `|tau_sigma|` (the input of the `sigma` row of
     /// (2.26), N·m²; a shaft torque `T` gives about `T b / sin(eta)`).
     pub tau_sigma_max: f64,
@@ -351,6 +361,8 @@ impl Robot {
         }
         let l = &self.limits;
         c.positive("limits.tau_b_max", l.tau_b_max);
+        c.positive("limits.tau_b_power_max_w", l.tau_b_power_max_w);
+        c.positive("limits.beta_dot_no_load_rad_s", l.beta_dot_no_load_rad_s);
         c.positive("limits.tau_sigma_max", l.tau_sigma_max);
         c.positive("limits.phi_dot_max_deg_s", l.phi_dot_max_deg_s);
         if c.finite("limits.phi_max_deg", l.phi_max_deg)

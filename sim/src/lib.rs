@@ -19,6 +19,7 @@
 
 pub mod case1;
 pub mod disturb;
+pub mod drive;
 pub mod flywheel;
 pub mod full;
 pub mod linear;

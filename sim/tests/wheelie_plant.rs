@@ -4,7 +4,7 @@
 use draisine_engine::{Command, Plant};
 use draisine_sim::ode::{Dopri5, Dopri5Options, OdeSystem, rk4_step};
 use draisine_sim::wheelie::model::{NQ, NX, join, q, split, u};
-use draisine_sim::wheelie::plant::{Flow, front_normal};
+use draisine_sim::wheelie::plant::{Flow, NXE, PlantFlow, extend, front_normal, mechanical};
 use draisine_sim::wheelie::{
     Contact, ContactEvent, Inputs, WheelieModel, WheelieParams, WheeliePlant,
 };
@@ -261,7 +261,12 @@ fn lift_off_is_located_to_a_microsecond() {
 #[test]
 fn landing_is_located_to_a_microsecond_and_the_impact_is_plastic() {
     // From a low wheelie with no inputs the robot falls forward onto its front wheel.
-    let m = WheelieModel::nominal();
+    // The reference integrates the model's flow, whose scrub is the stateless slip law:
+    // the plant is given that law alone here (the bristle's stick phase is checked in
+    // `the_stuck_tyre_*`).
+    let mut p = WheelieParams::default();
+    p.scrub.stick = None;
+    let m = WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &p);
     let mut qv = [0.0; NQ];
     qv[q::PSI] = 0.3;
     qv[q::ALPHA] = 0.02;
@@ -319,4 +324,144 @@ fn landing_is_located_to_a_microsecond_and_the_impact_is_plastic() {
         t_minus - t_plus,
         imp.energy_loss_j
     );
+}
+
+/// The plant's energy with the bristle's: `T + V + sigma_0 z^2 / 2`.
+fn plant_energy(m: &WheelieModel, xe: &[f64; NXE]) -> f64 {
+    let sigma0 = m
+        .params
+        .scrub
+        .stick
+        .expect("stick")
+        .torsional_stiffness_nm_rad;
+    total_energy(m, &mechanical(xe)) + 0.5 * sigma0 * xe[NX] * xe[NX]
+}
+
+#[test]
+fn the_stick_scrub_only_dissipates() {
+    // docs/wheelie.md §1: with no inputs, T + V + sigma_0 z^2 / 2 never grows (the
+    // bristle's flow and the damping on the pivot rate both take energy out), from an
+    // excited state (yaw rate 0.5 rad/s: sliding, then stuck and ringing).
+    let m = WheelieModel::nominal();
+    let flow = PlantFlow {
+        model: &m,
+        contact: Contact::RearOnly,
+        inputs: Inputs::default(),
+    };
+    let mut ode = Dopri5::new(
+        Dopri5Options::reference(),
+        0.0,
+        extend(&excited_wheelie(&m), 0.0),
+    );
+    let e0 = plant_energy(&m, ode.x());
+    let mut e_prev = e0;
+    let mut grew = None;
+    ode.advance_to(&flow, 0.3, |t, x| {
+        let e = plant_energy(&m, x);
+        // Integration error at rtol 1e-12 is far below 1e-9 J.
+        if e > e_prev + 1e-9 && grew.is_none() {
+            grew = Some((t, e_prev, e));
+        }
+        e_prev = e;
+    })
+    .expect("integrates");
+    assert!(grew.is_none(), "energy grew: {grew:?}");
+    assert!(
+        e_prev < e0 - 1e-3,
+        "the scrub took energy out: {e0} -> {e_prev}"
+    );
+}
+
+/// A rigid body of yaw inertia `i_zz` on the tyre, under a yaw torque `t(time)`:
+/// returns (yaw at `seconds - 3`, yaw at `seconds`, final yaw rate), rad, rad/s.
+fn yaw_under_torque(
+    m: &WheelieModel,
+    i_zz: f64,
+    t: impl Fn(f64) -> f64,
+    seconds: f64,
+) -> (f64, f64, f64) {
+    struct Rotor<'a, F>(&'a WheelieModel, f64, F);
+    impl<F: Fn(f64) -> f64> OdeSystem<3> for Rotor<'_, F> {
+        fn rhs(&self, time: f64, x: &[f64; 3]) -> [f64; 3] {
+            let mut uv = [0.0; 6];
+            uv[u::THETA] = x[1];
+            let (tau_s, z_dot) = self.0.stick_scrub(&[0.0; NQ], &uv, x[2]);
+            [x[1], ((self.2)(time) + tau_s) / self.1, z_dot]
+        }
+    }
+    let sys = Rotor(m, i_zz, t);
+    let mut ode = Dopri5::new(WheeliePlant::default_options(), 0.0, [0.0; 3]);
+    ode.advance_to(&sys, seconds - 3.0, |_, _| {})
+        .expect("integrates");
+    let early = ode.x()[0];
+    ode.advance_to(&sys, seconds, |_, _| {})
+        .expect("integrates");
+    (early, ode.x()[0], ode.x()[1])
+}
+
+#[test]
+fn the_stuck_tyre_holds_below_the_breakaway_and_slides_above() {
+    // The wheelie's yaw inertia M_theta,theta = 2.37 kg m^2 (docs/wheelie.md §3.1).
+    let m = WheelieModel::nominal();
+    let st = m.params.scrub.stick.expect("nominal has a stick phase");
+    let tau_k = m.scrub_torque_max_nm;
+    let tau_b = st.breakaway_ratio * tau_k;
+    // A step of 90 % of the kinetic torque: the tyre twists (about t / sigma_0 of
+    // bristle and the LuGre model's pre-sliding, together a few degrees) and then holds:
+    // no creep over the last 3 of 5 s. The tanh slip law alone creeps at
+    // 0.05 atanh(0.9) = 0.074 rad/s under it (12.7° in 3 s).
+    let t = 0.9 * tau_k;
+    let (early, end, rate) = yaw_under_torque(&m, 2.37, |_| t, 5.0);
+    assert!(end < 5f64.to_radians(), "twist {end} rad");
+    assert!((end - early).abs() < 1e-4, "crept {} rad", end - early);
+    assert!(rate.abs() < 1e-4, "still turning at {rate} rad/s");
+    // Ramped up over 2 s to 97 % of the kinetic torque and held to 7 s (the turn's slow
+    // phases load the tyre so): it stays stuck. (Between the kinetic and breakaway
+    // torques the LuGre bristle holds a quick step, not a slow ramp: a slow load creeps
+    // enough to fall onto the kinetic branch, docs/wheelie.md §1.)
+    let t = 0.97 * tau_k;
+    let (early, end, rate) = yaw_under_torque(&m, 2.37, |s| t * (s / 2.0).min(1.0), 7.0);
+    assert!(end < 5f64.to_radians(), "twist {end} rad");
+    assert!((end - early).abs() < 1e-4, "crept {} rad", end - early);
+    assert!(rate.abs() < 1e-4, "still turning at {rate} rad/s");
+    // 120 % of the breakaway: it breaks loose and accelerates at about (t - tau_k) / I.
+    let t = 1.2 * tau_b;
+    let (_, _, rate) = yaw_under_torque(&m, 2.37, |_| t, 5.0);
+    let expect = (t - tau_k) / 2.37 * 5.0;
+    assert!(
+        (rate - expect).abs() < 0.1 * expect,
+        "rate {rate} rad/s, Coulomb sliding {expect} rad/s"
+    );
+}
+
+#[test]
+fn the_balancer_drives_keep_to_their_speed_and_power() {
+    // Full torque asked on both axes from the static wheelie: the drives (80 N·m,
+    // 400 W, 25 rad/s no-load, passol.ron's limits) never push a joint past its
+    // no-load speed nor pass the power limit.
+    let m = WheelieModel::nominal();
+    let (q0, _) = m.static_wheelie(0.0, 0.0).expect("equilibrium");
+    let mut plant = WheeliePlant::new(m, join(&q0, &[0.0; 6]), Contact::RearOnly);
+    plant.actuate(&Command {
+        tau_b: 80.0,
+        tau_b2: -80.0,
+        ..Command::default()
+    });
+    let d = m.params.beta_drive();
+    let mut fastest = 0.0f64;
+    for _ in 0..600 {
+        plant.advance(1e-3).expect("advances");
+        let (_, uv) = split(plant.state());
+        let (tb, tb2) = plant.balancer_torques_nm();
+        assert!((tb * uv[u::BETA]).abs() <= d.power_max_w + 1e-9);
+        assert!((tb2 * uv[u::BETA2]).abs() <= d.power_max_w + 1e-9);
+        // Past the no-load speed the drive gives no more push (the frame rolling back
+        // under the reaction can still carry the joint's relative speed beyond it).
+        if uv[u::BETA].abs() >= d.no_load_speed_rad_s {
+            assert!(tb * uv[u::BETA] <= 0.0, "pushing at {} rad/s", uv[u::BETA]);
+        }
+        fastest = fastest.max(uv[u::BETA].abs());
+    }
+    // It does get close: the wheel (0.111 kg m^2) passes 20 rad/s within 0.6 s.
+    assert!(fastest > 20.0, "{fastest}");
 }

@@ -85,5 +85,5 @@ pub mod params;
 pub mod plant;
 
 pub use model::{Contact, Inputs, WheelieModel};
-pub use params::WheelieParams;
+pub use params::{ScrubParams, StickParams, WheelieParams};
 pub use plant::{ContactEvent, WheeliePlant};

@@ -243,11 +243,59 @@ impl WheelieModel {
         -self.scrub_torque_max_nm * (self.pivot_rate(q, u) / self.scrub_rate_eps).tanh()
     }
 
+    /// The tyre's scrub torque with the stick phase and the bristle's rate `z'`, at
+    /// deflection `z` (rad): `tau_s = -(sigma_0 z + sigma_1 z')`,
+    /// `z' = w - |w| sigma_0 z / g(w)`, `g(w) = tau_k + (tau_b - tau_k) e^{-(w/w_s)^2}`
+    /// ([`super::params::StickParams`], `docs/wheelie.md` §1), `w` the pivot rate. Without
+    /// a stick section it is the stateless slip law ([`WheelieModel::scrub_torque`]) and
+    /// `z' = 0`; without scrub, `(0, 0)`.
+    pub fn stick_scrub(&self, q: &[f64; NQ], u: &[f64; NU], z: f64) -> (f64, f64) {
+        if self.scrub_torque_max_nm == 0.0 {
+            return (0.0, 0.0);
+        }
+        let Some(st) = self.params.scrub.stick else {
+            return (self.scrub_torque(q, u), 0.0);
+        };
+        let w = self.pivot_rate(q, u);
+        let tau_k = self.scrub_torque_max_nm;
+        let fade = (-(w / st.stribeck_rate_rad_s).powi(2)).exp();
+        let g = tau_k + (st.breakaway_ratio - 1.0) * tau_k * fade;
+        let sigma0 = st.torsional_stiffness_nm_rad;
+        let z_dot = w - w.abs() * sigma0 * z / g;
+        (-(sigma0 * z + st.damping_nm_s_rad * z_dot), z_dot)
+    }
+
+    /// The bristle deflection at which the stuck tyre holds a torque `tau` about the
+    /// vertical, rad (`tau / sigma_0`; 0 without a stick section).
+    pub fn bristle_for(&self, tau: f64) -> f64 {
+        match self.params.scrub.stick {
+            Some(st) if self.scrub_torque_max_nm > 0.0 => tau / st.torsional_stiffness_nm_rad,
+            _ => 0.0,
+        }
+    }
+
+    /// The inputs the drives give when `w` is asked for at speeds `u`: the balancer
+    /// torques through [`crate::drive::DriveLimits::limit`] at their joints' speeds (the
+    /// rear wheel force is not limited here: the behaviours clamp it to the section's
+    /// `rear_force_max_n`).
+    pub fn limited_inputs(&self, u: &[f64; NU], w: &Inputs) -> Inputs {
+        Inputs {
+            f_r: w.f_r,
+            tau_b: self.params.beta_drive().limit(w.tau_b, u[u::BETA]),
+            tau_b2: self.params.beta2_drive().limit(w.tau_b2, u[u::BETA2]),
+        }
+    }
+
     /// Generalised forces `B w` of the inputs and the scrub torque (derive.py checks the
     /// map): `F_r r` on pitch and on the wheel, `tau_b`, `tau_b2` on their axes, the scrub
     /// torque on yaw and `sin(alpha)` of it on the wheel.
     pub fn input_forces(&self, q: &[f64; NQ], u: &[f64; NU], w: &Inputs) -> Vector6<f64> {
-        let tau_s = self.scrub_torque(q, u);
+        self.input_forces_with_scrub(q, w, self.scrub_torque(q, u))
+    }
+
+    /// [`WheelieModel::input_forces`] with a given scrub torque `tau_s` about the vertical
+    /// (the plant's, from the bristle state), N·m.
+    pub fn input_forces_with_scrub(&self, q: &[f64; NQ], w: &Inputs, tau_s: f64) -> Vector6<f64> {
         let tau_w = w.f_r * self.consts.r;
         Vector6::new(
             tau_s,
@@ -268,8 +316,21 @@ impl WheelieModel {
         u: &[f64; NU],
         w: &Inputs,
     ) -> Option<Accelerations> {
+        self.accelerations_with_scrub(contact, q, u, w, self.scrub_torque(q, u))
+    }
+
+    /// [`WheelieModel::accelerations`] with a given scrub torque `tau_s`, N·m (the plant
+    /// passes the bristle model's, [`WheelieModel::stick_scrub`]).
+    pub fn accelerations_with_scrub(
+        &self,
+        contact: Contact,
+        q: &[f64; NQ],
+        u: &[f64; NU],
+        w: &Inputs,
+        tau_s: f64,
+    ) -> Option<Accelerations> {
         let m = self.mass_matrix(q);
-        let rhs = self.forcing(q, u) + self.input_forces(q, u, w);
+        let rhs = self.forcing(q, u) + self.input_forces_with_scrub(q, w, tau_s);
         match contact {
             Contact::RearOnly => {
                 let u_dot = m.lu().solve(&rhs)?;
@@ -313,8 +374,20 @@ impl WheelieModel {
     /// `y' = r phi' sin(theta)`).
     pub fn state_derivative(&self, contact: Contact, x: &[f64; NX], w: &Inputs) -> [f64; NX] {
         let (qv, uv) = split(x);
+        self.state_derivative_with_scrub(contact, x, w, self.scrub_torque(&qv, &uv))
+    }
+
+    /// [`WheelieModel::state_derivative`] with a given scrub torque `tau_s`, N·m.
+    pub fn state_derivative_with_scrub(
+        &self,
+        contact: Contact,
+        x: &[f64; NX],
+        w: &Inputs,
+        tau_s: f64,
+    ) -> [f64; NX] {
+        let (qv, uv) = split(x);
         let mut dx = [f64::NAN; NX];
-        let Some(acc) = self.accelerations(contact, &qv, &uv, w) else {
+        let Some(acc) = self.accelerations_with_scrub(contact, &qv, &uv, w, tau_s) else {
             return dx;
         };
         let v = self.consts.r * uv[u::PHI];

@@ -21,8 +21,44 @@ pub struct ScrubParams {
     pub mu: f64,
     /// Contact patch radius `a`, m (a 20-inch tyre at 1–2 bar under 600 N: 1–1.5 cm).
     pub patch_radius_m: f64,
-    /// Regularisation rate `omega_eps`, rad/s.
+    /// Regularisation rate `omega_eps`, rad/s (the slip law `tanh(omega_n / omega_eps)`;
+    /// with [`ScrubParams::stick`] it is used only by [`crate::wheelie::WheelieModel::scrub_torque`],
+    /// the stateless slip law).
     pub rate_eps_rad_s: f64,
+    /// The stick phase: a torsional bristle (a LuGre-type model) with a breakaway torque
+    /// above the kinetic one (`docs/wheelie.md` §1). `None`: the stateless `tanh` slip law
+    /// alone (no stick: a torque below the limit still creeps).
+    #[serde(default)]
+    pub stick: Option<StickParams>,
+}
+
+/// The tyre's stick phase about the vertical: a torsional bristle of deflection `z`
+/// (the LuGre model of Canudas de Wit et al., 1995, about the vertical).
+///
+/// Scrub torque on the tyre `tau_s = -(sigma_0 z + sigma_1 z')` with the pivot rate `w`
+/// and the bristle law `z' = w - |w| sigma_0 z / g(w)`,
+/// `g(w) = tau_k + (tau_b - tau_k) e^{-(w/w_s)^2}` (Stribeck), `tau_k = (2/3) mu N a` the
+/// kinetic torque and `tau_b = breakaway_ratio tau_k` the breakaway torque. Under a
+/// steady torque below `tau_b` the tyre sticks (`w = 0`, `z = tau / sigma_0`, no creep);
+/// sliding steadily, `z' = 0` and the torque is `g(w) -> tau_k`. Dissipative while
+/// `|sigma_0 z| <= g(w)`: with `a = sigma_0 z / g`,
+/// `d/dt (T + V + sigma_0 z^2 / 2) = -sigma_1 w^2 (1 - sign(w) a) - |w| g a^2 <= 0`
+/// (`docs/wheelie.md` §1; checked numerically by `sim/tests/wheelie_plant.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StickParams {
+    /// Breakaway over kinetic torque, `tau_b / tau_k` (rubber on dry concrete: static
+    /// friction 1.2–1.3 times the kinetic).
+    pub breakaway_ratio: f64,
+    /// Torsional stiffness `sigma_0` of the stuck tyre about the vertical, N·m/rad (the
+    /// carcass twist and the tread's shear; a scooter tyre: a few hundred).
+    pub torsional_stiffness_nm_rad: f64,
+    /// Damping `sigma_1` of the bristle, N·m·s/rad (acts on `z'`: in steady sliding
+    /// `z' = 0` and it adds nothing).
+    pub damping_nm_s_rad: f64,
+    /// Stribeck rate `w_s`, rad/s: the pivot rate over which the breakaway torque falls to
+    /// the kinetic one.
+    pub stribeck_rate_rad_s: f64,
 }
 
 /// The wheelie's parameters (what Table 2.1 does not give), each with its reasoning.
@@ -87,6 +123,45 @@ pub struct WheelieParams {
     pub beta2_max_rad: f64,
     /// The tyre's pivoting resistance.
     pub scrub: ScrubParams,
+    /// Power limit of each balancer axis's drive, W (the amplifier's output; both axes
+    /// the same actuator). The robot file's `limits.tau_b_power_max_w`; see
+    /// [`crate::drive`].
+    #[serde(default = "default_balancer_power_w")]
+    pub balancer_power_max_w: f64,
+    /// No-load speed of each balancer axis at its joint, rad/s (the motor's no-load speed
+    /// over the gear ratio). The robot file's `limits.beta_dot_no_load_rad_s`.
+    #[serde(default = "default_balancer_no_load")]
+    pub balancer_no_load_speed_rad_s: f64,
+}
+
+/// The robot file's balancer power limit (passol.ron `limits.tau_b_power_max_w`), W.
+fn default_balancer_power_w() -> f64 {
+    400.0
+}
+
+/// The robot file's balancer no-load speed (passol.ron `limits.beta_dot_no_load_rad_s`),
+/// rad/s.
+fn default_balancer_no_load() -> f64 {
+    25.0
+}
+
+impl WheelieParams {
+    /// The roll axis's (`beta`) drive: torque, power and no-load speed.
+    pub fn beta_drive(&self) -> crate::drive::DriveLimits {
+        crate::drive::DriveLimits {
+            torque_max_nm: self.tau_b_max_nm,
+            power_max_w: self.balancer_power_max_w,
+            no_load_speed_rad_s: self.balancer_no_load_speed_rad_s,
+        }
+    }
+
+    /// The second (sagittal) axis's (`beta2`) drive: the same actuator.
+    pub fn beta2_drive(&self) -> crate::drive::DriveLimits {
+        crate::drive::DriveLimits {
+            torque_max_nm: self.tau_b2_max_nm,
+            ..self.beta_drive()
+        }
+    }
 }
 
 /// An error in the wheelie section.
@@ -117,7 +192,7 @@ impl WheelieParams {
 
     /// Check that every value is finite and in its physical range.
     pub fn validate(&self) -> Result<(), ParamsError> {
-        let positive: [(&'static str, f64); 14] = [
+        let positive: [(&'static str, f64); 16] = [
             ("wheel_radius_m", self.wheel_radius_m),
             ("wheel_mass_kg", self.wheel_mass_kg),
             ("wheel_spin_inertia_kg_m2", self.wheel_spin_inertia_kg_m2),
@@ -138,6 +213,11 @@ impl WheelieParams {
             ("rear_force_max_n", self.rear_force_max_n),
             ("beta_max_rad", self.beta_max_rad),
             ("beta2_max_rad", self.beta2_max_rad),
+            ("balancer_power_max_w", self.balancer_power_max_w),
+            (
+                "balancer_no_load_speed_rad_s",
+                self.balancer_no_load_speed_rad_s,
+            ),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -170,6 +250,33 @@ impl WheelieParams {
                 value: self.scrub.rate_eps_rad_s,
                 reason: "must be greater than zero when scrub.mu is",
             });
+        }
+        if let Some(st) = &self.scrub.stick {
+            let fields: [(&'static str, f64); 4] = [
+                ("scrub.stick.breakaway_ratio", st.breakaway_ratio),
+                (
+                    "scrub.stick.torsional_stiffness_nm_rad",
+                    st.torsional_stiffness_nm_rad,
+                ),
+                ("scrub.stick.damping_nm_s_rad", st.damping_nm_s_rad),
+                ("scrub.stick.stribeck_rate_rad_s", st.stribeck_rate_rad_s),
+            ];
+            for (name, value) in fields {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(ParamsError::Invalid {
+                        name,
+                        value,
+                        reason: "must be a finite number greater than zero",
+                    });
+                }
+            }
+            if st.breakaway_ratio < 1.0 {
+                return Err(ParamsError::Invalid {
+                    name: "scrub.stick.breakaway_ratio",
+                    value: st.breakaway_ratio,
+                    reason: "the breakaway torque cannot be below the kinetic one (ratio >= 1)",
+                });
+            }
         }
         if self.beta2_max_rad >= std::f64::consts::FRAC_PI_2 {
             return Err(ParamsError::Invalid {
@@ -204,7 +311,15 @@ impl Default for WheelieParams {
                 mu: 0.8,
                 patch_radius_m: 0.01,
                 rate_eps_rad_s: 0.05,
+                stick: Some(StickParams {
+                    breakaway_ratio: 1.25,
+                    torsional_stiffness_nm_rad: 300.0,
+                    damping_nm_s_rad: 37.0,
+                    stribeck_rate_rad_s: 0.02,
+                }),
             },
+            balancer_power_max_w: default_balancer_power_w(),
+            balancer_no_load_speed_rad_s: default_balancer_no_load(),
         }
     }
 }

@@ -1,6 +1,10 @@
 //! [`WheeliePlant`]: the wheelie model as an engine [`Plant`], with the contact events.
 //!
-//! Each `advance` integrates with the adaptive Dormand–Prince integrator of
+//! The plant's state is the model's `[q, u]` and the tyre's bristle deflection `z`
+//! (the stick phase of the scrub, [`WheelieModel::stick_scrub`]); the balancer torques
+//! pass through the drives' torque–speed envelope ([`WheelieModel::limited_inputs`],
+//! [`crate::drive`]) at every evaluation, so the back-EMF line and the power limit act
+//! within a tick. Each `advance` integrates with the adaptive Dormand–Prince integrator of
 //! [`crate::ode`], watching the
 //! active contact's event: with both wheels down, the front normal force falling to zero
 //! (lift-off); with the front wheel up, its height falling to zero (landing, followed by
@@ -58,6 +62,61 @@ impl OdeSystem<NX> for Flow<'_> {
     }
 }
 
+/// Size of the plant's integrated state: `[q, u]` and the bristle deflection `z`.
+pub const NXE: usize = NX + 1;
+
+/// The plant's right-hand side: the model with the bristle scrub and the drives'
+/// limits, over `[q, u, z]`.
+pub struct PlantFlow<'a> {
+    /// The model.
+    pub model: &'a WheelieModel,
+    /// The active contact.
+    pub contact: Contact,
+    /// Held inputs (as asked; the drives limit them at each state).
+    pub inputs: Inputs,
+}
+
+/// The model's part `[q, u]` of a plant state.
+pub fn mechanical(xe: &[f64; NXE]) -> [f64; NX] {
+    let mut x = [0.0; NX];
+    x.copy_from_slice(&xe[..NX]);
+    x
+}
+
+impl PlantFlow<'_> {
+    /// The inputs the drives give and the scrub torque at a plant state.
+    pub fn forces(&self, xe: &[f64; NXE]) -> (Inputs, f64, f64) {
+        let x = mechanical(xe);
+        let (qv, uv) = split(&x);
+        let w = self.model.limited_inputs(&uv, &self.inputs);
+        let (tau_s, z_dot) = self.model.stick_scrub(&qv, &uv, xe[NX]);
+        (w, tau_s, z_dot)
+    }
+
+    /// The front normal force at a plant state with both wheels down, N.
+    pub fn front_normal(&self, xe: &[f64; NXE]) -> f64 {
+        let x = mechanical(xe);
+        let (qv, uv) = split(&x);
+        let (w, tau_s, _) = self.forces(xe);
+        self.model
+            .accelerations_with_scrub(Contact::BothWheels, &qv, &uv, &w, tau_s)
+            .map_or(f64::NAN, |a| a.front_normal_n)
+    }
+}
+
+impl OdeSystem<NXE> for PlantFlow<'_> {
+    fn rhs(&self, _t: f64, xe: &[f64; NXE]) -> [f64; NXE] {
+        let (w, tau_s, z_dot) = self.forces(xe);
+        let dx = self
+            .model
+            .state_derivative_with_scrub(self.contact, &mechanical(xe), &w, tau_s);
+        let mut d = [0.0; NXE];
+        d[..NX].copy_from_slice(&dx);
+        d[NX] = z_dot;
+        d
+    }
+}
+
 /// The front normal force at a state with both wheels down, N.
 pub fn front_normal(model: &WheelieModel, x: &[f64; NX], inputs: &Inputs) -> f64 {
     let (qv, uv) = split(x);
@@ -75,10 +134,11 @@ pub struct WheeliePlant {
     model: WheelieModel,
     t_s: f64,
     x: [f64; NX],
+    z: f64,
     contact: Contact,
     inputs: Inputs,
     brake: bool,
-    ode: Dopri5<NX>,
+    ode: Dopri5<NXE>,
     events: [Option<ContactEvent>; EVENT_CAPACITY],
     n_events: usize,
 }
@@ -112,10 +172,11 @@ impl WheeliePlant {
             model,
             t_s: 0.0,
             x: x0,
+            z: 0.0,
             contact,
             inputs: Inputs::default(),
             brake: false,
-            ode: Dopri5::new(opts, 0.0, x0),
+            ode: Dopri5::new(opts, 0.0, extend(&x0, 0.0)),
             events: [None; EVENT_CAPACITY],
             n_events: 0,
         }
@@ -141,6 +202,31 @@ impl WheeliePlant {
     /// The current state `[q, u]`.
     pub fn state(&self) -> &[f64; NX] {
         &self.x
+    }
+    /// The tyre's bristle deflection `z`, rad (the stick phase of the scrub).
+    pub fn bristle_rad(&self) -> f64 {
+        self.z
+    }
+    /// Set the bristle deflection, rad (a plant started in a stuck, loaded state).
+    pub fn set_bristle_rad(&mut self, z: f64) {
+        self.z = z;
+    }
+    /// The tyre's scrub torque about the vertical now, N·m.
+    pub fn scrub_torque_nm(&self) -> f64 {
+        self.flow().forces(&extend(&self.x, self.z)).1
+    }
+    /// The balancer torques the drives give now for the held inputs, N·m
+    /// (`(tau_b, tau_b2)`).
+    pub fn balancer_torques_nm(&self) -> (f64, f64) {
+        let w = self.flow().forces(&extend(&self.x, self.z)).0;
+        (w.tau_b, w.tau_b2)
+    }
+    fn flow(&self) -> PlantFlow<'_> {
+        PlantFlow {
+            model: &self.model,
+            contact: self.contact,
+            inputs: self.effective_inputs(),
+        }
     }
     /// The active contact.
     pub fn contact(&self) -> Contact {
@@ -196,9 +282,14 @@ impl WheeliePlant {
 
     fn check_switch(&mut self) -> Result<(), PlantError> {
         let w = self.effective_inputs();
+        let flow = PlantFlow {
+            model: &self.model,
+            contact: Contact::BothWheels,
+            inputs: w,
+        };
         match self.contact {
             Contact::BothWheels => {
-                if front_normal(&self.model, &self.x, &w) < 0.0 {
+                if flow.front_normal(&extend(&self.x, self.z)) < 0.0 {
                     self.contact = Contact::RearOnly;
                     self.push_event(ContactEvent::LiftOff { t_s: self.t_s });
                 }
@@ -211,11 +302,12 @@ impl WheeliePlant {
                 // by the first condition).
                 let (qv, uv) = split(&self.x);
                 let h = self.model.front_height(&qv);
+                let (wl, tau_s, _) = flow.forces(&extend(&self.x, self.z));
                 let falling = uv[u::PSI] < 0.0
                     || (uv[u::PSI] == 0.0
                         && self
                             .model
-                            .accelerations(Contact::RearOnly, &qv, &uv, &w)
+                            .accelerations_with_scrub(Contact::RearOnly, &qv, &uv, &wl, tau_s)
                             .is_some_and(|a| a.u_dot[u::PSI] < -1e-6));
                 if (h < 0.0 && uv[u::PSI] < 0.0) || (h <= 0.0 && falling) {
                     self.land()?;
@@ -224,6 +316,14 @@ impl WheeliePlant {
         }
         Ok(())
     }
+}
+
+/// `[q, u]` and `z` as a plant state.
+pub fn extend(x: &[f64; NX], z: f64) -> [f64; NXE] {
+    let mut xe = [0.0; NXE];
+    xe[..NX].copy_from_slice(x);
+    xe[NX] = z;
+    xe
 }
 
 fn diverged(e: OdeError, t_s: f64) -> PlantError {
@@ -236,8 +336,8 @@ fn diverged(e: OdeError, t_s: f64) -> PlantError {
 /// A falling zero crossing of `f` (the contact events only count one way).
 struct Falling<F>(F);
 
-impl<F: Fn(f64, &[f64; NX]) -> f64> Event<NX> for Falling<F> {
-    fn value(&self, t: f64, x: &[f64; NX]) -> f64 {
+impl<F: Fn(f64, &[f64; NXE]) -> f64> Event<NXE> for Falling<F> {
+    fn value(&self, t: f64, x: &[f64; NXE]) -> f64 {
         (self.0)(t, x)
     }
     fn direction(&self) -> i8 {
@@ -293,28 +393,34 @@ impl Plant for WheeliePlant {
                 return Ok(());
             }
             let w = self.effective_inputs();
-            let flow = Flow {
+            let flow = PlantFlow {
                 model: &self.model,
                 contact: self.contact,
                 inputs: w,
             };
             let model = self.model;
             let contact = self.contact;
+            let normal = PlantFlow {
+                model: &model,
+                contact: Contact::BothWheels,
+                inputs: w,
+            };
             // The active contact's event: the front normal force falling to zero with
             // both wheels down, the front wheel's height falling to zero with it up.
-            let g = move |_t: f64, x: &[f64; NX]| match contact {
-                Contact::BothWheels => front_normal(&model, x, &w),
-                Contact::RearOnly => model.front_height(&split(x).0),
+            let g = move |_t: f64, xe: &[f64; NXE]| match contact {
+                Contact::BothWheels => normal.front_normal(xe),
+                Contact::RearOnly => model.front_height(&split(&mechanical(xe)).0),
             };
             let event = Falling(g);
             // The inputs (and maybe the contact) changed since the last call: restart.
-            self.ode.restart(self.t_s, self.x);
+            self.ode.restart(self.t_s, extend(&self.x, self.z));
             let hit = self
                 .ode
                 .advance_to_event(&flow, t_end, &[&event])
                 .map_err(|e| diverged(e, self.t_s))?;
             self.t_s = self.ode.t();
-            self.x = *self.ode.x();
+            self.x = mechanical(self.ode.x());
+            self.z = self.ode.x()[NX];
             match hit {
                 None => return Ok(()),
                 Some(_) => match self.contact {
