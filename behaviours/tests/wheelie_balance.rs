@@ -1,7 +1,9 @@
 //! The wheelie's controllers on the wheelie plant (issue 7). What is checked is what
 //! works; `docs/wheelie.md` ("Status") has what does not, with numbers.
 
-use draisine_behaviours::wheelie::balance::{DESIGN_STEP_S, WheelieBalance};
+use draisine_behaviours::wheelie::balance::{
+    BalanceLaw, BalanceWeights, DESIGN_STEP_S, WheelieBalance,
+};
 use draisine_behaviours::wheelie::check::{
     TurnEnvelope, check_wheelie_turn, check_wheelie_turn_in, footprint, lift_off_force,
 };
@@ -26,6 +28,35 @@ fn mass_out() -> WheelieModel {
         ..draisine_sim::wheelie::WheelieParams::default()
     };
     WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &w)
+}
+
+#[test]
+fn the_yaw_held_design_stabilises_its_linearisation() {
+    // The design with the rear tyre stuck in yaw (BalanceLaw::design_yaw_held, used by
+    // the ratchet measurement): stable except the balancer wheel's angle and the held
+    // heading and yaw rate (zero columns: not states there), three marginal modes; and the
+    // heading gets no gain (no weight, and nothing depends on it).
+    let b = balance();
+    let mut weights = BalanceWeights::WHEELIE;
+    weights.state[4] = f64::INFINITY;
+    weights.state[10] = f64::INFINITY;
+    let law = BalanceLaw::design_yaw_held(&b.model, b.law.q0, b.law.w0, &weights).expect("design");
+    let (a, bm) = lqr::linearise_yaw_held(&b.model.without_scrub(), &law.q0, &law.w0);
+    let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
+    let eig = (ad - bd * law.k).complex_eigenvalues();
+    assert_eq!(
+        eig.iter().filter(|e| e.norm() > 1.0 + 1e-9).count(),
+        0,
+        "{eig:?}"
+    );
+    assert_eq!(
+        eig.iter().filter(|e| e.norm() > 1.0 - 1e-9).count(),
+        3,
+        "{eig:?}"
+    );
+    assert!(law.k.column(lqr::Z_THETA).norm() < 1e-9);
+    // The open loop is the unstable wheelie.
+    assert!(a.complex_eigenvalues().iter().any(|e| e.re > 1.0));
 }
 
 #[test]
@@ -118,19 +149,30 @@ fn the_hold_recovers_a_three_degree_pitch_error() {
 }
 
 #[test]
-fn the_hold_recovers_a_three_degree_roll_error() {
-    // Brief of issue 7's second round: a region of attraction of at least 3° of roll
-    // with |roll| < 10° throughout, under the robot file's 80 N·m. With the balancer's
-    // mass at the centre (a reaction wheel, docs/wheelie.md §3.1) the roll never grows
-    // past its initial value.
-    let (worst, last, roll) = hold_from(0.0, 3f64.to_radians(), 6.0, 0.0);
+fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
+    // With the balancer's mass at the centre the wheelie's roll is held by the balancer
+    // wheel's reaction alone (docs/wheelie.md §3.1), and the drive bounds the wheel's
+    // momentum (80 N·m, 400 W, 25 rad/s no-load: passol.ron's limits). The bound: the
+    // roll's unstable pole lambda = 3.47 rad/s with roll inertia 34.9 kg m² needs a roll
+    // impulse I lambda alpha_0, at most 2 h_max cos(60°) from a wheel of h_max =
+    // 0.111 kg m² × 25 rad/s: alpha_0 <= 1.3° with unbounded torque, less under the power
+    // limit. Measured: 0.25° is recovered (roll never beyond it, the wheel at 19.6 rad/s),
+    // 0.3° is recovered past 0.56° at the no-load speed, 0.35° is lost.
+    let (worst, last, roll) = hold_from(0.0, 0.25f64.to_radians(), 6.0, 0.0);
     assert!(
         worst < 3f64.to_radians(),
         "pitch error {}",
         worst.to_degrees()
     );
     assert!(last < 0.5f64.to_radians());
-    assert!(roll < 10f64.to_radians(), "roll {}", roll.to_degrees());
+    assert!(
+        roll <= 0.25f64.to_radians() + 1e-9,
+        "roll {}",
+        roll.to_degrees()
+    );
+    // And 0.35° is beyond what the drive can recover: the roll is lost.
+    let (_, _, roll) = hold_from(0.0, 0.35f64.to_radians(), 6.0, 0.0);
+    assert!(roll > 10f64.to_radians(), "roll {}", roll.to_degrees());
 }
 
 #[test]

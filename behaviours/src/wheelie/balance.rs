@@ -128,7 +128,18 @@ impl BalanceLaw {
         weights: &BalanceWeights,
     ) -> Result<Self, DesignError> {
         let (a, b) = lqr::linearise(&model.without_scrub(), contact, &q0, &w0);
-        let (ad, bd) = lqr::discretise(&a, &b, DESIGN_STEP_S);
+        Self::from_linearisation(&a, &b, q0, w0, weights)
+    }
+
+    /// The discrete LQR of a continuous linearisation `(A, B)` at the design step.
+    fn from_linearisation(
+        a: &SMatrix<f64, NZ, NZ>,
+        b: &SMatrix<f64, NZ, NW>,
+        q0: [f64; NQ],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (ad, bd) = lqr::discretise(a, b, DESIGN_STEP_S);
         let (qd, rd) = weights.diag();
         let k = lqr::dlqr(&ad, &bd, &qd, &rd)?;
         let spectral_radius = lqr::spectral_radius(&ad, &bd, &k);
@@ -138,6 +149,20 @@ impl BalanceLaw {
             w0,
             spectral_radius,
         })
+    }
+
+    /// Design a law at `(q0, w0)` for the front wheel up and the rear tyre stuck in yaw
+    /// ([`lqr::linearise_yaw_held`]; with no heading weight the heading is not fed back,
+    /// the tyre holds it). Used by the stick–slip ratchet measurement
+    /// (`behaviours/tests/wheelie_ratchet.rs`, docs/wheelie.md §3.3); not yet by a behaviour.
+    pub fn design_yaw_held(
+        model: &WheelieModel,
+        q0: [f64; NQ],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (a, b) = lqr::linearise_yaw_held(&model.without_scrub(), &q0, &w0);
+        Self::from_linearisation(&a, &b, q0, w0, weights)
     }
 
     /// `w = w_ff - K (z - z_ref)`.

@@ -57,19 +57,102 @@ fn z_dot(
     for k in 0..NU {
         uv[k] = z[4 + k];
     }
+    match model.accelerations(contact, &qv, &uv, &inputs_of(w)) {
+        Some(acc) => z_rate(&uv, &acc.u_dot),
+        None => SVector::<f64, NZ>::from_element(f64::NAN),
+    }
+}
+
+/// `dz/dt` from the speeds and accelerations.
+fn z_rate(uv: &[f64; NU], u_dot: &[f64; NU]) -> SVector<f64, NZ> {
     let mut d = SVector::<f64, NZ>::zeros();
-    let Some(acc) = model.accelerations(contact, &qv, &uv, &inputs_of(w)) else {
-        return d.add_scalar(f64::NAN);
-    };
     d[0] = uv[u::ALPHA];
     d[1] = uv[u::PSI];
     d[2] = uv[u::BETA];
     d[3] = uv[u::BETA2];
     for k in 0..NU {
-        d[4 + k] = acc.u_dot[k];
+        d[4 + k] = u_dot[k];
     }
     d[Z_THETA] = uv[u::THETA];
     d
+}
+
+/// The accelerations with the front wheel up and the rear tyre stuck in yaw
+/// (`theta' = 0` held, as the tyre's stick phase holds it): the free rows
+/// `(alpha, psi, phi, beta, beta2)` of `M u' = f + B w` solved with `theta'' = 0`.
+/// `None` when the mass matrix is singular.
+pub fn yaw_held_accelerations(
+    model: &WheelieModel,
+    qv: &[f64; NQ],
+    uv: &[f64; NU],
+    w: &Inputs,
+) -> Option<[f64; NU]> {
+    const FREE: [usize; 5] = [u::ALPHA, u::PSI, u::PHI, u::BETA, u::BETA2];
+    let m = model.mass_matrix(qv);
+    let rhs = model.forcing(qv, uv) + model.input_forces(qv, uv, w);
+    let mf = SMatrix::<f64, 5, 5>::from_fn(|i, j| m[(FREE[i], FREE[j])]);
+    let rf = SVector::<f64, 5>::from_fn(|i, _| rhs[FREE[i]]);
+    let af = mf.lu().solve(&rf)?;
+    let mut u_dot = [0.0; NU];
+    for (i, &k) in FREE.iter().enumerate() {
+        u_dot[k] = af[i];
+    }
+    Some(u_dot)
+}
+
+/// The linearisation `(A, B)` of the wheelie with the rear tyre stuck in yaw
+/// ([`yaw_held_accelerations`]): the design model of the turn's law, which runs while
+/// the tyre sticks most of the time and never feeds the heading back. The heading and
+/// yaw rate columns are zero (held, not states: with no weight they get no gain).
+pub fn linearise_yaw_held(
+    model: &WheelieModel,
+    q0: &[f64; NQ],
+    w0: &Inputs,
+) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NZ, NW>) {
+    let f = |z: &SVector<f64, NZ>, w: &SVector<f64, NW>| -> SVector<f64, NZ> {
+        let mut qv = *q0;
+        for (i, &k) in Z_Q.iter().enumerate() {
+            qv[k] = z[i];
+        }
+        let mut uv = [0.0; NU];
+        for k in 0..NU {
+            uv[k] = z[4 + k];
+        }
+        uv[u::THETA] = 0.0;
+        match yaw_held_accelerations(model, &qv, &uv, &inputs_of(w)) {
+            Some(acc) => z_rate(&uv, &acc),
+            None => SVector::<f64, NZ>::from_element(f64::NAN),
+        }
+    };
+    let (mut a, b) = jacobians(f, &state_of(q0, &[0.0; NU]), w0);
+    for j in [4 + u::THETA, Z_THETA] {
+        a.set_column(j, &SVector::<f64, NZ>::zeros());
+    }
+    (a, b)
+}
+
+/// Central-difference Jacobians of `f(z, w)` at `(z0, w0)`.
+fn jacobians(
+    f: impl Fn(&SVector<f64, NZ>, &SVector<f64, NW>) -> SVector<f64, NZ>,
+    z0: &SVector<f64, NZ>,
+    w0: &Inputs,
+) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NZ, NW>) {
+    let w0 = SVector::<f64, NW>::new(w0.f_r, w0.tau_b, w0.tau_b2);
+    let mut a = SMatrix::<f64, NZ, NZ>::zeros();
+    let mut b = SMatrix::<f64, NZ, NW>::zeros();
+    for j in 0..NZ {
+        let (mut zp, mut zm) = (*z0, *z0);
+        zp[j] += 1e-6;
+        zm[j] -= 1e-6;
+        a.set_column(j, &((f(&zp, &w0) - f(&zm, &w0)) / 2e-6));
+    }
+    for j in 0..NW {
+        let (mut wp, mut wm) = (w0, w0);
+        wp[j] += 1e-3;
+        wm[j] -= 1e-3;
+        b.set_column(j, &((f(z0, &wp) - f(z0, &wm)) / 2e-3));
+    }
+    (a, b)
 }
 
 /// Continuous-time linearisation `(A, B)` at `(q0, u = 0, w0)` by central differences.
