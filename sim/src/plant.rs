@@ -456,7 +456,6 @@ impl Plant for SimPlant {
         let lim = self.limits;
         let v = self.x[ix::V_R];
         let tau_b = self.actuator(0, c.tau_b, lim.tau_b_max);
-        let tau_b = crate::drive::DriveLimits::balancer(&lim).limit(tau_b, self.x[ix::BETA_DOT]);
         let tau_sigma = self.actuator(1, c.tau_sigma, lim.tau_sigma_max);
         let f_r_cmd = if c.brake {
             -lim.f_r_max * (v / 0.05).clamp(-1.0, 1.0)
