@@ -228,25 +228,32 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     // (the balancer's mass at the centre, on the joint at l = 0.68 m).
     let f = lift_off_force(&m);
     assert!((f - 456.0).abs() < 5.0, "{f}");
-    // The closed-loop turn is not validated: every turn is rejected, with the reason.
+    // The closed-loop tests validate the whole step at 1 m/s up to 180°
+    // (wheelie_sequence.rs): within it the footprint comes back, beyond it the reason.
     let f_max = m.params.rear_force_max_n;
+    assert_eq!(
+        check_wheelie_turn_in(&m, &env, f_max, 180f64.to_radians(), 1.0),
+        Ok(fp)
+    );
     let err =
-        check_wheelie_turn_in(&m, &env, f_max, 180f64.to_radians(), 1.0).expect_err("untested");
-    assert!(err.contains("not yet validated"), "{err}");
+        check_wheelie_turn_in(&m, &env, f_max, 200f64.to_radians(), 1.0).expect_err("untested");
+    assert!(
+        err.contains("exceeds the largest tested turn, 180.0°"),
+        "{err}"
+    );
     let err =
         check_wheelie_turn_in(&m, &env, f_max, 90f64.to_radians(), 3.0).expect_err("too fast");
     assert!(err.contains("3.00 m/s"), "{err}");
     let err = check_wheelie_turn_in(&m, &env, f_max, -1.0, 1.0).expect_err("negative");
     assert!(err.contains("positive"), "{err}");
-    // With an envelope that includes the turn, the footprint comes back...
-    let wide = TurnEnvelope {
-        angle_max_rad: std::f64::consts::PI,
+    // With no validated turn, the reason says so.
+    let none = TurnEnvelope {
+        angle_max_rad: 0.0,
         ..env
     };
-    assert_eq!(
-        check_wheelie_turn_in(&m, &wide, f_max, 180f64.to_radians(), 1.0),
-        Ok(fp)
-    );
+    let err = check_wheelie_turn_in(&m, &none, f_max, 90f64.to_radians(), 1.0).expect_err("none");
+    assert!(err.contains("not yet validated"), "{err}");
+    let wide = env;
     // ... unless the rear wheel cannot lift the front.
     let err =
         check_wheelie_turn_in(&m, &wide, 150.0, 180f64.to_radians(), 1.0).expect_err("too weak");
@@ -255,16 +262,28 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
 
 #[test]
 fn the_check_reads_the_robot_file() {
-    // The robot file of the repository with the wheelie section of this branch: the
-    // turn is rejected (not validated) with the reason, and never panics.
+    // The robot file of the repository with the wheelie section of this branch: a 180°
+    // turn at 1 m/s is inside the tested envelope, so the robot file's rear drive decides:
+    // it must lift the front (456 N, lift_off_force), else the reason; never a panic.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
     let robot =
         draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
             .expect("robot file loads");
     let text = std::fs::read_to_string(format!("{dir}passol-wheelie.ron")).expect("exists");
     let wheelie = draisine_sim::wheelie::WheelieParams::from_ron_str(&text).expect("parses");
-    let err = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).expect_err("no");
-    assert!(err.contains("not yet validated"), "{err}");
+    let got = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0);
+    let lift = lift_off_force(&WheelieModel::new(
+        &draisine_sim::params::ModelParams::from_robot(&robot),
+        &wheelie,
+    ));
+    if robot.limits.f_r_max.min(wheelie.rear_force_max_n) >= lift {
+        assert!(got.is_ok(), "{got:?}");
+    } else {
+        let err = got.expect_err("the drive cannot lift the front");
+        assert!(err.contains("rear wheel force"), "{err}");
+    }
+    let err = check_wheelie_turn(&robot, &wheelie, 270f64.to_radians(), 1.0).expect_err("no");
+    assert!(err.contains("largest tested turn"), "{err}");
 }
 #[test]
 #[ignore = "prints the table of docs/wheelie.md; run with --ignored --nocapture"]

@@ -42,6 +42,8 @@ struct Ratchet {
 /// Pulses towards 180° for at most `seconds`, with the roll axis `elev` rad above the
 /// horizontal, the law designed with the tyre stuck (`yaw_held`) or yaw free, the
 /// balancer wheel's rate weighted by `beta_rate_weight` rad/s (Bryson), `tau_b` by 40 N·m.
+/// `freeze`: no roll feedback through the wheel while the tyre slips (swing and coast),
+/// and in the stuck phases the wheel's torque kept below the breakaway's yaw share.
 fn ratchet(
     elev: f64,
     yaw_held: bool,
@@ -49,6 +51,7 @@ fn ratchet(
     omega_p: f64,
     tau_slow: f64,
     seconds: f64,
+    freeze: bool,
 ) -> Ratchet {
     let target = std::f64::consts::PI;
     let m = WheelieModel::nominal();
@@ -144,6 +147,18 @@ fn ratchet(
         }
         let mut w = law.command(&state_of(&qv, &uv), &state_of(&q_ref, &u_ref), &w0);
         w.tau_b += ff;
+        if freeze {
+            match stage {
+                // Slipping: the wheel's torque is the pulse's alone (full in the swing,
+                // none in the coast), no roll feedback through it.
+                Stage::Swing | Stage::Coast => w.tau_b = ff,
+                // Stuck: the roll law, its torque kept below the breakaway's yaw share.
+                _ => {
+                    let lim = 0.9 * m.scrub_torque_max_nm / elev.sin();
+                    w.tau_b = w.tau_b.clamp(-lim, lim);
+                }
+            }
+        }
         plant.actuate(&command_of(clamp.clamp(w)));
         plant.advance(dt).expect("advances");
         let (tb, _) = plant.balancer_torques_nm();
@@ -159,22 +174,25 @@ fn ratchet(
 #[ignore = "measurement (docs/wheelie.md §3.3): prints the ratchet table"]
 fn ratchet_table() {
     println!(
-        "| e | design | beta' weight | omega_p | tau_slow | heading after | pulses | roll | pitch | wheel | power |"
+        "| e | design | beta' weight | omega_p | tau_slow | roll law in slip | heading after | pulses | roll | pitch | wheel | power |"
     );
-    for (elev_deg, yaw_held, bw, omega_p, tau_slow) in [
-        (60.0, false, 30.0, 6.0, 2.0),
-        (60.0, false, 30.0, 10.0, 2.0),
-        (60.0, false, 30.0, 15.0, 2.0),
-        (60.0, false, 30.0, 20.0, 2.0),
-        (60.0, true, 30.0, 10.0, 2.0),
-        (75.0, true, 30.0, 10.0, 2.0),
-        (90.0, false, 30.0, 10.0, 2.0),
-        (104.0, true, 30.0, 10.0, 2.0),
-        (120.0, true, 30.0, 8.0, 1.5),
-        (120.0, true, 30.0, 8.0, 2.0),
-        (120.0, true, 30.0, 10.0, 1.5),
-        (120.0, true, 30.0, 10.0, 2.5),
-        (120.0, true, 10.0, 6.0, 1.5),
+    for (elev_deg, yaw_held, bw, omega_p, tau_slow, freeze) in [
+        (60.0, false, 30.0, 6.0, 2.0, false),
+        (60.0, false, 30.0, 10.0, 2.0, false),
+        (60.0, false, 30.0, 15.0, 2.0, false),
+        (60.0, false, 30.0, 20.0, 2.0, false),
+        (60.0, true, 30.0, 10.0, 2.0, false),
+        (75.0, true, 30.0, 10.0, 2.0, false),
+        (90.0, false, 30.0, 10.0, 2.0, false),
+        (104.0, true, 30.0, 10.0, 2.0, false),
+        (120.0, true, 30.0, 8.0, 1.5, false),
+        (120.0, true, 30.0, 8.0, 2.0, false),
+        (120.0, true, 30.0, 10.0, 1.5, false),
+        (120.0, true, 30.0, 10.0, 2.5, false),
+        (120.0, true, 10.0, 6.0, 1.5, false),
+        (113.0, true, 30.0, 5.0, 2.0, true),
+        (113.0, true, 30.0, 3.0, 2.0, true),
+        (116.0, true, 30.0, 3.0, 2.0, true),
     ] {
         let r = ratchet(
             f64::to_radians(elev_deg),
@@ -183,10 +201,12 @@ fn ratchet_table() {
             omega_p,
             tau_slow,
             60.0,
+            freeze,
         );
         println!(
-            "| {elev_deg}° | {} | {bw} | {omega_p} | {tau_slow} | {:.1}° in {:.1} s{} | {} | {:.2}° | {:.2}° | {:.1} rad/s | {:.0} W |",
+            "| {elev_deg}° | {} | {bw} | {omega_p} | {tau_slow} | {} | {:.1}° in {:.1} s{} | {} | {:.2}° | {:.2}° | {:.1} rad/s | {:.0} W |",
             if yaw_held { "stuck" } else { "free" },
+            if freeze { "off" } else { "on" },
             r.heading_deg,
             r.t_s,
             if r.lost { " (roll lost)" } else { "" },
@@ -195,6 +215,60 @@ fn ratchet_table() {
             r.pitch_deg,
             r.wheel_rad_s,
             r.power_w
+        );
+    }
+}
+
+#[test]
+#[ignore = "measurement (docs/wheelie.md §3.3): one pulse's yaw and roll against the axis elevation"]
+fn one_pulse_against_the_elevation() {
+    // One swing to 5 rad/s at full torque, then the wheel free until the frame stops
+    // yawing; the pitch law running, no roll feedback. Prints the yaw gained and the roll
+    // state left: the pulse is roll-neutral near e = 92-100° (roll rate and roll angle
+    // cross zero there), where the stuck tyre's roll authority also vanishes (the
+    // wheel's torque is then about the vertical).
+    let m = WheelieModel::nominal();
+    let clamp = WheelieBalance::nominal(m).expect("design");
+    for e_deg in [60.0, 75.0, 90.0, 95.0, 100.0, 105.0, 113.0, 120.0] {
+        let (q0, w0) = m
+            .static_wheelie(
+                0.0,
+                WheelieBalance::tilted_beta2(&m, f64::to_radians(e_deg)),
+            )
+            .expect("equilibrium");
+        let mut weights = BalanceWeights::WHEELIE;
+        weights.state[4] = f64::INFINITY;
+        weights.state[10] = f64::INFINITY;
+        let law = BalanceLaw::design_yaw_held(&m, q0, w0, &weights).expect("design");
+        let mut plant = WheeliePlant::new(m, join(&q0, &[0.0; 6]), Contact::RearOnly);
+        let (mut coasting, mut t_coast) = (false, 0.0);
+        for _ in 0..3000 {
+            let obs = plant.observe();
+            let (qv, uv) = split(plant.state());
+            let mut q_ref = q0;
+            q_ref[q::THETA] = obs.theta;
+            let mut u_ref = [0.0; 6];
+            u_ref[u::THETA] = uv[u::THETA];
+            u_ref[u::BETA] = uv[u::BETA];
+            let mut w = law.command(&state_of(&qv, &uv), &state_of(&q_ref, &u_ref), &w0);
+            w.tau_b = if coasting { 0.0 } else { 80.0 };
+            coasting |= obs.beta_dot.abs() > 5.0;
+            plant.actuate(&command_of(clamp.clamp(w)));
+            plant.advance(1e-3).expect("advances");
+            if coasting {
+                t_coast += 1e-3;
+                if t_coast > 0.05 && plant.state()[8 + u::THETA].abs() < 1e-3 {
+                    break;
+                }
+            }
+        }
+        let o = plant.observe();
+        println!(
+            "e {e_deg}°: yaw {:.2}°, roll {:.3}°, roll rate {:.3}°/s after a {:.2} s coast",
+            o.theta.to_degrees(),
+            o.alpha.to_degrees(),
+            o.alpha_dot.to_degrees(),
+            t_coast
         );
     }
 }

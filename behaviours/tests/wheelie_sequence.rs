@@ -32,6 +32,12 @@ struct Run {
     end: draisine_engine::Observation,
     turned: bool,
     segment_done: bool,
+    /// Time in the Turn phase, s.
+    turn_s: f64,
+    /// Largest balancer drive power |tau_b beta'|, W.
+    worst_power_w: f64,
+    /// The ratchet's pulses.
+    pulses: usize,
 }
 
 fn run(turn_rad: f64, seconds: f64) -> Run {
@@ -63,6 +69,9 @@ fn run(turn_rad: f64, seconds: f64) -> Run {
         end: plant.observe(),
         turned: false,
         segment_done: false,
+        turn_s: 0.0,
+        worst_power_w: 0.0,
+        pulses: 0,
     };
     let mut lift_point: Option<(f64, f64)> = None;
     for _ in 0..(seconds / dt) as usize {
@@ -94,24 +103,31 @@ fn run(turn_rad: f64, seconds: f64) -> Run {
         r.worst_roll = r.worst_roll.max(obs.alpha.abs());
         r.worst_beta2 = r.worst_beta2.max(obs.beta2.abs());
         r.worst_beta_rate = r.worst_beta_rate.max(obs.beta_dot.abs());
+        if seq.phase() == Phase::Turn {
+            r.turn_s += dt;
+        }
         plant.actuate(&cmd);
+        let (tau_b, _) = plant.balancer_torques_nm();
+        r.worst_power_w = r.worst_power_w.max((tau_b * obs.beta_dot).abs());
         plant.advance(dt).expect("advances");
     }
     r.end = plant.observe();
     r.events = plant.events().copied().collect();
     r.turned = seq.turned();
+    r.pulses = seq.pulses();
     r.segment_done = seq.status().segment_done;
     r
 }
 
-fn check_turn(turn_rad: f64) {
-    let r = run(turn_rad, 20.0);
+fn check_turn(turn_rad: f64, seconds: f64) {
+    let r = run(turn_rad, seconds);
     let m = WheelieModel::nominal();
     let fp = footprint(&m, 1.0, &TurnEnvelope::TESTED);
     println!(
         "turn {:.0}°: heading at landing {:.2}°, end {:.2}°, pitch error {:.2}°, roll {:.2}°, \
-         beta2 {:.1}°, balancer wheel {:.0} rad/s, contact travel {:.2} m, footprint {:.2} m \
-         vs turning circle {:.2} m, end speed {:.2} m/s, events {:?}",
+         beta2 {:.1}°, balancer wheel {:.1} rad/s, drive power {:.0} W, turn {:.1} s in {} \
+         pulses, contact travel {:.3} m, footprint {:.2} m vs turning circle {:.2} m, end \
+         speed {:.2} m/s, events {:?}",
         turn_rad.to_degrees(),
         r.heading_at_landing.to_degrees(),
         r.end.theta.to_degrees(),
@@ -119,6 +135,9 @@ fn check_turn(turn_rad: f64) {
         r.worst_roll.to_degrees(),
         r.worst_beta2.to_degrees(),
         r.worst_beta_rate,
+        r.worst_power_w,
+        r.turn_s,
+        r.pulses,
         r.contact_travel_m,
         fp.radius_m + r.contact_travel_m,
         fp.turning_circle_radius_m,
@@ -168,15 +187,14 @@ fn check_turn(turn_rad: f64) {
 }
 
 #[test]
-#[ignore = "known failure (docs/wheelie.md §4): within the balancer drive's limits (25 rad/s, 400 W) the heading-ramp turn loses the roll; no turn strategy works yet"]
 fn wheelie_u_turn_to_the_left() {
-    check_turn(std::f64::consts::PI);
+    // The ratchet turns about 0.33°/s (docs/wheelie.md §3.3): 180° in about 9 minutes.
+    check_turn(std::f64::consts::PI, 1100.0);
 }
 
 #[test]
-#[ignore = "known failure (docs/wheelie.md §4): within the balancer drive's limits (25 rad/s, 400 W) the heading-ramp turn loses the roll; no turn strategy works yet"]
 fn wheelie_quarter_turn_to_the_right() {
-    check_turn(-std::f64::consts::FRAC_PI_2);
+    check_turn(-std::f64::consts::FRAC_PI_2, 600.0);
 }
 
 #[test]
@@ -199,82 +217,4 @@ fn lift_hold_set_down_land_ride_on() {
     assert!((r.end.v_r - 1.0).abs() < 0.05, "speed {}", r.end.v_r);
     assert!(r.end.theta.abs() < 1e-6 && r.worst_roll < 1e-6);
     assert!(r.segment_done);
-}
-
-/// The turn on its own, from the static wheelie at rest (the engine's `.turn` mode
-/// once the pitch is caught): returns the heading when the turn settled, the largest
-/// pitch error, roll and balancer wheel rate, and the largest travel of the contact.
-fn turn_from_hold(turn_rad: f64) -> (Option<f64>, f64, f64, f64, f64) {
-    let m = WheelieModel::nominal();
-    let balance = WheelieBalance::nominal(m).expect("design");
-    let (q0, _) = m.static_wheelie(0.0, balance.beta2_0).expect("equilibrium");
-    let settings = SequenceSettings {
-        turn_rad,
-        hold_s: 0.2,
-        last_phase: Phase::Turn,
-        ..SequenceSettings::default()
-    };
-    let mut seq = WheelieSequence::new(balance, settings).starting_at(Phase::Hold);
-    let pitch_ref = seq.pitch_ref();
-    let x0 = draisine_sim::wheelie::model::join(&q0, &[0.0; 6]);
-    let mut plant = WheeliePlant::new(m, x0, draisine_sim::wheelie::Contact::RearOnly);
-    seq.reset(&plant.observe());
-    let (mut pitch, mut roll, mut rate, mut travel) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let dt = 1e-3;
-    for _ in 0..15_000 {
-        let obs = plant.observe();
-        if obs.front_contact {
-            break;
-        }
-        pitch = pitch.max((obs.pitch - pitch_ref).abs());
-        roll = roll.max(obs.alpha.abs());
-        rate = rate.max(obs.beta_dot.abs());
-        travel = travel.max(obs.x.hypot(obs.y));
-        let cmd = seq.update(&obs, &Reference::default(), dt);
-        plant.actuate(&cmd);
-        plant.advance(dt).expect("advances");
-        if seq.turned() {
-            return (Some(plant.observe().theta), pitch, roll, rate, travel);
-        }
-    }
-    (None, pitch, roll, rate, travel)
-}
-
-fn check_turn_from_hold(turn_rad: f64) {
-    let (heading, pitch, roll, rate, travel) = turn_from_hold(turn_rad);
-    let fp = footprint(&WheelieModel::nominal(), 1.0, &TurnEnvelope::TESTED);
-    println!(
-        "turn {:.0}° from the hold: heading {:?}°, pitch error {:.2}°, roll {:.2}°, \
-         balancer wheel {:.0} rad/s, contact travel {:.3} m, footprint {:.2} m vs {:.2} m",
-        turn_rad.to_degrees(),
-        heading.map(f64::to_degrees),
-        pitch.to_degrees(),
-        roll.to_degrees(),
-        rate,
-        travel,
-        fp.radius_m + travel,
-        fp.turning_circle_radius_m
-    );
-    let heading = heading.expect("the turn settles");
-    // Issue 7: heading ±5°, pitch within ±3° of its reference, |roll| < 10°.
-    assert!(
-        (heading - turn_rad).abs() < 5f64.to_radians(),
-        "{}",
-        heading.to_degrees()
-    );
-    assert!(pitch < 3f64.to_radians(), "{}", pitch.to_degrees());
-    assert!(roll < 10f64.to_radians(), "{}", roll.to_degrees());
-    assert!(fp.radius_m + travel < fp.turning_circle_radius_m);
-}
-
-#[test]
-#[ignore = "known failure (docs/wheelie.md §4): the heading-ramp turn needed the balancer wheel at 292 rad/s; the drive stops it at 25 rad/s and the roll is lost"]
-fn the_wheelie_turns_180_degrees_on_the_spot() {
-    check_turn_from_hold(std::f64::consts::PI);
-}
-
-#[test]
-#[ignore = "known failure (docs/wheelie.md §4): the heading-ramp turn needed the balancer wheel at 292 rad/s; the drive stops it at 25 rad/s and the roll is lost"]
-fn the_wheelie_turns_90_degrees_to_the_right_on_the_spot() {
-    check_turn_from_hold(-std::f64::consts::FRAC_PI_2);
 }

@@ -67,6 +67,26 @@ impl BalanceWeights {
         ],
         input: [600.0, 20.0, 40.0],
     };
+    /// The turn (tyre stuck, roll axis at [`TURN_AXIS_ELEVATION_RAD`]): as
+    /// [`BalanceWeights::WHEELIE`] without heading or yaw-rate weight (the tyre holds the
+    /// heading between pulses), the wheel's rate to 30 rad/s and `tau_b` to 40 N·m (the
+    /// measured configuration of `behaviours/tests/wheelie_ratchet.rs`).
+    pub const TURN: BalanceWeights = BalanceWeights {
+        state: [
+            0.1,
+            0.1,
+            f64::INFINITY,
+            1.0,
+            f64::INFINITY,
+            1.0,
+            1.0,
+            4.0,
+            30.0,
+            6.0,
+            f64::INFINITY,
+        ],
+        input: [600.0, 40.0, 40.0],
+    };
     /// Both wheels down: roll and the balancer; pitch and yaw are held by the ground.
     pub const GROUND: BalanceWeights = BalanceWeights {
         state: [
@@ -197,7 +217,23 @@ pub struct WheelieBalance {
     pub ground: BalanceLaw,
     /// The second axis's angle at the nominal wheelie, rad.
     pub beta2_0: f64,
+    /// The turn's law: at the static wheelie with the roll axis at
+    /// [`TURN_AXIS_ELEVATION_RAD`], designed with the rear tyre stuck in yaw and no
+    /// heading feedback ([`BalanceLaw::design_yaw_held`], [`BalanceWeights::TURN`]); the
+    /// stick–slip ratchet of [`super::turn::StickSlipTurn`] runs on it.
+    pub turn: BalanceLaw,
+    /// The same design at the hold's wheelie (roll axis at 60°): the turn's tilts and the
+    /// set-down's preparation run on it, the tyre stuck, the heading not fed back.
+    pub hold_stuck: BalanceLaw,
 }
+
+/// Elevation of the balancer's roll axis during the turn, rad: 113°, past the vertical
+/// (tilted back). There the wheel's reaction torque gives the frame, yaw free, no roll
+/// acceleration (the roll reaction cancels the roll–yaw coupling of the pitched frame,
+/// `M_theta,alpha`), so a fast spin-up yaws the frame without disturbing the roll; with
+/// the tyre stuck the wheel keeps 78 % of the 60° axis's roll authority
+/// (docs/wheelie.md §3.3, `behaviours/tests/wheelie_ratchet.rs`).
+pub const TURN_AXIS_ELEVATION_RAD: f64 = 113.0 * std::f64::consts::PI / 180.0;
 
 /// Elevation of the balancer's roll axis above the horizontal in the wheelie, rad
 /// (`psi - beta2`): 60°, so that the balancer wheel's reaction torque has a roll part
@@ -240,11 +276,18 @@ impl WheelieBalance {
         let wg = model.holding_inputs(&qg);
         let ground =
             BalanceLaw::design(&model, Contact::BothWheels, qg, wg, &BalanceWeights::GROUND)?;
+        let (qt, wt) = model
+            .static_wheelie(0.0, Self::tilted_beta2(&model, TURN_AXIS_ELEVATION_RAD))
+            .ok_or(DesignError::Singular)?;
+        let turn = BalanceLaw::design_yaw_held(&model, qt, wt, &BalanceWeights::TURN)?;
+        let hold_stuck = BalanceLaw::design_yaw_held(&model, q0, w0, &BalanceWeights::TURN)?;
         Ok(WheelieBalance {
             model,
             law,
             ground,
             beta2_0,
+            turn,
+            hold_stuck,
         })
     }
 

@@ -51,7 +51,7 @@ impl TurnEnvelope {
     pub const TESTED: TurnEnvelope = TurnEnvelope {
         speed_min: 1.0,
         speed_max: 1.0,
-        angle_max_rad: 0.0,
+        angle_max_rad: std::f64::consts::PI,
         steer_max_rad: 40.0 * std::f64::consts::PI / 180.0,
         roll_max_rad: 10.0 * std::f64::consts::PI / 180.0,
     };

@@ -4,9 +4,9 @@
 //! read (`front_wheel_lifted`, `landed`: from [`Observation::front_contact`]) and the
 //! failsafes. The engine's three modes of a `WheelieTurn` step each run part of it
 //! ([`SequenceSettings::last_phase`], [`WheelieSequence::starting_at`]; the registry
-//! builds them). `docs/wheelie.md` §4 says what works: the turn on the spot does, the
-//! whole sequence with a turn does not yet (the balancer wheel still spins at the
-//! set-down).
+//! builds them). `docs/wheelie.md` §4 says what works, within the balancer drive's
+//! limits and with the tyre's stick: the whole sequence with a turn, slowly (about
+//! 0.33°/s of turn) and with little margin (faster pulses lose the roll).
 //!
 //! - `Lift`: the wheelie law from the first tick, its rear wheel force bounded a little
 //!   above the lift-off force (456 N); ends when the pitch is within 3° of the
@@ -14,9 +14,11 @@
 //! - `Hold`: the same law, the heading held; ends after `hold_s` once the wheel is
 //!   slow and the pitch within 1° (→ `Turn`), or after `hold_s` with no turn asked for,
 //!   or after `hold_timeout_s` (→ `SetDown`).
-//! - `Turn`: the heading reference ramps to the target at `turn_rate_rad_s`; the same
-//!   law tracks it through the balancer wheel's yaw reaction (the roll axis tilted 60°);
-//!   ends when the heading has settled within `heading_tolerance_rad`.
+//! - `Turn`: the stick–slip ratchet ([`StickSlipTurn`], docs/wheelie.md §3.3): the second
+//!   axis tilts the roll axis from 60° to [`TURN_AXIS_ELEVATION_RAD`] (113°) with the
+//!   wheel at rest, the wheel's pulses turn the robot on its stuck-and-slipping tyre
+//!   under the turn's law ([`WheelieBalance::turn`]), until the heading is within
+//!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°.
 //! - `SetDown`: still balanced, the second axis moves to 0 (arm square to the frame, so
 //!   upright once the frame is down); then a short backward push of the rear wheel
 //!   starts the fall forward, the wheel is free and the second axis is held at 0 until
@@ -34,9 +36,10 @@ use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation
 use draisine_sim::wheelie::Inputs;
 use draisine_sim::wheelie::model::u;
 
-use super::balance::{WHEELIE_CHANNELS, WheelieBalance, command_of};
+use super::balance::{TURN_AXIS_ELEVATION_RAD, WHEELIE_CHANNELS, WheelieBalance, command_of};
 use super::hold::WheelieHold;
 use super::lqr::state_of;
+use super::turn::{RatchetSettings, StickSlipTurn};
 
 /// The phase of the sequence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -86,8 +89,14 @@ pub struct SequenceSettings {
     /// The turn starts once the rear wheel is slower than this, m/s (the law is
     /// designed at rest; the lift leaves the robot rolling, and the hold brakes it).
     pub turn_start_speed_m_s: f64,
-    /// Rate of the heading reference during the turn, rad/s.
+    /// Rate of the heading reference of the earlier heading-ramp turn, rad/s. Not used
+    /// by the ratchet turn (the ramp needed the balancer wheel at 292 rad/s,
+    /// docs/wheelie.md §4); kept so that settings written for it still build.
     pub turn_rate_rad_s: f64,
+    /// The stick–slip ratchet's settings.
+    pub ratchet: RatchetSettings,
+    /// Longest turn, s (then `SetDown`, the turn not done).
+    pub turn_timeout_s: f64,
     /// The turn is done when the heading is within this of the target, rad...
     pub heading_tolerance_rad: f64,
     /// ... and turns slower than this, rad/s, ...
@@ -116,6 +125,8 @@ impl Default for SequenceSettings {
             hold_timeout_s: 15.0,
             turn_start_speed_m_s: 0.05,
             turn_rate_rad_s: 0.5,
+            ratchet: RatchetSettings::default(),
+            turn_timeout_s: 900.0,
             heading_tolerance_rad: 2f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
             turn_settle_s: 0.5,
@@ -166,6 +177,17 @@ pub fn next_phase(
     }
 }
 
+/// The part of the `Turn` phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TurnStage {
+    /// The second axis tilting the roll axis to the turn's elevation.
+    TiltIn,
+    /// The ratchet's pulses.
+    Pulses,
+    /// The second axis tilting it back to the hold's.
+    TiltOut,
+}
+
 /// The wheelie sequence behaviour.
 #[derive(Debug, Clone)]
 pub struct WheelieSequence {
@@ -175,32 +197,48 @@ pub struct WheelieSequence {
     phase: Phase,
     time_in_phase_s: f64,
     beta2_at_landing: f64,
+    beta_at_landing: f64,
     roll_failed: bool,
     lifted: bool,
     landed: bool,
     heading_start: f64,
     heading_hold: f64,
-    settled_s: f64,
     turned: bool,
     start: Phase,
+    ratchet: StickSlipTurn,
+    turn_stage: TurnStage,
+    stage_time_s: f64,
+    prev_theta: Option<f64>,
+    yaw_rate: f64,
 }
 
 impl WheelieSequence {
     /// A sequence around `balance`'s wheelie.
     pub fn new(balance: WheelieBalance, settings: SequenceSettings) -> Self {
+        let ratchet = StickSlipTurn::new(
+            &balance.model,
+            &balance.turn.q0,
+            TURN_AXIS_ELEVATION_RAD,
+            settings.ratchet,
+        );
         WheelieSequence {
+            ratchet,
+            turn_stage: TurnStage::TiltIn,
+            stage_time_s: 0.0,
+            prev_theta: None,
+            yaw_rate: 0.0,
             hold: WheelieHold::new(balance),
             balance,
             settings,
             phase: Phase::Lift,
             time_in_phase_s: 0.0,
             beta2_at_landing: 0.0,
+            beta_at_landing: 0.0,
             roll_failed: false,
             lifted: false,
             landed: false,
             heading_start: 0.0,
             heading_hold: 0.0,
-            settled_s: 0.0,
             turned: false,
             start: Phase::Lift,
         }
@@ -221,17 +259,20 @@ impl WheelieSequence {
         self.turned
     }
 
-    /// The heading reference and its rate now, rad, rad/s.
+    /// The heading the hold law holds now and its rate, rad, rad/s (during the turn's
+    /// pulses the heading is not fed back: the tyre holds it).
     pub fn heading_reference(&self) -> (f64, f64) {
-        if self.phase != Phase::Turn {
-            return (self.heading_hold, 0.0);
-        }
-        let s = &self.settings;
-        let total = s.turn_rad.abs();
-        let done = (s.turn_rate_rad_s * self.time_in_phase_s).min(total);
-        let rate = if done < total { s.turn_rate_rad_s } else { 0.0 };
-        let sign = s.turn_rad.signum();
-        (self.heading_start + sign * done, sign * rate)
+        (self.heading_hold, 0.0)
+    }
+
+    /// The turn's stage (meaningful in [`Phase::Turn`]).
+    pub fn turn_stage(&self) -> TurnStage {
+        self.turn_stage
+    }
+
+    /// The ratchet's pulses so far.
+    pub fn pulses(&self) -> usize {
+        self.ratchet.pulses()
     }
 
     /// The current phase.
@@ -256,6 +297,90 @@ impl WheelieSequence {
     }
 }
 
+impl WheelieSequence {
+    /// The wheelie held with the tyre stuck ([`WheelieBalance::hold_stuck`]): the second
+    /// axis at `beta2` moving at `beta2_dot` (the pitch following the equilibrium
+    /// manifold), no heading feedback.
+    fn stuck_towards(&self, obs: &Observation, beta2: f64, beta2_dot: f64) -> Command {
+        let b = &self.balance;
+        let Some(r) = b.reference(0.0, beta2, 0.0, beta2_dot, 0.0, obs.theta, self.yaw_rate) else {
+            return Command::default();
+        };
+        let (qv, mut uv) = self.hold.model_state(obs);
+        uv[u::THETA] = self.yaw_rate;
+        // The full drive: a roll correction may slip the tyre a little (the heading
+        // moves), which costs less than losing the roll.
+        command_of(b.clamp(b.hold_stuck.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
+    }
+
+    /// The `Turn` phase's command: tilt in, pulse, tilt out (module docs).
+    fn turn_command(&mut self, obs: &Observation, dt: f64) -> Command {
+        let b = self.balance;
+        let tilt_s = self.settings.ratchet.tilt_s;
+        let beta2_turn = b.turn.q0[draisine_sim::wheelie::model::q::BETA2];
+        self.stage_time_s += dt;
+        match self.turn_stage {
+            TurnStage::TiltIn | TurnStage::TiltOut => {
+                let (from, to) = if self.turn_stage == TurnStage::TiltIn {
+                    (b.beta2_0, beta2_turn)
+                } else {
+                    (beta2_turn, b.beta2_0)
+                };
+                let s = (self.stage_time_s / tilt_s).min(1.0);
+                let rate = if s < 1.0 { (to - from) / tilt_s } else { 0.0 };
+                // The wheel free: between the two elevations the stuck wheel's roll
+                // authority passes through zero (its torque about the vertical at 90°),
+                // so the tilt is quick and the roll left to itself; the pitch law runs.
+                let mut c = self.stuck_towards(obs, from + (to - from) * s, rate);
+                if s < 1.0 {
+                    c.tau_b = 0.0;
+                }
+                if s >= 1.0 && self.stage_time_s >= tilt_s + self.settings.turn_settle_s {
+                    if self.turn_stage == TurnStage::TiltIn {
+                        self.turn_stage = TurnStage::Pulses;
+                        self.ratchet.start();
+                    } else {
+                        self.turned = true;
+                    }
+                    self.stage_time_s = 0.0;
+                }
+                c
+            }
+            TurnStage::Pulses => {
+                let target = self.heading_start + self.settings.turn_rad;
+                let (pulse, done) = self.ratchet.update(
+                    target - obs.theta,
+                    self.settings.heading_tolerance_rad,
+                    obs.beta_dot,
+                    self.yaw_rate,
+                    dt,
+                );
+                if done {
+                    // Hold where the ratchet left the heading (the hold law must not
+                    // spin the wheel against the stuck tyre to correct the rest).
+                    self.heading_hold = obs.theta;
+                    self.turn_stage = TurnStage::TiltOut;
+                    self.stage_time_s = 0.0;
+                }
+                let (qv, mut uv) = self.hold.model_state(obs);
+                uv[u::THETA] = self.yaw_rate;
+                let z = state_of(&qv, &uv);
+                let mut q_ref = b.turn.q0;
+                q_ref[draisine_sim::wheelie::model::q::THETA] = obs.theta;
+                let mut u_ref = [0.0; 6];
+                u_ref[u::THETA] = self.yaw_rate;
+                u_ref[u::BETA] = pulse.beta_dot_ref.unwrap_or(obs.beta_dot);
+                let mut w = b.turn.command(&z, &state_of(&q_ref, &u_ref), &b.turn.w0);
+                w.tau_b = match pulse.roll_limit_nm {
+                    Some(lim) => (w.tau_b + pulse.tau_ff).clamp(-lim, lim),
+                    None => pulse.tau_ff,
+                };
+                command_of(b.clamp(w))
+            }
+        }
+    }
+}
+
 impl Behaviour for WheelieSequence {
     fn name(&self) -> &str {
         "wheelie_sequence"
@@ -274,8 +399,11 @@ impl Behaviour for WheelieSequence {
         self.landed = false;
         self.heading_start = observation.theta;
         self.heading_hold = observation.theta;
-        self.settled_s = 0.0;
         self.turned = false;
+        self.turn_stage = TurnStage::TiltIn;
+        self.stage_time_s = 0.0;
+        self.prev_theta = Some(observation.theta);
+        self.yaw_rate = 0.0;
     }
 
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Command {
@@ -292,26 +420,18 @@ impl Behaviour for WheelieSequence {
             self.pitch_ref(),
             &self.settings,
         );
-        // The turn's end: the heading within tolerance of the target and settled.
+        if let Some(prev) = self.prev_theta
+            && dt > 0.0
+        {
+            self.yaw_rate = (obs.theta - prev) / dt;
+        }
+        self.prev_theta = Some(obs.theta);
         let mut next = next;
-        if self.phase == Phase::Turn && next == Phase::Turn {
-            let s = &self.settings;
-            let target = self.heading_start + s.turn_rad;
-            let ramp_done = s.turn_rate_rad_s * self.time_in_phase_s >= s.turn_rad.abs();
-            let yaw_rate = self.hold.yaw_rate();
-            if ramp_done
-                && (obs.theta - target).abs() < s.heading_tolerance_rad
-                && yaw_rate.abs() < s.settled_yaw_rate_rad_s
-            {
-                self.settled_s += dt;
-            } else {
-                self.settled_s = 0.0;
-            }
-            if self.settled_s >= s.turn_settle_s {
-                self.turned = true;
-                self.heading_hold = target;
-                next = Phase::SetDown;
-            }
+        if self.phase == Phase::Turn
+            && next == Phase::Turn
+            && (self.turned || self.time_in_phase_s >= self.settings.turn_timeout_s)
+        {
+            next = Phase::SetDown;
         }
         if next != self.phase && self.phase >= self.settings.last_phase {
             // This mode's part of the sequence is over: hold where it is (the engine's
@@ -322,9 +442,12 @@ impl Behaviour for WheelieSequence {
             if next == Phase::Land {
                 self.landed = true;
                 self.beta2_at_landing = obs.beta2;
+                self.beta_at_landing = obs.beta;
             }
             if next == Phase::Turn {
                 self.heading_start = self.heading_hold;
+                self.turn_stage = TurnStage::TiltIn;
+                self.stage_time_s = 0.0;
             }
             self.phase = next;
             self.time_in_phase_s = 0.0;
@@ -333,7 +456,8 @@ impl Behaviour for WheelieSequence {
         let heading = self.heading_reference();
         let b = &self.balance;
         match self.phase {
-            Phase::Lift | Phase::Hold | Phase::Turn => {
+            Phase::Turn => self.turn_command(obs, dt),
+            Phase::Lift | Phase::Hold => {
                 let mut c = self
                     .hold
                     .update_towards(obs, 0.0, b.beta2_0, 0.0, heading, dt);
@@ -351,8 +475,7 @@ impl Behaviour for WheelieSequence {
                     // arm comes down upright when the frame lands.
                     let s = self.time_in_phase_s / prep;
                     let beta2 = b.beta2_0 * (1.0 - s);
-                    self.hold
-                        .update_towards(obs, 0.0, beta2, -b.beta2_0 / prep, heading, dt)
+                    self.stuck_towards(obs, beta2, -b.beta2_0 / prep)
                 } else {
                     // The second axis held at 0 (a stiff PD around the arm's gravity
                     // moment at the wheelie); the wheel pushed back briefly, then free.
@@ -377,6 +500,9 @@ impl Behaviour for WheelieSequence {
                 let (qv, uv) = self.hold.model_state(obs);
                 let z = state_of(&qv, &uv);
                 let mut zr = state_of(&b.ground.q0, &[0.0; 6]);
+                // The balancer's mass is at the centre: its angle moves no weight, and
+                // after the turn's pulses it is many turns from 0. Hold it where it landed.
+                zr[2] = self.beta_at_landing;
                 let s = (self.time_in_phase_s / self.settings.beta2_return_s).min(1.0);
                 zr[3] = self.beta2_at_landing * (1.0 - s);
                 zr[4 + u::BETA2] = if s < 1.0 {

@@ -109,3 +109,222 @@ pub fn yaw_per_cycle(model: &WheelieModel, swing: &SwingLoop, steps: usize) -> O
     }
     Some(total)
 }
+
+/// Settings of the stick–slip ratchet turn ([`StickSlipTurn`], docs/wheelie.md §3.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RatchetSettings {
+    /// Balancer wheel speed of each pulse's fast spin-up, rad/s.
+    pub pulse_speed_rad_s: f64,
+    /// Wheel torque of the slow spin-down, N·m: its yaw share `tau sin(e)` well below the
+    /// tyre's kinetic scrub, so the tyre stays stuck.
+    pub slow_torque_nm: f64,
+    /// Torque of the fast spin-up, N·m (the drive's envelope limits it further).
+    pub swing_torque_nm: f64,
+    /// The coast ends when the frame's yaw rate falls below this, rad/s (the tyre has
+    /// stuck again).
+    pub coast_end_rate_rad_s: f64,
+    /// Shortest coast, s.
+    pub coast_min_s: f64,
+    /// The next pulse starts once the wheel is slower than this, rad/s.
+    pub wheel_rest_rad_s: f64,
+    /// Time to move the second axis between the hold's and the turn's roll-axis
+    /// elevation (the wheel at rest and free, the roll unattended: short), s.
+    pub tilt_s: f64,
+    /// Share of the kinetic scrub torque the wheel's yaw torque may take while the tyre
+    /// is stuck (the roll law's torque is clamped to it).
+    pub stuck_torque_share: f64,
+}
+
+impl Default for RatchetSettings {
+    /// The measured configuration (`behaviours/tests/wheelie_ratchet.rs`): 3 rad/s
+    /// pulses, a 2 N·m spin-down (yaw share 1.84 N·m against the 3.2 N·m kinetic scrub),
+    /// full swing torque, the coast ending below 0.02 rad/s; faster pulses (3.5 and
+    /// 4 rad/s) lose the roll.
+    fn default() -> Self {
+        RatchetSettings {
+            pulse_speed_rad_s: 3.0,
+            slow_torque_nm: 1.0,
+            swing_torque_nm: 80.0,
+            coast_end_rate_rad_s: 0.02,
+            coast_min_s: 0.05,
+            wheel_rest_rad_s: 0.5,
+            tilt_s: 0.5,
+            stuck_torque_share: 0.9,
+        }
+    }
+}
+
+/// The stage of a stick–slip pulse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PulseStage {
+    /// The wheel spun up fast: the frame's yaw torque breaks the tyre loose.
+    Swing,
+    /// The wheel free, the frame coasting against the kinetic scrub.
+    Coast,
+    /// The wheel spun down slowly, the tyre stuck.
+    Slow,
+}
+
+/// What the ratchet asks of the balancer wheel this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PulseCommand {
+    /// Feedforward torque on the roll axis, N·m.
+    pub tau_ff: f64,
+    /// The wheel's speed reference, rad/s (`None`: no feedback on the wheel's speed).
+    pub beta_dot_ref: Option<f64>,
+    /// The roll law may act through the wheel (the tyre is stuck), its torque within
+    /// `±limit_nm`; `None`: the wheel's torque is the feedforward alone (slipping).
+    pub roll_limit_nm: Option<f64>,
+}
+
+/// The stick–slip ratchet: pulses of the balancer wheel that turn the robot on its rear
+/// tyre, each a fast spin-up (the tyre slips, the frame gains yaw momentum), a coast
+/// (the kinetic scrub stops the frame) and a slow spin-down (the tyre sticks and takes
+/// the wheel's momentum back), repeated towards the target. Net yaw per pulse, from the
+/// momentum balance: `(J omega_p sin e)^2 / (2 I_zz tau_k)` (docs/wheelie.md §3.3).
+/// A pure state machine: no allocation, no clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StickSlipTurn {
+    settings: RatchetSettings,
+    /// The wheel's inertia about its axis with the frame held (`M_beta,beta`), kg m².
+    wheel_inertia: f64,
+    /// The sign of `beta'` that yaws the frame positive.
+    direction: f64,
+    /// The yaw share of the wheel's torque, `sin(e)`.
+    yaw_share: f64,
+    /// The tyre's kinetic scrub torque, N·m.
+    scrub_nm: f64,
+    stage: PulseStage,
+    t_in: f64,
+    w_ref: f64,
+    goal: f64,
+    pulses: usize,
+}
+
+impl StickSlipTurn {
+    /// A ratchet on `model` at the static wheelie `q0` with the roll axis `elevation` rad
+    /// above the horizontal.
+    pub fn new(
+        model: &WheelieModel,
+        q0: &[f64; NQ],
+        elevation: f64,
+        settings: RatchetSettings,
+    ) -> Self {
+        let m = model.mass_matrix(q0);
+        StickSlipTurn {
+            settings,
+            wheel_inertia: m[(u::BETA, u::BETA)],
+            // With H_z = 0, theta' = -(M_theta,beta / M_theta,theta) beta'.
+            direction: -m[(u::THETA, u::BETA)].signum(),
+            yaw_share: elevation.sin(),
+            scrub_nm: model.scrub_torque_max_nm,
+            stage: PulseStage::Swing,
+            t_in: 0.0,
+            w_ref: 0.0,
+            goal: 0.0,
+            pulses: 0,
+        }
+    }
+
+    /// Start the pulses (the wheel at rest).
+    pub fn start(&mut self) {
+        self.stage = PulseStage::Slow;
+        self.t_in = 0.0;
+        self.w_ref = 0.0;
+        self.pulses = 0;
+    }
+
+    /// The largest wheel torque while the tyre is stuck, N·m: the settings' share of the
+    /// kinetic scrub over the torque's yaw share `sin(e)`.
+    pub fn stuck_limit_nm(&self) -> f64 {
+        self.settings.stuck_torque_share * self.scrub_nm / self.yaw_share.abs().max(1e-3)
+    }
+
+    /// Pulses begun so far.
+    pub fn pulses(&self) -> usize {
+        self.pulses
+    }
+
+    /// The current stage.
+    pub fn stage(&self) -> PulseStage {
+        self.stage
+    }
+
+    /// One tick: `remaining` the signed heading still to turn (rad), `tolerance` when to
+    /// stop (rad), `beta_dot` the wheel's speed and `yaw_rate` the frame's. Returns the
+    /// command and whether the turn is done (the heading within tolerance and the wheel
+    /// at rest).
+    pub fn update(
+        &mut self,
+        remaining: f64,
+        tolerance: f64,
+        beta_dot: f64,
+        yaw_rate: f64,
+        dt: f64,
+    ) -> (PulseCommand, bool) {
+        let s = &self.settings;
+        self.t_in += dt;
+        let stuck_limit = self.stuck_limit_nm();
+        match self.stage {
+            PulseStage::Swing => {
+                if (beta_dot - self.goal) * self.goal.signum() >= 0.0 {
+                    self.stage = PulseStage::Coast;
+                    self.t_in = 0.0;
+                    self.w_ref = beta_dot;
+                } else {
+                    return (
+                        PulseCommand {
+                            tau_ff: s.swing_torque_nm * self.goal.signum(),
+                            beta_dot_ref: None,
+                            roll_limit_nm: None,
+                        },
+                        false,
+                    );
+                }
+            }
+            PulseStage::Coast => {
+                if self.t_in > s.coast_min_s && yaw_rate.abs() < s.coast_end_rate_rad_s {
+                    self.stage = PulseStage::Slow;
+                    self.t_in = 0.0;
+                }
+            }
+            PulseStage::Slow => {}
+        }
+        match self.stage {
+            PulseStage::Coast => (
+                PulseCommand {
+                    tau_ff: 0.0,
+                    beta_dot_ref: Some(self.w_ref),
+                    roll_limit_nm: None,
+                },
+                false,
+            ),
+            _ => {
+                let step = s.slow_torque_nm / self.wheel_inertia * dt;
+                let mut tau_ff = 0.0;
+                if self.w_ref.abs() <= step {
+                    self.w_ref = 0.0;
+                } else {
+                    self.w_ref -= step * self.w_ref.signum();
+                    tau_ff = -s.slow_torque_nm * self.w_ref.signum();
+                }
+                let at_rest = self.w_ref == 0.0 && beta_dot.abs() < s.wheel_rest_rad_s;
+                if at_rest && remaining.abs() >= tolerance {
+                    // The next pulse, towards the target.
+                    self.stage = PulseStage::Swing;
+                    self.t_in = 0.0;
+                    self.goal = remaining.signum() * self.direction * s.pulse_speed_rad_s;
+                    self.pulses += 1;
+                }
+                (
+                    PulseCommand {
+                        tau_ff,
+                        beta_dot_ref: Some(self.w_ref),
+                        roll_limit_nm: Some(stuck_limit),
+                    },
+                    at_rest && remaining.abs() < tolerance,
+                )
+            }
+        }
+    }
+}

@@ -389,7 +389,10 @@ impl Plant for WheeliePlant {
         // reported as divergence rather than looped on).
         for _ in 0..8 {
             self.check_switch()?;
-            if self.t_s >= t_end {
+            // A sliver left after an event at the tick's end (rounding of t_s + dt at a
+            // large t) is below the integrator's smallest step: the tick is done.
+            if self.t_s >= t_end - 1e-12 * t_end.abs().max(1.0) {
+                self.t_s = t_end;
                 return Ok(());
             }
             let w = self.effective_inputs();
