@@ -48,8 +48,9 @@ pub enum Phase {
     Lift,
     /// Holding the wheelie (the pitch caught, the heading held).
     Hold,
-    /// Turning: the heading reference ramps to the target at the turn rate; ends when
-    /// the heading has settled within [`SequenceSettings::heading_tolerance_rad`].
+    /// Turning: the stick–slip ratchet ([`StickSlipTurn`]) between two tilts of the
+    /// roll axis; ends when the heading is within
+    /// [`SequenceSettings::heading_tolerance_rad`] with the wheel at rest.
     Turn,
     /// Letting the front wheel down.
     SetDown,
@@ -97,11 +98,13 @@ pub struct SequenceSettings {
     pub ratchet: RatchetSettings,
     /// Longest turn, s (then `SetDown`, the turn not done).
     pub turn_timeout_s: f64,
-    /// The turn is done when the heading is within this of the target, rad...
+    /// The turn's pulses stop when the heading is within this of the target with the
+    /// balancer wheel at rest, rad.
     pub heading_tolerance_rad: f64,
-    /// ... and turns slower than this, rad/s, ...
+    /// Yaw rate below which the earlier heading-ramp turn counted as settled, rad/s. Not
+    /// used by the ratchet turn; kept so that settings written for it still build.
     pub settled_yaw_rate_rad_s: f64,
-    /// ... for this long, s.
+    /// Time the pitch law settles after each tilt of the roll axis, s.
     pub turn_settle_s: f64,
     /// The sequence stops after this phase (the engine's modes each run part of it:
     /// `.lift` ends at the lift-off, `.turn` after [`Phase::Turn`], `.land` at the
