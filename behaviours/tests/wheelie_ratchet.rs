@@ -1,14 +1,14 @@
-//! The stick–slip ratchet turn, measured (docs/wheelie.md §3.3): what it gives on the
-//! wheelie plant with the balancer drive's limits and the tyre's stick phase. Not a
-//! behaviour: the measurement that decided against it (`--ignored`, prints the table).
+//! The stick–slip ratchet turn (docs/wheelie.md §3.4): what one pulse does, the state
+//! machine of `StickSlipTurn`, and (ignored, printing tables) the measurements that chose
+//! the turn's roll-axis elevation (113°), the pulse speed and the roll law.
 //!
 //! One pulse: the balancer wheel spun fast to `omega_p` (full torque, the frame's yaw
 //! torque `tau sin(e)` far above the scrub: the tyre breaks loose), the frame coasts
 //! against the kinetic scrub until its yaw rate is below 0.02 rad/s, then the wheel is
 //! spun down slowly (`tau_slow`, its yaw part `tau_slow sin(e)` below the kinetic
-//! torque: the tyre sticks). Pulses repeat towards the heading target. The roll and
-//! pitch are held by an LQR designed either with yaw free or with the tyre stuck, with no
-//! heading feedback; the wheel's speed reference is the pulse's.
+//! torque: the tyre sticks). Pulses repeat towards the heading target. In the table's
+//! harness the roll and pitch are held by an LQR designed either with yaw free or with
+//! the tyre stuck, with no heading feedback; the wheel's speed reference is the pulse's.
 
 use draisine_behaviours::wheelie::balance::{
     BalanceLaw, BalanceWeights, WheelieBalance, command_of,
@@ -171,7 +171,7 @@ fn ratchet(
 }
 
 #[test]
-#[ignore = "measurement (docs/wheelie.md §3.3): prints the ratchet table"]
+#[ignore = "measurement (docs/wheelie.md §3.4): prints the ratchet table"]
 fn ratchet_table() {
     println!(
         "| e | design | beta' weight | omega_p | tau_slow | roll law in slip | heading after | pulses | roll | pitch | wheel | power |"
@@ -219,8 +219,44 @@ fn ratchet_table() {
     }
 }
 
+/// One pulse from the static wheelie of `law`: the wheel spun up at full torque to
+/// `omega_p`, then free until the frame stops yawing (after at least 50 ms of coast); the
+/// pitch law of `law` running, no roll feedback. Returns the final observation and the
+/// coast's length, s.
+fn one_pulse(
+    m: &WheelieModel,
+    clamp: &WheelieBalance,
+    law: &BalanceLaw,
+    omega_p: f64,
+) -> (draisine_engine::Observation, f64) {
+    let (q0, w0) = (law.q0, law.w0);
+    let mut plant = WheeliePlant::new(*m, join(&q0, &[0.0; 6]), Contact::RearOnly);
+    let (mut coasting, mut t_coast) = (false, 0.0);
+    for _ in 0..3000 {
+        let obs = plant.observe();
+        let (qv, uv) = split(plant.state());
+        let mut q_ref = q0;
+        q_ref[q::THETA] = obs.theta;
+        let mut u_ref = [0.0; 6];
+        u_ref[u::THETA] = uv[u::THETA];
+        u_ref[u::BETA] = uv[u::BETA];
+        let mut w = law.command(&state_of(&qv, &uv), &state_of(&q_ref, &u_ref), &w0);
+        w.tau_b = if coasting { 0.0 } else { 80.0 };
+        coasting |= obs.beta_dot.abs() > omega_p;
+        plant.actuate(&command_of(clamp.clamp(w)));
+        plant.advance(1e-3).expect("advances");
+        if coasting {
+            t_coast += 1e-3;
+            if t_coast > 0.05 && plant.state()[8 + u::THETA].abs() < 1e-3 {
+                break;
+            }
+        }
+    }
+    (plant.observe(), t_coast)
+}
+
 #[test]
-#[ignore = "measurement (docs/wheelie.md §3.3): one pulse's yaw and roll against the axis elevation"]
+#[ignore = "measurement (docs/wheelie.md §3.4): one pulse's yaw and roll against the axis elevation"]
 fn one_pulse_against_the_elevation() {
     // One swing to 5 rad/s at full torque, then the wheel free until the frame stops
     // yawing; the pitch law running, no roll feedback. Prints the yaw gained and the roll
@@ -240,29 +276,7 @@ fn one_pulse_against_the_elevation() {
         weights.state[4] = f64::INFINITY;
         weights.state[10] = f64::INFINITY;
         let law = BalanceLaw::design_yaw_held(&m, q0, w0, &weights).expect("design");
-        let mut plant = WheeliePlant::new(m, join(&q0, &[0.0; 6]), Contact::RearOnly);
-        let (mut coasting, mut t_coast) = (false, 0.0);
-        for _ in 0..3000 {
-            let obs = plant.observe();
-            let (qv, uv) = split(plant.state());
-            let mut q_ref = q0;
-            q_ref[q::THETA] = obs.theta;
-            let mut u_ref = [0.0; 6];
-            u_ref[u::THETA] = uv[u::THETA];
-            u_ref[u::BETA] = uv[u::BETA];
-            let mut w = law.command(&state_of(&qv, &uv), &state_of(&q_ref, &u_ref), &w0);
-            w.tau_b = if coasting { 0.0 } else { 80.0 };
-            coasting |= obs.beta_dot.abs() > 5.0;
-            plant.actuate(&command_of(clamp.clamp(w)));
-            plant.advance(1e-3).expect("advances");
-            if coasting {
-                t_coast += 1e-3;
-                if t_coast > 0.05 && plant.state()[8 + u::THETA].abs() < 1e-3 {
-                    break;
-                }
-            }
-        }
-        let o = plant.observe();
+        let (o, t_coast) = one_pulse(&m, &clamp, &law, 5.0);
         println!(
             "e {e_deg}°: yaw {:.2}°, roll {:.3}°, roll rate {:.3}°/s after a {:.2} s coast",
             o.theta.to_degrees(),
@@ -271,4 +285,88 @@ fn one_pulse_against_the_elevation() {
             t_coast
         );
     }
+}
+
+#[test]
+fn one_pulse_turns_as_the_momentum_balance_says() {
+    // §3.4: a swing to omega_p, then the wheel free until the frame stops, turns the frame
+    // by (J omega_p sin e)^2 / (2 I_zz tau_k): J = M_beta,beta, I_zz = M_theta,theta at the
+    // turn's wheelie, tau_k the kinetic scrub. At e = 113°, omega_p = 5 rad/s that is
+    // about 1°; the coupled motion (roll, pitch, the bristle's twist) changes it by less
+    // than a quarter. And the roll is left nearly undisturbed (the spin-up is
+    // roll-neutral at 113°; the scrub's coupling during the coast leaves 0.05°, 0.5°/s,
+    // one_pulse_against_the_elevation): under 0.1° and 1°/s.
+    let m = WheelieModel::nominal();
+    let b = WheelieBalance::nominal(m).expect("design");
+    let q0 = b.turn.q0;
+    let mm = m.mass_matrix(&q0);
+    let omega_p = 5.0;
+    let e = draisine_behaviours::wheelie::balance::TURN_AXIS_ELEVATION_RAD;
+    let expect = (mm[(u::BETA, u::BETA)] * omega_p * e.sin()).powi(2)
+        / (2.0 * mm[(u::THETA, u::THETA)] * m.scrub_torque_max_nm);
+    let (o, _) = one_pulse(&m, &b, &b.turn, omega_p);
+    let yaw = o.theta.abs();
+    assert!(
+        (yaw - expect).abs() < 0.25 * expect,
+        "yaw {:.3}°, momentum balance {:.3}°",
+        yaw.to_degrees(),
+        expect.to_degrees()
+    );
+    assert!(
+        o.alpha.abs() < 0.1f64.to_radians(),
+        "roll {}",
+        o.alpha.to_degrees()
+    );
+    assert!(
+        o.alpha_dot.abs() < 1f64.to_radians(),
+        "roll rate {}",
+        o.alpha_dot.to_degrees()
+    );
+}
+
+#[test]
+fn the_ratchet_cycles_and_stops_only_at_rest_within_tolerance() {
+    use draisine_behaviours::wheelie::turn::{PulseStage, RatchetSettings, StickSlipTurn};
+    let m = WheelieModel::nominal();
+    let b = WheelieBalance::nominal(m).expect("design");
+    let e = draisine_behaviours::wheelie::balance::TURN_AXIS_ELEVATION_RAD;
+    let s = RatchetSettings::default();
+    let mut r = StickSlipTurn::new(&m, &b.turn.q0, e, s);
+    r.start();
+    let tol = 2f64.to_radians();
+    // Far from the target, at rest: a pulse starts, at full torque, no roll feedback.
+    let (c, done) = r.update(1.0, tol, 0.0, 0.0, 1e-3);
+    assert!(!done && r.pulses() == 1);
+    let (c2, _) = r.update(1.0, tol, 0.0, 0.0, 1e-3);
+    assert_eq!(r.stage(), PulseStage::Swing, "{c:?}");
+    assert_eq!(c2.tau_ff.abs(), s.swing_torque_nm);
+    assert!(c2.roll_limit_nm.is_none());
+    // The wheel reaches the pulse speed: coast, the wheel free.
+    let w = c2.tau_ff.signum() * s.pulse_speed_rad_s;
+    let (c3, _) = r.update(1.0, tol, w, 0.3, 1e-3);
+    assert_eq!(r.stage(), PulseStage::Coast);
+    assert_eq!(c3.tau_ff, 0.0);
+    assert!(c3.roll_limit_nm.is_none());
+    // The frame stops (after the shortest coast): the slow spin-down, its torque's yaw
+    // share below the kinetic scrub, the roll law within the stuck tyre's budget.
+    let mut c4 = c3;
+    for _ in 0..100 {
+        c4 = r.update(1.0, tol, w, 0.0, 1e-3).0;
+    }
+    assert_eq!(r.stage(), PulseStage::Slow);
+    assert!(c4.tau_ff.abs() * e.sin() < m.scrub_torque_max_nm);
+    let lim = c4.roll_limit_nm.expect("stuck: roll law on");
+    assert!(lim * e.sin() < m.scrub_torque_max_nm);
+    // Within tolerance but the wheel still spinning: not done.
+    let (_, done) = r.update(0.01, tol, w, 0.0, 1e-3);
+    assert!(!done);
+    // Spun down and within tolerance: done, no new pulse.
+    let mut done = false;
+    for _ in 0..2000 {
+        done = r.update(0.01, tol, 0.0, 0.0, 1e-3).1;
+        if done {
+            break;
+        }
+    }
+    assert!(done && r.pulses() == 1);
 }

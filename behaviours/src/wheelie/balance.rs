@@ -230,8 +230,10 @@ pub struct WheelieBalance {
 /// Elevation of the balancer's roll axis during the turn, rad: 113°, past the vertical
 /// (tilted back). There the wheel's reaction torque gives the frame, yaw free, no roll
 /// acceleration (the roll reaction cancels the roll–yaw coupling of the pitched frame,
-/// `M_theta,alpha`), so a fast spin-up yaws the frame without disturbing the roll; with
-/// the tyre stuck the wheel keeps 78 % of the 60° axis's roll authority
+/// `M_theta,alpha`), so a fast spin-up yaws the frame without disturbing the roll (the
+/// scrub's own coupling during the coast leaves 0.05° and 0.5°/s after a 5 rad/s pulse,
+/// against 0.13° and 0.77°/s at 60°); with the tyre stuck the wheel keeps 78 % of the 60°
+/// axis's roll authority
 /// (docs/wheelie.md §3.3, `behaviours/tests/wheelie_ratchet.rs`).
 pub const TURN_AXIS_ELEVATION_RAD: f64 = 113.0 * std::f64::consts::PI / 180.0;
 
