@@ -213,6 +213,11 @@ pub struct WheelieSequence {
     stage_time_s: f64,
     prev_theta: Option<f64>,
     yaw_rate: f64,
+    /// The balancer wheel's speed reference while it is brought to rest before the
+    /// turn's tilt, rad/s.
+    spin_ref: f64,
+    /// The balancer wheel's inertia about its axis, kg m² (`M_beta,beta` at the wheelie).
+    wheel_inertia: f64,
 }
 
 impl WheelieSequence {
@@ -230,6 +235,8 @@ impl WheelieSequence {
             stage_time_s: 0.0,
             prev_theta: None,
             yaw_rate: 0.0,
+            spin_ref: 0.0,
+            wheel_inertia: balance.model.mass_matrix(&balance.law.q0)[(u::BETA, u::BETA)],
             hold: WheelieHold::new(balance),
             balance,
             settings,
@@ -305,15 +312,36 @@ impl WheelieSequence {
     /// axis at `beta2` moving at `beta2_dot` (the pitch following the equilibrium
     /// manifold), no heading feedback.
     fn stuck_towards(&self, obs: &Observation, beta2: f64, beta2_dot: f64) -> Command {
+        self.stuck_with(&self.balance.hold_stuck, obs, beta2, beta2_dot, 0.0)
+    }
+
+    /// A stuck-tyre law's command towards the static wheelie with the second axis at
+    /// `beta2` moving at `beta2_dot` and the balancer wheel at `beta_dot` rad/s.
+    fn stuck_with(
+        &self,
+        law: &super::balance::BalanceLaw,
+        obs: &Observation,
+        beta2: f64,
+        beta2_dot: f64,
+        beta_dot: f64,
+    ) -> Command {
         let b = &self.balance;
-        let Some(r) = b.reference(0.0, beta2, 0.0, beta2_dot, 0.0, obs.theta, self.yaw_rate) else {
+        let Some(r) = b.reference(
+            0.0,
+            beta2,
+            beta_dot,
+            beta2_dot,
+            0.0,
+            obs.theta,
+            self.yaw_rate,
+        ) else {
             return Command::default();
         };
         let (qv, mut uv) = self.hold.model_state(obs);
         uv[u::THETA] = self.yaw_rate;
         // The full drive: a roll correction may slip the tyre a little (the heading
         // moves), which costs less than losing the roll.
-        command_of(b.clamp(b.hold_stuck.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
+        command_of(b.clamp(law.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
     }
 
     /// The `Turn` phase's command: tilt in, pulse, tilt out (module docs).
@@ -324,22 +352,57 @@ impl WheelieSequence {
         self.stage_time_s += dt;
         match self.turn_stage {
             TurnStage::TiltIn | TurnStage::TiltOut => {
-                let (from, to) = if self.turn_stage == TurnStage::TiltIn {
+                let tilt_in = self.turn_stage == TurnStage::TiltIn;
+                let (from, to) = if tilt_in {
                     (b.beta2_0, beta2_turn)
                 } else {
                     (beta2_turn, b.beta2_0)
                 };
+                let (law_from, law_to) = if tilt_in {
+                    (&b.hold_stuck, &b.turn)
+                } else {
+                    (&b.turn, &b.hold_stuck)
+                };
+                if tilt_in && self.spin_ref != 0.0 {
+                    // First the balancer wheel is brought to rest slowly (the hold left
+                    // it turning; a spinning wheel tilted would give a gyroscopic roll
+                    // torque), the tyre stuck, the roll law at 60° on.
+                    let r = &self.settings.ratchet;
+                    let step = r.slow_torque_nm / self.wheel_inertia * dt;
+                    let ff = if self.spin_ref.abs() <= step {
+                        self.spin_ref = 0.0;
+                        0.0
+                    } else {
+                        self.spin_ref -= step * self.spin_ref.signum();
+                        -r.slow_torque_nm * self.spin_ref.signum()
+                    };
+                    let mut c = self.stuck_with(law_from, obs, from, 0.0, self.spin_ref);
+                    let lim = self.ratchet.stuck_limit_nm();
+                    c.tau_b = (c.tau_b + ff).clamp(-lim, lim);
+                    self.stage_time_s = 0.0;
+                    return c;
+                }
                 let s = (self.stage_time_s / tilt_s).min(1.0);
                 let rate = if s < 1.0 { (to - from) / tilt_s } else { 0.0 };
-                // The wheel free: between the two elevations the stuck wheel's roll
-                // authority passes through zero (its torque about the vertical at 90°),
-                // so the tilt is quick and the roll left to itself; the pitch law runs.
-                let mut c = self.stuck_towards(obs, from + (to - from) * s, rate);
-                if s < 1.0 {
+                let c = if s < 1.0 {
+                    // The wheel free: between the two elevations the stuck wheel's roll
+                    // authority passes through zero (its torque about the vertical at
+                    // 90°), so the tilt is quick and the roll left to itself; the pitch
+                    // law runs.
+                    let mut c = self.stuck_with(law_from, obs, from + (to - from) * s, rate, 0.0);
                     c.tau_b = 0.0;
-                }
+                    c
+                } else {
+                    let mut c = self.stuck_with(law_to, obs, to, 0.0, 0.0);
+                    if tilt_in {
+                        // The turn's law, as in the pulses: within the stuck tyre's share.
+                        let lim = self.ratchet.stuck_limit_nm();
+                        c.tau_b = c.tau_b.clamp(-lim, lim);
+                    }
+                    c
+                };
                 if s >= 1.0 && self.stage_time_s >= tilt_s + self.settings.turn_settle_s {
-                    if self.turn_stage == TurnStage::TiltIn {
+                    if tilt_in {
                         self.turn_stage = TurnStage::Pulses;
                         self.ratchet.start();
                     } else {
@@ -451,6 +514,7 @@ impl Behaviour for WheelieSequence {
                 self.heading_start = self.heading_hold;
                 self.turn_stage = TurnStage::TiltIn;
                 self.stage_time_s = 0.0;
+                self.spin_ref = obs.beta_dot;
             }
             self.phase = next;
             self.time_in_phase_s = 0.0;
