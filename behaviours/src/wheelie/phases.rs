@@ -180,6 +180,11 @@ pub fn next_phase(
     }
 }
 
+/// Time constant of the balancer wheel's spin-down before the turn's tilt, s.
+const SPIN_DOWN_TIME_S: f64 = 0.2;
+/// The wheel counts as at rest for the tilt below this, rad/s.
+const SPIN_DOWN_REST_RAD_S: f64 = 0.05;
+
 /// The part of the `Turn` phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TurnStage {
@@ -213,9 +218,8 @@ pub struct WheelieSequence {
     stage_time_s: f64,
     prev_theta: Option<f64>,
     yaw_rate: f64,
-    /// The balancer wheel's speed reference while it is brought to rest before the
-    /// turn's tilt, rad/s.
-    spin_ref: f64,
+    /// The balancer wheel is being brought to rest before the turn's tilt.
+    spinning_down: bool,
     /// The balancer wheel's inertia about its axis, kg m² (`M_beta,beta` at the wheelie).
     wheel_inertia: f64,
 }
@@ -235,7 +239,7 @@ impl WheelieSequence {
             stage_time_s: 0.0,
             prev_theta: None,
             yaw_rate: 0.0,
-            spin_ref: 0.0,
+            spinning_down: false,
             wheel_inertia: balance.model.mass_matrix(&balance.law.q0)[(u::BETA, u::BETA)],
             hold: WheelieHold::new(balance),
             balance,
@@ -363,23 +367,19 @@ impl WheelieSequence {
                 } else {
                     (&b.turn, &b.hold_stuck)
                 };
-                if tilt_in && self.spin_ref != 0.0 {
-                    // First the balancer wheel is brought to rest slowly (the hold left
-                    // it turning; a spinning wheel tilted would give a gyroscopic roll
-                    // torque), the tyre stuck, the roll law at 60° on.
+                if tilt_in && self.spinning_down {
+                    // First the balancer wheel is brought to rest (the hold leaves it
+                    // turning; a spinning wheel tilted gives a gyroscopic roll torque):
+                    // a torque against its speed, no more than the slow spin-down's, the
+                    // tyre stuck, the roll law at 60° on.
                     let r = &self.settings.ratchet;
-                    let step = r.slow_torque_nm / self.wheel_inertia * dt;
-                    let ff = if self.spin_ref.abs() <= step {
-                        self.spin_ref = 0.0;
-                        0.0
-                    } else {
-                        self.spin_ref -= step * self.spin_ref.signum();
-                        -r.slow_torque_nm * self.spin_ref.signum()
-                    };
-                    let mut c = self.stuck_with(law_from, obs, from, 0.0, self.spin_ref);
+                    let ff = (-self.wheel_inertia * obs.beta_dot / SPIN_DOWN_TIME_S)
+                        .clamp(-r.slow_torque_nm, r.slow_torque_nm);
+                    let mut c = self.stuck_with(law_from, obs, from, 0.0, 0.0);
                     let lim = self.ratchet.stuck_limit_nm();
                     c.tau_b = (c.tau_b + ff).clamp(-lim, lim);
                     self.stage_time_s = 0.0;
+                    self.spinning_down = obs.beta_dot.abs() > SPIN_DOWN_REST_RAD_S;
                     return c;
                 }
                 let s = (self.stage_time_s / tilt_s).min(1.0);
@@ -514,7 +514,7 @@ impl Behaviour for WheelieSequence {
                 self.heading_start = self.heading_hold;
                 self.turn_stage = TurnStage::TiltIn;
                 self.stage_time_s = 0.0;
-                self.spin_ref = obs.beta_dot;
+                self.spinning_down = true;
             }
             self.phase = next;
             self.time_in_phase_s = 0.0;
