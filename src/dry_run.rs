@@ -22,6 +22,7 @@ use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::Scenario;
+use draisine_sim::wheelie::WheelieParams;
 use draisine_sim::{Configuration, ModelParams, ObservationSource, SimOptions, SimPlant};
 
 /// A dry run could not be set up.
@@ -65,15 +66,38 @@ pub fn model_params(
     Ok(p)
 }
 
+/// The robot's wheelie section: `<robot name>-wheelie.ron` beside the robot file at
+/// `robot_path`, parsed and range-checked; `None` when there is no such file (the robot
+/// cannot run a wheelie in the simulator: a wheelie mode's handover is refused).
+pub fn wheelie_section(
+    robot_path: &std::path::Path,
+    robot: &Robot,
+) -> Result<Option<WheelieParams>, String> {
+    let path = robot_path
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(format!("{}-wheelie.ron", robot.name));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("reading the wheelie section {}: {e}", path.display()))?;
+    WheelieParams::from_ron_str(&text)
+        .map(Some)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// The simulated robot of a dry run: model parameters `params` (the robot file's limits,
 /// sensors and flywheel), the full model, the scenario and sensor noise drawn from `seed`,
-/// observations through the estimator designed for the nominal robot.
+/// observations through the estimator designed for the nominal robot; with the robot's
+/// wheelie section, the wheelie plant (built with `params`) while a wheelie runs.
 pub fn plant(
     robot: &Robot,
     gains: &GainTable,
     scenario: &Scenario,
     seed: u64,
     params: ModelParams,
+    wheelie: Option<&WheelieParams>,
 ) -> SimPlant {
     let estimator = StateEstimator::new(robot.params.b.value, &gains.estimator);
     let options = SimOptions {
@@ -81,13 +105,17 @@ pub fn plant(
         configuration: Configuration::Full(Default::default()),
         ..SimOptions::default()
     };
-    SimPlant::with_params(
+    let plant = SimPlant::with_params(
         robot,
         params,
         scenario,
         options,
         ObservationSource::Estimator(Box::new(estimator)),
-    )
+    );
+    match wheelie {
+        Some(w) => plant.with_wheelie(w),
+        None => plant,
+    }
 }
 
 /// A checked mission ready for any number of dry runs (it is `Sync`: one serves every
@@ -100,6 +128,7 @@ pub struct DryRun {
     limits: Limits,
     scenario: Scenario,
     config: RunConfig,
+    wheelie: Option<WheelieParams>,
 }
 
 impl DryRun {
@@ -120,7 +149,15 @@ impl DryRun {
             gains,
             limits,
             config,
+            wheelie: None,
         }
+    }
+
+    /// The same runs with the robot's wheelie section (the simulator's wheelie plant;
+    /// [`wheelie_section`] loads it).
+    pub fn with_wheelie(mut self, wheelie: Option<WheelieParams>) -> DryRun {
+        self.wheelie = wheelie;
+        self
     }
 
     /// Load and check the mission at `path` with the robot file it names and the gain
@@ -140,7 +177,8 @@ impl DryRun {
         let limits =
             Limits::from_robot(&robot).within(&draisine_behaviours::registry::envelope_of(&gains));
         let checked = check::check(&loaded, &limits).map_err(|d| d.to_string())?;
-        Ok(DryRun::new(robot, gains, &checked, limits, config))
+        let wheelie = wheelie_section(&robot_path, &robot)?;
+        Ok(DryRun::new(robot, gains, &checked, limits, config).with_wheelie(wheelie))
     }
 
     /// The mission's runtime, at its initial mode.
@@ -167,6 +205,7 @@ impl DryRun {
             &self.scenario,
             seed,
             params,
+            self.wheelie.as_ref(),
         ))
     }
 

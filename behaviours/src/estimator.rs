@@ -17,8 +17,14 @@
 //!   difference of a 2000-count encoder is quantised to about 1 m/s: it needs averaging);
 //!   after a reset the filter is the running mean until one time constant has passed.
 //! - **Dead reckoning** of `theta, x, y`: `theta_dot = w omega_yaw + (1 - w) v_r sigma` (gyro weight
-//!   `w`; the yaw gyro's bias is learned while standing still), then the rear contact moves
+//!   `w`; the yaw gyro's bias is learned while standing still on both wheels), then the rear contact moves
 //!   by `v_r (cos theta, sin theta)` (2.4), (2.19); midpoint rule.
+//!   With the front wheel off the ground (a wheelie) the steering's kinematics do not
+//!   hold: the yaw rate is the gyro's alone.
+//! - **Wheelie quantities**: pitch and pitch rate from the IMU as measured (the gyro's
+//!   bias left in: 0.2°/s against the wheelie's 3° pitch tolerance), the second balancer
+//!   axis from its encoder with its rate low-passed as the first's (`rate_filter_s`), the
+//!   front contact from its switch.
 //! - A sample older than `stale_after_s` (health) is not folded in: the estimate coasts on
 //!   its last rates.
 
@@ -34,6 +40,7 @@ pub struct StateEstimator {
     gyro_bias: f64,
     alpha_dot: f64,
     beta_dot: f64,
+    beta2_dot: f64,
     sigma_dot: f64,
     v_r: f64,
     yaw_bias: f64,
@@ -63,6 +70,7 @@ impl StateEstimator {
             gyro_bias: 0.0,
             alpha_dot: 0.0,
             beta_dot: 0.0,
+            beta2_dot: 0.0,
             sigma_dot: 0.0,
             v_r: 0.0,
             yaw_bias: 0.0,
@@ -107,7 +115,7 @@ impl StateEstimator {
             pitch: m.imu_pitch,
             pitch_dot: m.imu_pitch_rate,
             beta2: m.beta2,
-            beta2_dot: m.beta2_dot,
+            beta2_dot: self.beta2_dot,
             shift: m.shift,
             front_contact: m.front_contact,
             health: m.health,
@@ -121,6 +129,7 @@ impl Estimator for StateEstimator {
         self.gyro_bias = 0.0;
         self.alpha_dot = m.imu_roll_rate;
         self.beta_dot = m.beta_dot;
+        self.beta2_dot = m.beta2_dot;
         let (_, ds) = self.sigma_of(m.phi);
         self.sigma_dot = m.phi_dot * ds;
         self.v_r = m.wheel_speed;
@@ -145,6 +154,7 @@ impl Estimator for StateEstimator {
         }
         if enc_fresh {
             self.beta_dot = low_pass(self.beta_dot, m.beta_dot, g.rate_filter_s, dt);
+            self.beta2_dot = low_pass(self.beta2_dot, m.beta2_dot, g.rate_filter_s, dt);
             let (_, ds) = self.sigma_of(m.phi);
             self.sigma_dot = low_pass(self.sigma_dot, m.phi_dot * ds, g.rate_filter_s, dt);
             // Until one time constant has passed, the filter is the running mean of the
@@ -154,12 +164,15 @@ impl Estimator for StateEstimator {
         }
         let (sigma, _) = self.sigma_of(m.phi);
         let kinematic = self.v_r * sigma;
-        let standing = self.v_r.abs() < 0.02 && enc_fresh;
+        let standing = self.v_r.abs() < 0.02 && enc_fresh && m.front_contact;
         if standing && imu_fresh {
-            // Standing still the true yaw rate is zero: what the gyro reads is its bias.
+            // Standing still on both wheels the true yaw rate is zero: what the gyro reads
+            // is its bias (not on the rear wheel alone: a wheelie turns on the spot).
             self.yaw_bias = low_pass(self.yaw_bias, m.imu_yaw_rate, 2.0, dt);
         }
-        let yaw_rate = if imu_fresh {
+        let yaw_rate = if imu_fresh && !m.front_contact {
+            m.imu_yaw_rate - self.yaw_bias
+        } else if imu_fresh {
             g.yaw_gyro_weight * (m.imu_yaw_rate - self.yaw_bias)
                 + (1.0 - g.yaw_gyro_weight) * kinematic
         } else {
@@ -211,6 +224,39 @@ mod tests {
         assert!(o.alpha_dot.abs() < 1e-6 && (o.alpha - 0.01).abs() < 1e-6);
     }
 
+    /// In a wheelie (front wheel up) the heading follows the yaw gyro alone, whatever the
+    /// gyro weight: turning at 0.5 rad/s (the wheelie turn's heading rate,
+    /// `SequenceSettings::turn_rate_rad_s`) for 2 s gives 1 rad; pitch and the second axis
+    /// pass through from the IMU and its encoder.
+    #[test]
+    fn in_a_wheelie_the_heading_is_the_gyros() {
+        let mut g = gains();
+        g.yaw_gyro_weight = 0.0;
+        let mut e = StateEstimator::new(1.06, &g);
+        let m = Measurement {
+            imu_yaw_rate: 0.5,
+            imu_pitch: 0.9,
+            imu_pitch_rate: -0.1,
+            beta2: 0.2,
+            front_contact: false,
+            ..Measurement::default()
+        };
+        e.reset(&m);
+        let mut o = Observation::default();
+        for k in 0..2000 {
+            o = e.update(
+                &Measurement {
+                    t_s: k as f64 * 1e-3,
+                    ..m
+                },
+                1e-3,
+            );
+        }
+        assert!((o.theta - 1.0).abs() < 1e-9, "{}", o.theta);
+        assert_eq!((o.pitch, o.pitch_dot, o.beta2), (0.9, -0.1, 0.2));
+        assert!(!o.front_contact);
+    }
+
     /// Dead reckoning on a circle: `sigma = tan(phi)/b = 0.2 1/m` at 2 m/s comes back to the
     /// start after one turn, 2π / (v sigma) s (2.19).
     #[test]
@@ -222,6 +268,7 @@ mod tests {
         let m = Measurement {
             phi: (0.2 * b).atan(),
             wheel_speed: 2.0,
+            front_contact: true,
             ..Measurement::default()
         };
         e.reset(&m);

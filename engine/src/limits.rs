@@ -94,12 +94,18 @@ impl Default for Envelope {
 
 impl Limits {
     /// The limits of a robot file: its actuator bounds, speed, acceleration and path
-    /// curvature. The robot file does not (yet) give a wheelie speed, a fall angle, a
-    /// lean step or a second-axis torque: those keep [`Limits::default`]'s values.
+    /// curvature. The wheelie speed is bounded by the robot's speed `v_max` (the robot file
+    /// sets no wheelie speed of its own: the wheelie controller's tested envelope narrows
+    /// it, [`Limits::within`]); the second balancer axis by `tau_b_max` (the same
+    /// actuator class on both axes, as the wheelie section of the robot file says). The
+    /// robot file does not (yet) give a fall angle or a lean step: those keep
+    /// [`Limits::default`]'s values.
     pub fn from_robot(robot: &crate::robot::Robot) -> Limits {
         let l = &robot.limits;
         Limits {
             max_speed_m_s: l.v_max,
+            max_wheelie_speed_m_s: l.v_max,
+            max_tau_b2_nm: l.tau_b_max,
             max_accel_m_s2: l.a_max,
             default_accel_m_s2: l.a_max / 2.0,
             max_curvature_per_m: l.sigma_max,
@@ -146,6 +152,7 @@ impl Limits {
                 lo
             },
             brake: c.brake,
+            wheelie: c.wheelie,
         };
         if bad {
             out.brake = true;
@@ -168,6 +175,7 @@ mod tests {
             tau_b2: 1.0,
             shift_target: 9.0,
             brake: false,
+            wheelie: true,
         });
         assert!(changed);
         assert_eq!(c.tau_b, l.max_tau_b_nm);
@@ -176,6 +184,7 @@ mod tests {
         assert!(c.brake, "a non-finite command brakes");
         assert_eq!(c.tau_b2, 1.0);
         assert_eq!(c.shift_target, l.shift_range_m.1);
+        assert!(c.wheelie, "the wheelie flag passes through");
         let ok = Command {
             tau_b: 1.0,
             ..Command::default()

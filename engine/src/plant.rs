@@ -119,6 +119,12 @@ pub struct Command {
     pub shift_target: f64,
     /// Brake the rear wheel (safe stop).
     pub brake: bool,
+    /// The active behaviour runs the wheelie: it drives the second balancer axis
+    /// (`Channels::TAU_B2`), which only the wheelie has. Set by
+    /// [`crate::behaviour::merge_channels`] from the behaviour's channel set, so no
+    /// behaviour sets it by hand. The simulator integrates its wheelie plant while it is
+    /// set (and until the front wheel is down again); the robot ignores it.
+    pub wheelie: bool,
 }
 
 /// A plant failure that ends the run (not a fault the mission can react to: those are

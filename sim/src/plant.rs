@@ -19,6 +19,41 @@
 //! Nothing in `observe`, `actuate` or `advance` allocates (except the error message of a
 //! diverged run, which ends it).
 //!
+//! # The wheelie handover
+//! The full model (2.26) has no pitch: it cannot lift the front wheel. A plant built
+//! [`SimPlant::with_wheelie`] also carries the wheelie plant of [`crate::wheelie`] (built
+//! from the run's model parameters and the robot's wheelie section) and integrates it
+//! instead of the full model while a wheelie runs:
+//! - **Trigger**: [`Command::wheelie`], which the engine sets when the active behaviour
+//!   drives the wheelie's own channel (the second balancer axis, `TAU_B2`). The first
+//!   tick with it set hands the state over to the wheelie plant (both wheels down); the
+//!   first tick without it *and* with the front wheel down hands it back (a mode that
+//!   leaves the wheelie with the front wheel up, a failsafe's safe stop, keeps the
+//!   wheelie plant until the front wheel lands).
+//! - **In** (`[x, y, theta, alpha, beta, alpha', beta', v_r]` carried over): the wheel's
+//!   spin rate `v_r / r`, pitch, `beta2` and their rates 0, the yaw rate 0 (the steering
+//!   is locked straight in the wheelie plant, so `sigma`, `sigma'` are taken as 0: the
+//!   wheelie starts from a straight). The wheel's spin angle starts at the rolled
+//!   distance over `r` (it drops out of the equations).
+//! - **Out**: the same eight, `v_r = r phi'`, `sigma = sigma' = 0` (steering straight).
+//!   The full model has no second axis: `beta2` (held at 0 by the set-down) and its rate
+//!   are dropped, as is the yaw rate (0 with both wheels down).
+//! - **The balancer's mass** must be at the centre (the wheelie section's
+//!   `balancer_shift_m`, the flywheel "centre" of the robot file): the full model moves
+//!   it, the wheelie plant has it fixed. A handover with the mass elsewhere (more than
+//!   [`WHEELIE_SHIFT_TOLERANCE_M`] off, or still moving) is **refused with a run error**
+//!   ([`PlantError::Diverged`] saying so): the mission must draw the mass in before its
+//!   wheelie (a flywheel balance step), as `missions/narrow-alley.ron` does. The
+//!   wheelie's behaviours do not drive the linear motor, so the engine holds its target
+//!   at the bottom of its range (the centre) throughout.
+//! - **Actuators** go through the same limits and faults (the second axis is drive 4,
+//!   `balancer_pitch`, limited to the wheelie section's `tau_b2_max_nm`); the brake is the
+//!   same rear-wheel force law. **Sensors** keep sampling the wheelie's state (the IMU's
+//!   pitch and pitch rate, the second axis' encoder, the front contact switch), and the
+//!   estimator sees them as on the robot. **Disturbances**: sensor and actuator faults
+//!   act through the wheelie; the wheelie plant takes no external torque, so pushes, wind
+//!   and rough ground are not applied while it runs (a gap, said in `docs/wheelie.md`).
+//!
 //! The linear motor (balancer shift) is always simulated as the servo of
 //! [`crate::flywheel`]. In [`Configuration::Flywheel`] its motion enters the dynamics
 //! exactly; in [`Configuration::Full`] and [`Configuration::BalancerOnly`] the current
@@ -37,6 +72,14 @@ use crate::full::{FullInput, FullModel, Locks, ix};
 use crate::ode::{OdeSystem, rk4_substeps};
 use crate::params::ModelParams;
 use crate::sensors::{SensorModel, Truth};
+use crate::wheelie::model::{NQ, q as wq, u as wu};
+use crate::wheelie::{Contact, ContactEvent, WheelieModel, WheelieParams, WheeliePlant};
+
+/// How far from the wheelie section's balancer shift (the centre) the linear motor may be
+/// when a wheelie starts, m: 5 mm, half a percent of the travel (`shift_out` 0.25 m); the
+/// 10 Hz servo settles inside it 0.5 s after being sent to the centre. Also the largest
+/// shift speed, m/s, at the handover (the mass must be at rest there).
+pub const WHEELIE_SHIFT_TOLERANCE_M: f64 = 0.005;
 
 /// `angle` wrapped into `(-π, π]`, rad.
 fn wrap_angle(angle: f64) -> f64 {
@@ -130,7 +173,25 @@ pub struct SimPlant {
     source: ObservationSource,
     measurement: Measurement,
     observation: Observation,
+    wheelie: Option<Wheelie>,
 }
+
+/// The wheelie plant of a [`SimPlant`]: its model, and the plant while a wheelie runs.
+#[derive(Debug, Clone)]
+struct Wheelie {
+    model: WheelieModel,
+    active: Option<WheeliePlant>,
+    /// Contact events of the wheelies so far (lift-offs and landings, run time).
+    events: [Option<ContactEvent>; WHEELIE_EVENTS],
+    n_events: usize,
+    /// Run time at the start of the current wheelie plant (its own clock starts at 0).
+    t0: f64,
+    /// Events of the current wheelie plant already copied.
+    seen: usize,
+}
+
+/// The most wheelie contact events a [`SimPlant`] keeps (the first ones).
+pub const WHEELIE_EVENTS: usize = 16;
 
 /// A servo-only system for the shift when the model does not carry it.
 struct Servo<'a> {
@@ -196,10 +257,49 @@ impl SimPlant {
             source,
             measurement: Measurement::default(),
             observation: Observation::default(),
+            wheelie: None,
         };
         plant.set_configuration(options.configuration);
         plant.restart();
         plant
+    }
+
+    /// The same plant able to run wheelies: it carries the wheelie plant built from its
+    /// model parameters and the robot's wheelie section `wheelie` (module docs, "The
+    /// wheelie handover").
+    pub fn with_wheelie(mut self, wheelie: &WheelieParams) -> Self {
+        self.wheelie = Some(Wheelie {
+            model: WheelieModel::new(&self.p0, wheelie),
+            active: None,
+            events: [None; WHEELIE_EVENTS],
+            n_events: 0,
+            t0: 0.0,
+            seen: 0,
+        });
+        self
+    }
+
+    /// Whether the wheelie plant is running (between the two handovers).
+    pub fn in_wheelie(&self) -> bool {
+        self.wheelie.as_ref().is_some_and(|w| w.active.is_some())
+    }
+
+    /// The running wheelie plant, if a wheelie runs.
+    pub fn wheelie_plant(&self) -> Option<&WheeliePlant> {
+        self.wheelie.as_ref().and_then(|w| w.active.as_ref())
+    }
+
+    /// The wheelie plant's model, if the plant can run wheelies.
+    pub fn wheelie_model(&self) -> Option<&WheelieModel> {
+        self.wheelie.as_ref().map(|w| &w.model)
+    }
+
+    /// The contact events of every wheelie so far, in run time (the first
+    /// [`WHEELIE_EVENTS`]).
+    pub fn wheelie_events(&self) -> impl Iterator<Item = ContactEvent> + '_ {
+        self.wheelie
+            .iter()
+            .flat_map(|w| w.events.iter().take(w.n_events).flatten().copied())
     }
 
     /// Set the state (full-model layout, [`crate::full::ix`]) and the linear motor's
@@ -286,8 +386,14 @@ impl SimPlant {
         }
     }
 
-    /// The constrained energy of the current state in the current model, J.
+    /// The constrained energy of the current state in the current model, J (in a
+    /// wheelie: the wheelie model's `T + V`, whose potential has another zero).
     pub fn energy(&self) -> f64 {
+        if let Some(wp) = self.wheelie_plant() {
+            let (qv, uv) = crate::wheelie::model::split(wp.state());
+            let (t, v) = wp.model().energy(&qv, &uv);
+            return t + v;
+        }
         match self.options.configuration {
             Configuration::Flywheel => {
                 FlywheelBalancer::new(self.p0, self.shift_p).energy(&self.flywheel_x())
@@ -296,8 +402,23 @@ impl SimPlant {
         }
     }
 
-    /// The true state as an observation (with the sensors' health).
+    /// The true state as an observation (with the sensors' health). In a wheelie the
+    /// full-model state follows the wheelie plant (roll, balancer, pose, speed); pitch, the
+    /// second axis and the front contact come from the wheelie plant.
     pub fn truth(&self) -> Observation {
+        let mut o = self.full_truth();
+        if let Some(wp) = self.wheelie_plant() {
+            let (qv, uv) = crate::wheelie::model::split(wp.state());
+            o.pitch = qv[wq::PSI];
+            o.pitch_dot = uv[wu::PSI];
+            o.beta2 = qv[wq::BETA2];
+            o.beta2_dot = uv[wu::BETA2];
+            o.front_contact = wp.contact() == Contact::BothWheels;
+        }
+        o
+    }
+
+    fn full_truth(&self) -> Observation {
         let x = &self.x;
         Observation {
             t_s: self.t,
@@ -360,7 +481,7 @@ impl SimPlant {
 
     fn truth_sample(&self) -> Truth {
         let x = &self.x;
-        Truth {
+        let mut truth = Truth {
             t_s: self.t,
             alpha: x[ix::ALPHA],
             alpha_dot: x[ix::ALPHA_DOT],
@@ -369,7 +490,154 @@ impl SimPlant {
             phi: (self.p0.b * x[ix::SIGMA]).atan(),
             wheel_distance: self.wheel_distance,
             shift: self.shift[0],
+            pitch: 0.0,
+            pitch_rate: 0.0,
+            beta2: 0.0,
+            front_contact: true,
+        };
+        if let Some(wp) = self.wheelie_plant() {
+            // `self.x` follows the wheelie plant's roll, balancer and speed (see
+            // `advance`); the wheelie adds pitch, yaw rate, the second axis and contact.
+            let (qv, uv) = crate::wheelie::model::split(wp.state());
+            truth.yaw_rate = uv[wu::THETA];
+            truth.pitch = qv[wq::PSI];
+            truth.pitch_rate = uv[wu::PSI];
+            truth.beta2 = qv[wq::BETA2];
+            truth.front_contact = wp.contact() == Contact::BothWheels;
         }
+        truth
+    }
+
+    /// Hand the state over from the full model to the wheelie plant (module docs), or
+    /// refuse with the reason.
+    fn enter_wheelie(&mut self) -> Result<(), PlantError> {
+        let t_s = self.t;
+        let refuse = |reason: String| PlantError::Diverged {
+            t_s,
+            reason: format!("wheelie handover refused: {reason}"),
+        };
+        let Some(w) = self.wheelie.as_mut() else {
+            return Err(refuse(
+                "the mission runs a wheelie, but this simulated robot has no wheelie \
+                 section (`<robot>-wheelie.ron` beside the robot file)"
+                    .to_string(),
+            ));
+        };
+        if !matches!(self.options.configuration, Configuration::Full(_)) {
+            return Err(refuse(format!(
+                "the simulator runs the {:?} model, which does not ride; a wheelie starts \
+                 from the full model",
+                self.options.configuration
+            )));
+        }
+        let centre = w.model.params.balancer_shift_m;
+        let [shift, shift_dot] = self.shift;
+        if (shift - centre).abs() > WHEELIE_SHIFT_TOLERANCE_M
+            || shift_dot.abs() > WHEELIE_SHIFT_TOLERANCE_M
+        {
+            return Err(refuse(format!(
+                "the balancer's mass is {shift:.3} m from the joint (moving at \
+                 {shift_dot:.3} m/s); the wheelie needs it at rest at {centre:.3} m \
+                 (± {WHEELIE_SHIFT_TOLERANCE_M} m): draw it in before the wheelie (a \
+                 flywheel balance step)"
+            )));
+        }
+        let x = &self.x;
+        let r = w.model.consts.r;
+        let mut qv = [0.0; NQ];
+        qv[wq::X] = x[ix::X];
+        qv[wq::Y] = x[ix::Y];
+        qv[wq::THETA] = x[ix::THETA];
+        qv[wq::ALPHA] = x[ix::ALPHA];
+        qv[wq::PHI] = self.wheel_distance / r;
+        qv[wq::BETA] = x[ix::BETA];
+        let mut uv = [0.0; crate::wheelie::model::NU];
+        uv[wu::ALPHA] = x[ix::ALPHA_DOT];
+        uv[wu::PHI] = x[ix::V_R] / r;
+        uv[wu::BETA] = x[ix::BETA_DOT];
+        let x0 = crate::wheelie::model::join(&qv, &uv);
+        w.active = Some(WheeliePlant::new(w.model, x0, Contact::BothWheels));
+        w.t0 = self.t;
+        w.seen = 0;
+        self.x[ix::SIGMA] = 0.0;
+        self.x[ix::SIGMA_DOT] = 0.0;
+        Ok(())
+    }
+
+    /// Hand the state back from the wheelie plant to the full model (module docs).
+    fn leave_wheelie(&mut self) {
+        if let Some(w) = self.wheelie.as_mut() {
+            w.active = None;
+        }
+        self.x[ix::SIGMA] = 0.0;
+        self.x[ix::SIGMA_DOT] = 0.0;
+    }
+
+    /// One tick of the wheelie plant with the applied inputs; `self.x` follows its
+    /// state (roll, balancer, heading, position, speed; steering straight).
+    fn advance_wheelie(
+        &mut self,
+        dt: f64,
+        f_r: f64,
+        tau_b: f64,
+        tau_b2: f64,
+    ) -> Result<(), PlantError> {
+        let Some(w) = self.wheelie.as_mut() else {
+            return Ok(());
+        };
+        let Some(wp) = w.active.as_mut() else {
+            return Ok(());
+        };
+        wp.actuate(&Command {
+            f_r,
+            tau_b,
+            tau_b2,
+            ..Command::default()
+        });
+        wp.advance(dt).map_err(|e| match e {
+            PlantError::Diverged { t_s, reason } | PlantError::Io { t_s, reason } => {
+                PlantError::Diverged {
+                    t_s: w.t0 + t_s,
+                    reason,
+                }
+            }
+        })?;
+        let fresh: usize = wp.events().count();
+        if fresh > w.seen {
+            for e in wp.events().skip(w.seen) {
+                let e = match *e {
+                    ContactEvent::LiftOff { t_s } => ContactEvent::LiftOff { t_s: w.t0 + t_s },
+                    ContactEvent::Landing {
+                        t_s,
+                        normal_impulse_ns,
+                        energy_loss_j,
+                    } => ContactEvent::Landing {
+                        t_s: w.t0 + t_s,
+                        normal_impulse_ns,
+                        energy_loss_j,
+                    },
+                };
+                if w.n_events < WHEELIE_EVENTS {
+                    w.events[w.n_events] = Some(e);
+                    w.n_events += 1;
+                }
+            }
+            w.seen = fresh;
+        }
+        let (qv, uv) = crate::wheelie::model::split(wp.state());
+        let r = w.model.consts.r;
+        let x = &mut self.x;
+        x[ix::X] = qv[wq::X];
+        x[ix::Y] = qv[wq::Y];
+        x[ix::THETA] = qv[wq::THETA];
+        x[ix::ALPHA] = qv[wq::ALPHA];
+        x[ix::BETA] = qv[wq::BETA];
+        x[ix::ALPHA_DOT] = uv[wu::ALPHA];
+        x[ix::BETA_DOT] = uv[wu::BETA];
+        x[ix::V_R] = r * uv[wu::PHI];
+        x[ix::SIGMA] = 0.0;
+        x[ix::SIGMA_DOT] = 0.0;
+        Ok(())
     }
 
     fn make_observation(&mut self, dt: f64) -> Observation {
@@ -469,14 +737,42 @@ impl Plant for SimPlant {
             } else {
                 c.shift_target.clamp(lim.shift_min, lim.shift_max)
             };
+        // The wheelie handovers (module docs): in on the first wheelie command, out on
+        // the first other one with the front wheel down.
+        if c.wheelie && !self.in_wheelie() {
+            self.enter_wheelie()?;
+        } else if !c.wheelie
+            && self
+                .wheelie_plant()
+                .is_some_and(|wp| wp.contact() == Contact::BothWheels)
+        {
+            self.leave_wheelie();
+        }
+        let in_wheelie = self.in_wheelie();
+        let tau_b2 = match &self.wheelie {
+            Some(w) if in_wheelie => self.actuator(4, c.tau_b2, w.model.params.tau_b2_max_nm),
+            _ => 0.0,
+        };
         self.applied = Command {
             tau_b,
-            tau_sigma,
+            tau_sigma: if in_wheelie { 0.0 } else { tau_sigma },
             f_r,
-            tau_b2: 0.0,
+            tau_b2,
             shift_target,
             brake: c.brake,
+            wheelie: in_wheelie,
         };
+        let n = (dt / self.options.max_substep_s).ceil().max(1.0) as usize;
+        let v0 = self.x[ix::V_R];
+        if in_wheelie {
+            self.advance_wheelie(dt, f_r, tau_b, tau_b2)?;
+            let servo = Servo {
+                p: &self.shift_p,
+                target: shift_target,
+            };
+            rk4_substeps(&servo, self.t, &mut self.shift, dt, n);
+            return self.finish_tick(dt, v0);
+        }
 
         let p = self.params();
         let (tau_b, tau_sigma) = self.stops(&p, tau_b, tau_sigma);
@@ -489,8 +785,6 @@ impl Plant for SimPlant {
             - p.m_b * p.h_b * y_dd * cab;
         let push = self.effects.push_moment_n_m_s * ca;
 
-        let n = (dt / self.options.max_substep_s).ceil().max(1.0) as usize;
-        let v0 = self.x[ix::V_R];
         match self.options.configuration {
             Configuration::BalancerOnly => {
                 let mut sys = BalancerOnly::new(p);
@@ -545,6 +839,14 @@ impl Plant for SimPlant {
             };
             rk4_substeps(&servo, self.t, &mut self.shift, dt, n);
         }
+        self.finish_tick(dt, v0)
+    }
+}
+
+impl SimPlant {
+    /// The end of a tick: distance, time, the divergence check, the sensors and the
+    /// observation (`v0`: the rear speed at the tick's start).
+    fn finish_tick(&mut self, dt: f64, v0: f64) -> Result<(), PlantError> {
         let v1 = self.x[ix::V_R];
         let ds = 0.5 * (v0 + v1) * dt;
         self.wheel_distance += ds;

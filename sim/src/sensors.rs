@@ -2,6 +2,14 @@
 //! the encoders (rate, quantisation; rates from differences of quantised positions, as a
 //! drive's velocity estimate does), with the scenario's sensor faults. Seeded (ChaCha
 //! stream 1 of the run's seed); allocation-free after construction.
+//!
+//! The IMU measures roll, roll rate, yaw rate, pitch and pitch rate (the bus frames'
+//! `ImuRoll`, `ImuRollRate`, `ImuYawRate`, `ImuPitch`, `ImuPitchRate`), pitch with the
+//! angle's noise and bias, pitch rate with the gyro's; both wheels down the true pitch is 0.
+//! The second balancer axis `beta2` has an encoder like the first (the balancer's counts
+//! and faults, the fault's bias but no extra noise draw, so the random streams of runs
+//! without a wheelie are what they were). The front wheel's contact switch reports the
+//! truth.
 
 use draisine_engine::Measurement;
 use draisine_engine::plant::Health;
@@ -31,6 +39,14 @@ pub struct Truth {
     pub wheel_distance: f64,
     /// Linear motor position, m.
     pub shift: f64,
+    /// Pitch of the frame (wheelie), rad; 0 with both wheels down.
+    pub pitch: f64,
+    /// Pitch rate, rad/s.
+    pub pitch_rate: f64,
+    /// Second (sagittal) balancer axis, rad; 0 outside the wheelie.
+    pub beta2: f64,
+    /// The front wheel touches the ground (its contact switch).
+    pub front_contact: bool,
 }
 
 const HISTORY: usize = 256;
@@ -49,7 +65,7 @@ pub struct SensorModel {
     enc_stamp_s: f64,
     last_due_s: f64,
     last: Measurement,
-    prev_q: [f64; 3],
+    prev_q: [f64; 4],
 }
 
 fn quantise(x: f64, step: f64) -> f64 {
@@ -73,7 +89,7 @@ impl SensorModel {
             enc_stamp_s: f64::NEG_INFINITY,
             last_due_s: f64::NEG_INFINITY,
             last: Measurement::default(),
-            prev_q: [f64::NAN; 3],
+            prev_q: [f64::NAN; 4],
         }
     }
 
@@ -140,9 +156,9 @@ impl SensorModel {
                         (late.alpha_dot + gyro_bias + gyro_sd * n[1]).clamp(-range, range);
                     m.imu_yaw_rate =
                         (late.yaw_rate + gyro_bias + gyro_sd * n[2]).clamp(-range, range);
-                    // Both wheels down: no pitch (the wheelie plant reports it).
-                    m.imu_pitch = angle_sd * n[3];
-                    m.imu_pitch_rate = (gyro_bias + gyro_sd * n[4]).clamp(-range, range);
+                    m.imu_pitch = late.pitch + angle_bias + angle_sd * n[3];
+                    m.imu_pitch_rate =
+                        (late.pitch_rate + gyro_bias + gyro_sd * n[4]).clamp(-range, range);
                 }
             }
         }
@@ -186,6 +202,20 @@ impl SensorModel {
                     _ => m.wheel_speed = rate + f.bias + noise,
                 }
             }
+            // The second balancer axis: the balancer's encoder and its faults.
+            let step2 = tau / enc.balancer_counts_per_rev;
+            let pos2 = quantise(truth.beta2, step2);
+            let dt2 = t - self.last_due_s;
+            let rate2 = if self.prev_q[3].is_finite() && dt2 > 0.0 {
+                (pos2 - self.prev_q[3]) / dt2
+            } else {
+                0.0
+            };
+            self.prev_q[3] = pos2;
+            let f2 = faults[1];
+            if !f2.dropout && !f2.freeze {
+                (self.last.beta2, self.last.beta2_dot) = (pos2 + f2.bias, rate2);
+            }
             self.last.shift = quantise(truth.shift, enc.shift_resolution_m);
             self.last_due_s = t;
             if any {
@@ -197,7 +227,7 @@ impl SensorModel {
         m.health = health;
         m.health.imu_age_s = t - self.imu_stamp_s + imu.latency_s;
         m.health.encoder_age_s = t - self.enc_stamp_s;
-        m.front_contact = true;
+        m.front_contact = truth.front_contact;
         m
     }
 
@@ -210,7 +240,7 @@ impl SensorModel {
         self.enc_stamp_s = f64::NEG_INFINITY;
         self.last_due_s = f64::NEG_INFINITY;
         self.last = Measurement::default();
-        self.prev_q = [f64::NAN; 3];
+        self.prev_q = [f64::NAN; 4];
     }
 }
 

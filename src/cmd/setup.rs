@@ -35,6 +35,8 @@ pub struct Prepared {
     pub checked: Checked,
     /// The runtime, at its initial mode.
     pub runtime: Runtime,
+    /// The robot's wheelie section, if it has one (the simulator's wheelie plant).
+    pub wheelie: Option<draisine_sim::wheelie::WheelieParams>,
 }
 
 /// Load, check and compile `mission`; `robot` and `gains` override the files the mission
@@ -58,6 +60,7 @@ pub fn prepare(
             gains: v.gains,
             checked: v.checked,
             runtime,
+            wheelie: v.wheelie,
         }))
 }
 

@@ -3,7 +3,8 @@
 //! Wiring only: the mission is loaded, checked and compiled by the engine ([`super::setup`]),
 //! the plant is the dry run's [`SimPlant`] ([`dry_run::plant`]: full model (2.26), sensors,
 //! the mission's scenario of disturbances and faults, all drawn from `--seed`, observations
-//! through the same state estimator the robot uses), and the engine's runner runs the loop.
+//! through the same state estimator the robot uses; with the robot's wheelie section, the
+//! wheelie plant while a wheelie runs), and the engine's runner runs the loop.
 //! Exit 0 when the mission completes or ends in the safe stop it declares as expected.
 
 use std::path::PathBuf;
@@ -70,6 +71,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         &prepared.checked.scenario,
         args.seed,
         ModelParams::from_robot(&prepared.robot),
+        prepared.wheelie.as_ref(),
     );
     let mut log = match &args.log {
         Some(path) => {

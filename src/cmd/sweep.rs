@@ -164,7 +164,8 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         &prepared.checked,
         *prepared.runtime.limits(),
         config,
-    );
+    )
+    .with_wheelie(prepared.wheelie);
     let rerun = Rerun::new(&args, &mission, runs);
     let shard = args.shard.unwrap_or(Shard::ALL);
     let specs = match args.only {

@@ -13,6 +13,7 @@ use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
 use draisine_engine::robot::Robot;
 use draisine_engine::source::Diagnostics;
+use draisine_sim::wheelie::WheelieParams;
 
 /// Arguments of `draisine validate`.
 #[derive(Debug, clap::Args)]
@@ -42,6 +43,9 @@ pub struct Valid {
     pub limits: Limits,
     /// The checked mission.
     pub checked: Checked,
+    /// The robot's wheelie section (`<robot name>-wheelie.ron` beside the robot file),
+    /// when there is one: the simulator's wheelie plant is built from it.
+    pub wheelie: Option<WheelieParams>,
 }
 
 /// Print diagnostics as miette reports, each headed `file:line:col: message` on one line
@@ -95,6 +99,10 @@ pub fn load_checked(
         );
         ExitCode::FAILURE
     })?;
+    let wheelie = draisine::dry_run::wheelie_section(&robot_path, &robot_file).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::FAILURE
+    })?;
     let limits = Limits::from_robot(&robot_file).within(&envelope_of(&gain_table));
     let checked = check::check(&loaded, &limits).map_err(fail)?;
     Ok(Valid {
@@ -104,6 +112,7 @@ pub fn load_checked(
         gains: gain_table,
         limits,
         checked,
+        wheelie,
     })
 }
 
