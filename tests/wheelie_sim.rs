@@ -1,0 +1,277 @@
+//! The wheelie in the simulator, end to end (issue 7): a mission with a wheelie step runs
+//! through the engine's runtime on `draisine sim`'s plant, which hands the state over to
+//! the wheelie plant at the first wheelie mode and back after the landing
+//! (sim/src/plant.rs, "The wheelie handover").
+//!
+//! The mission is `tests/missions/wheelie-straight.ron` (ride, stop, draw the mass in,
+//! lift, hold, turn 1°, set down, land, mass out, ride on), checked against the product's
+//! limits with the wheelie angle limit widened to 1°: test-only, since
+//! `TurnEnvelope::TESTED` holds no angle yet and `draisine validate` refuses every turn.
+//!
+//! What runs today: with the true state as the observation the whole mission completes.
+//! Through the robot file's sensors and the state estimator (what `draisine sim` uses) it
+//! does not: the wheelie's lift is frontally unstable (see the ignored test's docs).
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use draisine::dry_run::{DryRun, wheelie_section};
+use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::registry::envelope_of;
+use draisine_engine::limits::Limits;
+use draisine_engine::log::{
+    BicycleGeometry, LogOptions, McapRecorder, Recorder, RunEnd, RunInfo, TickRecord,
+};
+use draisine_engine::mission::{check, parse};
+use draisine_engine::runner::{self, RunConfig, Summary};
+use draisine_sim::wheelie::ContactEvent;
+use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
+
+const MISSION: &str = "tests/missions/wheelie-straight.ron";
+
+/// One tick as the tests look at it: time, mode, true pitch, roll and front contact.
+#[derive(Debug, Clone, PartialEq)]
+struct Row {
+    t_s: f64,
+    mode: String,
+    pitch: f64,
+    alpha: f64,
+    front_contact: bool,
+}
+
+/// Keeps a [`Row`] of every tick and passes the tick on.
+struct Trace<'a> {
+    rows: Vec<Row>,
+    inner: &'a mut dyn Recorder,
+}
+
+impl Recorder for Trace<'_> {
+    fn record(&mut self, t: &TickRecord<'_>) {
+        let truth = t.truth.unwrap_or(t.observation);
+        self.rows.push(Row {
+            t_s: t.t_s,
+            mode: t.mode.to_string(),
+            pitch: truth.pitch,
+            alpha: truth.alpha,
+            front_contact: truth.front_contact,
+        });
+        self.inner.record(t);
+    }
+}
+
+struct Setup {
+    dry: DryRun,
+    robot: draisine_engine::robot::Robot,
+    scenario: draisine_engine::scenario::Scenario,
+}
+
+fn setup() -> Setup {
+    let path = common::root().join(MISSION);
+    let loaded = parse::load_file(&path).expect("the mission parses");
+    let robot = parse::load_robot(&loaded, None).expect("its robot loads");
+    let robot_path = parse::robot_path(&loaded);
+    let gains_path = robot_path.with_file_name("passol-gains.ron");
+    let gains = GainTable::load(&gains_path).expect("the gain table loads");
+    let mut limits = Limits::from_robot(&robot).within(&envelope_of(&gains));
+    // Test-only: the product's envelope holds no wheelie angle yet (module docs).
+    limits.max_wheelie_angle_rad = 1f64.to_radians();
+    let checked = check::check(&loaded, &limits).expect("the mission checks");
+    let wheelie = wheelie_section(&robot_path, &robot).expect("the wheelie section loads");
+    assert!(
+        wheelie.is_some(),
+        "passol-wheelie.ron lies beside passol.ron"
+    );
+    let config = RunConfig { max_time_s: 120.0 };
+    Setup {
+        dry: DryRun::new(robot.clone(), gains, &checked, limits, config).with_wheelie(wheelie),
+        robot,
+        scenario: checked.scenario,
+    }
+}
+
+/// A run of the mission with `seed`: the product's dry-run plant (sensors, estimator) or,
+/// with `perfect`, the same plant observing its true state.
+fn run(
+    perfect: bool,
+    seed: u64,
+    recorder: &mut dyn Recorder,
+) -> (Summary, Vec<Row>, Vec<ContactEvent>) {
+    let s = setup();
+    let mut runtime = s.dry.runtime().expect("the runtime builds");
+    let mut plant = if perfect {
+        let w = wheelie_section(&common::root().join("missions/robots/passol.ron"), &s.robot)
+            .expect("loads")
+            .expect("exists");
+        SimPlant::with_params(
+            &s.robot,
+            ModelParams::from_robot(&s.robot),
+            &s.scenario,
+            SimOptions {
+                seed,
+                ..SimOptions::default()
+            },
+            ObservationSource::PerfectState,
+        )
+        .with_wheelie(&w)
+    } else {
+        s.dry
+            .plant(seed, &BTreeMap::new())
+            .expect("the plant builds")
+    };
+    let truth = |p: &SimPlant| Some(p.truth());
+    let mut trace = Trace {
+        rows: Vec::new(),
+        inner: recorder,
+    };
+    let summary = runner::run(
+        &mut runtime,
+        &mut plant,
+        &truth,
+        &mut trace,
+        &RunConfig { max_time_s: 120.0 },
+    );
+    (summary, trace.rows, plant.wheelie_events().collect())
+}
+
+fn event_time(s: &Summary, kind: &str) -> Option<f64> {
+    s.events.iter().find(|e| e.kind == kind).map(|e| e.t_s)
+}
+
+/// With the true state observed, the mission completes: the three wheelie modes run in
+/// order, the engine sees `front_wheel_lifted` and `landed` at the wheelie plant's
+/// lift-off and landing (to the tick), the front wheel is up exactly in between and only
+/// in the wheelie's modes, the wheelie reaches its pitch (54.3° with the mass at the
+/// centre, docs/wheelie.md §1: more than 50° is asked), |roll| stays below 10° (issue 7),
+/// and the ride goes on after it.
+#[test]
+fn with_the_true_state_a_wheelie_on_a_straight_completes() {
+    let (s, rows, contact) = run(true, 1, &mut draisine_engine::log::NullRecorder);
+    assert!(s.expected, "{:?}: {:?}", s.outcome, s.events);
+    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    let at = |n: &str| names.iter().position(|m| *m == n).unwrap_or(usize::MAX);
+    assert!(at("draw_in") < at("hop.lift"));
+    assert!(at("hop.lift") < at("hop.turn") && at("hop.turn") < at("hop.land"));
+    assert!(
+        at("hop.land") < at("mass_out") && at("mass_out") < at("done"),
+        "{names:?}"
+    );
+    let [
+        ContactEvent::LiftOff { t_s: up },
+        ContactEvent::Landing { t_s: down, .. },
+    ] = contact[..]
+    else {
+        panic!("{contact:?}");
+    };
+    let lifted = event_time(&s, "front_wheel_lifted").expect("front_wheel_lifted");
+    let landed = event_time(&s, "landed").expect("landed");
+    // The engine sees an edge at the first observation after the event: within a tick.
+    assert!(lifted >= up && lifted - up <= 1.001e-3, "{lifted} vs {up}");
+    assert!(
+        landed >= down && landed - down <= 1.001e-3,
+        "{landed} vs {down}"
+    );
+    let mut max_pitch = 0.0f64;
+    for r in &rows {
+        let up_now = r.t_s > up && r.t_s <= down + 1e-9;
+        assert_eq!(!r.front_contact, up_now, "{r:?}");
+        if !r.front_contact {
+            assert!(r.mode.starts_with("hop."), "{r:?}");
+        } else {
+            assert_eq!(r.pitch, 0.0, "{r:?}");
+        }
+        max_pitch = max_pitch.max(r.pitch);
+    }
+    assert!(max_pitch > 50f64.to_radians(), "{}", max_pitch.to_degrees());
+    assert!(s.max_abs_roll_deg < 10.0, "{}", s.max_abs_roll_deg);
+    assert!(rows.iter().any(|r| r.mode == "out"));
+}
+
+/// The same seed gives the same run bit for bit through the engine and both handovers.
+#[test]
+fn the_same_seed_gives_the_same_wheelie_run_bit_for_bit() {
+    let (a, ra, ca) = run(true, 4, &mut draisine_engine::log::NullRecorder);
+    let (b, rb, cb) = run(true, 4, &mut draisine_engine::log::NullRecorder);
+    assert_eq!(ra, rb);
+    assert_eq!(ca, cb);
+    assert_eq!(a.events.len(), b.events.len());
+    for (x, y) in a.events.iter().zip(&b.events) {
+        assert_eq!((x.t_s, &x.kind, &x.detail), (y.t_s, &y.kind, &y.detail));
+    }
+}
+
+/// The run's MCAP log shows the wheelie's modes, and `draisine review` reads it and draws
+/// the pitch figure (engine/src/log/figures.rs draws it when the pitch is not all 0).
+#[test]
+fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
+    let dir = common::temp_dir("wheelie-log");
+    let log = dir.join("wheelie.mcap");
+    let s = setup();
+    let robot_path = common::root().join("missions/robots/passol.ron");
+    let info = RunInfo {
+        mission_name: "wheelie-straight".into(),
+        mission_path: MISSION.into(),
+        mission_source: std::fs::read_to_string(common::root().join(MISSION)).expect("reads"),
+        robot_name: s.robot.name.clone(),
+        robot_path: robot_path.display().to_string(),
+        robot_source: std::fs::read_to_string(&robot_path).expect("reads"),
+        seed: 1,
+        control_rate_hz: s.robot.control_rate_hz,
+        plant: "sim".into(),
+        command_line: "tests/wheelie_sim.rs".into(),
+        planned_path: Vec::new(),
+        geometry: BicycleGeometry {
+            wheelbase_m: s.robot.params.b.value,
+            wheel_radius_m: s.robot.sensors.encoders.wheel_radius_m,
+            balancer_joint_height_m: s.robot.params.l.value,
+            balancer_arm_m: s.robot.params.h_b.value,
+        },
+    };
+    let mut mcap = McapRecorder::create(&log, &info, LogOptions::default()).expect("creates");
+    let (summary, _, _) = run(true, 1, &mut mcap);
+    mcap.finish(&RunEnd {
+        outcome: summary.outcome.name().to_string(),
+        reason: String::new(),
+        expected: summary.expected,
+        wall_time_s: 0.0,
+    })
+    .expect("finishes");
+    let plots = dir.join("plots");
+    let (code, out, err) = common::draisine(&[
+        "review",
+        log.to_str().expect("utf-8"),
+        "--plots",
+        plots.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    for mode in ["hop.lift", "hop.turn", "hop.land"] {
+        assert!(out.contains(mode), "review does not list {mode}:\n{out}");
+    }
+    let figures: Vec<String> = std::fs::read_dir(&plots)
+        .expect("plots written")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        figures.iter().any(|f| f.contains("pitch")),
+        "no pitch figure in {figures:?}"
+    );
+}
+
+/// KNOWN FAILURE (issue 7, for the wheelie's controllers): through the robot file's
+/// sensors and the state estimator, the product's `draisine sim` plant, the robot falls
+/// during the lift (the `tilt` failsafe in `hop.turn`, about 1.2 s after the lift-off).
+///
+/// Why (measured; docs/wheelie.md §5): from the lift the pitch overshoots to about 80°
+/// and the speed runs to 8 m/s before the law catches it (480 N for 0.8 s), far from the
+/// linearisation at 54°, and the frontal law (roll gain 15 kN·m/rad, the 80 N·m balancer
+/// saturating at 0.3° of roll) does not hold the roll there. It is not the estimator: the
+/// true state with a 0.1 N·s push before the lift falls the same way, and so does the
+/// behaviours' own `lift_hold_set_down_land_ride_on` from 0.01° of initial roll (that
+/// test starts exactly upright and never leaves the sagittal plane).
+#[test]
+#[ignore = "known failure: the wheelie's lift is frontally unstable (see the docs)"]
+fn through_the_sensors_and_estimator_a_wheelie_on_a_straight_completes() {
+    let (s, _, _) = run(false, 1, &mut draisine_engine::log::NullRecorder);
+    assert!(s.expected, "{:?}: {:?}", s.outcome, s.events);
+}
