@@ -6,6 +6,9 @@
 //! wheelie section (`passol-wheelie.ron` = `WheelieParams::default()`) and the
 //! derivations stated in each test.
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
 use draisine_engine::robot::{Robot, load_str};
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Command, Measurement, Observation, Plant};
@@ -15,6 +18,23 @@ use draisine_sim::wheelie::{ContactEvent, WheelieParams};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
 const DT: f64 = 1e-3;
+
+struct Counting;
+// Allocations of the calling thread only (the other tests run on threads of their own).
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.with(|a| a.set(a.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
 
 fn passol() -> Robot {
     load_str(
@@ -300,4 +320,25 @@ fn the_handover_is_refused_with_the_reason() {
     standing.actuate(&wheelie_command(0.0));
     let e = standing.advance(DT).expect_err("standing").to_string();
     assert!(e.contains("BalancerOnly"), "{e}");
+}
+
+/// Nothing allocates in a tick through the wheelie: the handover in, the lift-off, the
+/// flight, the landing and the handover out (the wheelie plant lives in the `SimPlant`).
+#[test]
+fn wheelie_ticks_do_not_allocate() {
+    let mut p = riding(1.0, 2, true);
+    let before = ALLOCS.with(Cell::get);
+    for k in 0..3000 {
+        let c = match k {
+            0..250 => wheelie_command(480.0),
+            _ if p.in_wheelie() && !p.observe().front_contact => wheelie_command(0.0),
+            _ if k < 2000 => wheelie_command(0.0),
+            _ => Command::default(),
+        };
+        tick(&mut p, &c);
+    }
+    let after = ALLOCS.with(Cell::get);
+    assert!(!p.in_wheelie());
+    assert_eq!(p.wheelie_events().count(), 2);
+    assert_eq!(after - before, 0);
 }
