@@ -303,8 +303,10 @@ impl SimPlant {
     }
 
     /// Set the state (full-model layout, [`crate::full::ix`]) and the linear motor's
-    /// position, and restart the sensors and the estimator from there.
+    /// position, and restart the sensors and the estimator from there (a wheelie that
+    /// runs ends: the full model takes the state).
     pub fn set_state(&mut self, x: [f64; 10], shift: f64) {
+        self.leave_wheelie();
         self.x = x;
         self.shift = [shift.clamp(self.shift_p.r_min, self.shift_p.r_max), 0.0];
         self.command.shift_target = self.shift[0];
