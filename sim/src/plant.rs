@@ -51,8 +51,8 @@
 //!   same rear-wheel force law. **Sensors** keep sampling the wheelie's state (the IMU's
 //!   pitch and pitch rate, the second axis' encoder, the front contact switch), and the
 //!   estimator sees them as on the robot. **Disturbances**: sensor and actuator faults
-//!   act through the wheelie; the wheelie plant takes no external torque, so pushes, wind
-//!   and rough ground are not applied while it runs (a gap, said in `docs/wheelie.md`).
+//!   act through the wheelie; pushes, wind and rough ground as one generalised roll
+//!   impulse per tick through the wheelie model's mass matrix (`disturb_wheelie`).
 //!
 //! The linear motor (balancer shift) is always simulated as the servo of
 //! [`crate::flywheel`]. In [`Configuration::Flywheel`] its motion enters the dynamics
@@ -575,6 +575,57 @@ impl SimPlant {
         self.x[ix::SIGMA_DOT] = 0.0;
     }
 
+    /// The scenario's pushes, wind and rough ground in the wheelie: one generalised roll
+    /// impulse per tick, `P = push cos(alpha) + tau_alpha dt` with
+    /// `tau_alpha = wind - M y_g'' z_c` (`z_c` the centre of mass's height above the rear
+    /// contact, `y_g'' = v_r² κ` the ground's lateral acceleration: the full model's terms
+    /// for the pitched robot), applied as a jump of the free speeds through the mass
+    /// matrix, `M_ff du_f = P e_alpha` (free: roll, wheel, both balancer axes with both
+    /// wheels down; all six with the front up). Splitting the wind into per-tick impulses
+    /// is first order in the tick (1 ms), against RK4's exact torque in the full model.
+    fn disturb_wheelie(&mut self, dt: f64) {
+        let e = &self.effects;
+        if e.push_moment_n_m_s == 0.0 && e.wind_nm == 0.0 && e.ground_curvature == 0.0 {
+            return;
+        }
+        let (push, wind, curvature) = (e.push_moment_n_m_s, e.wind_nm, e.ground_curvature);
+        let Some(wp) = self.wheelie.as_mut().and_then(|w| w.active.as_mut()) else {
+            return;
+        };
+        let m = *wp.model();
+        let (qv, _) = crate::wheelie::model::split(wp.state());
+        let v = self.x[ix::V_R];
+        let z_c = m.com(&qv)[2];
+        let tau_alpha = wind - m.total_mass() * v * v * curvature * z_c;
+        let p = push * qv[wq::ALPHA].cos() + tau_alpha * dt;
+        if p == 0.0 {
+            return;
+        }
+        let mm = m.mass_matrix(&qv);
+        let mut du = [0.0; crate::wheelie::model::NU];
+        match wp.contact() {
+            Contact::RearOnly => {
+                let mut rhs = nalgebra::Vector6::zeros();
+                rhs[wu::ALPHA] = p;
+                if let Some(d) = mm.lu().solve(&rhs) {
+                    du.copy_from_slice(d.as_slice());
+                }
+            }
+            Contact::BothWheels => {
+                const FREE: [usize; 4] = [wu::ALPHA, wu::PHI, wu::BETA, wu::BETA2];
+                let mf = nalgebra::Matrix4::from_fn(|i, j| mm[(FREE[i], FREE[j])]);
+                let mut rhs = nalgebra::Vector4::zeros();
+                rhs[0] = p;
+                if let Some(d) = mf.lu().solve(&rhs) {
+                    for (k, &i) in FREE.iter().enumerate() {
+                        du[i] = d[k];
+                    }
+                }
+            }
+        }
+        wp.add_to_speeds(&du);
+    }
+
     /// One tick of the wheelie plant with the applied inputs; `self.x` follows its
     /// state (roll, balancer, heading, position, speed; steering straight).
     fn advance_wheelie(
@@ -767,6 +818,7 @@ impl Plant for SimPlant {
         let n = (dt / self.options.max_substep_s).ceil().max(1.0) as usize;
         let v0 = self.x[ix::V_R];
         if in_wheelie {
+            self.disturb_wheelie(dt);
             self.advance_wheelie(dt, f_r, tau_b, tau_b2)?;
             let servo = Servo {
                 p: &self.shift_p,

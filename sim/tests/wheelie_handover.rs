@@ -10,7 +10,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use draisine_engine::robot::{Robot, load_str};
-use draisine_engine::scenario::Scenario;
+use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
 use draisine_engine::{Command, Measurement, Observation, Plant};
 use draisine_sim::full::{FullModel, ix};
 use draisine_sim::wheelie::model::split;
@@ -48,9 +48,14 @@ fn passol() -> Robot {
 /// mass at the centre (0 m: the flywheel "centre" of passol.ron, the wheelie section's
 /// `balancer_shift_m`).
 fn riding(v: f64, seed: u64, wheelie: bool) -> SimPlant {
+    riding_in(v, seed, wheelie, Vec::new())
+}
+
+/// [`riding`] with these scenario items.
+fn riding_in(v: f64, seed: u64, wheelie: bool, items: Vec<ScenarioItem>) -> SimPlant {
     let p = SimPlant::new(
         &passol(),
-        &Scenario::default(),
+        &Scenario { items },
         SimOptions {
             seed,
             ..SimOptions::default()
@@ -341,4 +346,68 @@ fn wheelie_ticks_do_not_allocate() {
     assert!(!p.in_wheelie());
     assert_eq!(p.wheelie_events().count(), 2);
     assert_eq!(after - before, 0);
+}
+
+/// The generalised roll momentum `(M u)_alpha` of the wheelie plant's state, N·m·s, and
+/// the other free rows' momenta with both wheels down (wheel, both balancer axes).
+fn momenta(p: &SimPlant) -> (f64, [f64; 3]) {
+    let wp = p.wheelie_plant().expect("in the wheelie");
+    let (q, u) = split(wp.state());
+    let pm = wp.model().mass_matrix(&q) * nalgebra::Vector6::from_column_slice(&u);
+    (pm[1], [pm[3], pm[4], pm[5]])
+}
+
+/// A push in the wheelie changes the roll's generalised momentum by its impulse moment
+/// (2 N·s at 0.8 m: 1.6 N·m·s, upright so `cos(alpha)` = 1) and leaves the other free
+/// rows' momenta as they were (impulse–momentum; the tick's own motion upright at rest
+/// adds gravity's moment over 1 ms of a roll that starts at 0: below 1e-3 of it).
+#[test]
+fn a_push_in_the_wheelie_changes_the_roll_momentum_by_its_impulse() {
+    let items = vec![ScenarioItem::Push {
+        at: Trigger::AtTime(0.0105),
+        impulse_n_s: 2.0,
+        height_m: 0.8,
+    }];
+    let mut p = riding_in(0.0, 1, true, items);
+    for _ in 0..10 {
+        tick(&mut p, &wheelie_command(0.0));
+    }
+    // The push fires in the tick whose start is the first at or after 10.5 ms.
+    let (mut a0, mut r0) = momenta(&p);
+    assert_eq!(a0, 0.0);
+    let (mut a1, mut r1) = (a0, r0);
+    for _ in 0..3 {
+        (a0, r0) = (a1, r1);
+        tick(&mut p, &wheelie_command(0.0));
+        (a1, r1) = momenta(&p);
+        if a1 != a0 {
+            break;
+        }
+    }
+    assert!((a1 - a0 - 1.6).abs() < 1.6e-3, "{a0} -> {a1}");
+    for (x, y) in r0.iter().zip(&r1) {
+        assert!((x - y).abs() < 1e-3, "{r0:?} -> {r1:?}");
+    }
+    assert!(p.truth().alpha_dot > 0.0);
+}
+
+/// A steady wind of 5 N·m on the wheelie (both wheels down, upright at rest) adds 5 N·m·s
+/// of roll momentum per second: over 20 ms, 0.1 N·m·s, to 2 % (gravity's moment grows
+/// with the roll it starts, 0.3 % of it by then).
+#[test]
+fn wind_in_the_wheelie_adds_its_torque_to_the_roll_momentum() {
+    let items = vec![ScenarioItem::Wind {
+        mean_nm: 5.0,
+        gust_std_nm: 0.0,
+        from_s: 0.0,
+        until_s: f64::INFINITY,
+    }];
+    let mut p = riding_in(0.0, 1, true, items);
+    tick(&mut p, &wheelie_command(0.0));
+    let (a0, _) = momenta(&p);
+    for _ in 0..20 {
+        tick(&mut p, &wheelie_command(0.0));
+    }
+    let (a1, _) = momenta(&p);
+    assert!(((a1 - a0) - 0.1).abs() < 2e-3, "{}", a1 - a0);
 }

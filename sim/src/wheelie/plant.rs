@@ -157,6 +157,15 @@ impl WheeliePlant {
         (start..self.n_events).filter_map(move |i| self.events[i % EVENT_CAPACITY].as_ref())
     }
 
+    /// Add `du` to the speeds `u` (an impulse from outside, resolved by the caller through
+    /// the mass matrix: `SimPlant`'s pushes and wind). The integrator restarts from the new
+    /// state at the next `advance`.
+    pub fn add_to_speeds(&mut self, du: &[f64; super::model::NU]) {
+        for (x, d) in self.x[NQ..].iter_mut().zip(du) {
+            *x += d;
+        }
+    }
+
     fn push_event(&mut self, e: ContactEvent) {
         self.events[self.n_events % EVENT_CAPACITY] = Some(e);
         self.n_events += 1;
