@@ -152,3 +152,30 @@ fn the_emulated_robot_refuses_to_move_unarmed_and_runs_armed() {
     assert_eq!(code, 0, "{out}{err}");
     assert_eq!(summary(&json)["outcome"], "completed");
 }
+
+/// The robot's wheelie section (`<robot>-wheelie.ron` beside the robot file) is read by
+/// `draisine sim` (and `validate`): a malformed one is a clear error naming the file, with
+/// exit 1 and no run, even for a mission without a wheelie; a missing one is no error.
+#[test]
+fn a_malformed_wheelie_section_is_a_clear_error() {
+    let dir = common::temp_dir("bad-wheelie");
+    let robots = common::root().join("missions/robots");
+    for f in ["passol.ron", "passol-gains.ron"] {
+        std::fs::copy(robots.join(f), dir.join(f)).expect("copies");
+    }
+    let robot = dir.join("passol.ron");
+    let robot = robot.to_str().expect("utf-8");
+    let (code, out, err) = draisine(&["sim", "missions/standstill.ron", "--robot", robot]);
+    assert_eq!(code, 0, "no wheelie section is no error: {out}\n{err}");
+    let text = std::fs::read_to_string(robots.join("passol-wheelie.ron"))
+        .expect("reads")
+        .replace("wheel_radius_m: 0.212", "wheel_radius_m: -0.212");
+    std::fs::write(dir.join("passol-wheelie.ron"), text).expect("writes");
+    let (code, out, err) = draisine(&["sim", "missions/standstill.ron", "--robot", robot]);
+    assert_eq!(code, 1, "{out}\n{err}");
+    assert!(
+        err.contains("passol-wheelie.ron") && err.contains("wheel_radius_m"),
+        "{err}"
+    );
+    assert!(!out.contains("completed"), "{out}");
+}

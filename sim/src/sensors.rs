@@ -9,7 +9,9 @@
 //! The second balancer axis `beta2` has an encoder like the first (the balancer's counts
 //! and faults, the fault's bias but no extra noise draw, so the random streams of runs
 //! without a wheelie are what they were). The front wheel's contact switch reports the
-//! truth.
+//! truth. The wheel encoder gives the rear contact's rolled distance in the wheelie too
+//! (`r phi`); a real one turns with the frame and would read `r (phi + psi)` while the
+//! pitch moves (the estimator would subtract `r psi'`): not modelled.
 
 use draisine_engine::Measurement;
 use draisine_engine::plant::Health;
