@@ -1,7 +1,9 @@
 //! The wheelie's controllers on the wheelie plant (issue 7). What is checked is what
 //! works; `docs/wheelie.md` ("Status") has what does not, with numbers.
 
-use draisine_behaviours::wheelie::balance::{DESIGN_STEP_S, WheelieBalance};
+use draisine_behaviours::wheelie::balance::{
+    BalanceLaw, BalanceWeights, DESIGN_STEP_S, WheelieBalance,
+};
 use draisine_behaviours::wheelie::check::{
     TurnEnvelope, check_wheelie_turn, check_wheelie_turn_in, footprint, lift_off_force,
 };
@@ -26,6 +28,35 @@ fn mass_out() -> WheelieModel {
         ..draisine_sim::wheelie::WheelieParams::default()
     };
     WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &w)
+}
+
+#[test]
+fn the_yaw_held_design_stabilises_its_linearisation() {
+    // The design with the rear tyre stuck in yaw (BalanceLaw::design_yaw_held, used by
+    // the ratchet measurement): stable except the balancer wheel's angle and the held
+    // heading and yaw rate (zero columns: not states there), three marginal modes; and the
+    // heading gets no gain (no weight, and nothing depends on it).
+    let b = balance();
+    let mut weights = BalanceWeights::WHEELIE;
+    weights.state[4] = f64::INFINITY;
+    weights.state[10] = f64::INFINITY;
+    let law = BalanceLaw::design_yaw_held(&b.model, b.law.q0, b.law.w0, &weights).expect("design");
+    let (a, bm) = lqr::linearise_yaw_held(&b.model.without_scrub(), &law.q0, &law.w0);
+    let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
+    let eig = (ad - bd * law.k).complex_eigenvalues();
+    assert_eq!(
+        eig.iter().filter(|e| e.norm() > 1.0 + 1e-9).count(),
+        0,
+        "{eig:?}"
+    );
+    assert_eq!(
+        eig.iter().filter(|e| e.norm() > 1.0 - 1e-9).count(),
+        3,
+        "{eig:?}"
+    );
+    assert!(law.k.column(lqr::Z_THETA).norm() < 1e-9);
+    // The open loop is the unstable wheelie.
+    assert!(a.complex_eigenvalues().iter().any(|e| e.re > 1.0));
 }
 
 #[test]
@@ -118,19 +149,30 @@ fn the_hold_recovers_a_three_degree_pitch_error() {
 }
 
 #[test]
-fn the_hold_recovers_a_three_degree_roll_error() {
-    // Brief of issue 7's second round: a region of attraction of at least 3° of roll
-    // with |roll| < 10° throughout, under the robot file's 80 N·m. With the balancer's
-    // mass at the centre (a reaction wheel, docs/wheelie.md §3.1) the roll never grows
-    // past its initial value.
-    let (worst, last, roll) = hold_from(0.0, 3f64.to_radians(), 6.0, 0.0);
+fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
+    // With the balancer's mass at the centre the wheelie's roll is held by the balancer
+    // wheel's reaction alone (docs/wheelie.md §3.1), and the drive bounds the wheel's
+    // momentum (80 N·m, 400 W, 25 rad/s no-load: passol.ron's limits). The bound: the
+    // roll's unstable pole lambda = 3.47 rad/s with roll inertia 34.9 kg m² needs a roll
+    // impulse I lambda alpha_0, at most 2 h_max cos(60°) from a wheel of h_max =
+    // 0.111 kg m² × 25 rad/s: alpha_0 <= 1.3° with unbounded torque, less under the power
+    // limit. Measured: 0.25° is recovered (roll never beyond it, the wheel at 19.6 rad/s),
+    // 0.3° is recovered past 0.56° at the no-load speed, 0.35° is lost.
+    let (worst, last, roll) = hold_from(0.0, 0.25f64.to_radians(), 6.0, 0.0);
     assert!(
         worst < 3f64.to_radians(),
         "pitch error {}",
         worst.to_degrees()
     );
     assert!(last < 0.5f64.to_radians());
-    assert!(roll < 10f64.to_radians(), "roll {}", roll.to_degrees());
+    assert!(
+        roll <= 0.25f64.to_radians() + 1e-9,
+        "roll {}",
+        roll.to_degrees()
+    );
+    // And 0.35° is beyond what the drive can recover: the roll is lost.
+    let (_, _, roll) = hold_from(0.0, 0.35f64.to_radians(), 6.0, 0.0);
+    assert!(roll > 10f64.to_radians(), "roll {}", roll.to_degrees());
 }
 
 #[test]
@@ -186,25 +228,32 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     // (the balancer's mass at the centre, on the joint at l = 0.68 m).
     let f = lift_off_force(&m);
     assert!((f - 456.0).abs() < 5.0, "{f}");
-    // The closed-loop turn is not validated: every turn is rejected, with the reason.
+    // The closed-loop tests validate the whole step at 1 m/s up to 180°
+    // (wheelie_sequence.rs): within it the footprint comes back, beyond it the reason.
     let f_max = m.params.rear_force_max_n;
+    assert_eq!(
+        check_wheelie_turn_in(&m, &env, f_max, 180f64.to_radians(), 1.0),
+        Ok(fp)
+    );
     let err =
-        check_wheelie_turn_in(&m, &env, f_max, 180f64.to_radians(), 1.0).expect_err("untested");
-    assert!(err.contains("not yet validated"), "{err}");
+        check_wheelie_turn_in(&m, &env, f_max, 200f64.to_radians(), 1.0).expect_err("untested");
+    assert!(
+        err.contains("exceeds the largest tested turn, 180.0°"),
+        "{err}"
+    );
     let err =
         check_wheelie_turn_in(&m, &env, f_max, 90f64.to_radians(), 3.0).expect_err("too fast");
     assert!(err.contains("3.00 m/s"), "{err}");
     let err = check_wheelie_turn_in(&m, &env, f_max, -1.0, 1.0).expect_err("negative");
     assert!(err.contains("positive"), "{err}");
-    // With an envelope that includes the turn, the footprint comes back...
-    let wide = TurnEnvelope {
-        angle_max_rad: std::f64::consts::PI,
+    // With no validated turn, the reason says so.
+    let none = TurnEnvelope {
+        angle_max_rad: 0.0,
         ..env
     };
-    assert_eq!(
-        check_wheelie_turn_in(&m, &wide, f_max, 180f64.to_radians(), 1.0),
-        Ok(fp)
-    );
+    let err = check_wheelie_turn_in(&m, &none, f_max, 90f64.to_radians(), 1.0).expect_err("none");
+    assert!(err.contains("not yet validated"), "{err}");
+    let wide = env;
     // ... unless the rear wheel cannot lift the front.
     let err =
         check_wheelie_turn_in(&m, &wide, 150.0, 180f64.to_radians(), 1.0).expect_err("too weak");
@@ -213,16 +262,28 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
 
 #[test]
 fn the_check_reads_the_robot_file() {
-    // The robot file of the repository with the wheelie section of this branch: the
-    // turn is rejected (not validated) with the reason, and never panics.
+    // The robot file of the repository with the wheelie section of this branch: a 180°
+    // turn at 1 m/s is inside the tested envelope, so the robot file's rear drive decides:
+    // it must lift the front (456 N, lift_off_force), else the reason; never a panic.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
     let robot =
         draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
             .expect("robot file loads");
     let text = std::fs::read_to_string(format!("{dir}passol-wheelie.ron")).expect("exists");
     let wheelie = draisine_sim::wheelie::WheelieParams::from_ron_str(&text).expect("parses");
-    let err = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).expect_err("no");
-    assert!(err.contains("not yet validated"), "{err}");
+    let got = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0);
+    let lift = lift_off_force(&WheelieModel::new(
+        &draisine_sim::params::ModelParams::from_robot(&robot),
+        &wheelie,
+    ));
+    if robot.limits.f_r_max.min(wheelie.rear_force_max_n) >= lift {
+        assert!(got.is_ok(), "{got:?}");
+    } else {
+        let err = got.expect_err("the drive cannot lift the front");
+        assert!(err.contains("rear wheel force"), "{err}");
+    }
+    let err = check_wheelie_turn(&robot, &wheelie, 270f64.to_radians(), 1.0).expect_err("no");
+    assert!(err.contains("largest tested turn"), "{err}");
 }
 #[test]
 #[ignore = "prints the table of docs/wheelie.md; run with --ignored --nocapture"]

@@ -67,6 +67,26 @@ impl BalanceWeights {
         ],
         input: [600.0, 20.0, 40.0],
     };
+    /// The turn (tyre stuck, roll axis at [`TURN_AXIS_ELEVATION_RAD`]): as
+    /// [`BalanceWeights::WHEELIE`] without heading or yaw-rate weight (the tyre holds the
+    /// heading between pulses), the wheel's rate to 30 rad/s and `tau_b` to 40 N·m (the
+    /// measured configuration of `behaviours/tests/wheelie_ratchet.rs`).
+    pub const TURN: BalanceWeights = BalanceWeights {
+        state: [
+            0.1,
+            0.1,
+            f64::INFINITY,
+            1.0,
+            f64::INFINITY,
+            1.0,
+            1.0,
+            4.0,
+            30.0,
+            6.0,
+            f64::INFINITY,
+        ],
+        input: [600.0, 40.0, 40.0],
+    };
     /// Both wheels down: roll and the balancer; pitch and yaw are held by the ground.
     pub const GROUND: BalanceWeights = BalanceWeights {
         state: [
@@ -128,7 +148,18 @@ impl BalanceLaw {
         weights: &BalanceWeights,
     ) -> Result<Self, DesignError> {
         let (a, b) = lqr::linearise(&model.without_scrub(), contact, &q0, &w0);
-        let (ad, bd) = lqr::discretise(&a, &b, DESIGN_STEP_S);
+        Self::from_linearisation(&a, &b, q0, w0, weights)
+    }
+
+    /// The discrete LQR of a continuous linearisation `(A, B)` at the design step.
+    fn from_linearisation(
+        a: &SMatrix<f64, NZ, NZ>,
+        b: &SMatrix<f64, NZ, NW>,
+        q0: [f64; NQ],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (ad, bd) = lqr::discretise(a, b, DESIGN_STEP_S);
         let (qd, rd) = weights.diag();
         let k = lqr::dlqr(&ad, &bd, &qd, &rd)?;
         let spectral_radius = lqr::spectral_radius(&ad, &bd, &k);
@@ -138,6 +169,20 @@ impl BalanceLaw {
             w0,
             spectral_radius,
         })
+    }
+
+    /// Design a law at `(q0, w0)` for the front wheel up and the rear tyre stuck in yaw
+    /// ([`lqr::linearise_yaw_held`]; with no heading weight the heading is not fed back,
+    /// the tyre holds it). Used by the stick–slip ratchet measurement
+    /// (`behaviours/tests/wheelie_ratchet.rs`, docs/wheelie.md §3.3); not yet by a behaviour.
+    pub fn design_yaw_held(
+        model: &WheelieModel,
+        q0: [f64; NQ],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (a, b) = lqr::linearise_yaw_held(&model.without_scrub(), &q0, &w0);
+        Self::from_linearisation(&a, &b, q0, w0, weights)
     }
 
     /// `w = w_ff - K (z - z_ref)`.
@@ -172,7 +217,25 @@ pub struct WheelieBalance {
     pub ground: BalanceLaw,
     /// The second axis's angle at the nominal wheelie, rad.
     pub beta2_0: f64,
+    /// The turn's law: at the static wheelie with the roll axis at
+    /// [`TURN_AXIS_ELEVATION_RAD`], designed with the rear tyre stuck in yaw and no
+    /// heading feedback ([`BalanceLaw::design_yaw_held`], [`BalanceWeights::TURN`]); the
+    /// stick–slip ratchet of [`super::turn::StickSlipTurn`] runs on it.
+    pub turn: BalanceLaw,
+    /// The same design at the hold's wheelie (roll axis at 60°): the turn's tilts and the
+    /// set-down's preparation run on it, the tyre stuck, the heading not fed back.
+    pub hold_stuck: BalanceLaw,
 }
+
+/// Elevation of the balancer's roll axis during the turn, rad: 113°, past the vertical
+/// (tilted back). There the wheel's reaction torque gives the frame, yaw free, no roll
+/// acceleration (the roll reaction cancels the roll–yaw coupling of the pitched frame,
+/// `M_theta,alpha`), so a fast spin-up yaws the frame without disturbing the roll (the
+/// scrub's own coupling during the coast leaves 0.05° and 0.5°/s after a 5 rad/s pulse,
+/// against 0.13° and 0.77°/s at 60°); with the tyre stuck the wheel keeps 78 % of the 60°
+/// axis's roll authority
+/// (docs/wheelie.md §3.3, `behaviours/tests/wheelie_ratchet.rs`).
+pub const TURN_AXIS_ELEVATION_RAD: f64 = 113.0 * std::f64::consts::PI / 180.0;
 
 /// Elevation of the balancer's roll axis above the horizontal in the wheelie, rad
 /// (`psi - beta2`): 60°, so that the balancer wheel's reaction torque has a roll part
@@ -215,11 +278,18 @@ impl WheelieBalance {
         let wg = model.holding_inputs(&qg);
         let ground =
             BalanceLaw::design(&model, Contact::BothWheels, qg, wg, &BalanceWeights::GROUND)?;
+        let (qt, wt) = model
+            .static_wheelie(0.0, Self::tilted_beta2(&model, TURN_AXIS_ELEVATION_RAD))
+            .ok_or(DesignError::Singular)?;
+        let turn = BalanceLaw::design_yaw_held(&model, qt, wt, &BalanceWeights::TURN)?;
+        let hold_stuck = BalanceLaw::design_yaw_held(&model, q0, w0, &BalanceWeights::TURN)?;
         Ok(WheelieBalance {
             model,
             law,
             ground,
             beta2_0,
+            turn,
+            hold_stuck,
         })
     }
 
