@@ -5,8 +5,8 @@
 //!
 //! The mission is `tests/missions/wheelie-straight.ron` (ride, stop, draw the mass in,
 //! lift, hold, turn 1°, set down, land, mass out, ride on), checked against the product's
-//! limits with the wheelie angle limit widened to 1°: test-only, since
-//! `TurnEnvelope::TESTED` holds no angle yet and `draisine validate` refuses every turn.
+//! limits (`TurnEnvelope::TESTED`: up to 180° at 1 m/s). The turn is 1° to keep the test
+//! short: the stick–slip ratchet turns at about 0.23°/s (docs/wheelie.md §4).
 //!
 //! What runs today: with the true state as the observation the whole mission completes.
 //! Through the robot file's sensors and the state estimator (what `draisine sim` uses) it
@@ -73,9 +73,7 @@ fn setup() -> Setup {
     let robot_path = parse::robot_path(&loaded);
     let gains_path = robot_path.with_file_name("passol-gains.ron");
     let gains = GainTable::load(&gains_path).expect("the gain table loads");
-    let mut limits = Limits::from_robot(&robot).within(&envelope_of(&gains));
-    // Test-only: the product's envelope holds no wheelie angle yet (module docs).
-    limits.max_wheelie_angle_rad = 1f64.to_radians();
+    let limits = Limits::from_robot(&robot).within(&envelope_of(&gains));
     let checked = check::check(&loaded, &limits).expect("the mission checks");
     let wheelie = wheelie_section(&robot_path, &robot).expect("the wheelie section loads");
     assert!(
@@ -260,7 +258,8 @@ fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
 
 /// KNOWN FAILURE (issue 7, for the wheelie's controllers): through the robot file's
 /// sensors and the state estimator, the product's `draisine sim` plant, the robot falls
-/// during the lift (the `tilt` failsafe in `hop.turn`, about 1.2 s after the lift-off).
+/// during the lift (the `tilt` failsafe in `hop.turn`, about 1.2 s after the lift-off;
+/// `missions/wip/narrow-alley.ron` in `draisine sim` the same: CI shows its outcome).
 ///
 /// Why (measured; docs/wheelie.md §5): from the lift the pitch overshoots to about 80°
 /// and the speed runs to 8 m/s before the law catches it (480 N for 0.8 s), far from the
