@@ -190,13 +190,14 @@ impl BehaviourRegistry for Registry {
 /// The controllers' tested envelope for a gain table: the cooperative gains are scheduled
 /// up to the last grid speed, and the tracker's curvature is bounded by its `sigma_max`.
 ///
-/// The wheelie turn's envelope is [`TurnEnvelope::TESTED`]: the fastest approach tested
+/// The wheelie turn's envelope is [`TurnEnvelope::TESTED`]: the slowest and fastest approach tested
 /// and the largest turn the closed-loop tests validate as a whole step.
 pub fn envelope_of(g: &GainTable) -> Envelope {
     Envelope {
         max_speed_m_s: g.cooperative.speeds.last().copied().unwrap_or(0.0),
         max_curvature_per_m: g.tracker.sigma_max,
         max_wheelie_speed_m_s: TurnEnvelope::TESTED.speed_max,
+        min_wheelie_speed_m_s: TurnEnvelope::TESTED.speed_min,
         max_wheelie_angle_rad: TurnEnvelope::TESTED.angle_max_rad,
         ..Envelope::default()
     }

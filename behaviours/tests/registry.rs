@@ -148,4 +148,5 @@ fn wheelie_specs_build_the_phases_and_the_envelope_holds_no_turn() {
     assert_eq!(e.max_wheelie_angle_rad, TurnEnvelope::TESTED.angle_max_rad);
     assert_eq!(e.max_wheelie_angle_rad, std::f64::consts::PI);
     assert_eq!(e.max_wheelie_speed_m_s, 1.0);
+    assert_eq!(e.min_wheelie_speed_m_s, 1.0);
 }

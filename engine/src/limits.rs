@@ -23,6 +23,9 @@ pub struct Limits {
     pub max_lean_step_rad: f64,
     /// Largest forward speed during a wheelie turn, m/s.
     pub max_wheelie_speed_m_s: f64,
+    /// Smallest approach speed of a wheelie turn, m/s (the lift-off was tested only from
+    /// the wheelie controller's envelope of speeds; 0 when nothing narrows it).
+    pub min_wheelie_speed_m_s: f64,
     /// Largest heading change of a wheelie turn, rad (the wheelie controller's tested
     /// envelope; 0 when no wheelie turn has been validated).
     pub max_wheelie_angle_rad: f64,
@@ -53,6 +56,7 @@ impl Default for Limits {
             max_curvature_per_m: 0.5,
             max_lean_step_rad: 2.3f64.to_radians(),
             max_wheelie_speed_m_s: 0.5,
+            min_wheelie_speed_m_s: 0.0,
             max_wheelie_angle_rad: f64::INFINITY,
             fall_roll_rad: 30f64.to_radians(),
             max_tau_b_nm: 40.0,
@@ -74,6 +78,8 @@ pub struct Envelope {
     pub max_curvature_per_m: f64,
     /// Largest wheelie-turn speed, m/s.
     pub max_wheelie_speed_m_s: f64,
+    /// Smallest wheelie-turn approach speed, m/s (0: no bound).
+    pub min_wheelie_speed_m_s: f64,
     /// Largest wheelie-turn heading change, rad.
     pub max_wheelie_angle_rad: f64,
     /// Largest step of equilibrium lean at a join, rad.
@@ -86,6 +92,7 @@ impl Default for Envelope {
             max_speed_m_s: f64::INFINITY,
             max_curvature_per_m: f64::INFINITY,
             max_wheelie_speed_m_s: f64::INFINITY,
+            min_wheelie_speed_m_s: 0.0,
             max_wheelie_angle_rad: f64::INFINITY,
             max_lean_step_rad: f64::INFINITY,
         }
@@ -122,6 +129,7 @@ impl Limits {
         self.max_speed_m_s = self.max_speed_m_s.min(e.max_speed_m_s);
         self.max_curvature_per_m = self.max_curvature_per_m.min(e.max_curvature_per_m);
         self.max_wheelie_speed_m_s = self.max_wheelie_speed_m_s.min(e.max_wheelie_speed_m_s);
+        self.min_wheelie_speed_m_s = self.min_wheelie_speed_m_s.max(e.min_wheelie_speed_m_s);
         self.max_wheelie_angle_rad = self.max_wheelie_angle_rad.min(e.max_wheelie_angle_rad);
         self.max_lean_step_rad = self.max_lean_step_rad.min(e.max_lean_step_rad);
         self

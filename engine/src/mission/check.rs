@@ -906,33 +906,45 @@ fn default_name(s: &Step, k: usize) -> String {
 
 fn cruise_of(ctx: &mut Ctx<'_>, r: &Raw<'_>) -> Option<f64> {
     let (f, a) = (r.file, &r.args);
-    let speed =
-        match r.step {
-            Step::Straight(s) => &s.speed,
-            Step::Arc(s) => &s.speed,
-            Step::Circle(s) => &s.speed,
-            Step::Sinusoid(s) => &s.speed,
-            Step::FigureEight(s) => &s.speed,
-            Step::Polyline(s) => &s.speed,
-            Step::WheelieTurn(s) => {
-                if r.phase != Some(WheeliePhase::Turn) {
-                    return Some(0.0)
-                        .filter(|_| false)
-                        .or(Some(quiet_speed(ctx, f, &s.speed, a)));
-                }
-                let v = ctx.positive(f, &s.speed, Dim::SPEED, a, "the wheelie-turn speed")?;
-                let lim = ctx.limits.max_wheelie_speed_m_s;
-                if v > lim {
-                    ctx.error(
-                    &Loc { file: f, span: s.speed.span() },
+    let speed = match r.step {
+        Step::Straight(s) => &s.speed,
+        Step::Arc(s) => &s.speed,
+        Step::Circle(s) => &s.speed,
+        Step::Sinusoid(s) => &s.speed,
+        Step::FigureEight(s) => &s.speed,
+        Step::Polyline(s) => &s.speed,
+        Step::WheelieTurn(s) => {
+            if r.phase != Some(WheeliePhase::Turn) {
+                return Some(0.0)
+                    .filter(|_| false)
+                    .or(Some(quiet_speed(ctx, f, &s.speed, a)));
+            }
+            let v = ctx.positive(f, &s.speed, Dim::SPEED, a, "the wheelie-turn speed")?;
+            let lim = ctx.limits.max_wheelie_speed_m_s;
+            if v > lim {
+                ctx.error(
+                    &Loc {
+                        file: f,
+                        span: s.speed.span(),
+                    },
                     format!("wheelie-turn speed {v} m/s exceeds the limit of {lim} m/s"),
                     "the robot file and the wheelie controller bound the speed of a wheelie turn",
                 );
-                }
-                return Some(v);
             }
-            _ => return Some(0.0),
-        };
+            let min = ctx.limits.min_wheelie_speed_m_s;
+            if v < min {
+                ctx.error(
+                        &Loc { file: f, span: s.speed.span() },
+                        format!(
+                            "wheelie-turn speed {v} m/s is below the slowest tested approach speed of {min} m/s"
+                        ),
+                        "the lift-off was tested only over the wheelie controller's envelope of approach speeds",
+                    );
+            }
+            return Some(v);
+        }
+        _ => return Some(0.0),
+    };
     let v = ctx.positive(f, speed, Dim::SPEED, a, "the speed")?;
     let lim = ctx.limits.max_speed_m_s;
     if v > lim {
