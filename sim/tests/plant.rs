@@ -291,7 +291,7 @@ fn rough_ground_disturbs_only_when_moving() {
 
 #[test]
 fn imu_rate_latency_and_encoder_quantisation() {
-    // passol.ron: IMU 500 Hz, 2 ms latency; balancer encoder 200000 counts per turn.
+    // passol.ron: IMU 500 Hz, 2 ms latency; balancer encoder 2000 counts x 25:1 = 50000 per turn.
     let mut robot = passol();
     robot.sensors.imu.angle_noise_deg = 0.0;
     robot.sensors.imu.angle_bias_deg = 0.0;
@@ -319,7 +319,8 @@ fn imu_rate_latency_and_encoder_quantisation() {
             // The sample is the roll of 2 ms (two ticks) earlier.
             assert_eq!(m.imu_roll, history[k.max(2) - 2], "tick {k}");
         }
-        let step = std::f64::consts::TAU / 200_000.0;
+        let step = std::f64::consts::TAU / robot.sensors.encoders.balancer_counts_per_rev;
+        assert_eq!(robot.sensors.encoders.balancer_counts_per_rev, 50_000.0);
         assert!((m.beta - p.state()[ix::BETA]).abs() <= 0.5 * step + 1e-15);
         assert!(((m.beta / step).round() * step - m.beta).abs() < 1e-15);
     }
