@@ -6,6 +6,51 @@
 //! behaviours registry says its controllers handle).
 
 use crate::plant::Command;
+use crate::scenario::Actuator;
+
+/// The nodes of the robot's CAN bus (its robot file's `bus` section), so that a mission's
+/// node faults are checked against the robot before anything runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct BusNodes {
+    /// The node ids present: bit `id % 64` of word `id / 64` (CANopen ids are 1..=127).
+    pub nodes: [u64; 2],
+    /// The actuators that have a drive on the bus: bit [`Actuator`] `as u8`.
+    pub drives: u8,
+}
+
+impl BusNodes {
+    /// The nodes of a robot file's bus section.
+    pub fn of(bus: &crate::robot_bus::BusSection) -> BusNodes {
+        let mut b = BusNodes::default();
+        let ids = bus
+            .drives
+            .iter()
+            .map(|d| d.node_id)
+            .chain([bus.imu.node_id, bus.wheel_encoder.node_id]);
+        for id in ids {
+            b.nodes[usize::from(id / 64) % 2] |= 1 << (id % 64);
+        }
+        for d in &bus.drives {
+            b.drives |= 1 << (d.actuator as u8);
+        }
+        b
+    }
+
+    /// Whether node `id` is on the bus.
+    pub fn has_node(&self, id: u8) -> bool {
+        id < 128 && self.nodes[usize::from(id / 64)] & (1 << (id % 64)) != 0
+    }
+
+    /// Whether `actuator` has a drive on the bus.
+    pub fn has_drive(&self, actuator: Actuator) -> bool {
+        self.drives & (1 << (actuator as u8)) != 0
+    }
+
+    /// The node ids present, in increasing order.
+    pub fn node_ids(&self) -> impl Iterator<Item = u8> + '_ {
+        (1..128u8).filter(|&id| self.has_node(id))
+    }
+}
 
 /// The robot's and the controllers' limits, SI units.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -41,6 +86,9 @@ pub struct Limits {
     pub max_tau_b2_nm: f64,
     /// Linear motor range, m from the balancer joint.
     pub shift_range_m: (f64, f64),
+    /// The robot's CAN bus nodes (`None`: the robot file has no `bus` section, and node
+    /// faults are not checked against it).
+    pub bus: Option<BusNodes>,
 }
 
 impl Default for Limits {
@@ -64,6 +112,7 @@ impl Default for Limits {
             max_f_r_n: 60.0,
             max_tau_b2_nm: 40.0,
             shift_range_m: (0.0, 0.3),
+            bus: None,
         }
     }
 }
@@ -120,6 +169,7 @@ impl Limits {
             max_tau_sigma: l.tau_sigma_max,
             max_f_r_n: l.f_r_max,
             shift_range_m: (l.shift_min, l.shift_max),
+            bus: robot.bus.as_ref().map(BusNodes::of),
             ..Limits::default()
         }
     }

@@ -1822,6 +1822,15 @@ fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         node_id(ctx, node).map(|node| scenario::NodeFaultKind::Silent { node })
                     }
                     ast::NodeFaultDecl::DriveFault { actuator, emcy } => {
+                        if let Some(bus) = ctx.limits.bus
+                            && !bus.has_drive(*actuator)
+                        {
+                            ctx.error(
+                                &Loc { file: 0, span: kind.span() },
+                                format!("the robot's bus has no {actuator:?} drive"),
+                                "a drive fault names an actuator with a drive in the robot file's `bus` section",
+                            );
+                        }
                         let code = match emcy {
                             None => Some(0x1000),
                             Some(c) => match u16::try_from(*c.get()) {
@@ -1879,7 +1888,26 @@ fn probability_in(ctx: &mut Ctx<'_>, p: &crate::source::Spanned<f64>, what: &str
 /// A CANopen node id, 1..=127 (CiA 301 §7.2.8.2).
 fn node_id(ctx: &mut Ctx<'_>, n: &crate::source::Spanned<i64>) -> Option<u8> {
     match u8::try_from(*n.get()) {
-        Ok(v) if (1..=127).contains(&v) => Some(v),
+        Ok(v) if (1..=127).contains(&v) => {
+            if let Some(bus) = ctx.limits.bus
+                && !bus.has_node(v)
+            {
+                let known: Vec<String> = bus.node_ids().map(|id| id.to_string()).collect();
+                ctx.error(
+                    &Loc {
+                        file: 0,
+                        span: n.span(),
+                    },
+                    format!(
+                        "node {v} is not on the robot's bus (its nodes: {})",
+                        known.join(", ")
+                    ),
+                    "the node ids are in the robot file's `bus` section",
+                );
+                return None;
+            }
+            Some(v)
+        }
         _ => {
             ctx.error(
                 &Loc {
