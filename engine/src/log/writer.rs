@@ -33,7 +33,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
-use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
 use std::thread::JoinHandle;
 
 use crate::log::mcap_out::McapOut;
@@ -243,6 +243,11 @@ pub struct LogStats {
     pub flushes: u64,
     /// Simulated time of the last tick, s.
     pub last_t_s: f64,
+    /// Batches dropped because the recording thread had not written the one before in
+    /// time (on the robot only: a dry run waits instead).
+    pub dropped_batches: u64,
+    /// Ticks in the dropped batches.
+    pub dropped_ticks: u64,
 }
 
 /// One tick as the recording thread gets it: the record's values, its borrowed text (a new
@@ -312,8 +317,9 @@ impl Batch {
 enum Job {
     /// Write these ticks, then close the chunk and hand it to the OS.
     Chunk(Batch),
-    /// Write these ticks and end the log.
-    Close(Batch, RunEnd),
+    /// Write these ticks and end the log (the batches dropped on the robot, for the end
+    /// record).
+    Close(Batch, RunEnd, u64),
 }
 
 /// What the recording thread gives back when it ends: the messages written and the
@@ -334,7 +340,13 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
     batch: Batch,
     batch_capacity: usize,
     jobs: Option<SyncSender<Job>>,
+    /// Batches the recording thread has written, given back empty.
     spare: Receiver<Batch>,
+    /// A batch was handed over and has not come back yet (it is not yet in the file).
+    in_flight: bool,
+    /// On the robot: drop a batch rather than wait for the recording thread (see
+    /// [`McapRecorder::hand_over`]).
+    drop_when_busy: bool,
     thread: Option<JoinHandle<Ended<W>>>,
     ended: Option<Ended<W>>,
     mode: String,
@@ -387,6 +399,36 @@ pub fn event_level(kind: EventKind) -> Level {
     }
 }
 
+/// Spin rounds (a doubling number of spin-loop hints each: about 10 µs in all) before
+/// [`wait_for`] starts yielding the core.
+const SPIN_ROUNDS: u32 = 8;
+/// Rounds of yielding the core (each a `sched_yield`, about a microsecond when nothing
+/// else wants the core) before [`wait_for`] sleeps.
+const YIELD_ROUNDS: u32 = 200;
+
+/// Take the next value from `rx`, waiting for it: spin a little, then yield the core,
+/// then sleep until it comes. The two threads hand batches to each other every few tens
+/// of microseconds in a dry run; a sleep and the wake-up it needs cost about as much
+/// (measured with `perf`: futex wake-ups were a fifth of both threads' time), so a short
+/// wait is better spent awake.
+fn wait_for<T>(rx: &Receiver<T>) -> Result<T, mpsc::RecvError> {
+    for round in 0..SPIN_ROUNDS + YIELD_ROUNDS {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(mpsc::RecvError),
+            Err(TryRecvError::Empty) => {}
+        }
+        if round < SPIN_ROUNDS {
+            for _ in 0..1u32 << round {
+                std::hint::spin_loop();
+            }
+        } else {
+            std::thread::yield_now();
+        }
+    }
+    rx.recv()
+}
+
 fn thread_gone() -> LogError {
     LogError::Io {
         path: "log".into(),
@@ -406,10 +448,12 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             1000.0
         };
         let batch_capacity = ((options.flush_interval_s * rate).ceil() as usize + 2).min(1 << 16);
-        // A rendezvous: handing a batch over waits until the thread has written the one
-        // before (the crash bound of the module's doc).
-        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(0);
-        let (spare_tx, spare) = mpsc::channel::<Batch>();
+        // Two batches go round: the one being filled and the one being written. A batch is
+        // handed over only once the one before has come back written (the crash bound of
+        // the module's doc), so each channel holds at most one batch and neither sending
+        // blocks nor allocates.
+        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(1);
+        let (spare_tx, spare) = mpsc::sync_channel::<Batch>(1);
         let thread = std::thread::Builder::new()
             .name("draisine-log".into())
             .spawn(move || sink.run(jobs_rx, spare_tx))
@@ -423,6 +467,8 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             batch_capacity,
             jobs: Some(jobs),
             spare,
+            in_flight: false,
+            drop_when_busy: info.plant == "robot",
             thread: Some(thread),
             ended: None,
             mode: String::new(),
@@ -464,22 +510,54 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         }
     }
 
-    /// Hand the current batch to the recording thread and take a spare one.
-    fn hand_over(&mut self, close: Option<RunEnd>) {
+    /// Hand the current batch to the recording thread and take the one it wrote last.
+    ///
+    /// The batch before must be written first (the crash bound): in a dry run the tick
+    /// waits for it (spinning a little, then yielding the core, then sleeping: at a
+    /// thousand times real time a batch is written in tens of microseconds, less than a
+    /// sleep and a wake-up cost). With `may_drop` (on the robot, where a stalled disk
+    /// must not stall the control loop) a batch that would have to wait is dropped
+    /// instead, and counted.
+    fn hand_over(&mut self, close: Option<RunEnd>, may_drop: bool) {
         let Some(jobs) = &self.jobs else {
             return;
         };
-        let next = self
-            .spare
-            .try_recv()
-            .unwrap_or_else(|_| Batch::with_capacity(self.batch_capacity));
+        let next = if self.in_flight {
+            let written = match self.spare.try_recv() {
+                Ok(b) => Ok(b),
+                Err(TryRecvError::Empty) if may_drop => {
+                    self.stats.dropped_batches += 1;
+                    self.stats.dropped_ticks += self.batch.ticks.len() as u64;
+                    self.batch.clear();
+                    // The dropped batch may have held a mode change: the next tick
+                    // records its mode again.
+                    self.mode.clear();
+                    return;
+                }
+                Err(TryRecvError::Empty) => wait_for(&self.spare),
+                Err(TryRecvError::Disconnected) => Err(mpsc::RecvError),
+            };
+            match written {
+                Ok(b) => b,
+                Err(_) => {
+                    // The thread stopped (an error or a panic): collect why.
+                    self.join();
+                    return;
+                }
+            }
+        } else {
+            // The first hand-over: the second batch of the two.
+            Batch::with_capacity(self.batch_capacity)
+        };
         let batch = std::mem::replace(&mut self.batch, next);
         let job = match close {
-            Some(end) => Job::Close(batch, end),
+            Some(end) => Job::Close(batch, end, self.stats.dropped_batches),
             None => Job::Chunk(batch),
         };
+        self.in_flight = true;
+        // The channel's one slot is free: the thread took the last job before giving
+        // its batch back, so this never blocks.
         if jobs.send(job).is_err() {
-            // The thread stopped (an error or a panic): collect why.
             self.join();
         }
     }
@@ -509,7 +587,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             return;
         }
         self.closed = true;
-        self.hand_over(Some(end.clone()));
+        self.hand_over(Some(end.clone()), false);
         self.join();
     }
 
@@ -566,7 +644,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         if t_ns >= self.next_flush_ns {
             self.next_flush_ns = t_ns + seconds_to_ns(self.options.flush_interval_s);
             self.stats.flushes += 1;
-            self.hand_over(None);
+            self.hand_over(None, self.drop_when_busy);
         }
     }
 }
@@ -576,7 +654,7 @@ impl<W: Write + Send + 'static> Drop for McapRecorder<W> {
     /// summary (no `draisine.end` record: the log reads as a run that did not end).
     fn drop(&mut self) {
         if !self.closed && self.jobs.is_some() {
-            self.hand_over(None);
+            self.hand_over(None, false);
         }
         self.join();
     }
@@ -704,19 +782,21 @@ impl<W: Write> Sink<W> {
 
     /// The thread's loop: write each batch, give it back, until the log is closed (or the
     /// recorder dropped). After an error, batches are only given back.
-    fn run(mut self, jobs: Receiver<Job>, spare: Sender<Batch>) -> Ended<W> {
+    fn run(mut self, jobs: Receiver<Job>, spare: SyncSender<Batch>) -> Ended<W> {
         let mut error = None;
-        for job in jobs {
+        // The recorder hands the next batch over soon after this one is given back: wait
+        // for it the way the recorder waits for a written batch.
+        while let Ok(job) = wait_for(&jobs) {
             let (mut batch, end) = match job {
                 Job::Chunk(b) => (b, None),
-                Job::Close(b, end) => (b, Some(end)),
+                Job::Close(b, end, dropped) => (b, Some((end, dropped))),
             };
             if error.is_none() {
                 let mut result = self.write_batch(&batch);
                 if result.is_ok() {
                     result = match &end {
                         None => self.writer.flush(),
-                        Some(end) => self.close(end),
+                        Some((end, dropped)) => self.close(end, *dropped),
                     };
                 }
                 error = result.err();
@@ -729,6 +809,8 @@ impl<W: Write> Sink<W> {
             }
             batch.clear();
             // The recorder may be gone already (it dropped): nothing to give back then.
+            // Its one slot is free: the recorder took the last batch before handing
+            // this one over.
             let _ = spare.send(batch);
         }
         // The recorder was dropped without closing: the summary section makes the file
@@ -846,7 +928,7 @@ impl<W: Write> Sink<W> {
 
     /// The end of the log: the last driven path piece, the final mode sample, the
     /// `draisine.end` record, MCAP's summary section.
-    fn close(&mut self, end: &RunEnd) -> Result<(), LogError> {
+    fn close(&mut self, end: &RunEnd, dropped_batches: u64) -> Result<(), LogError> {
         let t = self.last_t_s;
         self.write_driven_piece(t)?;
         if !self.mode.is_empty() {
@@ -863,6 +945,7 @@ impl<W: Write> Sink<W> {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
         }
         meta.insert("ticks".to_string(), self.ticks.to_string());
+        meta.insert("dropped_batches".to_string(), dropped_batches.to_string());
         self.writer.write_metadata(END_METADATA, &meta)?;
         self.writer.finish()?;
         Ok(())
