@@ -104,7 +104,6 @@ pub struct McapOut<W: Write> {
     zstd: Option<zstd::bulk::Compressor<'static>>,
     /// The LZ4 frame header every chunk starts with (empty unless LZ4).
     lz4_header: Vec<u8>,
-    scratch: Vec<u8>,
     /// Records of the open chunk, uncompressed.
     chunk: Vec<u8>,
     /// Time span of the open chunk's messages.
@@ -113,6 +112,7 @@ pub struct McapOut<W: Write> {
     index: Vec<Vec<(u64, u64)>>,
     /// A record being assembled for the file.
     record: Vec<u8>,
+    /// Zstandard's output, before it is appended to the chunk record.
     compressed: Vec<u8>,
     schemas: Vec<Schema>,
     channels: Vec<Channel>,
@@ -142,12 +142,11 @@ impl<W: Write> McapOut<W> {
             compression,
             zstd,
             lz4_header,
-            scratch: Vec::new(),
             chunk: Vec::with_capacity(1 << 16),
             chunk_span: None,
             index: Vec::new(),
             record: Vec::with_capacity(1 << 16),
-            compressed: Vec::with_capacity(1 << 16),
+            compressed: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             chunk_indexes: Vec::new(),
@@ -221,6 +220,18 @@ impl<W: Write> McapOut<W> {
         log_time: u64,
         data: &[u8],
     ) -> Result<(), LogError> {
+        self.write_message_with(channel, sequence, log_time, |b| b.extend_from_slice(data))
+    }
+
+    /// Append a message to the open chunk, its data appended to the chunk by `encode`
+    /// (straight into the chunk: no intermediate buffer, no copy).
+    pub fn write_message_with(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), LogError> {
         let c = usize::from(channel);
         if c >= self.channels.len() {
             return Err(LogError::Encode {
@@ -231,13 +242,13 @@ impl<W: Write> McapOut<W> {
         self.index[c].push((log_time, self.chunk.len() as u64));
         self.counts[c] += 1;
         let b = &mut self.chunk;
-        b.push(op::MESSAGE);
-        put_u64(b, 22 + data.len() as u64);
+        let at = begin(b, op::MESSAGE);
         put_u16(b, channel);
         put_u32(b, sequence);
         put_u64(b, log_time);
         put_u64(b, log_time);
-        b.extend_from_slice(data);
+        encode(b);
+        end(b, at);
         let widen = |s: Option<(u64, u64)>| match s {
             None => Some((log_time, log_time)),
             Some((a, z)) => Some((a.min(log_time), z.max(log_time))),
@@ -258,34 +269,8 @@ impl<W: Write> McapOut<W> {
 
     fn write_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
         let crc = crc32fast::hash(&self.chunk);
-        self.compressed.clear();
-        let name = match self.compression {
-            LogCompression::None => "",
-            LogCompression::Lz4 => {
-                lz4_frame(
-                    &self.chunk,
-                    &self.lz4_header,
-                    &mut self.scratch,
-                    &mut self.compressed,
-                )?;
-                "lz4"
-            }
-            LogCompression::Zstd => {
-                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
-                self.compressed.reserve(bound);
-                if let Some(z) = self.zstd.as_mut() {
-                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
-                        .map_err(io)?;
-                }
-                "zstd"
-            }
-        };
-        let data: &[u8] = if name.is_empty() {
-            &self.chunk
-        } else {
-            &self.compressed
-        };
         let offset = self.pos;
+        let name = compression_name(self.compression);
         let b = &mut self.record;
         let at = begin(b, op::CHUNK);
         put_u64(b, start_ns);
@@ -293,8 +278,28 @@ impl<W: Write> McapOut<W> {
         put_u64(b, self.chunk.len() as u64);
         put_u32(b, crc);
         put_str(b, name);
-        put_u64(b, data.len() as u64);
-        b.extend_from_slice(data);
+        // The records' size, written once known: the data is compressed straight into
+        // the record.
+        let size_at = b.len();
+        put_u64(b, 0);
+        let data_at = b.len();
+        match self.compression {
+            LogCompression::None => b.extend_from_slice(&self.chunk),
+            LogCompression::Lz4 => lz4_frame(&self.chunk, &self.lz4_header, b)?,
+            LogCompression::Zstd => {
+                // zstd writes from the start of its buffer: compress aside, then append.
+                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
+                self.compressed.clear();
+                self.compressed.reserve(bound);
+                if let Some(z) = self.zstd.as_mut() {
+                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
+                        .map_err(io)?;
+                }
+                b.extend_from_slice(&self.compressed);
+            }
+        }
+        let data_len = (b.len() - data_at) as u64;
+        b[size_at..data_at].copy_from_slice(&data_len.to_le_bytes());
         end(b, at);
         let length = b.len() as u64;
         // Message indexes, one per channel with messages in the chunk, in channel order.
@@ -322,7 +327,7 @@ impl<W: Write> McapOut<W> {
             length,
             message_index_offsets,
             message_index_length,
-            compressed_size: data.len() as u64,
+            compressed_size: data_len,
             uncompressed_size: self.chunk.len() as u64,
         });
         self.chunk.clear();
@@ -561,23 +566,25 @@ fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
 }
 
 /// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
-/// with [`LZ4_ACCELERATION`] (a block that does not shrink is stored), the end mark.
-fn lz4_frame(
-    src: &[u8],
-    header: &[u8],
-    scratch: &mut Vec<u8>,
-    out: &mut Vec<u8>,
-) -> Result<(), LogError> {
+/// with [`LZ4_ACCELERATION`] straight into `out` (a block that does not shrink is stored),
+/// the end mark.
+fn lz4_frame(src: &[u8], header: &[u8], out: &mut Vec<u8>) -> Result<(), LogError> {
     out.extend_from_slice(header);
-    scratch.resize(lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?, 0);
+    let bound = lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?;
     let mode = Some(lz4::block::CompressionMode::FAST(LZ4_ACCELERATION));
     for block in src.chunks(LZ4_BLOCK) {
-        let n = lz4::block::compress_to_buffer(block, mode, false, scratch).map_err(io)?;
+        let size_at = out.len();
+        // Room for the block's size and its compressed bytes, filled below and cut to
+        // what was written (no allocation once the record has grown to size).
+        out.resize(size_at + 4 + bound, 0);
+        let n = lz4::block::compress_to_buffer(block, mode, false, &mut out[size_at + 4..])
+            .map_err(io)?;
         if n > 0 && n < block.len() {
-            put_u32(out, n as u32);
-            out.extend_from_slice(&scratch[..n]);
+            out.truncate(size_at + 4 + n);
+            out[size_at..size_at + 4].copy_from_slice(&(n as u32).to_le_bytes());
         } else {
             // The high bit marks a stored block.
+            out.truncate(size_at);
             put_u32(out, block.len() as u32 | 0x8000_0000);
             out.extend_from_slice(block);
         }

@@ -239,6 +239,12 @@ fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
 /// costs next to nothing.
 pub fn encode_flat(buf: &mut Vec<u8>, values: &[f64]) {
     buf.clear();
+    append_flat(buf, values);
+}
+
+/// [`encode_flat`], appending the message to `buf` (the recorder encodes straight into
+/// the chunk being built).
+pub fn append_flat(buf: &mut Vec<u8>, values: &[f64]) {
     // Fields 1 to 15 have one-byte keys: assemble them on the stack and append once.
     let (short, long) = values.split_at(values.len().min(15));
     let mut tmp = [0u8; 15 * 9];

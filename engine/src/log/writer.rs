@@ -40,11 +40,9 @@ use crate::log::mcap_out::McapOut;
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
-use crate::behaviour::{BehaviourStatus, Reference};
 use crate::log::record::{EventKind, Recorder, TickRecord};
 use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
 use crate::log::signals::{self, GROUPS, MODE_SCHEMA, MODE_TOPIC};
-use crate::plant::{Command, Observation};
 
 /// Topic of the events channel (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";
@@ -254,14 +252,8 @@ pub struct LogStats {
 /// mode's name, the events' messages) copied into the batch's text.
 #[derive(Debug, Clone, Copy)]
 struct TickCopy {
-    t_s: f64,
-    observation: Observation,
-    truth: Option<Observation>,
-    reference: Reference,
-    command_requested: Command,
-    command_applied: Command,
-    status: BehaviourStatus,
-    distance_m: f64,
+    /// The record's values (its `mode` and `events` are left empty: they are below).
+    record: TickRecord<'static>,
     /// The new mode's name (a span of the batch's text), when the mode changed at this tick.
     mode: Option<(usize, usize)>,
     /// This tick's events: a span of the batch's events.
@@ -623,14 +615,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             .ticks
             .is_multiple_of(u64::from(self.options.decimation));
         b.ticks.push(TickCopy {
-            t_s: tick.t_s,
-            observation: tick.observation,
-            truth: tick.truth,
-            reference: tick.reference,
-            command_requested: tick.command_requested,
-            command_applied: tick.command_applied,
-            status: tick.status,
-            distance_m: tick.distance_m,
+            record: TickRecord {
+                mode: "",
+                events: &[],
+                ..*tick
+            },
             mode,
             events: (first_event, b.events.len()),
             groups,
@@ -864,7 +853,7 @@ impl<W: Write> Sink<W> {
     }
 
     fn write_tick(&mut self, batch: &Batch, tick: &TickCopy) -> Result<(), LogError> {
-        let t = tick.t_s;
+        let t = tick.record.t_s;
         if let Some(span) = tick.mode {
             self.mode.clear();
             self.mode.push_str(batch.text(span));
@@ -888,29 +877,26 @@ impl<W: Write> Sink<W> {
             self.write_buf(self.events_channel, t)?;
         }
         if tick.groups {
-            let record = TickRecord {
-                t_s: t,
-                mode: "",
-                observation: tick.observation,
-                truth: tick.truth,
-                reference: tick.reference,
-                command_requested: tick.command_requested,
-                command_applied: tick.command_applied,
-                status: tick.status,
-                distance_m: tick.distance_m,
-                events: &[],
-            };
+            let ns = seconds_to_ns(t);
             for (group, channel) in GROUPS.iter().zip(self.group_channels) {
                 let mut values = [0.0; 16];
-                if let Some(n) = signals::group_values(group, &record, &mut values) {
-                    signals::encode_flat(&mut self.buf, &values[..n]);
-                    self.write_buf(channel, t)?;
+                if let Some(n) = signals::group_values(group, &tick.record, &mut values) {
+                    self.sequence = self.sequence.wrapping_add(1);
+                    self.writer
+                        .write_message_with(channel, self.sequence, ns, |b| {
+                            signals::append_flat(b, &values[..n])
+                        })?;
+                    self.messages += 1;
                 }
             }
         }
         let t_ns = seconds_to_ns(t);
         if t_ns >= self.next_scene_ns {
-            let o = tick.truth.as_ref().unwrap_or(&tick.observation);
+            let o = tick
+                .record
+                .truth
+                .as_ref()
+                .unwrap_or(&tick.record.observation);
             let tf = scene::frame_transforms(t, o, &self.geometry);
             encode("frame transforms", &tf, &mut self.buf)?;
             self.write_buf(self.tf_channel, t)?;
