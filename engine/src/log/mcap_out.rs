@@ -108,11 +108,12 @@ pub struct McapOut<W: Write> {
     chunk: Vec<u8>,
     /// Time span of the open chunk's messages.
     chunk_span: Option<(u64, u64)>,
-    /// Per channel id: the open chunk's message index entries (log time, offset).
-    index: Vec<Vec<(u64, u64)>>,
+    /// Per channel id: the open chunk's message index entries (log time, offset), as
+    /// they are written in the file (16 bytes each).
+    index: Vec<Vec<u8>>,
     /// A record being assembled for the file.
     record: Vec<u8>,
-    /// Zstandard's output, before it is appended to the chunk record.
+    /// Zstandard's output, or one LZ4 block's, before it is appended to the chunk record.
     compressed: Vec<u8>,
     schemas: Vec<Schema>,
     channels: Vec<Channel>,
@@ -239,16 +240,26 @@ impl<W: Write> McapOut<W> {
                 reason: format!("channel {channel} was never added"),
             });
         }
-        self.index[c].push((log_time, self.chunk.len() as u64));
-        self.counts[c] += 1;
         let b = &mut self.chunk;
-        let at = begin(b, op::MESSAGE);
-        put_u16(b, channel);
-        put_u32(b, sequence);
-        put_u64(b, log_time);
-        put_u64(b, log_time);
+        let start = b.len();
+        // The message index entry (log time, offset in the chunk), as it goes in the file.
+        let mut entry = [0u8; 16];
+        entry[..8].copy_from_slice(&log_time.to_le_bytes());
+        entry[8..].copy_from_slice(&(start as u64).to_le_bytes());
+        self.index[c].extend_from_slice(&entry);
+        self.counts[c] += 1;
+        // The record's header (opcode, length, channel, sequence, log and publish time)
+        // in one append; the length is written once the data is.
+        let mut header = [0u8; 31];
+        header[0] = op::MESSAGE;
+        header[9..11].copy_from_slice(&channel.to_le_bytes());
+        header[11..15].copy_from_slice(&sequence.to_le_bytes());
+        header[15..23].copy_from_slice(&log_time.to_le_bytes());
+        header[23..31].copy_from_slice(&log_time.to_le_bytes());
+        b.extend_from_slice(&header);
         encode(b);
-        end(b, at);
+        let len = (b.len() - start - 9) as u64;
+        b[start + 1..start + 9].copy_from_slice(&len.to_le_bytes());
         let widen = |s: Option<(u64, u64)>| match s {
             None => Some((log_time, log_time)),
             Some((a, z)) => Some((a.min(log_time), z.max(log_time))),
@@ -285,7 +296,9 @@ impl<W: Write> McapOut<W> {
         let data_at = b.len();
         match self.compression {
             LogCompression::None => b.extend_from_slice(&self.chunk),
-            LogCompression::Lz4 => lz4_frame(&self.chunk, &self.lz4_header, b)?,
+            LogCompression::Lz4 => {
+                lz4_frame(&self.chunk, &self.lz4_header, &mut self.compressed, b)?
+            }
             LogCompression::Zstd => {
                 // zstd writes from the start of its buffer: compress aside, then append.
                 let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
@@ -311,11 +324,8 @@ impl<W: Write> McapOut<W> {
             message_index_offsets.push((id as u16, offset + b.len() as u64));
             let at = begin(b, op::MESSAGE_INDEX);
             put_u16(b, id as u16);
-            put_u32(b, (entries.len() * 16) as u32);
-            for (t, o) in entries.iter() {
-                put_u64(b, *t);
-                put_u64(b, *o);
-            }
+            put_u32(b, entries.len() as u32);
+            b.extend_from_slice(entries);
             end(b, at);
             entries.clear();
         }
@@ -535,9 +545,11 @@ fn write_channel(b: &mut Vec<u8>, c: &Channel) {
 }
 
 /// Acceleration of LZ4's fast mode (1 is LZ4's default). Measured on disaster-area's dry
-/// run: the file is 9 % larger than at 1 (29 MB per simulated minute), and the recording
-/// thread runs 7 % fewer instructions than at 4, which keeps it below the simulator's own.
-const LZ4_ACCELERATION: i32 = 8;
+/// run (`perf record`, the recording thread's samples; file size): at 1, 69.0 MB and
+/// 247 ms; at 8, 76.1 MB and 201 ms; at 16, 79.1 MB and 180 ms; at 32, 94.2 MB and
+/// 166 ms. 16 buys a tenth of the thread's time for 4 % more bytes; beyond it the file
+/// grows faster than the time shrinks.
+const LZ4_ACCELERATION: i32 = 16;
 /// Block size of the LZ4 frames (the frame header says 64 KiB).
 const LZ4_BLOCK: usize = 64 * 1024;
 
@@ -566,25 +578,27 @@ fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
 }
 
 /// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
-/// with [`LZ4_ACCELERATION`] straight into `out` (a block that does not shrink is stored),
-/// the end mark.
-fn lz4_frame(src: &[u8], header: &[u8], out: &mut Vec<u8>) -> Result<(), LogError> {
+/// with [`LZ4_ACCELERATION`] (a block that does not shrink is stored), the end mark.
+/// `scratch` keeps its size between calls, so it is zeroed only once.
+fn lz4_frame(
+    src: &[u8],
+    header: &[u8],
+    scratch: &mut Vec<u8>,
+    out: &mut Vec<u8>,
+) -> Result<(), LogError> {
     out.extend_from_slice(header);
     let bound = lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?;
+    if scratch.len() < bound {
+        scratch.resize(bound, 0);
+    }
     let mode = Some(lz4::block::CompressionMode::FAST(LZ4_ACCELERATION));
     for block in src.chunks(LZ4_BLOCK) {
-        let size_at = out.len();
-        // Room for the block's size and its compressed bytes, filled below and cut to
-        // what was written (no allocation once the record has grown to size).
-        out.resize(size_at + 4 + bound, 0);
-        let n = lz4::block::compress_to_buffer(block, mode, false, &mut out[size_at + 4..])
-            .map_err(io)?;
+        let n = lz4::block::compress_to_buffer(block, mode, false, scratch).map_err(io)?;
         if n > 0 && n < block.len() {
-            out.truncate(size_at + 4 + n);
-            out[size_at..size_at + 4].copy_from_slice(&(n as u32).to_le_bytes());
+            put_u32(out, n as u32);
+            out.extend_from_slice(&scratch[..n]);
         } else {
             // The high bit marks a stored block.
-            out.truncate(size_at);
             put_u32(out, block.len() as u32 | 0x8000_0000);
             out.extend_from_slice(block);
         }
