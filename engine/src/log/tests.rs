@@ -581,3 +581,123 @@ fn the_mcap_crate_reads_every_log_through_its_summary_and_indexes() {
         }
     }
 }
+
+/// A writer whose writes wait while `stalled` is set: a disk that stops answering.
+struct StallingSink {
+    bytes: Vec<u8>,
+    stalled: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl std::io::Write for StallingSink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        while self.stalled.load(std::sync::atomic::Ordering::Acquire) {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        self.bytes.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn on_the_robot_a_stalled_disk_drops_batches_instead_of_blocking_the_tick() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stalled = Arc::new(AtomicBool::new(false));
+    let robot = RunInfo {
+        plant: "robot".into(),
+        ..info()
+    };
+    let sink = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::clone(&stalled),
+    };
+    // The header, metadata and attachments are written before the disk stalls.
+    let mut recorder = McapRecorder::new(sink, &robot, LogOptions::default()).expect("starts");
+    stalled.store(true, Ordering::Release);
+    // Were a tick to wait for the disk, the watchdog would free it (and say so) instead
+    // of letting the test hang.
+    let watchdog_fired = Arc::new(AtomicBool::new(false));
+    {
+        let (stalled, fired) = (Arc::clone(&stalled), Arc::clone(&watchdog_fired));
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs(30));
+            fired.store(true, Ordering::Release);
+            stalled.store(false, Ordering::Release);
+        });
+    }
+    // 1 s at 1 kHz: hand-overs at ticks 40, 80, ..., 960 (every 0.04 s from 0.04 s),
+    // 24 of them. The first batch (ticks 0 to 40) goes to the recording thread, which
+    // stalls writing it; the 23 after find no written batch to swap with and are
+    // dropped, 40 ticks each.
+    let ticks = synthetic_run(&mut recorder, 1.0, 1000.0);
+    assert!(
+        !watchdog_fired.load(Ordering::Acquire),
+        "a tick waited for the stalled disk"
+    );
+    let stats = recorder.stats();
+    assert_eq!(stats.ticks, ticks);
+    assert_eq!(stats.dropped_batches, 23);
+    assert_eq!(stats.dropped_ticks, 23 * 40);
+    // The disk comes back; closing waits for it and writes the rest: the first batch
+    // and the ticks after the last drop (961 to 999).
+    stalled.store(false, Ordering::Release);
+    let (_, sink) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    let log = LogReader::from_bytes(&sink.bytes).expect("reads");
+    assert!(log.recovery.complete, "{}", log.recovery.describe());
+    assert_eq!(log.meta(END_METADATA, "dropped_batches"), Some("23"));
+    let estimate = log.signals("/estimate").expect("estimate");
+    assert_eq!(estimate.len() as u64, ticks - 23 * 40);
+    assert!((estimate.t_s[40] - 0.040).abs() < 1e-9);
+    assert!((estimate.t_s[41] - 0.961).abs() < 1e-9);
+    // The mode is recorded again after the gap.
+    let modes: Vec<f64> = log.modes().iter().map(|(t, _)| *t).collect();
+    assert!((modes[1] - 0.961).abs() < 1e-9, "{modes:?}");
+}
+
+#[test]
+fn in_a_dry_run_nothing_is_dropped() {
+    // The same stall with the simulator: the tick that closes a batch waits for the
+    // disk, so the file holds every tick (and stays the same bit for bit).
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stalled = Arc::new(AtomicBool::new(false));
+    let sink = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::clone(&stalled),
+    };
+    let mut recorder = McapRecorder::new(sink, &info(), LogOptions::default()).expect("starts");
+    stalled.store(true, Ordering::Release);
+    {
+        let stalled = Arc::clone(&stalled);
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            stalled.store(false, Ordering::Release);
+        });
+    }
+    let ticks = synthetic_run(&mut recorder, 0.5, 1000.0);
+    assert_eq!(recorder.stats().dropped_batches, 0);
+    let (_, sink) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    // The same run on a disk that never stalls.
+    let never = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::new(AtomicBool::new(false)),
+    };
+    let mut recorder = McapRecorder::new(never, &info(), LogOptions::default()).expect("starts");
+    synthetic_run(&mut recorder, 0.5, 1000.0);
+    let (_, unstalled) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    assert!(sink.bytes == unstalled.bytes, "the stall changed the file");
+    let log = LogReader::from_bytes(&sink.bytes).expect("reads");
+    assert_eq!(
+        log.signals("/estimate").map(|s| s.len() as u64),
+        Some(ticks)
+    );
+}

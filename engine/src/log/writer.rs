@@ -463,7 +463,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             drop_when_busy: info.plant == "robot",
             thread: Some(thread),
             ended: None,
-            mode: String::new(),
+            mode: String::with_capacity(64),
             next_flush_ns: seconds_to_ns(options.flush_interval_s),
             stats: LogStats::default(),
             closed: false,
