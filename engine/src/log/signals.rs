@@ -26,6 +26,28 @@ pub struct SignalGroup {
     pub fields: &'static [&'static str],
     /// What the group holds, for people (channel metadata, README).
     pub description: &'static str,
+    /// Which part of a tick's record the group's values come from.
+    pub kind: GroupKind,
+}
+
+/// Which part of a tick's record a [`SignalGroup`] holds (what [`group_values`] reads:
+/// matched as a number each tick, not by topic name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupKind {
+    /// The plant's true state.
+    State,
+    /// The estimate.
+    Estimate,
+    /// The mode's set-points.
+    Reference,
+    /// Path tracking.
+    Tracking,
+    /// Commands, applied and requested.
+    Command,
+    /// Where the limits clamped.
+    Limits,
+    /// Sensor and actuator health.
+    Health,
 }
 
 /// Fields of an [`Observation`] as logged (SI units; booleans as 0 or 1).
@@ -54,6 +76,7 @@ pub const STATE: SignalGroup = SignalGroup {
     schema_name: "draisine.Observation",
     fields: OBSERVATION_FIELDS,
     description: "true state of the simulated plant (SI units: rad, rad/s, m, m/s)",
+    kind: GroupKind::State,
 };
 
 /// The estimate the behaviours used.
@@ -62,6 +85,7 @@ pub const ESTIMATE: SignalGroup = SignalGroup {
     schema_name: "draisine.Observation",
     fields: OBSERVATION_FIELDS,
     description: "estimated state the behaviours used (SI units: rad, rad/s, m, m/s)",
+    kind: GroupKind::Estimate,
 };
 
 /// The mode's set-points.
@@ -70,6 +94,7 @@ pub const REFERENCE: SignalGroup = SignalGroup {
     schema_name: "draisine.Reference",
     fields: &["time_in_mode_s", "speed", "alpha_ref", "gamma"],
     description: "the active mode's set-points (s, m/s, rad, 1)",
+    kind: GroupKind::Reference,
 };
 
 /// Path tracking: progress, lateral error, distance.
@@ -84,6 +109,7 @@ pub const TRACKING: SignalGroup = SignalGroup {
         "tracks_path",
     ],
     description: "path tracking: progress along the segment, lateral error, distance travelled (m)",
+    kind: GroupKind::Tracking,
 };
 
 /// Commands after the limits (what the plant got) and before them (what was asked).
@@ -105,6 +131,7 @@ pub const COMMAND: SignalGroup = SignalGroup {
         "brake_requested",
     ],
     description: "actuator commands after clamping to the robot's limits, and as requested (N m, N, m)",
+    kind: GroupKind::Command,
 };
 
 /// Which command channels the limits clamped this tick (1) or not (0).
@@ -113,6 +140,7 @@ pub const LIMITS: SignalGroup = SignalGroup {
     schema_name: "draisine.Limits",
     fields: &["tau_b", "tau_sigma", "f_r", "tau_b2", "shift_target"],
     description: "1 where the robot's limits clamped that command channel this tick, else 0",
+    kind: GroupKind::Limits,
 };
 
 /// Sensor and actuator health.
@@ -132,6 +160,7 @@ pub const HEALTH: SignalGroup = SignalGroup {
         "malformed_frames",
     ],
     description: "sensor ages (s), drive states (0 unknown, 1 disabled, 2 enabled, 3 quick stop, 4 fault), bus counters",
+    kind: GroupKind::Health,
 };
 
 /// Every numeric group, in the order they are written each tick.
@@ -446,14 +475,14 @@ pub fn group_values(
     out: &mut [f64; 16],
 ) -> Option<usize> {
     let n = group.fields.len();
-    match group.topic {
-        "/state" => out.copy_from_slice(&observation_values(tick.truth.as_ref()?)),
-        "/estimate" => out.copy_from_slice(&observation_values(&tick.observation)),
-        "/reference" => {
+    match group.kind {
+        GroupKind::State => out.copy_from_slice(&observation_values(tick.truth.as_ref()?)),
+        GroupKind::Estimate => out.copy_from_slice(&observation_values(&tick.observation)),
+        GroupKind::Reference => {
             let r = &tick.reference;
             out[..n].copy_from_slice(&[r.time_in_mode_s, r.speed, r.alpha_ref, r.gamma]);
         }
-        "/tracking" => {
+        GroupKind::Tracking => {
             let s = &tick.status;
             out[..n].copy_from_slice(&[
                 s.progress_m,
@@ -463,11 +492,11 @@ pub fn group_values(
                 bool01(s.tracks_path),
             ]);
         }
-        "/command" => {
+        GroupKind::Command => {
             out[..6].copy_from_slice(&command_values(&tick.command_applied));
             out[6..12].copy_from_slice(&command_values(&tick.command_requested));
         }
-        "/limits" => {
+        GroupKind::Limits => {
             let (a, r) = (&tick.command_applied, &tick.command_requested);
             let clamped = |x: f64, y: f64| bool01(x != y);
             out[..n].copy_from_slice(&[
@@ -478,7 +507,7 @@ pub fn group_values(
                 clamped(a.shift_target, r.shift_target),
             ]);
         }
-        "/health" => {
+        GroupKind::Health => {
             let h = &tick.observation.health;
             out[..n].copy_from_slice(&[
                 h.imu_age_s,
@@ -493,7 +522,6 @@ pub fn group_values(
                 f64::from(h.malformed_frames),
             ]);
         }
-        _ => return None,
     }
     Some(n)
 }
