@@ -26,6 +26,15 @@
 //! therefore loses at most two batches of simulated time, each the flush interval rounded
 //! up to a whole tick: 0.08 s at 1 kHz, within issue 5's 0.1 s at any control rate from
 //! 100 Hz up.
+//!
+//! The two threads swap batches without a sleep and a wake-up each time: the side that
+//! has to wait spins a little, then yields the core, and sleeps only after a few hundred
+//! microseconds (a dry run swaps every few tens of microseconds; the futex round trips of
+//! a blocking hand-over were a fifth of both threads' time). On the robot
+//! ([`RunInfo::plant`] `"robot"`) a stalled disk must not stall the control loop: a batch
+//! that would have to wait is dropped instead, counted in [`LogStats::dropped_batches`]
+//! and in the `draisine.end` record (`dropped_batches`); the log then has a gap there,
+//! which the review's sampling check reports.
 //! Metadata and attachments are written first, so even a file cut short keeps what is
 //! needed to re-run it.
 
