@@ -12,10 +12,30 @@ use std::path::Path;
 
 use mcap::records::{self, Record};
 
-use crate::log::signals::{self, MODE_SCHEMA};
+use crate::log::signals::{self, ESTIMATE, MODE_SCHEMA, ON_CHANGE, SAMPLING_KEY};
 use crate::log::writer::LogError;
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// `table`'s rows on the times `grid`: at each time, the last row at or before it (the
+/// first row before the first).
+fn hold(table: &SignalTable, grid: &[f64]) -> SignalTable {
+    let mut columns = vec![Vec::with_capacity(grid.len()); table.columns.len()];
+    let mut row = 0;
+    for &t in grid {
+        while row + 1 < table.t_s.len() && table.t_s[row + 1] <= t {
+            row += 1;
+        }
+        for (out, column) in columns.iter_mut().zip(&table.columns) {
+            out.push(column.get(row).copied().unwrap_or(0.0));
+        }
+    }
+    SignalTable {
+        fields: table.fields.clone(),
+        t_s: grid.to_vec(),
+        columns,
+    }
+}
 
 /// A schema as the file declares it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -444,6 +464,7 @@ impl LogReader {
                 log.metadata.insert(m.name, m.metadata);
             }
         });
+        log.hold_on_change_groups();
         if recovery.read_bytes <= MAGIC.len() as u64 && log.channels.is_empty() {
             return Err(recovery
                 .problem
@@ -451,6 +472,26 @@ impl LogReader {
         }
         log.recovery = recovery;
         Ok(log)
+    }
+
+    /// Put the groups written on change (channel metadata [`SAMPLING_KEY`] =
+    /// [`ON_CHANGE`]) on the ticks of `/estimate`, each message's values held until the
+    /// next: one row per recorded tick, as if the group had been written every tick
+    /// (`message_count` still says how many messages the file holds).
+    fn hold_on_change_groups(&mut self) {
+        let Some(grid) = self.signals(ESTIMATE.topic).map(|t| t.t_s.clone()) else {
+            return;
+        };
+        for channel in self.channels.values_mut() {
+            if channel.metadata.get(SAMPLING_KEY).map(String::as_str) != Some(ON_CHANGE) {
+                continue;
+            }
+            if let ChannelData::Signals(table) = &mut channel.data
+                && !table.is_empty()
+            {
+                *table = hold(table, &grid);
+            }
+        }
     }
 
     /// The channel on a topic.

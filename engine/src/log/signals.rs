@@ -28,7 +28,22 @@ pub struct SignalGroup {
     pub description: &'static str,
     /// Which part of a tick's record the group's values come from.
     pub kind: GroupKind,
+    /// Written on change rather than every tick (see [`SAMPLING_KEY`]).
+    pub on_change: bool,
 }
+
+/// Channel metadata key saying how a numeric group is sampled: [`ON_CHANGE`] for a group
+/// written only when its values change, absent for one written every recorded tick.
+pub const SAMPLING_KEY: &str = "sampling";
+/// The [`SAMPLING_KEY`] value of a group written on change: a message at the first
+/// recorded tick, at each change (and the old values at the tick before it, so a plot
+/// shows a step, not a ramp), at least every [`KEYFRAME_S`] (a log cut short still has
+/// recent values) and at the last tick. The reader holds each message's values until
+/// the next one, on the ticks of `/estimate`, so a reader sees one row per tick as if
+/// the group had been written every tick.
+pub const ON_CHANGE: &str = "on_change";
+/// Longest time between two messages of a group written on change, s.
+pub const KEYFRAME_S: f64 = 1.0;
 
 /// Which part of a tick's record a [`SignalGroup`] holds (what [`group_values`] reads:
 /// matched as a number each tick, not by topic name).
@@ -77,6 +92,7 @@ pub const STATE: SignalGroup = SignalGroup {
     fields: OBSERVATION_FIELDS,
     description: "true state of the simulated plant (SI units: rad, rad/s, m, m/s)",
     kind: GroupKind::State,
+    on_change: false,
 };
 
 /// The estimate the behaviours used.
@@ -86,6 +102,7 @@ pub const ESTIMATE: SignalGroup = SignalGroup {
     fields: OBSERVATION_FIELDS,
     description: "estimated state the behaviours used (SI units: rad, rad/s, m, m/s)",
     kind: GroupKind::Estimate,
+    on_change: false,
 };
 
 /// The mode's set-points.
@@ -95,6 +112,7 @@ pub const REFERENCE: SignalGroup = SignalGroup {
     fields: &["time_in_mode_s", "speed", "alpha_ref", "gamma"],
     description: "the active mode's set-points (s, m/s, rad, 1)",
     kind: GroupKind::Reference,
+    on_change: false,
 };
 
 /// Path tracking: progress, lateral error, distance.
@@ -110,6 +128,7 @@ pub const TRACKING: SignalGroup = SignalGroup {
     ],
     description: "path tracking: progress along the segment, lateral error, distance travelled (m)",
     kind: GroupKind::Tracking,
+    on_change: false,
 };
 
 /// Commands after the limits (what the plant got) and before them (what was asked).
@@ -132,15 +151,19 @@ pub const COMMAND: SignalGroup = SignalGroup {
     ],
     description: "actuator commands after clamping to the robot's limits, and as requested (N m, N, m)",
     kind: GroupKind::Command,
+    on_change: false,
 };
 
-/// Which command channels the limits clamped this tick (1) or not (0).
+/// Which command channels the limits clamped this tick (1) or not (0). Written on change:
+/// most ticks clamp nothing, and the same information, tick by tick, is in `/command`
+/// (applied against requested).
 pub const LIMITS: SignalGroup = SignalGroup {
     topic: "/limits",
     schema_name: "draisine.Limits",
     fields: &["tau_b", "tau_sigma", "f_r", "tau_b2", "shift_target"],
     description: "1 where the robot's limits clamped that command channel this tick, else 0",
     kind: GroupKind::Limits,
+    on_change: true,
 };
 
 /// Sensor and actuator health.
@@ -161,6 +184,7 @@ pub const HEALTH: SignalGroup = SignalGroup {
     ],
     description: "sensor ages (s), drive states (0 unknown, 1 disabled, 2 enabled, 3 quick stop, 4 fault), bus counters",
     kind: GroupKind::Health,
+    on_change: false,
 };
 
 /// Every numeric group, in the order they are written each tick.

@@ -8,8 +8,9 @@ use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 use foxglove::{Decode, Encode};
 
 use super::reader::{ChannelData, LogReader, repair_bytes};
+use super::record::TickRecord;
 use super::review::{Summary, mode_spans};
-use super::signals::{GROUPS, MODE_TOPIC};
+use super::signals::{self, GROUPS, LIMITS, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY};
 use super::synthetic::{info, synthetic_run};
 use super::writer::*;
 
@@ -53,7 +54,21 @@ fn every_channel_reads_back_with_its_schema_and_count() {
             c.schema.as_ref().map(|s| s.name.as_str()),
             Some(group.schema_name)
         );
-        assert_eq!(c.message_count, ticks, "{}", group.topic);
+        if group.on_change {
+            // `/limits`: tau_b is clamped where |8 sin(3t)| > 5, i.e. 3t mod π in
+            // (asin 5/8, π - asin 5/8) = (0.675, 2.467); 3t runs over [0, 15) in 5 s, so
+            // it enters or leaves the clamp 9 times (the next, at 15.03, is past the end).
+            // Messages: the first tick, 2 per change (the old value at the tick before,
+            // the new one), no keyframe (changes are at most 0.6 s apart, the last 0.59 s
+            // before the end), the last tick: 1 + 18 + 1.
+            assert_eq!(
+                c.metadata.get(SAMPLING_KEY).map(String::as_str),
+                Some(ON_CHANGE)
+            );
+            assert_eq!(c.message_count, 20, "{}", group.topic);
+        } else {
+            assert_eq!(c.message_count, ticks, "{}", group.topic);
+        }
         assert_eq!(c.undecodable, 0);
         let ChannelData::Signals(t) = &c.data else {
             panic!("{} is not decoded as signals", group.topic)
@@ -78,6 +93,19 @@ fn every_channel_reads_back_with_its_schema_and_count() {
         .filter(|v| **v == 1.0)
         .count();
     assert!(clamped > 0 && (clamped as u64) < ticks);
+    // Held on the ticks, the on-change channel reads as if written every tick: 1 exactly
+    // where the synthetic run's requested tau_b, 8 sin(3t), exceeds the limit of 5.
+    let tau_b = limits.column("tau_b").expect("tau_b");
+    for (i, v) in tau_b.iter().enumerate() {
+        let t = i as f64 / 1000.0;
+        let expect = if (8.0 * (3.0 * t).sin()).abs() > 5.0 {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(*v, expect, "tick {i}");
+    }
+    assert_eq!(limits.t_s, est.t_s);
 
     // Mode: one sample per change plus the final one.
     let modes = log.modes();
@@ -700,4 +728,73 @@ fn in_a_dry_run_nothing_is_dropped() {
         log.signals("/estimate").map(|s| s.len() as u64),
         Some(ticks)
     );
+}
+
+#[test]
+fn a_group_written_on_change_draws_steps_and_keeps_keyframes() {
+    // /limits in 2.5 s of the synthetic run, read as written (the mcap crate's linear
+    // reader, no holding): tau_b's clamp changes at 3t = 0.675, 2.467, 3.816, 5.608,
+    // 6.958 (see every_channel_reads_back_with_its_schema_and_count).
+    let (bytes, _, _) = write_log(2.5, LogOptions::default());
+    let limits: Vec<(u64, f64)> = mcap::MessageStream::new(&bytes)
+        .expect("a linear reader")
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == LIMITS.topic)
+        .map(|m| {
+            let mut v = [0.0];
+            signals::decode_flat(&m.data, &[1], &mut v).expect("decodes");
+            (m.log_time, v[0])
+        })
+        .collect();
+    // The first tick, then each change as a pair one tick apart (old value, new value),
+    // then the last tick: 1 + 2 x 5 + 1.
+    assert_eq!(limits.len(), 12, "{limits:?}");
+    assert_eq!(limits[0], (0, 0.0));
+    for pair in limits[1..11].chunks(2) {
+        let ((t0, old), (t1, new)) = (pair[0], pair[1]);
+        assert_eq!(t1 - t0, 1_000_000, "one tick apart: {pair:?}");
+        assert_ne!(old, new);
+    }
+    // The first change: 3t = asin(5/8) = 0.6751 rad, t = 0.2250 s, so the first clamped
+    // tick is 0.226 s.
+    assert_eq!(limits[2], (226_000_000, 1.0));
+    assert_eq!(limits[11].0, 2_499_000_000);
+
+    // A run that never clamps: /limits holds only the keyframes, one every KEYFRAME_S,
+    // and the last tick.
+    let mut recorder =
+        McapRecorder::new(Cursor::new(Vec::new()), &info(), LogOptions::default()).expect("ok");
+    let quiet = TickRecord {
+        t_s: 0.0,
+        mode: "hold",
+        observation: Default::default(),
+        truth: None,
+        reference: Default::default(),
+        command_requested: Default::default(),
+        command_applied: Default::default(),
+        status: Default::default(),
+        distance_m: 0.0,
+        events: &[],
+    };
+    for i in 0..3500 {
+        recorder.record_tick(&TickRecord {
+            t_s: i as f64 / 1000.0,
+            ..quiet
+        });
+    }
+    let bytes = finish_to_vec(recorder);
+    let times: Vec<u64> = mcap::MessageStream::new(&bytes)
+        .expect("a linear reader")
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == LIMITS.topic)
+        .map(|m| m.log_time)
+        .collect();
+    // Keyframes at 0, 1, 2 and 3 s, and the last tick, 3.499 s.
+    let s = 1_000_000_000;
+    assert_eq!(times, [0, s, 2 * s, 3 * s, 3_499_000_000]);
+    // Held on the ticks, it reads as 3500 rows of zeros.
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    let table = log.signals(LIMITS.topic).expect("limits");
+    assert_eq!(table.len(), 3500);
+    assert!(table.columns.iter().flatten().all(|v| *v == 0.0));
 }

@@ -51,7 +51,9 @@ use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
 use crate::log::record::{EventKind, Recorder, TickRecord};
 use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
-use crate::log::signals::{self, GROUPS, MODE_SCHEMA, MODE_TOPIC};
+use crate::log::signals::{
+    self, GROUPS, KEYFRAME_S, MODE_SCHEMA, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY,
+};
 
 /// Topic of the events channel (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";
@@ -664,12 +666,37 @@ impl<W: Write + Send + 'static> Recorder for McapRecorder<W> {
     }
 }
 
+/// What a group written on change last held (see [`signals::ON_CHANGE`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct Held {
+    values: [f64; 16],
+    n: usize,
+    /// The last recorded tick, ns (`None` before the first).
+    seen_ns: Option<u64>,
+    /// The tick of the last message written, ns.
+    written_ns: u64,
+    /// When a message is due even without a change, ns.
+    next_key_ns: u64,
+}
+
+impl Held {
+    /// The held values, when the last recorded tick was not written (so a change, or the
+    /// end of the log, must write them at that tick first).
+    fn unwritten(&self) -> Option<(u64, [f64; 16], usize)> {
+        self.seen_ns
+            .filter(|&t| t != self.written_ns)
+            .map(|t| (t, self.values, self.n))
+    }
+}
+
 /// The recording thread's side: the MCAP writer and the state of the scene channels.
 struct Sink<W: Write> {
     writer: McapOut<W>,
     options: LogOptions,
     geometry: BicycleGeometry,
     group_channels: [u16; GROUPS.len()],
+    /// Per group: what a group written on change last held.
+    held: [Held; GROUPS.len()],
     mode_channel: u16,
     events_channel: u16,
     tf_channel: u16,
@@ -727,6 +754,9 @@ impl<W: Write> Sink<W> {
             let schema_id = writer.add_schema(group.schema_name, "protobuf", &schema)?;
             let mut meta = BTreeMap::new();
             meta.insert("description".to_string(), group.description.to_string());
+            if group.on_change {
+                meta.insert(SAMPLING_KEY.to_string(), ON_CHANGE.to_string());
+            }
             *slot = writer.add_channel(schema_id, group.topic, "protobuf", &meta)?;
         }
         let mode_schema =
@@ -746,6 +776,7 @@ impl<W: Write> Sink<W> {
             options,
             geometry: info.geometry,
             group_channels,
+            held: [Held::default(); GROUPS.len()],
             mode_channel,
             events_channel,
             tf_channel,
@@ -831,6 +862,48 @@ impl<W: Write> Sink<W> {
         Ok(())
     }
 
+    /// Write a numeric group's message, encoded straight into the chunk.
+    fn write_values(&mut self, channel: u16, ns: u64, values: &[f64]) -> Result<(), LogError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_message_with(channel, self.sequence, ns, |b| {
+                signals::append_flat(b, values)
+            })?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// One recorded tick of group `i`, written on change (see [`signals::ON_CHANGE`]).
+    fn write_on_change(
+        &mut self,
+        i: usize,
+        channel: u16,
+        ns: u64,
+        values: &[f64; 16],
+        n: usize,
+    ) -> Result<(), LogError> {
+        let held = self.held[i];
+        let changed = held.seen_ns.is_none()
+            || held.n != n
+            || values[..n]
+                .iter()
+                .zip(&held.values[..n])
+                .any(|(a, b)| a.to_bits() != b.to_bits());
+        if changed || ns >= held.next_key_ns {
+            if changed && let Some((t, old, m)) = held.unwritten() {
+                self.write_values(channel, t, &old[..m])?;
+            }
+            self.write_values(channel, ns, &values[..n])?;
+            self.held[i].written_ns = ns;
+            self.held[i].next_key_ns = ns + seconds_to_ns(KEYFRAME_S);
+        }
+        let h = &mut self.held[i];
+        h.values = *values;
+        h.n = n;
+        h.seen_ns = Some(ns);
+        Ok(())
+    }
+
     /// Write the buffer's contents (taken out and put back, so it keeps its capacity).
     fn write_buf(&mut self, channel: u16, t_s: f64) -> Result<(), LogError> {
         let buf = std::mem::take(&mut self.buf);
@@ -887,15 +960,15 @@ impl<W: Write> Sink<W> {
         }
         if tick.groups {
             let ns = seconds_to_ns(t);
-            for (group, channel) in GROUPS.iter().zip(self.group_channels) {
+            for (i, (group, channel)) in GROUPS.iter().zip(self.group_channels).enumerate() {
                 let mut values = [0.0; 16];
-                if let Some(n) = signals::group_values(group, &tick.record, &mut values) {
-                    self.sequence = self.sequence.wrapping_add(1);
-                    self.writer
-                        .write_message_with(channel, self.sequence, ns, |b| {
-                            signals::append_flat(b, &values[..n])
-                        })?;
-                    self.messages += 1;
+                let Some(n) = signals::group_values(group, &tick.record, &mut values) else {
+                    continue;
+                };
+                if group.on_change {
+                    self.write_on_change(i, channel, ns, &values, n)?;
+                } else {
+                    self.write_values(channel, ns, &values[..n])?;
                 }
             }
         }
@@ -925,6 +998,13 @@ impl<W: Write> Sink<W> {
     /// `draisine.end` record, MCAP's summary section.
     fn close(&mut self, end: &RunEnd, dropped_batches: u64) -> Result<(), LogError> {
         let t = self.last_t_s;
+        // Groups written on change end with their values at the last recorded tick.
+        for (i, channel) in self.group_channels.into_iter().enumerate() {
+            if let Some((t, values, n)) = self.held[i].unwritten() {
+                self.write_values(channel, t, &values[..n])?;
+                self.held[i].written_ns = t;
+            }
+        }
         self.write_driven_piece(t)?;
         if !self.mode.is_empty() {
             let mode = std::mem::take(&mut self.mode);
