@@ -104,15 +104,16 @@ pub struct McapOut<W: Write> {
     zstd: Option<zstd::bulk::Compressor<'static>>,
     /// The LZ4 frame header every chunk starts with (empty unless LZ4).
     lz4_header: Vec<u8>,
-    scratch: Vec<u8>,
     /// Records of the open chunk, uncompressed.
     chunk: Vec<u8>,
     /// Time span of the open chunk's messages.
     chunk_span: Option<(u64, u64)>,
-    /// Per channel id: the open chunk's message index entries (log time, offset).
-    index: Vec<Vec<(u64, u64)>>,
+    /// Per channel id: the open chunk's message index entries (log time, offset), as
+    /// they are written in the file (16 bytes each).
+    index: Vec<Vec<u8>>,
     /// A record being assembled for the file.
     record: Vec<u8>,
+    /// Zstandard's output, or one LZ4 block's, before it is appended to the chunk record.
     compressed: Vec<u8>,
     schemas: Vec<Schema>,
     channels: Vec<Channel>,
@@ -142,12 +143,11 @@ impl<W: Write> McapOut<W> {
             compression,
             zstd,
             lz4_header,
-            scratch: Vec::new(),
             chunk: Vec::with_capacity(1 << 16),
             chunk_span: None,
             index: Vec::new(),
             record: Vec::with_capacity(1 << 16),
-            compressed: Vec::with_capacity(1 << 16),
+            compressed: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             chunk_indexes: Vec::new(),
@@ -221,6 +221,18 @@ impl<W: Write> McapOut<W> {
         log_time: u64,
         data: &[u8],
     ) -> Result<(), LogError> {
+        self.write_message_with(channel, sequence, log_time, |b| b.extend_from_slice(data))
+    }
+
+    /// Append a message to the open chunk, its data appended to the chunk by `encode`
+    /// (straight into the chunk: no intermediate buffer, no copy).
+    pub fn write_message_with(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), LogError> {
         let c = usize::from(channel);
         if c >= self.channels.len() {
             return Err(LogError::Encode {
@@ -228,16 +240,26 @@ impl<W: Write> McapOut<W> {
                 reason: format!("channel {channel} was never added"),
             });
         }
-        self.index[c].push((log_time, self.chunk.len() as u64));
-        self.counts[c] += 1;
         let b = &mut self.chunk;
-        b.push(op::MESSAGE);
-        put_u64(b, 22 + data.len() as u64);
-        put_u16(b, channel);
-        put_u32(b, sequence);
-        put_u64(b, log_time);
-        put_u64(b, log_time);
-        b.extend_from_slice(data);
+        let start = b.len();
+        // The message index entry (log time, offset in the chunk), as it goes in the file.
+        let mut entry = [0u8; 16];
+        entry[..8].copy_from_slice(&log_time.to_le_bytes());
+        entry[8..].copy_from_slice(&(start as u64).to_le_bytes());
+        self.index[c].extend_from_slice(&entry);
+        self.counts[c] += 1;
+        // The record's header (opcode, length, channel, sequence, log and publish time)
+        // in one append; the length is written once the data is.
+        let mut header = [0u8; 31];
+        header[0] = op::MESSAGE;
+        header[9..11].copy_from_slice(&channel.to_le_bytes());
+        header[11..15].copy_from_slice(&sequence.to_le_bytes());
+        header[15..23].copy_from_slice(&log_time.to_le_bytes());
+        header[23..31].copy_from_slice(&log_time.to_le_bytes());
+        b.extend_from_slice(&header);
+        encode(b);
+        let len = (b.len() - start - 9) as u64;
+        b[start + 1..start + 9].copy_from_slice(&len.to_le_bytes());
         let widen = |s: Option<(u64, u64)>| match s {
             None => Some((log_time, log_time)),
             Some((a, z)) => Some((a.min(log_time), z.max(log_time))),
@@ -258,34 +280,8 @@ impl<W: Write> McapOut<W> {
 
     fn write_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
         let crc = crc32fast::hash(&self.chunk);
-        self.compressed.clear();
-        let name = match self.compression {
-            LogCompression::None => "",
-            LogCompression::Lz4 => {
-                lz4_frame(
-                    &self.chunk,
-                    &self.lz4_header,
-                    &mut self.scratch,
-                    &mut self.compressed,
-                )?;
-                "lz4"
-            }
-            LogCompression::Zstd => {
-                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
-                self.compressed.reserve(bound);
-                if let Some(z) = self.zstd.as_mut() {
-                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
-                        .map_err(io)?;
-                }
-                "zstd"
-            }
-        };
-        let data: &[u8] = if name.is_empty() {
-            &self.chunk
-        } else {
-            &self.compressed
-        };
         let offset = self.pos;
+        let name = compression_name(self.compression);
         let b = &mut self.record;
         let at = begin(b, op::CHUNK);
         put_u64(b, start_ns);
@@ -293,8 +289,30 @@ impl<W: Write> McapOut<W> {
         put_u64(b, self.chunk.len() as u64);
         put_u32(b, crc);
         put_str(b, name);
-        put_u64(b, data.len() as u64);
-        b.extend_from_slice(data);
+        // The records' size, written once known: the data is compressed straight into
+        // the record.
+        let size_at = b.len();
+        put_u64(b, 0);
+        let data_at = b.len();
+        match self.compression {
+            LogCompression::None => b.extend_from_slice(&self.chunk),
+            LogCompression::Lz4 => {
+                lz4_frame(&self.chunk, &self.lz4_header, &mut self.compressed, b)?
+            }
+            LogCompression::Zstd => {
+                // zstd writes from the start of its buffer: compress aside, then append.
+                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
+                self.compressed.clear();
+                self.compressed.reserve(bound);
+                if let Some(z) = self.zstd.as_mut() {
+                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
+                        .map_err(io)?;
+                }
+                b.extend_from_slice(&self.compressed);
+            }
+        }
+        let data_len = (b.len() - data_at) as u64;
+        b[size_at..data_at].copy_from_slice(&data_len.to_le_bytes());
         end(b, at);
         let length = b.len() as u64;
         // Message indexes, one per channel with messages in the chunk, in channel order.
@@ -306,11 +324,8 @@ impl<W: Write> McapOut<W> {
             message_index_offsets.push((id as u16, offset + b.len() as u64));
             let at = begin(b, op::MESSAGE_INDEX);
             put_u16(b, id as u16);
-            put_u32(b, (entries.len() * 16) as u32);
-            for (t, o) in entries.iter() {
-                put_u64(b, *t);
-                put_u64(b, *o);
-            }
+            put_u32(b, entries.len() as u32);
+            b.extend_from_slice(entries);
             end(b, at);
             entries.clear();
         }
@@ -322,7 +337,7 @@ impl<W: Write> McapOut<W> {
             length,
             message_index_offsets,
             message_index_length,
-            compressed_size: data.len() as u64,
+            compressed_size: data_len,
             uncompressed_size: self.chunk.len() as u64,
         });
         self.chunk.clear();
@@ -530,9 +545,11 @@ fn write_channel(b: &mut Vec<u8>, c: &Channel) {
 }
 
 /// Acceleration of LZ4's fast mode (1 is LZ4's default). Measured on disaster-area's dry
-/// run: the file is 9 % larger than at 1 (29 MB per simulated minute), and the recording
-/// thread runs 7 % fewer instructions than at 4, which keeps it below the simulator's own.
-const LZ4_ACCELERATION: i32 = 8;
+/// run (`perf record`, the recording thread's samples; file size): at 1, 69.0 MB and
+/// 247 ms; at 8, 76.1 MB and 201 ms; at 16, 79.1 MB and 180 ms; at 32, 94.2 MB and
+/// 166 ms. 16 buys a tenth of the thread's time for 4 % more bytes; beyond it the file
+/// grows faster than the time shrinks.
+const LZ4_ACCELERATION: i32 = 16;
 /// Block size of the LZ4 frames (the frame header says 64 KiB).
 const LZ4_BLOCK: usize = 64 * 1024;
 
@@ -562,6 +579,7 @@ fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
 
 /// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
 /// with [`LZ4_ACCELERATION`] (a block that does not shrink is stored), the end mark.
+/// `scratch` keeps its size between calls, so it is zeroed only once.
 fn lz4_frame(
     src: &[u8],
     header: &[u8],
@@ -569,7 +587,10 @@ fn lz4_frame(
     out: &mut Vec<u8>,
 ) -> Result<(), LogError> {
     out.extend_from_slice(header);
-    scratch.resize(lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?, 0);
+    let bound = lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?;
+    if scratch.len() < bound {
+        scratch.resize(bound, 0);
+    }
     let mode = Some(lz4::block::CompressionMode::FAST(LZ4_ACCELERATION));
     for block in src.chunks(LZ4_BLOCK) {
         let n = lz4::block::compress_to_buffer(block, mode, false, scratch).map_err(io)?;

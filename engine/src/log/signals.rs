@@ -26,6 +26,43 @@ pub struct SignalGroup {
     pub fields: &'static [&'static str],
     /// What the group holds, for people (channel metadata, README).
     pub description: &'static str,
+    /// Which part of a tick's record the group's values come from.
+    pub kind: GroupKind,
+    /// Written on change rather than every tick (see [`SAMPLING_KEY`]).
+    pub on_change: bool,
+}
+
+/// Channel metadata key saying how a numeric group is sampled: [`ON_CHANGE`] for a group
+/// written only when its values change, absent for one written every recorded tick.
+pub const SAMPLING_KEY: &str = "sampling";
+/// The [`SAMPLING_KEY`] value of a group written on change: a message at the first
+/// recorded tick, at each change (and the old values at the tick before it, so a plot
+/// shows a step, not a ramp), at least every [`KEYFRAME_S`] (a log cut short still has
+/// recent values) and at the last tick. The reader holds each message's values until
+/// the next one, on the ticks of `/estimate`, so a reader sees one row per tick as if
+/// the group had been written every tick.
+pub const ON_CHANGE: &str = "on_change";
+/// Longest time between two messages of a group written on change, s.
+pub const KEYFRAME_S: f64 = 1.0;
+
+/// Which part of a tick's record a [`SignalGroup`] holds (what [`group_values`] reads:
+/// matched as a number each tick, not by topic name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupKind {
+    /// The plant's true state.
+    State,
+    /// The estimate.
+    Estimate,
+    /// The mode's set-points.
+    Reference,
+    /// Path tracking.
+    Tracking,
+    /// Commands, applied and requested.
+    Command,
+    /// Where the limits clamped.
+    Limits,
+    /// Sensor and actuator health.
+    Health,
 }
 
 /// Fields of an [`Observation`] as logged (SI units; booleans as 0 or 1).
@@ -54,6 +91,8 @@ pub const STATE: SignalGroup = SignalGroup {
     schema_name: "draisine.Observation",
     fields: OBSERVATION_FIELDS,
     description: "true state of the simulated plant (SI units: rad, rad/s, m, m/s)",
+    kind: GroupKind::State,
+    on_change: false,
 };
 
 /// The estimate the behaviours used.
@@ -62,6 +101,8 @@ pub const ESTIMATE: SignalGroup = SignalGroup {
     schema_name: "draisine.Observation",
     fields: OBSERVATION_FIELDS,
     description: "estimated state the behaviours used (SI units: rad, rad/s, m, m/s)",
+    kind: GroupKind::Estimate,
+    on_change: false,
 };
 
 /// The mode's set-points.
@@ -70,6 +111,8 @@ pub const REFERENCE: SignalGroup = SignalGroup {
     schema_name: "draisine.Reference",
     fields: &["time_in_mode_s", "speed", "alpha_ref", "gamma"],
     description: "the active mode's set-points (s, m/s, rad, 1)",
+    kind: GroupKind::Reference,
+    on_change: false,
 };
 
 /// Path tracking: progress, lateral error, distance.
@@ -84,6 +127,8 @@ pub const TRACKING: SignalGroup = SignalGroup {
         "tracks_path",
     ],
     description: "path tracking: progress along the segment, lateral error, distance travelled (m)",
+    kind: GroupKind::Tracking,
+    on_change: false,
 };
 
 /// Commands after the limits (what the plant got) and before them (what was asked).
@@ -105,14 +150,20 @@ pub const COMMAND: SignalGroup = SignalGroup {
         "brake_requested",
     ],
     description: "actuator commands after clamping to the robot's limits, and as requested (N m, N, m)",
+    kind: GroupKind::Command,
+    on_change: false,
 };
 
-/// Which command channels the limits clamped this tick (1) or not (0).
+/// Which command channels the limits clamped this tick (1) or not (0). Written on change:
+/// most ticks clamp nothing, and the same information, tick by tick, is in `/command`
+/// (applied against requested).
 pub const LIMITS: SignalGroup = SignalGroup {
     topic: "/limits",
     schema_name: "draisine.Limits",
     fields: &["tau_b", "tau_sigma", "f_r", "tau_b2", "shift_target"],
     description: "1 where the robot's limits clamped that command channel this tick, else 0",
+    kind: GroupKind::Limits,
+    on_change: true,
 };
 
 /// Sensor and actuator health.
@@ -132,6 +183,8 @@ pub const HEALTH: SignalGroup = SignalGroup {
         "malformed_frames",
     ],
     description: "sensor ages (s), drive states (0 unknown, 1 disabled, 2 enabled, 3 quick stop, 4 fault), bus counters",
+    kind: GroupKind::Health,
+    on_change: false,
 };
 
 /// Every numeric group, in the order they are written each tick.
@@ -239,6 +292,12 @@ fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
 /// costs next to nothing.
 pub fn encode_flat(buf: &mut Vec<u8>, values: &[f64]) {
     buf.clear();
+    append_flat(buf, values);
+}
+
+/// [`encode_flat`], appending the message to `buf` (the recorder encodes straight into
+/// the chunk being built).
+pub fn append_flat(buf: &mut Vec<u8>, values: &[f64]) {
     // Fields 1 to 15 have one-byte keys: assemble them on the stack and append once.
     let (short, long) = values.split_at(values.len().min(15));
     let mut tmp = [0u8; 15 * 9];
@@ -440,14 +499,14 @@ pub fn group_values(
     out: &mut [f64; 16],
 ) -> Option<usize> {
     let n = group.fields.len();
-    match group.topic {
-        "/state" => out.copy_from_slice(&observation_values(tick.truth.as_ref()?)),
-        "/estimate" => out.copy_from_slice(&observation_values(&tick.observation)),
-        "/reference" => {
+    match group.kind {
+        GroupKind::State => out.copy_from_slice(&observation_values(tick.truth.as_ref()?)),
+        GroupKind::Estimate => out.copy_from_slice(&observation_values(&tick.observation)),
+        GroupKind::Reference => {
             let r = &tick.reference;
             out[..n].copy_from_slice(&[r.time_in_mode_s, r.speed, r.alpha_ref, r.gamma]);
         }
-        "/tracking" => {
+        GroupKind::Tracking => {
             let s = &tick.status;
             out[..n].copy_from_slice(&[
                 s.progress_m,
@@ -457,11 +516,11 @@ pub fn group_values(
                 bool01(s.tracks_path),
             ]);
         }
-        "/command" => {
+        GroupKind::Command => {
             out[..6].copy_from_slice(&command_values(&tick.command_applied));
             out[6..12].copy_from_slice(&command_values(&tick.command_requested));
         }
-        "/limits" => {
+        GroupKind::Limits => {
             let (a, r) = (&tick.command_applied, &tick.command_requested);
             let clamped = |x: f64, y: f64| bool01(x != y);
             out[..n].copy_from_slice(&[
@@ -472,7 +531,7 @@ pub fn group_values(
                 clamped(a.shift_target, r.shift_target),
             ]);
         }
-        "/health" => {
+        GroupKind::Health => {
             let h = &tick.observation.health;
             out[..n].copy_from_slice(&[
                 h.imu_age_s,
@@ -487,7 +546,6 @@ pub fn group_values(
                 f64::from(h.malformed_frames),
             ]);
         }
-        _ => return None,
     }
     Some(n)
 }

@@ -8,8 +8,9 @@ use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 use foxglove::{Decode, Encode};
 
 use super::reader::{ChannelData, LogReader, repair_bytes};
+use super::record::TickRecord;
 use super::review::{Summary, mode_spans};
-use super::signals::{GROUPS, MODE_TOPIC};
+use super::signals::{self, GROUPS, LIMITS, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY};
 use super::synthetic::{info, synthetic_run};
 use super::writer::*;
 
@@ -53,7 +54,21 @@ fn every_channel_reads_back_with_its_schema_and_count() {
             c.schema.as_ref().map(|s| s.name.as_str()),
             Some(group.schema_name)
         );
-        assert_eq!(c.message_count, ticks, "{}", group.topic);
+        if group.on_change {
+            // `/limits`: tau_b is clamped where |8 sin(3t)| > 5, i.e. 3t mod π in
+            // (asin 5/8, π - asin 5/8) = (0.675, 2.467); 3t runs over [0, 15) in 5 s, so
+            // it enters or leaves the clamp 9 times (the next, at 15.03, is past the end).
+            // Messages: the first tick, 2 per change (the old value at the tick before,
+            // the new one), no keyframe (changes are at most 0.6 s apart, the last 0.59 s
+            // before the end), the last tick: 1 + 18 + 1.
+            assert_eq!(
+                c.metadata.get(SAMPLING_KEY).map(String::as_str),
+                Some(ON_CHANGE)
+            );
+            assert_eq!(c.message_count, 20, "{}", group.topic);
+        } else {
+            assert_eq!(c.message_count, ticks, "{}", group.topic);
+        }
         assert_eq!(c.undecodable, 0);
         let ChannelData::Signals(t) = &c.data else {
             panic!("{} is not decoded as signals", group.topic)
@@ -78,6 +93,19 @@ fn every_channel_reads_back_with_its_schema_and_count() {
         .filter(|v| **v == 1.0)
         .count();
     assert!(clamped > 0 && (clamped as u64) < ticks);
+    // Held on the ticks, the on-change channel reads as if written every tick: 1 exactly
+    // where the synthetic run's requested tau_b, 8 sin(3t), exceeds the limit of 5.
+    let tau_b = limits.column("tau_b").expect("tau_b");
+    for (i, v) in tau_b.iter().enumerate() {
+        let t = i as f64 / 1000.0;
+        let expect = if (8.0 * (3.0 * t).sin()).abs() > 5.0 {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(*v, expect, "tick {i}");
+    }
+    assert_eq!(limits.t_s, est.t_s);
 
     // Mode: one sample per change plus the final one.
     let modes = log.modes();
@@ -580,4 +608,193 @@ fn the_mcap_crate_reads_every_log_through_its_summary_and_indexes() {
             mcap::read::metadata(&bytes, m).expect("metadata");
         }
     }
+}
+
+/// A writer whose writes wait while `stalled` is set: a disk that stops answering.
+struct StallingSink {
+    bytes: Vec<u8>,
+    stalled: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl std::io::Write for StallingSink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        while self.stalled.load(std::sync::atomic::Ordering::Acquire) {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        self.bytes.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn on_the_robot_a_stalled_disk_drops_batches_instead_of_blocking_the_tick() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stalled = Arc::new(AtomicBool::new(false));
+    let robot = RunInfo {
+        plant: "robot".into(),
+        ..info()
+    };
+    let sink = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::clone(&stalled),
+    };
+    // The header, metadata and attachments are written before the disk stalls.
+    let mut recorder = McapRecorder::new(sink, &robot, LogOptions::default()).expect("starts");
+    stalled.store(true, Ordering::Release);
+    // Were a tick to wait for the disk, the watchdog would free it (and say so) instead
+    // of letting the test hang.
+    let watchdog_fired = Arc::new(AtomicBool::new(false));
+    {
+        let (stalled, fired) = (Arc::clone(&stalled), Arc::clone(&watchdog_fired));
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs(30));
+            fired.store(true, Ordering::Release);
+            stalled.store(false, Ordering::Release);
+        });
+    }
+    // 1 s at 1 kHz: hand-overs at ticks 40, 80, ..., 960 (every 0.04 s from 0.04 s),
+    // 24 of them. The first batch (ticks 0 to 40) goes to the recording thread, which
+    // stalls writing it; the 23 after find no written batch to swap with and are
+    // dropped, 40 ticks each.
+    let ticks = synthetic_run(&mut recorder, 1.0, 1000.0);
+    assert!(
+        !watchdog_fired.load(Ordering::Acquire),
+        "a tick waited for the stalled disk"
+    );
+    let stats = recorder.stats();
+    assert_eq!(stats.ticks, ticks);
+    assert_eq!(stats.dropped_batches, 23);
+    assert_eq!(stats.dropped_ticks, 23 * 40);
+    // The disk comes back; closing waits for it and writes the rest: the first batch
+    // and the ticks after the last drop (961 to 999).
+    stalled.store(false, Ordering::Release);
+    let (_, sink) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    let log = LogReader::from_bytes(&sink.bytes).expect("reads");
+    assert!(log.recovery.complete, "{}", log.recovery.describe());
+    assert_eq!(log.meta(END_METADATA, "dropped_batches"), Some("23"));
+    let estimate = log.signals("/estimate").expect("estimate");
+    assert_eq!(estimate.len() as u64, ticks - 23 * 40);
+    assert!((estimate.t_s[40] - 0.040).abs() < 1e-9);
+    assert!((estimate.t_s[41] - 0.961).abs() < 1e-9);
+    // The mode is recorded again after the gap.
+    let modes: Vec<f64> = log.modes().iter().map(|(t, _)| *t).collect();
+    assert!((modes[1] - 0.961).abs() < 1e-9, "{modes:?}");
+}
+
+#[test]
+fn in_a_dry_run_nothing_is_dropped() {
+    // The same stall with the simulator: the tick that closes a batch waits for the
+    // disk, so the file holds every tick (and stays the same bit for bit).
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stalled = Arc::new(AtomicBool::new(false));
+    let sink = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::clone(&stalled),
+    };
+    let mut recorder = McapRecorder::new(sink, &info(), LogOptions::default()).expect("starts");
+    stalled.store(true, Ordering::Release);
+    {
+        let stalled = Arc::clone(&stalled);
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            stalled.store(false, Ordering::Release);
+        });
+    }
+    let ticks = synthetic_run(&mut recorder, 0.5, 1000.0);
+    assert_eq!(recorder.stats().dropped_batches, 0);
+    let (_, sink) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    // The same run on a disk that never stalls.
+    let never = StallingSink {
+        bytes: Vec::new(),
+        stalled: Arc::new(AtomicBool::new(false)),
+    };
+    let mut recorder = McapRecorder::new(never, &info(), LogOptions::default()).expect("starts");
+    synthetic_run(&mut recorder, 0.5, 1000.0);
+    let (_, unstalled) = recorder
+        .finish_into_inner(&RunEnd::default())
+        .expect("finishes");
+    assert!(sink.bytes == unstalled.bytes, "the stall changed the file");
+    let log = LogReader::from_bytes(&sink.bytes).expect("reads");
+    assert_eq!(
+        log.signals("/estimate").map(|s| s.len() as u64),
+        Some(ticks)
+    );
+}
+
+#[test]
+fn a_group_written_on_change_draws_steps_and_keeps_keyframes() {
+    // /limits in 2.5 s of the synthetic run, read as written (the mcap crate's linear
+    // reader, no holding): tau_b's clamp changes at 3t = 0.675, 2.467, 3.816, 5.608,
+    // 6.958 (see every_channel_reads_back_with_its_schema_and_count).
+    let (bytes, _, _) = write_log(2.5, LogOptions::default());
+    let limits: Vec<(u64, f64)> = mcap::MessageStream::new(&bytes)
+        .expect("a linear reader")
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == LIMITS.topic)
+        .map(|m| {
+            let mut v = [0.0];
+            signals::decode_flat(&m.data, &[1], &mut v).expect("decodes");
+            (m.log_time, v[0])
+        })
+        .collect();
+    // The first tick, then each change as a pair one tick apart (old value, new value),
+    // then the last tick: 1 + 2 x 5 + 1.
+    assert_eq!(limits.len(), 12, "{limits:?}");
+    assert_eq!(limits[0], (0, 0.0));
+    for pair in limits[1..11].chunks(2) {
+        let ((t0, old), (t1, new)) = (pair[0], pair[1]);
+        assert_eq!(t1 - t0, 1_000_000, "one tick apart: {pair:?}");
+        assert_ne!(old, new);
+    }
+    // The first change: 3t = asin(5/8) = 0.6751 rad, t = 0.2250 s, so the first clamped
+    // tick is 0.226 s.
+    assert_eq!(limits[2], (226_000_000, 1.0));
+    assert_eq!(limits[11].0, 2_499_000_000);
+
+    // A run that never clamps: /limits holds only the keyframes, one every KEYFRAME_S,
+    // and the last tick.
+    let mut recorder =
+        McapRecorder::new(Cursor::new(Vec::new()), &info(), LogOptions::default()).expect("ok");
+    let quiet = TickRecord {
+        t_s: 0.0,
+        mode: "hold",
+        observation: Default::default(),
+        truth: None,
+        reference: Default::default(),
+        command_requested: Default::default(),
+        command_applied: Default::default(),
+        status: Default::default(),
+        distance_m: 0.0,
+        events: &[],
+    };
+    for i in 0..3500 {
+        recorder.record_tick(&TickRecord {
+            t_s: i as f64 / 1000.0,
+            ..quiet
+        });
+    }
+    let bytes = finish_to_vec(recorder);
+    let times: Vec<u64> = mcap::MessageStream::new(&bytes)
+        .expect("a linear reader")
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == LIMITS.topic)
+        .map(|m| m.log_time)
+        .collect();
+    // Keyframes at 0, 1, 2 and 3 s, and the last tick, 3.499 s.
+    let s = 1_000_000_000;
+    assert_eq!(times, [0, s, 2 * s, 3 * s, 3_499_000_000]);
+    // Held on the ticks, it reads as 3500 rows of zeros.
+    let log = LogReader::from_bytes(&bytes).expect("reads");
+    let table = log.signals(LIMITS.topic).expect("limits");
+    assert_eq!(table.len(), 3500);
+    assert!(table.columns.iter().flatten().all(|v| *v == 0.0));
 }

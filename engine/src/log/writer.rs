@@ -26,6 +26,15 @@
 //! therefore loses at most two batches of simulated time, each the flush interval rounded
 //! up to a whole tick: 0.08 s at 1 kHz, within issue 5's 0.1 s at any control rate from
 //! 100 Hz up.
+//!
+//! The two threads swap batches without a sleep and a wake-up each time: the side that
+//! has to wait spins a little, then yields the core, and sleeps only after a few hundred
+//! microseconds (a dry run swaps every few tens of microseconds; the futex round trips of
+//! a blocking hand-over were a fifth of both threads' time). On the robot
+//! ([`RunInfo::plant`] `"robot"`) a stalled disk must not stall the control loop: a batch
+//! that would have to wait is dropped instead, counted in [`LogStats::dropped_batches`]
+//! and in the `draisine.end` record (`dropped_batches`); the log then has a gap there,
+//! which the review's sampling check reports.
 //! Metadata and attachments are written first, so even a file cut short keeps what is
 //! needed to re-run it.
 
@@ -33,18 +42,18 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
-use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
 use std::thread::JoinHandle;
 
 use crate::log::mcap_out::McapOut;
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
-use crate::behaviour::{BehaviourStatus, Reference};
 use crate::log::record::{EventKind, Recorder, TickRecord};
 use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
-use crate::log::signals::{self, GROUPS, MODE_SCHEMA, MODE_TOPIC};
-use crate::plant::{Command, Observation};
+use crate::log::signals::{
+    self, GROUPS, KEYFRAME_S, MODE_SCHEMA, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY,
+};
 
 /// Topic of the events channel (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";
@@ -243,20 +252,19 @@ pub struct LogStats {
     pub flushes: u64,
     /// Simulated time of the last tick, s.
     pub last_t_s: f64,
+    /// Batches dropped because the recording thread had not written the one before in
+    /// time (on the robot only: a dry run waits instead).
+    pub dropped_batches: u64,
+    /// Ticks in the dropped batches.
+    pub dropped_ticks: u64,
 }
 
 /// One tick as the recording thread gets it: the record's values, its borrowed text (a new
 /// mode's name, the events' messages) copied into the batch's text.
 #[derive(Debug, Clone, Copy)]
 struct TickCopy {
-    t_s: f64,
-    observation: Observation,
-    truth: Option<Observation>,
-    reference: Reference,
-    command_requested: Command,
-    command_applied: Command,
-    status: BehaviourStatus,
-    distance_m: f64,
+    /// The record's values (its `mode` and `events` are left empty: they are below).
+    record: TickRecord<'static>,
     /// The new mode's name (a span of the batch's text), when the mode changed at this tick.
     mode: Option<(usize, usize)>,
     /// This tick's events: a span of the batch's events.
@@ -312,8 +320,9 @@ impl Batch {
 enum Job {
     /// Write these ticks, then close the chunk and hand it to the OS.
     Chunk(Batch),
-    /// Write these ticks and end the log.
-    Close(Batch, RunEnd),
+    /// Write these ticks and end the log (the batches dropped on the robot, for the end
+    /// record).
+    Close(Batch, RunEnd, u64),
 }
 
 /// What the recording thread gives back when it ends: the messages written and the
@@ -334,7 +343,13 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
     batch: Batch,
     batch_capacity: usize,
     jobs: Option<SyncSender<Job>>,
+    /// Batches the recording thread has written, given back empty.
     spare: Receiver<Batch>,
+    /// A batch was handed over and has not come back yet (it is not yet in the file).
+    in_flight: bool,
+    /// On the robot: drop a batch rather than wait for the recording thread (see
+    /// [`McapRecorder::hand_over`]).
+    drop_when_busy: bool,
     thread: Option<JoinHandle<Ended<W>>>,
     ended: Option<Ended<W>>,
     mode: String,
@@ -387,6 +402,36 @@ pub fn event_level(kind: EventKind) -> Level {
     }
 }
 
+/// Spin rounds (a doubling number of spin-loop hints each: about 10 µs in all) before
+/// [`wait_for`] starts yielding the core.
+const SPIN_ROUNDS: u32 = 8;
+/// Rounds of yielding the core (each a `sched_yield`, about a microsecond when nothing
+/// else wants the core) before [`wait_for`] sleeps.
+const YIELD_ROUNDS: u32 = 200;
+
+/// Take the next value from `rx`, waiting for it: spin a little, then yield the core,
+/// then sleep until it comes. The two threads hand batches to each other every few tens
+/// of microseconds in a dry run; a sleep and the wake-up it needs cost about as much
+/// (measured with `perf`: futex wake-ups were a fifth of both threads' time), so a short
+/// wait is better spent awake.
+fn wait_for<T>(rx: &Receiver<T>) -> Result<T, mpsc::RecvError> {
+    for round in 0..SPIN_ROUNDS + YIELD_ROUNDS {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(mpsc::RecvError),
+            Err(TryRecvError::Empty) => {}
+        }
+        if round < SPIN_ROUNDS {
+            for _ in 0..1u32 << round {
+                std::hint::spin_loop();
+            }
+        } else {
+            std::thread::yield_now();
+        }
+    }
+    rx.recv()
+}
+
 fn thread_gone() -> LogError {
     LogError::Io {
         path: "log".into(),
@@ -406,10 +451,12 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             1000.0
         };
         let batch_capacity = ((options.flush_interval_s * rate).ceil() as usize + 2).min(1 << 16);
-        // A rendezvous: handing a batch over waits until the thread has written the one
-        // before (the crash bound of the module's doc).
-        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(0);
-        let (spare_tx, spare) = mpsc::channel::<Batch>();
+        // Two batches go round: the one being filled and the one being written. A batch is
+        // handed over only once the one before has come back written (the crash bound of
+        // the module's doc), so each channel holds at most one batch and neither sending
+        // blocks nor allocates.
+        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(1);
+        let (spare_tx, spare) = mpsc::sync_channel::<Batch>(1);
         let thread = std::thread::Builder::new()
             .name("draisine-log".into())
             .spawn(move || sink.run(jobs_rx, spare_tx))
@@ -423,9 +470,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             batch_capacity,
             jobs: Some(jobs),
             spare,
+            in_flight: false,
+            drop_when_busy: info.plant == "robot",
             thread: Some(thread),
             ended: None,
-            mode: String::new(),
+            mode: String::with_capacity(64),
             next_flush_ns: seconds_to_ns(options.flush_interval_s),
             stats: LogStats::default(),
             closed: false,
@@ -464,22 +513,54 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         }
     }
 
-    /// Hand the current batch to the recording thread and take a spare one.
-    fn hand_over(&mut self, close: Option<RunEnd>) {
+    /// Hand the current batch to the recording thread and take the one it wrote last.
+    ///
+    /// The batch before must be written first (the crash bound): in a dry run the tick
+    /// waits for it (spinning a little, then yielding the core, then sleeping: at a
+    /// thousand times real time a batch is written in tens of microseconds, less than a
+    /// sleep and a wake-up cost). With `may_drop` (on the robot, where a stalled disk
+    /// must not stall the control loop) a batch that would have to wait is dropped
+    /// instead, and counted.
+    fn hand_over(&mut self, close: Option<RunEnd>, may_drop: bool) {
         let Some(jobs) = &self.jobs else {
             return;
         };
-        let next = self
-            .spare
-            .try_recv()
-            .unwrap_or_else(|_| Batch::with_capacity(self.batch_capacity));
+        let next = if self.in_flight {
+            let written = match self.spare.try_recv() {
+                Ok(b) => Ok(b),
+                Err(TryRecvError::Empty) if may_drop => {
+                    self.stats.dropped_batches += 1;
+                    self.stats.dropped_ticks += self.batch.ticks.len() as u64;
+                    self.batch.clear();
+                    // The dropped batch may have held a mode change: the next tick
+                    // records its mode again.
+                    self.mode.clear();
+                    return;
+                }
+                Err(TryRecvError::Empty) => wait_for(&self.spare),
+                Err(TryRecvError::Disconnected) => Err(mpsc::RecvError),
+            };
+            match written {
+                Ok(b) => b,
+                Err(_) => {
+                    // The thread stopped (an error or a panic): collect why.
+                    self.join();
+                    return;
+                }
+            }
+        } else {
+            // The first hand-over: the second batch of the two.
+            Batch::with_capacity(self.batch_capacity)
+        };
         let batch = std::mem::replace(&mut self.batch, next);
         let job = match close {
-            Some(end) => Job::Close(batch, end),
+            Some(end) => Job::Close(batch, end, self.stats.dropped_batches),
             None => Job::Chunk(batch),
         };
+        self.in_flight = true;
+        // The channel's one slot is free: the thread took the last job before giving
+        // its batch back, so this never blocks.
         if jobs.send(job).is_err() {
-            // The thread stopped (an error or a panic): collect why.
             self.join();
         }
     }
@@ -509,7 +590,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             return;
         }
         self.closed = true;
-        self.hand_over(Some(end.clone()));
+        self.hand_over(Some(end.clone()), false);
         self.join();
     }
 
@@ -545,14 +626,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             .ticks
             .is_multiple_of(u64::from(self.options.decimation));
         b.ticks.push(TickCopy {
-            t_s: tick.t_s,
-            observation: tick.observation,
-            truth: tick.truth,
-            reference: tick.reference,
-            command_requested: tick.command_requested,
-            command_applied: tick.command_applied,
-            status: tick.status,
-            distance_m: tick.distance_m,
+            record: TickRecord {
+                mode: "",
+                events: &[],
+                ..*tick
+            },
             mode,
             events: (first_event, b.events.len()),
             groups,
@@ -566,7 +644,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         if t_ns >= self.next_flush_ns {
             self.next_flush_ns = t_ns + seconds_to_ns(self.options.flush_interval_s);
             self.stats.flushes += 1;
-            self.hand_over(None);
+            self.hand_over(None, self.drop_when_busy);
         }
     }
 }
@@ -576,7 +654,7 @@ impl<W: Write + Send + 'static> Drop for McapRecorder<W> {
     /// summary (no `draisine.end` record: the log reads as a run that did not end).
     fn drop(&mut self) {
         if !self.closed && self.jobs.is_some() {
-            self.hand_over(None);
+            self.hand_over(None, false);
         }
         self.join();
     }
@@ -588,12 +666,37 @@ impl<W: Write + Send + 'static> Recorder for McapRecorder<W> {
     }
 }
 
+/// What a group written on change last held (see [`signals::ON_CHANGE`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct Held {
+    values: [f64; 16],
+    n: usize,
+    /// The last recorded tick, ns (`None` before the first).
+    seen_ns: Option<u64>,
+    /// The tick of the last message written, ns.
+    written_ns: u64,
+    /// When a message is due even without a change, ns.
+    next_key_ns: u64,
+}
+
+impl Held {
+    /// The held values, when the last recorded tick was not written (so a change, or the
+    /// end of the log, must write them at that tick first).
+    fn unwritten(&self) -> Option<(u64, [f64; 16], usize)> {
+        self.seen_ns
+            .filter(|&t| t != self.written_ns)
+            .map(|t| (t, self.values, self.n))
+    }
+}
+
 /// The recording thread's side: the MCAP writer and the state of the scene channels.
 struct Sink<W: Write> {
     writer: McapOut<W>,
     options: LogOptions,
     geometry: BicycleGeometry,
     group_channels: [u16; GROUPS.len()],
+    /// Per group: what a group written on change last held.
+    held: [Held; GROUPS.len()],
     mode_channel: u16,
     events_channel: u16,
     tf_channel: u16,
@@ -651,6 +754,9 @@ impl<W: Write> Sink<W> {
             let schema_id = writer.add_schema(group.schema_name, "protobuf", &schema)?;
             let mut meta = BTreeMap::new();
             meta.insert("description".to_string(), group.description.to_string());
+            if group.on_change {
+                meta.insert(SAMPLING_KEY.to_string(), ON_CHANGE.to_string());
+            }
             *slot = writer.add_channel(schema_id, group.topic, "protobuf", &meta)?;
         }
         let mode_schema =
@@ -670,6 +776,7 @@ impl<W: Write> Sink<W> {
             options,
             geometry: info.geometry,
             group_channels,
+            held: [Held::default(); GROUPS.len()],
             mode_channel,
             events_channel,
             tf_channel,
@@ -704,19 +811,21 @@ impl<W: Write> Sink<W> {
 
     /// The thread's loop: write each batch, give it back, until the log is closed (or the
     /// recorder dropped). After an error, batches are only given back.
-    fn run(mut self, jobs: Receiver<Job>, spare: Sender<Batch>) -> Ended<W> {
+    fn run(mut self, jobs: Receiver<Job>, spare: SyncSender<Batch>) -> Ended<W> {
         let mut error = None;
-        for job in jobs {
+        // The recorder hands the next batch over soon after this one is given back: wait
+        // for it the way the recorder waits for a written batch.
+        while let Ok(job) = wait_for(&jobs) {
             let (mut batch, end) = match job {
                 Job::Chunk(b) => (b, None),
-                Job::Close(b, end) => (b, Some(end)),
+                Job::Close(b, end, dropped) => (b, Some((end, dropped))),
             };
             if error.is_none() {
                 let mut result = self.write_batch(&batch);
                 if result.is_ok() {
                     result = match &end {
                         None => self.writer.flush(),
-                        Some(end) => self.close(end),
+                        Some((end, dropped)) => self.close(end, *dropped),
                     };
                 }
                 error = result.err();
@@ -729,6 +838,8 @@ impl<W: Write> Sink<W> {
             }
             batch.clear();
             // The recorder may be gone already (it dropped): nothing to give back then.
+            // Its one slot is free: the recorder took the last batch before handing
+            // this one over.
             let _ = spare.send(batch);
         }
         // The recorder was dropped without closing: the summary section makes the file
@@ -748,6 +859,48 @@ impl<W: Write> Sink<W> {
         self.writer
             .write_message(channel, self.sequence, ns, data)?;
         self.messages += 1;
+        Ok(())
+    }
+
+    /// Write a numeric group's message, encoded straight into the chunk.
+    fn write_values(&mut self, channel: u16, ns: u64, values: &[f64]) -> Result<(), LogError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_message_with(channel, self.sequence, ns, |b| {
+                signals::append_flat(b, values)
+            })?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// One recorded tick of group `i`, written on change (see [`signals::ON_CHANGE`]).
+    fn write_on_change(
+        &mut self,
+        i: usize,
+        channel: u16,
+        ns: u64,
+        values: &[f64; 16],
+        n: usize,
+    ) -> Result<(), LogError> {
+        let held = self.held[i];
+        let changed = held.seen_ns.is_none()
+            || held.n != n
+            || values[..n]
+                .iter()
+                .zip(&held.values[..n])
+                .any(|(a, b)| a.to_bits() != b.to_bits());
+        if changed || ns >= held.next_key_ns {
+            if changed && let Some((t, old, m)) = held.unwritten() {
+                self.write_values(channel, t, &old[..m])?;
+            }
+            self.write_values(channel, ns, &values[..n])?;
+            self.held[i].written_ns = ns;
+            self.held[i].next_key_ns = ns + seconds_to_ns(KEYFRAME_S);
+        }
+        let h = &mut self.held[i];
+        h.values = *values;
+        h.n = n;
+        h.seen_ns = Some(ns);
         Ok(())
     }
 
@@ -782,7 +935,7 @@ impl<W: Write> Sink<W> {
     }
 
     fn write_tick(&mut self, batch: &Batch, tick: &TickCopy) -> Result<(), LogError> {
-        let t = tick.t_s;
+        let t = tick.record.t_s;
         if let Some(span) = tick.mode {
             self.mode.clear();
             self.mode.push_str(batch.text(span));
@@ -806,29 +959,26 @@ impl<W: Write> Sink<W> {
             self.write_buf(self.events_channel, t)?;
         }
         if tick.groups {
-            let record = TickRecord {
-                t_s: t,
-                mode: "",
-                observation: tick.observation,
-                truth: tick.truth,
-                reference: tick.reference,
-                command_requested: tick.command_requested,
-                command_applied: tick.command_applied,
-                status: tick.status,
-                distance_m: tick.distance_m,
-                events: &[],
-            };
-            for (group, channel) in GROUPS.iter().zip(self.group_channels) {
+            let ns = seconds_to_ns(t);
+            for (i, (group, channel)) in GROUPS.iter().zip(self.group_channels).enumerate() {
                 let mut values = [0.0; 16];
-                if let Some(n) = signals::group_values(group, &record, &mut values) {
-                    signals::encode_flat(&mut self.buf, &values[..n]);
-                    self.write_buf(channel, t)?;
+                let Some(n) = signals::group_values(group, &tick.record, &mut values) else {
+                    continue;
+                };
+                if group.on_change {
+                    self.write_on_change(i, channel, ns, &values, n)?;
+                } else {
+                    self.write_values(channel, ns, &values[..n])?;
                 }
             }
         }
         let t_ns = seconds_to_ns(t);
         if t_ns >= self.next_scene_ns {
-            let o = tick.truth.as_ref().unwrap_or(&tick.observation);
+            let o = tick
+                .record
+                .truth
+                .as_ref()
+                .unwrap_or(&tick.record.observation);
             let tf = scene::frame_transforms(t, o, &self.geometry);
             encode("frame transforms", &tf, &mut self.buf)?;
             self.write_buf(self.tf_channel, t)?;
@@ -846,8 +996,15 @@ impl<W: Write> Sink<W> {
 
     /// The end of the log: the last driven path piece, the final mode sample, the
     /// `draisine.end` record, MCAP's summary section.
-    fn close(&mut self, end: &RunEnd) -> Result<(), LogError> {
+    fn close(&mut self, end: &RunEnd, dropped_batches: u64) -> Result<(), LogError> {
         let t = self.last_t_s;
+        // Groups written on change end with their values at the last recorded tick.
+        for (i, channel) in self.group_channels.into_iter().enumerate() {
+            if let Some((t, values, n)) = self.held[i].unwritten() {
+                self.write_values(channel, t, &values[..n])?;
+                self.held[i].written_ns = t;
+            }
+        }
         self.write_driven_piece(t)?;
         if !self.mode.is_empty() {
             let mode = std::mem::take(&mut self.mode);
@@ -863,6 +1020,7 @@ impl<W: Write> Sink<W> {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
         }
         meta.insert("ticks".to_string(), self.ticks.to_string());
+        meta.insert("dropped_batches".to_string(), dropped_batches.to_string());
         self.writer.write_metadata(END_METADATA, &meta)?;
         self.writer.finish()?;
         Ok(())
