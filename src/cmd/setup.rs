@@ -205,9 +205,20 @@ pub fn finish_run(
             expected: summary.expected,
             wall_time_s: 0.0,
         };
-        log.finish(&end)
+        let stats = log
+            .finish(&end)
             .into_diagnostic()
             .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
+        if stats.dropped_batches > 0 {
+            // Only on the robot: the disk could not keep up and the control loop did not
+            // wait for it (the log has gaps; its `draisine.end` record counts them).
+            eprintln!(
+                "warning: the log {} lost {} batches ({} ticks): the disk did not keep up",
+                path.display(),
+                stats.dropped_batches,
+                stats.dropped_ticks
+            );
+        }
     }
     print!("{}", summary.to_text());
     if let Some(path) = summary_json {
