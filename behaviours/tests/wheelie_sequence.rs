@@ -200,7 +200,7 @@ fn wheelie_quarter_turn_to_the_right() {
 #[test]
 fn lift_hold_set_down_land_ride_on() {
     // No turn: lift at the end of a 1 m/s straight, hold, set down, land, ride on.
-    let r = run(0.0, 12.0);
+    let r = run(0.0, 20.0);
     println!("{r:?}");
     assert!(r.phases_seen[0] && r.phases_seen[1] && r.phases_seen[3] && r.phases_seen[5]);
     assert!(!r.phases_seen[2], "no turn asked for");

@@ -171,6 +171,33 @@ impl BalanceLaw {
         })
     }
 
+    /// Design the law at the steady rolling state `(q0, u0, w0)` ([`lqr::linearise_at`]).
+    pub fn design_at(
+        model: &WheelieModel,
+        contact: Contact,
+        q0: [f64; NQ],
+        u0: &[f64; NU],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (a, b) = lqr::linearise_at(&model.without_scrub(), contact, &q0, u0, &w0);
+        let (ad, bd) = lqr::discretise(&a, &b, DESIGN_STEP_S);
+        // Discounted (`SCHEDULE_DISCOUNT` a tick): rolling, the yaw momentum's mode is
+        // marginal, uncontrollable and weighted (the heading), and the undiscounted
+        // Riccati iteration diverges; the discount leaves it alone and barely moves the
+        // gains of the unstable modes (time constant 10 s against 0.3 s).
+        let g = SCHEDULE_DISCOUNT.sqrt();
+        let (qd, rd) = weights.diag();
+        let k = lqr::dlqr(&(ad * g), &(bd * g), &qd, &rd)?;
+        let spectral_radius = lqr::spectral_radius(&ad, &bd, &k);
+        Ok(BalanceLaw {
+            k,
+            q0,
+            w0,
+            spectral_radius,
+        })
+    }
+
     /// Design a law at `(q0, w0)` for the front wheel up and the rear tyre stuck in yaw
     /// ([`lqr::linearise_yaw_held`]; with no heading weight the heading is not fed back,
     /// the tyre holds it). Used by the stick–slip ratchet measurement
@@ -225,7 +252,28 @@ pub struct WheelieBalance {
     /// The same design at the hold's wheelie (roll axis at 60°): the turn's tilts and the
     /// set-down's preparation run on it, the tyre stuck, the heading not fed back.
     pub hold_stuck: BalanceLaw,
+    /// The hold law's gains designed at the steady rolling wheelie at each of
+    /// [`SCHEDULE_SPEEDS_M_S`] (the rear wheel's gyroscopic coupling grows with the speed;
+    /// the lift leaves the robot rolling at several m/s), interpolated by
+    /// [`WheelieBalance::law_at_speed`].
+    pub scheduled: [SMatrix<f64, NW, NZ>; SCHEDULE_LEN],
 }
+
+/// The rear wheel speeds at which the hold law is designed, m/s: −2 to 10 m/s every
+/// 0.5 m/s (the lift's catch is at 6–8 m/s).
+pub const SCHEDULE_SPEEDS_M_S: [f64; SCHEDULE_LEN] = {
+    let mut v = [0.0; SCHEDULE_LEN];
+    let mut i = 0;
+    while i < SCHEDULE_LEN {
+        v[i] = -2.0 + 0.5 * i as f64;
+        i += 1;
+    }
+    v
+};
+/// The discount a tick of the scheduled designs ([`BalanceLaw::design_at`]).
+pub const SCHEDULE_DISCOUNT: f64 = 1.0 - 1e-4;
+/// The number of scheduled designs.
+pub const SCHEDULE_LEN: usize = 25;
 
 /// Elevation of the balancer's roll axis during the turn, rad: 113°, past the vertical
 /// (tilted back). There the wheel's reaction torque gives the frame, yaw free, no roll
@@ -269,10 +317,19 @@ impl WheelieBalance {
 
     /// Design both laws for `model`, with the nominal wheelie at `beta2_0`.
     pub fn new(model: WheelieModel, beta2_0: f64) -> Result<Self, DesignError> {
+        Self::with_weights(model, beta2_0, &BalanceWeights::WHEELIE)
+    }
+
+    /// The same with the hold law's weights `weights` (the other laws keep theirs).
+    pub fn with_weights(
+        model: WheelieModel,
+        beta2_0: f64,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
         let (q0, w0) = model
             .static_wheelie(0.0, beta2_0)
             .ok_or(DesignError::Singular)?;
-        let law = BalanceLaw::design(&model, Contact::RearOnly, q0, w0, &BalanceWeights::WHEELIE)?;
+        let law = BalanceLaw::design(&model, Contact::RearOnly, q0, w0, weights)?;
         let mut qg = [0.0; NQ];
         qg[q::BETA2] = 0.0;
         let wg = model.holding_inputs(&qg);
@@ -283,7 +340,14 @@ impl WheelieBalance {
             .ok_or(DesignError::Singular)?;
         let turn = BalanceLaw::design_yaw_held(&model, qt, wt, &BalanceWeights::TURN)?;
         let hold_stuck = BalanceLaw::design_yaw_held(&model, q0, w0, &BalanceWeights::TURN)?;
+        let mut scheduled = [law.k; SCHEDULE_LEN];
+        for (k, v) in scheduled.iter_mut().zip(SCHEDULE_SPEEDS_M_S) {
+            let mut u0 = [0.0; NU];
+            u0[u::PHI] = v / model.consts.r;
+            *k = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &u0, w0, weights)?.k;
+        }
         Ok(WheelieBalance {
+            scheduled,
             model,
             law,
             ground,
@@ -318,6 +382,20 @@ impl WheelieBalance {
             z: lqr::state_of(&qe, &ue),
             w_ff: w,
         })
+    }
+
+    /// The hold law with its gains interpolated to the rear wheel speed `v` m/s between
+    /// the designs at [`SCHEDULE_SPEEDS_M_S`] (held at the ends).
+    pub fn law_at_speed(&self, v: f64) -> BalanceLaw {
+        let v0 = SCHEDULE_SPEEDS_M_S[0];
+        let step = SCHEDULE_SPEEDS_M_S[1] - v0;
+        let s = ((v - v0) / step).clamp(0.0, (SCHEDULE_LEN - 1) as f64);
+        let i = (s.floor() as usize).min(SCHEDULE_LEN - 2);
+        let f = s - i as f64;
+        BalanceLaw {
+            k: self.scheduled[i] * (1.0 - f) + self.scheduled[i + 1] * f,
+            ..self.law
+        }
     }
 
     /// Clamp inputs to the wheelie section's limits.

@@ -85,10 +85,8 @@ impl WheelieHold {
         else {
             return Command::default();
         };
-        command_of(
-            self.balance
-                .clamp(self.balance.law.command(&z, &r.z, &r.w_ff)),
-        )
+        let law = self.balance.law_at_speed(observation.v_r);
+        command_of(self.balance.clamp(law.command(&z, &r.z, &r.w_ff)))
     }
 }
 

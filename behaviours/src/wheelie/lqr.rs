@@ -162,7 +162,21 @@ pub fn linearise(
     q0: &[f64; NQ],
     w0: &Inputs,
 ) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NZ, NW>) {
-    let z0 = state_of(q0, &[0.0; NU]);
+    linearise_at(model, contact, q0, &[0.0; NU], w0)
+}
+
+/// Continuous-time linearisation `(A, B)` at `(q0, u0, w0)` by central differences: at
+/// `u0` rolling straight (only `phi'` non-zero) it is the steady rolling wheelie, an
+/// equilibrium too, whose linearisation has the rear wheel's gyroscopic roll–yaw coupling
+/// (`I_w phi'`: 3 N·m·s at 6.5 m/s, more than the balancer wheel's 2.8 N·m·s).
+pub fn linearise_at(
+    model: &WheelieModel,
+    contact: Contact,
+    q0: &[f64; NQ],
+    u0: &[f64; NU],
+    w0: &Inputs,
+) -> (SMatrix<f64, NZ, NZ>, SMatrix<f64, NZ, NW>) {
+    let z0 = state_of(q0, u0);
     let w0 = SVector::<f64, NW>::new(w0.f_r, w0.tau_b, w0.tau_b2);
     let mut a = SMatrix::<f64, NZ, NZ>::zeros();
     let mut b = SMatrix::<f64, NZ, NW>::zeros();

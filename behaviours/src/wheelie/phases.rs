@@ -96,6 +96,14 @@ pub struct SequenceSettings {
     pub turn_rate_rad_s: f64,
     /// The stick–slip ratchet's settings.
     pub ratchet: RatchetSettings,
+    /// The lift ends (→ `Hold`) once the rear wheel is slower than this, m/s (the
+    /// energy-shaped lift leaves it rolling at 6–8 m/s; braking, the law leans back
+    /// beyond the static pitch).
+    pub caught_speed_m_s: f64,
+    /// Deceleration of the hold's speed reference after the lift's coast is caught,
+    /// m/s² (the lift leaves the robot rolling at several m/s: a step to rest would make
+    /// the law lean far back to brake, the overshoot the energy-shaped lift avoids).
+    pub catch_deceleration_m_s2: f64,
     /// Longest turn, s (then `SetDown`, the turn not done).
     pub turn_timeout_s: f64,
     /// The turn's pulses stop when the heading is within this of the target with the
@@ -129,6 +137,8 @@ impl Default for SequenceSettings {
             turn_start_speed_m_s: 0.05,
             turn_rate_rad_s: 0.5,
             ratchet: RatchetSettings::default(),
+            catch_deceleration_m_s2: 1.5,
+            caught_speed_m_s: 0.2,
             turn_timeout_s: 900.0,
             heading_tolerance_rad: 2f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
@@ -151,7 +161,8 @@ pub fn next_phase(
         Phase::Lift
             if !obs.front_contact
                 && (obs.pitch - pitch_ref).abs() < 3f64.to_radians()
-                && obs.pitch_dot.abs() < s.settled_rate_rad_s =>
+                && obs.pitch_dot.abs() < s.settled_rate_rad_s
+                && obs.v_r.abs() < s.caught_speed_m_s =>
         {
             Phase::Hold
         }
@@ -222,6 +233,16 @@ pub struct WheelieSequence {
     spinning_down: bool,
     /// The balancer wheel's inertia about its axis, kg m² (`M_beta,beta` at the wheelie).
     wheel_inertia: f64,
+    /// The lift's stage: the rear wheel has given the frame the energy to reach the
+    /// wheelie pitch (the push is over).
+    lift_pushed: bool,
+    /// The lift's stage: the coast has reached the wheelie pitch (the hold law catches it).
+    lift_caught: bool,
+    /// The rear wheel's speed when the coast was caught, m/s: the hold's speed
+    /// reference ramps from it to rest at [`SequenceSettings::catch_deceleration_m_s2`].
+    catch_speed: f64,
+    /// Time since the catch, s.
+    since_catch_s: f64,
 }
 
 impl WheelieSequence {
@@ -241,6 +262,10 @@ impl WheelieSequence {
             yaw_rate: 0.0,
             spinning_down: false,
             wheel_inertia: balance.model.mass_matrix(&balance.law.q0)[(u::BETA, u::BETA)],
+            lift_pushed: false,
+            lift_caught: false,
+            catch_speed: 0.0,
+            since_catch_s: 0.0,
             hold: WheelieHold::new(balance),
             balance,
             settings,
@@ -312,6 +337,24 @@ impl WheelieSequence {
 }
 
 impl WheelieSequence {
+    /// The energy still missing for the coast to reach the wheelie pitch, J: with the
+    /// rear wheel free (`F_r = 0`) the wheel's momentum `p_phi = (M u)_phi` is conserved
+    /// (`phi` is cyclic and no input but `F_r` enters its row) and so is the energy
+    /// `T + V` (the second axis held, no yaw). At the top of the coast the pitch rate is
+    /// zero and everything rolls with the wheel: `T = p_phi^2 / (2 M_phi,phi(q_e))`. The
+    /// push stops when `T + V` reaches `p_phi^2 / (2 M_phi,phi(q_e)) + V(q_e)`.
+    pub fn lift_energy_deficit(&self, obs: &Observation) -> f64 {
+        let m = &self.balance.model;
+        let (qv, uv) = self.hold.model_state(obs);
+        let (t, v) = m.energy(&qv, &uv);
+        let p_phi = (m.mass_matrix(&qv) * nalgebra::Vector6::from_row_slice(&uv))[u::PHI];
+        let mut qe = self.balance.law.q0;
+        qe[draisine_sim::wheelie::model::q::BETA2] = obs.beta2;
+        let (_, v_e) = m.energy(&qe, &[0.0; 6]);
+        let m_phi = m.mass_matrix(&qe)[(u::PHI, u::PHI)];
+        0.5 * p_phi * p_phi / m_phi + v_e - (t + v)
+    }
+
     /// The wheelie held with the tyre stuck ([`WheelieBalance::hold_stuck`]): the second
     /// axis at `beta2` moving at `beta2_dot` (the pitch following the equilibrium
     /// manifold), no heading feedback.
@@ -346,6 +389,14 @@ impl WheelieSequence {
         // The full drive: a roll correction may slip the tyre a little (the heading
         // moves), which costs less than losing the roll.
         command_of(b.clamp(law.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
+    }
+
+    /// The second axis's torque holding it at `beta2` (a stiff PD around the arm's
+    /// gravity moment), N·m.
+    fn beta2_held(&self, obs: &Observation, beta2: f64) -> f64 {
+        let c = &self.balance.model.consts;
+        let tau_hold = c.m_b * c.g * c.h_b * (obs.pitch - obs.beta2).sin();
+        tau_hold - 200.0 * (obs.beta2 - beta2) - 30.0 * obs.beta2_dot
     }
 
     /// The `Turn` phase's command: tilt in, pulse, tilt out (module docs).
@@ -470,6 +521,10 @@ impl Behaviour for WheelieSequence {
         self.stage_time_s = 0.0;
         self.prev_theta = Some(observation.theta);
         self.yaw_rate = 0.0;
+        self.lift_pushed = false;
+        self.lift_caught = false;
+        self.catch_speed = 0.0;
+        self.since_catch_s = 0.0;
     }
 
     fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Command {
@@ -525,12 +580,38 @@ impl Behaviour for WheelieSequence {
         match self.phase {
             Phase::Turn => self.turn_command(obs, dt),
             Phase::Lift | Phase::Hold => {
+                if self.lift_caught {
+                    self.since_catch_s += dt;
+                }
+                let dv = self.settings.catch_deceleration_m_s2 * self.since_catch_s;
+                let speed = self.catch_speed.signum() * (self.catch_speed.abs() - dv).max(0.0);
                 let mut c = self
                     .hold
-                    .update_towards(obs, 0.0, b.beta2_0, 0.0, heading, dt);
-                if self.phase == Phase::Lift {
-                    let lim = self.settings.lift_force_n;
-                    c.f_r = c.f_r.clamp(-lim, lim);
+                    .update_towards(obs, speed, b.beta2_0, 0.0, heading, dt);
+                if self.phase == Phase::Lift && !self.lift_caught {
+                    // The energy-shaped lift: push until the frame has the energy to
+                    // coast up to the wheelie pitch, then coast with the rear wheel
+                    // free and the second axis held, until the pitch stops rising.
+                    if !self.lift_pushed && self.lift_energy_deficit(obs) <= 0.0 {
+                        self.lift_pushed = true;
+                    }
+                    if self.lift_pushed
+                        && !obs.front_contact
+                        && (obs.pitch_dot <= 0.0
+                            || obs.pitch > self.pitch_ref() - 1f64.to_radians())
+                    {
+                        self.lift_caught = true;
+                        self.catch_speed = obs.v_r;
+                        self.since_catch_s = 0.0;
+                    }
+                    if !self.lift_caught {
+                        c.f_r = if self.lift_pushed {
+                            0.0
+                        } else {
+                            self.settings.lift_force_n
+                        };
+                        c.tau_b2 = self.beta2_held(obs, b.beta2_0);
+                    }
                 }
                 c
             }
