@@ -149,16 +149,17 @@ fn the_hold_recovers_a_three_degree_pitch_error() {
 }
 
 #[test]
-fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
+fn the_hold_recovers_a_large_roll_error_within_the_drive() {
     // With the balancer's mass at the centre the wheelie's roll is held by the balancer
     // wheel's reaction alone (docs/wheelie.md §3.1), and the drive bounds the wheel's
     // momentum (80 N·m, 400 W, 25 rad/s no-load: passol.ron's limits). The bound: the
     // roll's unstable pole lambda = 3.47 rad/s with roll inertia 34.9 kg m² needs a roll
     // impulse I lambda alpha_0, at most 2 h_max cos(60°) from a wheel of h_max =
     // 0.111 kg m² × 25 rad/s: alpha_0 <= 1.3° with unbounded torque, less under the power
-    // limit. Measured: 0.25° is recovered (roll never beyond it, the wheel at 19.6 rad/s),
-    // 0.3° is recovered past 0.56° at the no-load speed, 0.35° is lost.
-    let (worst, last, roll) = hold_from(0.0, 0.25f64.to_radians(), 6.0, 0.0);
+    // limit. Measured with the rest law (`BalanceWeights::WHEELIE_REST`, the wheel's rate
+    // fed back): 0.8° is recovered (roll never beyond it), 1° is lost (the earlier law,
+    // roll gain 15 kN·m/rad saturating the drive at 0.3°: 0.25° recovered, 0.35° lost).
+    let (worst, last, roll) = hold_from(0.0, 0.8f64.to_radians(), 6.0, 0.0);
     assert!(
         worst < 3f64.to_radians(),
         "pitch error {}",
@@ -166,12 +167,12 @@ fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
     );
     assert!(last < 0.5f64.to_radians());
     assert!(
-        roll <= 0.25f64.to_radians() + 1e-9,
+        roll <= 0.8f64.to_radians() + 1e-9,
         "roll {}",
         roll.to_degrees()
     );
-    // And 0.35° is beyond what the drive can recover: the roll is lost.
-    let (_, _, roll) = hold_from(0.0, 0.35f64.to_radians(), 6.0, 0.0);
+    // And 1° is beyond what the drive can recover: the roll is lost.
+    let (_, _, roll) = hold_from(0.0, 1f64.to_radians(), 6.0, 0.0);
     assert!(roll > 10f64.to_radians(), "roll {}", roll.to_degrees());
 }
 
@@ -306,6 +307,19 @@ fn yaw_per_cycle_table() {
             "A = {a:.1} rad, B = {b:.1} rad: {:.2}° per cycle, {:.0} cycles for 180°",
             y.to_degrees(),
             (std::f64::consts::PI / y.abs()).ceil()
+        );
+    }
+}
+
+#[test]
+#[ignore = "measurement (docs/wheelie.md §4): the hold's roll region at rest within the drive"]
+fn the_hold_roll_region() {
+    for r0 in [0.25f64, 0.35, 0.5, 0.6, 0.7, 0.8, 1.0] {
+        let (worst, _, roll) = hold_from(0.0, r0.to_radians(), 6.0, 0.0);
+        println!(
+            "roll0 {r0}°: largest roll {:.3}°, pitch error {:.3}°",
+            roll.to_degrees(),
+            worst.to_degrees()
         );
     }
 }

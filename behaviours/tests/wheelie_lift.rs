@@ -141,3 +141,97 @@ fn lift_from_small_rolls() {
         );
     }
 }
+
+/// The hold at rest for `seconds` with the roll observed `bias` rad off: the largest
+/// |roll|, the largest and the last |balancer wheel rate|, and whether it was lost.
+fn hold_with_bias(balance: WheelieBalance, bias: f64, seconds: f64) -> (f64, f64, f64, bool) {
+    let m = balance.model;
+    let (q0, _) = m.static_wheelie(0.0, balance.beta2_0).expect("equilibrium");
+    let mut plant = WheeliePlant::new(m, join(&q0, &[0.0; NU]), Contact::RearOnly);
+    let mut hold = draisine_behaviours::wheelie::hold::WheelieHold::new(balance);
+    hold.reset(&plant.observe());
+    let (mut roll, mut wheel) = (0.0f64, 0.0f64);
+    for _ in 0..(seconds / 1e-3) as usize {
+        let mut obs = plant.observe();
+        roll = roll.max(obs.alpha.abs());
+        wheel = wheel.max(obs.beta_dot.abs());
+        if obs.alpha.abs() > 10f64.to_radians() {
+            return (roll, wheel, obs.beta_dot.abs(), true);
+        }
+        obs.alpha += bias;
+        let c = hold.update(&obs, &Reference::default(), 1e-3);
+        plant.actuate(&c);
+        plant.advance(1e-3).expect("advances");
+    }
+    (roll, wheel, plant.observe().beta_dot.abs(), false)
+}
+
+#[test]
+fn the_hold_at_rest_finds_the_balance_under_an_imu_roll_bias() {
+    // The robot file's IMU roll bias is 0.1° (passol.ron). With the wheel's rate fed
+    // back (`BalanceWeights::WHEELIE_REST`) the law leans by the bias and the wheel
+    // settles at a steady rate the tyre holds; without it (the earlier law) the wheel ran
+    // to its 25 rad/s no-load speed and the roll was lost (measured: `bias_weight_search`).
+    let m = WheelieModel::nominal();
+    let balance = WheelieBalance::nominal(m).expect("design");
+    for (bias_deg, wheel_max) in [(0.1f64, 8.0), (0.3, 22.0)] {
+        let (roll, wheel, last, lost) = hold_with_bias(balance, bias_deg.to_radians(), 30.0);
+        println!(
+            "bias {bias_deg}°: roll {:.3}°, wheel {wheel:.1} rad/s, last {last:.1}",
+            roll.to_degrees()
+        );
+        assert!(!lost, "bias {bias_deg}°");
+        // The true roll stays within the bias (it leans towards the true balance point).
+        assert!(roll < bias_deg.to_radians(), "{}", roll.to_degrees());
+        // Measured 5.9 and 17.6 rad/s; the drive's no-load speed is 25 rad/s.
+        assert!(wheel < wheel_max, "{wheel}");
+    }
+}
+
+#[test]
+#[ignore = "search"]
+fn bias_weight_search() {
+    use draisine_behaviours::wheelie::balance::{BalanceWeights, ROLL_AXIS_ELEVATION_RAD};
+    let m = WheelieModel::nominal();
+    let b2 = WheelieBalance::tilted_beta2(&m, ROLL_AXIS_ELEVATION_RAD);
+    for (wb, th, tb) in [
+        (3.0, 0.5, 20.0),
+        (1.0, 0.5, 20.0),
+        (2.0, 0.3, 20.0),
+        (1.0, 1.0, 20.0),
+        (2.0, 1.0, 20.0),
+        (1.0, 0.5, 10.0),
+        (0.5, 0.5, 20.0),
+    ] {
+        let mut w = BalanceWeights::WHEELIE;
+        w.state[8] = wb;
+        w.state[10] = th;
+        w.input[1] = tb;
+        let Ok(bal) = WheelieBalance::with_weights(m, b2, &BalanceWeights::WHEELIE, &w) else {
+            println!("{wb} {th} {tb}: no design");
+            continue;
+        };
+        let k = bal.law_at_speed(0.0).k;
+        print!(
+            "beta' {wb} theta {th} tau_b {tb}: K_alpha {:.0} K_beta' {:.2} |",
+            k[(1, 0)],
+            k[(1, 8)]
+        );
+        for b in [0.1f64, 0.2, 0.3] {
+            let (roll, wheel, last, lost) = hold_with_bias(bal, b.to_radians(), 30.0);
+            print!(
+                " bias {b}°: roll {:.3}° wheel {:.1}/{:.1}{}",
+                roll.to_degrees(),
+                wheel,
+                last,
+                if lost { " LOST" } else { "" }
+            );
+        }
+        let mut lifted = String::new();
+        for r0 in [0.1f64, 0.3, 0.5] {
+            let l = lift_with(bal, r0.to_radians(), 12.0);
+            lifted += &format!(" lift {r0}°: {}", if l.fell { "FELL" } else { "ok" });
+        }
+        println!(" |{lifted}");
+    }
+}

@@ -67,6 +67,31 @@ impl BalanceWeights {
         ],
         input: [600.0, 20.0, 40.0],
     };
+    /// The hold at rest (and up to [`REST_SPEED_M_S`]): as [`BalanceWeights::WHEELIE`]
+    /// with the balancer wheel's rate held to 2 rad/s and the heading let go to 1 rad.
+    /// Rolling, the rear wheel's yaw steers the contact under the centre of mass; at
+    /// rest only the balancer wheel holds the roll, and an observed roll bias (the IMU's
+    /// 0.1°) would spin it up to its no-load speed, then lose the roll, unless its rate
+    /// is fed back: the law then finds the true balance (a lean of the observed roll by
+    /// the bias, a steady wheel rate whose torque the tyre holds). Chosen by
+    /// `behaviours/tests/wheelie_lift.rs` (`bias_weight_search`, ignored): 0.1°, 0.2°,
+    /// 0.3° of bias held for 30 s with the wheel at 6, 13, 20 rad/s at most.
+    pub const WHEELIE_REST: BalanceWeights = BalanceWeights {
+        state: [
+            0.1,
+            0.1,
+            f64::INFINITY,
+            1.0,
+            0.5,
+            1.0,
+            1.0,
+            4.0,
+            2.0,
+            6.0,
+            1.0,
+        ],
+        input: [600.0, 20.0, 40.0],
+    };
     /// The turn (tyre stuck, roll axis at [`TURN_AXIS_ELEVATION_RAD`]): as
     /// [`BalanceWeights::WHEELIE`] without heading or yaw-rate weight (the tyre holds the
     /// heading between pulses), the wheel's rate to 30 rad/s and `tau_b` to 40 N·m (the
@@ -270,6 +295,10 @@ pub const SCHEDULE_SPEEDS_M_S: [f64; SCHEDULE_LEN] = {
     }
     v
 };
+/// The hold law is designed with [`BalanceWeights::WHEELIE_REST`] at this rear wheel speed
+/// and slower, m/s (between it and the next design speed the gains blend).
+pub const REST_SPEED_M_S: f64 = 0.5;
+
 /// The discount a tick of the scheduled designs ([`BalanceLaw::design_at`]).
 pub const SCHEDULE_DISCOUNT: f64 = 1.0 - 1e-4;
 /// The number of scheduled designs.
@@ -317,19 +346,26 @@ impl WheelieBalance {
 
     /// Design both laws for `model`, with the nominal wheelie at `beta2_0`.
     pub fn new(model: WheelieModel, beta2_0: f64) -> Result<Self, DesignError> {
-        Self::with_weights(model, beta2_0, &BalanceWeights::WHEELIE)
+        Self::with_weights(
+            model,
+            beta2_0,
+            &BalanceWeights::WHEELIE,
+            &BalanceWeights::WHEELIE_REST,
+        )
     }
 
-    /// The same with the hold law's weights `weights` (the other laws keep theirs).
+    /// The same with the hold law's weights `weights` when rolling and `rest` at
+    /// [`REST_SPEED_M_S`] and slower (the other laws keep theirs).
     pub fn with_weights(
         model: WheelieModel,
         beta2_0: f64,
         weights: &BalanceWeights,
+        rest: &BalanceWeights,
     ) -> Result<Self, DesignError> {
         let (q0, w0) = model
             .static_wheelie(0.0, beta2_0)
             .ok_or(DesignError::Singular)?;
-        let law = BalanceLaw::design(&model, Contact::RearOnly, q0, w0, weights)?;
+        let law = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &[0.0; NU], w0, rest)?;
         let mut qg = [0.0; NQ];
         qg[q::BETA2] = 0.0;
         let wg = model.holding_inputs(&qg);
@@ -344,7 +380,12 @@ impl WheelieBalance {
         for (k, v) in scheduled.iter_mut().zip(SCHEDULE_SPEEDS_M_S) {
             let mut u0 = [0.0; NU];
             u0[u::PHI] = v / model.consts.r;
-            *k = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &u0, w0, weights)?.k;
+            let w = if v.abs() <= REST_SPEED_M_S {
+                rest
+            } else {
+                weights
+            };
+            *k = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &u0, w0, w)?.k;
         }
         Ok(WheelieBalance {
             scheduled,
