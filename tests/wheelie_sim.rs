@@ -8,9 +8,11 @@
 //! limits (`TurnEnvelope::TESTED`: up to 180° at 1 m/s). The turn is 1° to keep the test
 //! short: the stick–slip ratchet turns at about 0.23°/s (docs/wheelie.md §4).
 //!
-//! What runs today: with the true state as the observation the whole mission completes.
-//! Through the robot file's sensors and the state estimator (what `draisine sim` uses) it
-//! does not: the wheelie's lift is frontally unstable (see the ignored test's docs).
+//! What runs today: the whole mission completes with the true state as the observation
+//! and through the robot file's sensors and the state estimator (what `draisine sim`
+//! uses), since the energy-shaped lift and the wheel-speed loop (docs/wheelie.md §4).
+//! The 1° turn is within the ratchet's 2° heading tolerance, so it is done without
+//! tilting the roll axis: the 180° ratchet through the sensors is not (the narrow alley).
 
 mod common;
 
@@ -256,21 +258,21 @@ fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
     );
 }
 
-/// KNOWN FAILURE (issue 7, for the wheelie's controllers): through the robot file's
-/// sensors and the state estimator, the product's `draisine sim` plant, the robot falls
-/// during the lift (the `tilt` failsafe in `hop.turn`, about 1.2 s after the lift-off;
-/// `missions/wip/narrow-alley.ron` in `draisine sim` the same: CI shows its outcome).
-///
-/// Why (measured; docs/wheelie.md §5): from the lift the pitch overshoots to about 80°
-/// and the speed runs to 8 m/s before the law catches it (480 N for 0.8 s), far from the
-/// linearisation at 54°, and the frontal law (roll gain 15 kN·m/rad, the 80 N·m balancer
-/// saturating at 0.3° of roll) does not hold the roll there. It is not the estimator: the
-/// true state with a 0.1 N·s push before the lift falls the same way, and so does the
-/// behaviours' own `lift_hold_set_down_land_ride_on` from 0.01° of initial roll (that
-/// test starts exactly upright and never leaves the sagittal plane).
+/// Through the robot file's sensors and the state estimator, the product's `draisine sim`
+/// plant, the mission completes on seeds 1, 2 and 3 with the roll below 10° (measured
+/// 1.24–1.35° at most, on the ground after the landing). It used to fall about 1.2 s
+/// after the lift-off: the lift overshot to 86° at 9.9 m/s and the frontal law (designed
+/// at rest) lost the roll; then, once the lift was mended, the IMU's 0.1° roll bias spun
+/// the balancer wheel to its no-load speed at rest. Mended by the energy-shaped lift, the
+/// speed-scheduled hold and the wheel-speed loop (docs/wheelie.md §4).
 #[test]
-#[ignore = "known failure: the wheelie's lift is frontally unstable (see the docs)"]
 fn through_the_sensors_and_estimator_a_wheelie_on_a_straight_completes() {
-    let (s, _, _) = run(false, 1, &mut draisine_engine::log::NullRecorder);
-    assert!(s.expected, "{:?}: {:?}", s.outcome, s.events);
+    for seed in 1..=3 {
+        let (s, rows, _) = run(false, seed, &mut draisine_engine::log::NullRecorder);
+        assert!(s.expected, "seed {seed}: {:?}: {:?}", s.outcome, s.events);
+        assert!(event_time(&s, "front_wheel_lifted").is_some());
+        assert!(event_time(&s, "landed").is_some());
+        let max_roll = rows.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
+        assert!(max_roll < 10f64.to_radians(), "{}", max_roll.to_degrees());
+    }
 }

@@ -66,10 +66,11 @@ fn the_designs_stabilise_their_linearisations() {
     // (its mass at the centre, it moves no weight and has no weight in the cost) and the
     // yaw momentum about the contact (no internal torque changes it without scrub); with
     // both wheels down pitch, pitch rate, yaw rate and heading (held by the ground, so
-    // not states there).
+    // not states there). The hold law at rest (`BalanceWeights::WHEELIE_REST`) does not
+    // feed the heading back (the tyre holds it at rest), so the heading is free too.
     let b = balance();
     for (law, contact, free) in [
-        (&b.law, Contact::RearOnly, 2),
+        (&b.law, Contact::RearOnly, 3),
         (&b.ground, Contact::BothWheels, 4),
     ] {
         // The design model: the scrub is a disturbance to the law (balance.rs).
@@ -86,6 +87,35 @@ fn the_designs_stabilise_their_linearisations() {
         if contact == Contact::RearOnly {
             assert!(a.complex_eigenvalues().iter().any(|e| e.re > 1.0));
         }
+    }
+}
+
+#[test]
+fn the_speed_scheduled_designs_stabilise_the_rolling_wheelie() {
+    // Each scheduled design stabilises the linearisation at its own steady rolling
+    // wheelie (the rear wheel's gyroscopic coupling changes the roll law's gains by a
+    // factor of 30 between rest and 10 m/s): no closed-loop eigenvalue outside the unit
+    // circle. The designs are discounted (balance.rs, `SCHEDULE_DISCOUNT`), so this is
+    // checked, not implied.
+    use draisine_behaviours::wheelie::balance::SCHEDULE_SPEEDS_M_S;
+    use draisine_sim::wheelie::model::{NU, u};
+    let b = balance();
+    for (k, v) in b.scheduled.iter().zip(SCHEDULE_SPEEDS_M_S) {
+        let mut u0 = [0.0; NU];
+        u0[u::PHI] = v / b.model.consts.r;
+        let (a, bm) = lqr::linearise_at(
+            &b.model.without_scrub(),
+            Contact::RearOnly,
+            &b.law.q0,
+            &u0,
+            &b.law.w0,
+        );
+        let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
+        let eig = (ad - bd * k).complex_eigenvalues();
+        // The marginal modes (wheel angle, yaw momentum, heading at rest) sit at 1 to
+        // the finite differences' accuracy (measured 1 + 1.5e-9 at -1.5 m/s).
+        let unstable = eig.iter().filter(|e| e.norm() > 1.0 + 1e-7).count();
+        assert_eq!(unstable, 0, "{v} m/s: {eig:?}");
     }
 }
 

@@ -170,11 +170,11 @@ fn hold_with_bias(balance: WheelieBalance, bias: f64, seconds: f64) -> (f64, f64
 fn the_hold_at_rest_finds_the_balance_under_an_imu_roll_bias() {
     // The robot file's IMU roll bias is 0.1° (passol.ron). With the wheel's rate fed
     // back (`BalanceWeights::WHEELIE_REST`) the law leans by the bias and the wheel
-    // settles at a steady rate the tyre holds; without it (the earlier law) the wheel ran
+    // settles at a steady rate (the sequence's wheel-speed loop then removes it); without it (the earlier law) the wheel ran
     // to its 25 rad/s no-load speed and the roll was lost (measured: `bias_weight_search`).
     let m = WheelieModel::nominal();
     let balance = WheelieBalance::nominal(m).expect("design");
-    for (bias_deg, wheel_max) in [(0.1f64, 8.0), (0.3, 22.0)] {
+    for (bias_deg, wheel_max) in [(0.1f64, 10.0), (0.3, 22.0)] {
         let (roll, wheel, last, lost) = hold_with_bias(balance, bias_deg.to_radians(), 30.0);
         println!(
             "bias {bias_deg}°: roll {:.3}°, wheel {wheel:.1} rad/s, last {last:.1}",
@@ -183,7 +183,7 @@ fn the_hold_at_rest_finds_the_balance_under_an_imu_roll_bias() {
         assert!(!lost, "bias {bias_deg}°");
         // The true roll stays within the bias (it leans towards the true balance point).
         assert!(roll < bias_deg.to_radians(), "{}", roll.to_degrees());
-        // Measured 5.9 and 17.6 rad/s; the drive's no-load speed is 25 rad/s.
+        // Measured 8.0 and 18.5 rad/s; the drive's no-load speed is 25 rad/s.
         assert!(wheel < wheel_max, "{wheel}");
     }
 }
@@ -195,13 +195,10 @@ fn bias_weight_search() {
     let m = WheelieModel::nominal();
     let b2 = WheelieBalance::tilted_beta2(&m, ROLL_AXIS_ELEVATION_RAD);
     for (wb, th, tb) in [
-        (3.0, 0.5, 20.0),
-        (1.0, 0.5, 20.0),
-        (2.0, 0.3, 20.0),
-        (1.0, 1.0, 20.0),
         (2.0, 1.0, 20.0),
-        (1.0, 0.5, 10.0),
-        (0.5, 0.5, 20.0),
+        (2.0, f64::INFINITY, 20.0),
+        (1.0, f64::INFINITY, 20.0),
+        (3.0, f64::INFINITY, 20.0),
     ] {
         let mut w = BalanceWeights::WHEELIE;
         w.state[8] = wb;
@@ -233,5 +230,39 @@ fn bias_weight_search() {
             lifted += &format!(" lift {r0}°: {}", if l.fell { "FELL" } else { "ok" });
         }
         println!(" |{lifted}");
+    }
+}
+
+#[test]
+#[ignore = "measurement"]
+fn sequence_hold_with_bias() {
+    let m = WheelieModel::nominal();
+    let balance = WheelieBalance::nominal(m).expect("design");
+    let bias = 0.1f64.to_radians();
+    let settings = SequenceSettings {
+        hold_s: 100.0,
+        last_phase: Phase::Hold,
+        ..SequenceSettings::default()
+    };
+    let mut seq = WheelieSequence::new(balance, settings).starting_at(Phase::Hold);
+    let (q0, _) = m.static_wheelie(0.0, balance.beta2_0).expect("equilibrium");
+    let mut plant = WheeliePlant::new(m, join(&q0, &[0.0; NU]), Contact::RearOnly);
+    seq.reset(&plant.observe());
+    for k in 0..30_000 {
+        let mut obs = plant.observe();
+        if k % 1000 == 0 {
+            println!(
+                "t {:.0} roll {:.3}° wheel {:.2} offset {:.3}° theta {:.2}°",
+                obs.t_s,
+                obs.alpha.to_degrees(),
+                obs.beta_dot,
+                seq.roll_offset().to_degrees(),
+                obs.theta.to_degrees()
+            );
+        }
+        obs.alpha += bias;
+        let c = seq.update(&obs, &Reference::default(), 1e-3);
+        plant.actuate(&c);
+        plant.advance(1e-3).expect("advances");
     }
 }

@@ -68,14 +68,18 @@ impl BalanceWeights {
         input: [600.0, 20.0, 40.0],
     };
     /// The hold at rest (and up to [`REST_SPEED_M_S`]): as [`BalanceWeights::WHEELIE`]
-    /// with the balancer wheel's rate held to 2 rad/s and the heading let go to 1 rad.
+    /// with the balancer wheel's rate held to 2 rad/s and no heading feedback (at rest
+    /// the tyre holds the heading, and the estimate drifts with the yaw gyro's bias: fed
+    /// back, the drift would keep the wheel turning).
     /// Rolling, the rear wheel's yaw steers the contact under the centre of mass; at
     /// rest only the balancer wheel holds the roll, and an observed roll bias (the IMU's
     /// 0.1°) would spin it up to its no-load speed, then lose the roll, unless its rate
     /// is fed back: the law then finds the true balance (a lean of the observed roll by
     /// the bias, a steady wheel rate whose torque the tyre holds). Chosen by
     /// `behaviours/tests/wheelie_lift.rs` (`bias_weight_search`, ignored): 0.1°, 0.2°,
-    /// 0.3° of bias held for 30 s with the wheel at 6, 13, 20 rad/s at most.
+    /// 0.3° of bias held for 30 s with the wheel at 8.0, 13.6, 18.5 rad/s at most (4.2,
+    /// 8.4, 12.5 at the end) by the law alone; the sequence's wheel-speed loop
+    /// ([`super::phases::SequenceSettings::roll_offset_time_s`]) then brings it to rest.
     pub const WHEELIE_REST: BalanceWeights = BalanceWeights {
         state: [
             0.1,
@@ -88,7 +92,7 @@ impl BalanceWeights {
             4.0,
             2.0,
             6.0,
-            1.0,
+            f64::INFINITY,
         ],
         input: [600.0, 20.0, 40.0],
     };

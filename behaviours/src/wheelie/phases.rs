@@ -96,6 +96,14 @@ pub struct SequenceSettings {
     pub turn_rate_rad_s: f64,
     /// The stick–slip ratchet's settings.
     pub ratchet: RatchetSettings,
+    /// Time constant of the wheel-speed loop that finds the roll's balance point at rest,
+    /// s.
+    pub roll_offset_time_s: f64,
+    /// The largest roll offset it may find, rad.
+    pub roll_offset_max_rad: f64,
+    /// The turn starts once the balancer wheel's low-passed rate (1 s) is below this,
+    /// rad/s (the wheel-speed loop has found the balance point).
+    pub turn_start_wheel_rad_s: f64,
     /// The lift ends (→ `Hold`) once the rear wheel is slower than this, m/s (the
     /// energy-shaped lift leaves it rolling at 6–8 m/s; braking, the law leans back
     /// beyond the static pitch).
@@ -133,12 +141,15 @@ impl Default for SequenceSettings {
             settled_rate_rad_s: 0.1,
             lift_force_n: 480.0,
             turn_rad: 0.0,
-            hold_timeout_s: 15.0,
+            hold_timeout_s: 40.0,
             turn_start_speed_m_s: 0.05,
             turn_rate_rad_s: 0.5,
             ratchet: RatchetSettings::default(),
             catch_deceleration_m_s2: 1.5,
             caught_speed_m_s: 0.2,
+            roll_offset_time_s: 3.0,
+            roll_offset_max_rad: 1f64.to_radians(),
+            turn_start_wheel_rad_s: 0.5,
             turn_timeout_s: 900.0,
             heading_tolerance_rad: 2f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
@@ -191,6 +202,10 @@ pub fn next_phase(
     }
 }
 
+/// Time constant of the low-pass filter of the balancer wheel's rate that gates the
+/// turn's start, s.
+const WHEEL_RATE_FILTER_S: f64 = 1.0;
+
 /// Time constant of the balancer wheel's spin-down before the turn's tilt, s.
 const SPIN_DOWN_TIME_S: f64 = 0.2;
 /// The wheel counts as at rest for the tilt below this, rad/s.
@@ -238,6 +253,12 @@ pub struct WheelieSequence {
     lift_pushed: bool,
     /// The lift's stage: the coast has reached the wheelie pitch (the hold law catches it).
     lift_caught: bool,
+    /// The balance point's roll in the observation, rad (learned by the wheel-speed loop).
+    roll_offset: f64,
+    /// The balancer wheel's low-passed rate at rest, rad/s.
+    wheel_rate_lp: f64,
+    /// The wheel-speed loop's gain, rad per rad of wheel angle.
+    roll_offset_gain: f64,
     /// The rear wheel's speed when the coast was caught, m/s: the hold's speed
     /// reference ramps from it to rest at [`SequenceSettings::catch_deceleration_m_s2`].
     catch_speed: f64,
@@ -264,6 +285,20 @@ impl WheelieSequence {
             wheel_inertia: balance.model.mass_matrix(&balance.law.q0)[(u::BETA, u::BETA)],
             lift_pushed: false,
             lift_caught: false,
+            roll_offset: 0.0,
+            wheel_rate_lp: 0.0,
+            roll_offset_gain: {
+                // Steady at rest under a roll bias b: K_alpha b + K_beta' beta' = 0, so
+                // moving the offset at -(K_beta'/K_alpha) beta' / T closes the bias with
+                // the time constant T.
+                let k = balance.law_at_speed(0.0).k;
+                let ratio = k[(1, 4 + u::BETA)] / k[(1, 0)];
+                if ratio.is_finite() {
+                    ratio / settings.roll_offset_time_s
+                } else {
+                    0.0
+                }
+            },
             catch_speed: 0.0,
             since_catch_s: 0.0,
             hold: WheelieHold::new(balance),
@@ -307,6 +342,12 @@ impl WheelieSequence {
     /// The turn's stage (meaningful in [`Phase::Turn`]).
     pub fn turn_stage(&self) -> TurnStage {
         self.turn_stage
+    }
+
+    /// The roll of the balance point in the observation found by the wheel-speed loop,
+    /// rad (the observed roll's bias, at rest).
+    pub fn roll_offset(&self) -> f64 {
+        self.roll_offset
     }
 
     /// The ratchet's pulses so far.
@@ -391,6 +432,17 @@ impl WheelieSequence {
         command_of(b.clamp(law.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
     }
 
+    /// One step of the wheel-speed loop: a balancer wheel turning steadily at rest means
+    /// the observed roll is off the true balance point (an IMU bias); the roll's zero
+    /// moves until the wheel stops. Also keeps the wheel's low-passed rate.
+    fn adapt_roll_offset(&mut self, beta_dot: f64, dt: f64) {
+        let lim = self.settings.roll_offset_max_rad;
+        self.roll_offset =
+            (self.roll_offset - self.roll_offset_gain * beta_dot * dt).clamp(-lim, lim);
+        let a = (dt / WHEEL_RATE_FILTER_S).min(1.0);
+        self.wheel_rate_lp += (beta_dot - self.wheel_rate_lp) * a;
+    }
+
     /// The second axis's torque holding it at `beta2` (a stiff PD around the arm's
     /// gravity moment), N·m.
     fn beta2_held(&self, obs: &Observation, beta2: f64) -> f64 {
@@ -427,6 +479,7 @@ impl WheelieSequence {
                     let ff = (-self.wheel_inertia * obs.beta_dot / SPIN_DOWN_TIME_S)
                         .clamp(-r.slow_torque_nm, r.slow_torque_nm);
                     let mut c = self.stuck_with(law_from, obs, from, 0.0, 0.0);
+                    self.adapt_roll_offset(obs.beta_dot, dt);
                     let lim = self.ratchet.stuck_limit_nm();
                     c.tau_b = (c.tau_b + ff).clamp(-lim, lim);
                     self.stage_time_s = 0.0;
@@ -521,19 +574,28 @@ impl Behaviour for WheelieSequence {
         self.stage_time_s = 0.0;
         self.prev_theta = Some(observation.theta);
         self.yaw_rate = 0.0;
-        self.lift_pushed = false;
-        self.lift_caught = false;
+        // Entered after the lift (`starting_at`), the wheelie is caught already.
+        self.lift_pushed = self.start > Phase::Lift;
+        self.lift_caught = self.start > Phase::Lift;
+        self.roll_offset = 0.0;
+        self.wheel_rate_lp = observation.beta_dot;
         self.catch_speed = 0.0;
         self.since_catch_s = 0.0;
     }
 
-    fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Command {
-        if !obs.front_contact {
+    fn update(&mut self, raw: &Observation, reference: &Reference, dt: f64) -> Command {
+        if !raw.front_contact {
             self.lifted = true;
         }
-        if obs.alpha.abs() > self.settings.roll_limit_rad {
+        if raw.alpha.abs() > self.settings.roll_limit_rad {
             self.roll_failed = true;
         }
+        // The laws see the roll from the balance point the wheel-speed loop found.
+        let corrected = Observation {
+            alpha: raw.alpha - self.roll_offset,
+            ..*raw
+        };
+        let obs = &corrected;
         let next = next_phase(
             self.phase,
             self.time_in_phase_s,
@@ -554,6 +616,13 @@ impl Behaviour for WheelieSequence {
         {
             next = Phase::SetDown;
         }
+        if self.phase == Phase::Hold
+            && next == Phase::Turn
+            && self.wheel_rate_lp.abs() >= self.settings.turn_start_wheel_rad_s
+        {
+            // The wheel-speed loop has not found the balance point yet.
+            next = Phase::Hold;
+        }
         if next != self.phase && self.phase >= self.settings.last_phase {
             // This mode's part of the sequence is over: hold where it is (the engine's
             // guard moves on).
@@ -570,19 +639,29 @@ impl Behaviour for WheelieSequence {
                 self.turn_stage = TurnStage::TiltIn;
                 self.stage_time_s = 0.0;
                 self.spinning_down = true;
+                // A turn within the heading tolerance is done where it stands: the
+                // ratchet would stop before its first pulse (the heading within the
+                // tolerance, the wheel at rest), so the roll axis is not tilted.
+                self.turned = self.settings.turn_rad.abs() <= self.settings.heading_tolerance_rad;
             }
             self.phase = next;
             self.time_in_phase_s = 0.0;
         }
         self.time_in_phase_s += dt;
+        if matches!(self.phase, Phase::Lift | Phase::Hold) && self.lift_caught {
+            self.since_catch_s += dt;
+            if !obs.front_contact && obs.v_r.abs() <= super::balance::REST_SPEED_M_S {
+                // The wheel-speed loop at rest (`adapt_roll_offset`).
+                self.adapt_roll_offset(obs.beta_dot, dt);
+            }
+        }
         let heading = self.heading_reference();
         let b = &self.balance;
         match self.phase {
-            Phase::Turn => self.turn_command(obs, dt),
-            Phase::Lift | Phase::Hold => {
-                if self.lift_caught {
-                    self.since_catch_s += dt;
-                }
+            Phase::Turn if !(self.turned && self.turn_stage == TurnStage::TiltIn) => {
+                self.turn_command(obs, dt)
+            }
+            Phase::Lift | Phase::Hold | Phase::Turn => {
                 let dv = self.settings.catch_deceleration_m_s2 * self.since_catch_s;
                 let speed = self.catch_speed.signum() * (self.catch_speed.abs() - dv).max(0.0);
                 let mut c = self
