@@ -489,12 +489,29 @@ impl WheelieSequence {
                 let s = (self.stage_time_s / tilt_s).min(1.0);
                 let rate = if s < 1.0 { (to - from) / tilt_s } else { 0.0 };
                 let c = if s < 1.0 {
-                    // The wheel free: between the two elevations the stuck wheel's roll
-                    // authority passes through zero (its torque about the vertical at
-                    // 90°), so the tilt is quick and the roll left to itself; the pitch
-                    // law runs.
-                    let mut c = self.stuck_with(law_from, obs, from + (to - from) * s, rate, 0.0);
-                    c.tau_b = 0.0;
+                    // Between the two elevations the stuck wheel's roll authority passes
+                    // through zero (its torque about the vertical at 90°), so the tilt is
+                    // quick; the pitch law runs.
+                    let b2_now = from + (to - from) * s;
+                    let mut c = self.stuck_with(law_from, obs, b2_now, rate, 0.0);
+                    // The roll law of the nearer elevation while the stuck wheel's roll
+                    // authority is at least a third of the hold's (|cos e| >= 0.17,
+                    // outside 80°–100°), within the stuck tyre's share; free between.
+                    let e = obs.pitch - obs.beta2;
+                    let lim = self.ratchet.stuck_limit_nm();
+                    c.tau_b = if e < 80f64.to_radians() {
+                        let hold = if tilt_in { law_from } else { law_to };
+                        self.stuck_with(hold, obs, b2_now, rate, 0.0)
+                            .tau_b
+                            .clamp(-lim, lim)
+                    } else if e > 100f64.to_radians() {
+                        let turn = if tilt_in { law_to } else { law_from };
+                        self.stuck_with(turn, obs, b2_now, rate, 0.0)
+                            .tau_b
+                            .clamp(-lim, lim)
+                    } else {
+                        0.0
+                    };
                     c
                 } else {
                     let mut c = self.stuck_with(law_to, obs, to, 0.0, 0.0);
