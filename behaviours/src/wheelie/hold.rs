@@ -1,9 +1,9 @@
 //! [`WheelieHold`]: the wheelie balance as an engine [`Behaviour`].
 //!
 //! Holds the robot on its rear wheel at the static wheelie with the balancer's second
-//! axis at `beta2_0`, at the reference's speed, through [`WheelieBalance`]. This is the
-//! "hold" phase of the wheelie turn; the lift-off, turn, set-down and landing phases are
-//! not built yet (see `docs/wheelie.md`, "Status").
+//! axis at `beta2_0`, at the reference's speed, through [`WheelieBalance`]'s hold law
+//! scheduled on the rear wheel's speed ([`WheelieBalance::law_at_speed`]). The sequence
+//! ([`super::phases::WheelieSequence`]) runs it in its `Lift` and `Hold` phases.
 
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::wheelie::model::{NQ, NU, q, u};

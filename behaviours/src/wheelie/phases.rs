@@ -6,11 +6,17 @@
 //! ([`SequenceSettings::last_phase`], [`WheelieSequence::starting_at`]; the registry
 //! builds them). `docs/wheelie.md` §4 says what works, within the balancer drive's
 //! limits and with the tyre's stick: the whole sequence with a turn, slowly (about
-//! 0.33°/s of turn) and with little margin (faster pulses lose the roll).
+//! 0.23°/s of turn) and with little margin (faster pulses lose the roll; through the
+//! sensors the turn's pulses lose it, §5).
 //!
-//! - `Lift`: the wheelie law from the first tick, its rear wheel force bounded a little
-//!   above the lift-off force (456 N); ends when the pitch is within 3° of the
-//!   reference and settled.
+//! - `Lift`: energy-shaped (docs/wheelie.md §4.1): the rear wheel pushes at
+//!   `lift_force_n` (480 N, a little above the 456 N lift-off force) until the energy
+//!   reaches what the coast needs to arrive at the wheelie pitch with zero pitch rate
+//!   ([`WheelieSequence::lift_energy_deficit`]), then coasts with the rear wheel free and
+//!   the second axis held; the hold law catches it, its speed reference ramping to rest
+//!   at `catch_deceleration_m_s2`. Ends when the pitch is within 3° of the reference and
+//!   settled and the robot slower than `caught_speed_m_s`. At rest the wheel-speed loop
+//!   finds the roll's balance point (`roll_offset_time_s`; an IMU bias).
 //! - `Hold`: the same law, the heading held; ends after `hold_s` once the wheel is
 //!   slow and the pitch within 1° (→ `Turn`), or after `hold_s` with no turn asked for,
 //!   or after `hold_timeout_s` (→ `SetDown`).
@@ -18,7 +24,9 @@
 //!   axis tilts the roll axis from 60° to [`TURN_AXIS_ELEVATION_RAD`] (113°) with the
 //!   wheel at rest, the wheel's pulses turn the robot on its stuck-and-slipping tyre
 //!   under the turn's law ([`WheelieBalance::turn`]), until the heading is within
-//!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°.
+//!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°. It
+//!   starts once the wheel's low-passed rate is below `turn_start_wheel_rad_s`; a turn
+//!   within the heading tolerance is done at once, without the tilts.
 //! - `SetDown`: still balanced, the second axis moves to 0 (arm square to the frame, so
 //!   upright once the frame is down); then a short backward push of the rear wheel
 //!   starts the fall forward, the wheel is free and the second axis is held at 0 until
