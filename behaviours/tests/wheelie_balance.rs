@@ -66,10 +66,11 @@ fn the_designs_stabilise_their_linearisations() {
     // (its mass at the centre, it moves no weight and has no weight in the cost) and the
     // yaw momentum about the contact (no internal torque changes it without scrub); with
     // both wheels down pitch, pitch rate, yaw rate and heading (held by the ground, so
-    // not states there).
+    // not states there). The hold law at rest (`BalanceWeights::WHEELIE_REST`) does not
+    // feed the heading back (the tyre holds it at rest), so the heading is free too.
     let b = balance();
     for (law, contact, free) in [
-        (&b.law, Contact::RearOnly, 2),
+        (&b.law, Contact::RearOnly, 3),
         (&b.ground, Contact::BothWheels, 4),
     ] {
         // The design model: the scrub is a disturbance to the law (balance.rs).
@@ -86,6 +87,35 @@ fn the_designs_stabilise_their_linearisations() {
         if contact == Contact::RearOnly {
             assert!(a.complex_eigenvalues().iter().any(|e| e.re > 1.0));
         }
+    }
+}
+
+#[test]
+fn the_speed_scheduled_designs_stabilise_the_rolling_wheelie() {
+    // Each scheduled design stabilises the linearisation at its own steady rolling
+    // wheelie (the rear wheel's gyroscopic coupling changes the roll law's gains by a
+    // factor of 30 between rest and 10 m/s): no closed-loop eigenvalue outside the unit
+    // circle. The designs are discounted (balance.rs, `SCHEDULE_DISCOUNT`), so this is
+    // checked, not implied.
+    use draisine_behaviours::wheelie::balance::SCHEDULE_SPEEDS_M_S;
+    use draisine_sim::wheelie::model::{NU, u};
+    let b = balance();
+    for (k, v) in b.scheduled.iter().zip(SCHEDULE_SPEEDS_M_S) {
+        let mut u0 = [0.0; NU];
+        u0[u::PHI] = v / b.model.consts.r;
+        let (a, bm) = lqr::linearise_at(
+            &b.model.without_scrub(),
+            Contact::RearOnly,
+            &b.law.q0,
+            &u0,
+            &b.law.w0,
+        );
+        let (ad, bd) = lqr::discretise(&a, &bm, DESIGN_STEP_S);
+        let eig = (ad - bd * k).complex_eigenvalues();
+        // The marginal modes (wheel angle, yaw momentum, heading at rest) sit at 1 to
+        // the finite differences' accuracy (measured 1 + 1.5e-9 at -1.5 m/s).
+        let unstable = eig.iter().filter(|e| e.norm() > 1.0 + 1e-7).count();
+        assert_eq!(unstable, 0, "{v} m/s: {eig:?}");
     }
 }
 
@@ -149,16 +179,17 @@ fn the_hold_recovers_a_three_degree_pitch_error() {
 }
 
 #[test]
-fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
+fn the_hold_recovers_a_large_roll_error_within_the_drive() {
     // With the balancer's mass at the centre the wheelie's roll is held by the balancer
     // wheel's reaction alone (docs/wheelie.md §3.1), and the drive bounds the wheel's
     // momentum (80 N·m, 400 W, 25 rad/s no-load: passol.ron's limits). The bound: the
     // roll's unstable pole lambda = 3.47 rad/s with roll inertia 34.9 kg m² needs a roll
     // impulse I lambda alpha_0, at most 2 h_max cos(60°) from a wheel of h_max =
     // 0.111 kg m² × 25 rad/s: alpha_0 <= 1.3° with unbounded torque, less under the power
-    // limit. Measured: 0.25° is recovered (roll never beyond it, the wheel at 19.6 rad/s),
-    // 0.3° is recovered past 0.56° at the no-load speed, 0.35° is lost.
-    let (worst, last, roll) = hold_from(0.0, 0.25f64.to_radians(), 6.0, 0.0);
+    // limit. Measured with the rest law (`BalanceWeights::WHEELIE_REST`, the wheel's rate
+    // fed back): 0.8° is recovered (roll never beyond it), 1° is lost (the earlier law,
+    // roll gain 15 kN·m/rad saturating the drive at 0.3°: 0.25° recovered, 0.35° lost).
+    let (worst, last, roll) = hold_from(0.0, 0.8f64.to_radians(), 6.0, 0.0);
     assert!(
         worst < 3f64.to_radians(),
         "pitch error {}",
@@ -166,12 +197,12 @@ fn the_hold_recovers_a_quarter_degree_roll_error_within_the_drive() {
     );
     assert!(last < 0.5f64.to_radians());
     assert!(
-        roll <= 0.25f64.to_radians() + 1e-9,
+        roll <= 0.8f64.to_radians() + 1e-9,
         "roll {}",
         roll.to_degrees()
     );
-    // And 0.35° is beyond what the drive can recover: the roll is lost.
-    let (_, _, roll) = hold_from(0.0, 0.35f64.to_radians(), 6.0, 0.0);
+    // And 1° is beyond what the drive can recover: the roll is lost.
+    let (_, _, roll) = hold_from(0.0, 1f64.to_radians(), 6.0, 0.0);
     assert!(roll > 10f64.to_radians(), "roll {}", roll.to_degrees());
 }
 
@@ -306,6 +337,19 @@ fn yaw_per_cycle_table() {
             "A = {a:.1} rad, B = {b:.1} rad: {:.2}° per cycle, {:.0} cycles for 180°",
             y.to_degrees(),
             (std::f64::consts::PI / y.abs()).ceil()
+        );
+    }
+}
+
+#[test]
+#[ignore = "measurement (docs/wheelie.md §4): the hold's roll region at rest within the drive"]
+fn the_hold_roll_region() {
+    for r0 in [0.25f64, 0.35, 0.5, 0.6, 0.7, 0.8, 1.0] {
+        let (worst, _, roll) = hold_from(0.0, r0.to_radians(), 6.0, 0.0);
+        println!(
+            "roll0 {r0}°: largest roll {:.3}°, pitch error {:.3}°",
+            roll.to_degrees(),
+            worst.to_degrees()
         );
     }
 }

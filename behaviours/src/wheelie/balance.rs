@@ -67,6 +67,35 @@ impl BalanceWeights {
         ],
         input: [600.0, 20.0, 40.0],
     };
+    /// The hold at rest (and up to [`REST_SPEED_M_S`]): as [`BalanceWeights::WHEELIE`]
+    /// with the balancer wheel's rate held to 2 rad/s and no heading feedback (at rest
+    /// the tyre holds the heading, and the estimate drifts with the yaw gyro's bias: fed
+    /// back, the drift would keep the wheel turning).
+    /// Rolling, the rear wheel's yaw steers the contact under the centre of mass; at
+    /// rest only the balancer wheel holds the roll, and an observed roll bias (the IMU's
+    /// 0.1°) would spin it up to its no-load speed, then lose the roll, unless its rate
+    /// is fed back: the law then finds the true balance (a lean of the observed roll by
+    /// the bias, a steady wheel rate whose torque the tyre holds). Chosen by
+    /// `behaviours/tests/wheelie_lift.rs` (`bias_weight_search`, ignored): 0.1°, 0.2°,
+    /// 0.3° of bias held for 30 s with the wheel at 8.0, 13.6, 18.5 rad/s at most (4.2,
+    /// 8.4, 12.5 at the end) by the law alone; the sequence's wheel-speed loop
+    /// ([`super::phases::SequenceSettings::roll_offset_time_s`]) then brings it to rest.
+    pub const WHEELIE_REST: BalanceWeights = BalanceWeights {
+        state: [
+            0.1,
+            0.1,
+            f64::INFINITY,
+            1.0,
+            0.5,
+            1.0,
+            1.0,
+            4.0,
+            2.0,
+            6.0,
+            f64::INFINITY,
+        ],
+        input: [600.0, 20.0, 40.0],
+    };
     /// The turn (tyre stuck, roll axis at [`TURN_AXIS_ELEVATION_RAD`]): as
     /// [`BalanceWeights::WHEELIE`] without heading or yaw-rate weight (the tyre holds the
     /// heading between pulses), the wheel's rate to 30 rad/s and `tau_b` to 40 N·m (the
@@ -171,6 +200,33 @@ impl BalanceLaw {
         })
     }
 
+    /// Design the law at the steady rolling state `(q0, u0, w0)` ([`lqr::linearise_at`]).
+    pub fn design_at(
+        model: &WheelieModel,
+        contact: Contact,
+        q0: [f64; NQ],
+        u0: &[f64; NU],
+        w0: Inputs,
+        weights: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
+        let (a, b) = lqr::linearise_at(&model.without_scrub(), contact, &q0, u0, &w0);
+        let (ad, bd) = lqr::discretise(&a, &b, DESIGN_STEP_S);
+        // Discounted (`SCHEDULE_DISCOUNT` a tick): rolling, the yaw momentum's mode is
+        // marginal, uncontrollable and weighted (the heading), and the undiscounted
+        // Riccati iteration diverges; the discount leaves it alone and barely moves the
+        // gains of the unstable modes (time constant 10 s against 0.3 s).
+        let g = SCHEDULE_DISCOUNT.sqrt();
+        let (qd, rd) = weights.diag();
+        let k = lqr::dlqr(&(ad * g), &(bd * g), &qd, &rd)?;
+        let spectral_radius = lqr::spectral_radius(&ad, &bd, &k);
+        Ok(BalanceLaw {
+            k,
+            q0,
+            w0,
+            spectral_radius,
+        })
+    }
+
     /// Design a law at `(q0, w0)` for the front wheel up and the rear tyre stuck in yaw
     /// ([`lqr::linearise_yaw_held`]; with no heading weight the heading is not fed back,
     /// the tyre holds it). Used by the stick–slip ratchet measurement
@@ -225,7 +281,32 @@ pub struct WheelieBalance {
     /// The same design at the hold's wheelie (roll axis at 60°): the turn's tilts and the
     /// set-down's preparation run on it, the tyre stuck, the heading not fed back.
     pub hold_stuck: BalanceLaw,
+    /// The hold law's gains designed at the steady rolling wheelie at each of
+    /// [`SCHEDULE_SPEEDS_M_S`] (the rear wheel's gyroscopic coupling grows with the speed;
+    /// the lift leaves the robot rolling at several m/s), interpolated by
+    /// [`WheelieBalance::law_at_speed`].
+    pub scheduled: [SMatrix<f64, NW, NZ>; SCHEDULE_LEN],
 }
+
+/// The rear wheel speeds at which the hold law is designed, m/s: −2 to 10 m/s every
+/// 0.5 m/s (the lift's catch is at 6–8 m/s).
+pub const SCHEDULE_SPEEDS_M_S: [f64; SCHEDULE_LEN] = {
+    let mut v = [0.0; SCHEDULE_LEN];
+    let mut i = 0;
+    while i < SCHEDULE_LEN {
+        v[i] = -2.0 + 0.5 * i as f64;
+        i += 1;
+    }
+    v
+};
+/// The hold law is designed with [`BalanceWeights::WHEELIE_REST`] at this rear wheel speed
+/// and slower, m/s (between it and the next design speed the gains blend).
+pub const REST_SPEED_M_S: f64 = 0.5;
+
+/// The discount a tick of the scheduled designs ([`BalanceLaw::design_at`]).
+pub const SCHEDULE_DISCOUNT: f64 = 1.0 - 1e-4;
+/// The number of scheduled designs.
+pub const SCHEDULE_LEN: usize = 25;
 
 /// Elevation of the balancer's roll axis during the turn, rad: 113°, past the vertical
 /// (tilted back). There the wheel's reaction torque gives the frame, yaw free, no roll
@@ -269,10 +350,26 @@ impl WheelieBalance {
 
     /// Design both laws for `model`, with the nominal wheelie at `beta2_0`.
     pub fn new(model: WheelieModel, beta2_0: f64) -> Result<Self, DesignError> {
+        Self::with_weights(
+            model,
+            beta2_0,
+            &BalanceWeights::WHEELIE,
+            &BalanceWeights::WHEELIE_REST,
+        )
+    }
+
+    /// The same with the hold law's weights `weights` when rolling and `rest` at
+    /// [`REST_SPEED_M_S`] and slower (the other laws keep theirs).
+    pub fn with_weights(
+        model: WheelieModel,
+        beta2_0: f64,
+        weights: &BalanceWeights,
+        rest: &BalanceWeights,
+    ) -> Result<Self, DesignError> {
         let (q0, w0) = model
             .static_wheelie(0.0, beta2_0)
             .ok_or(DesignError::Singular)?;
-        let law = BalanceLaw::design(&model, Contact::RearOnly, q0, w0, &BalanceWeights::WHEELIE)?;
+        let law = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &[0.0; NU], w0, rest)?;
         let mut qg = [0.0; NQ];
         qg[q::BETA2] = 0.0;
         let wg = model.holding_inputs(&qg);
@@ -283,7 +380,19 @@ impl WheelieBalance {
             .ok_or(DesignError::Singular)?;
         let turn = BalanceLaw::design_yaw_held(&model, qt, wt, &BalanceWeights::TURN)?;
         let hold_stuck = BalanceLaw::design_yaw_held(&model, q0, w0, &BalanceWeights::TURN)?;
+        let mut scheduled = [law.k; SCHEDULE_LEN];
+        for (k, v) in scheduled.iter_mut().zip(SCHEDULE_SPEEDS_M_S) {
+            let mut u0 = [0.0; NU];
+            u0[u::PHI] = v / model.consts.r;
+            let w = if v.abs() <= REST_SPEED_M_S {
+                rest
+            } else {
+                weights
+            };
+            *k = BalanceLaw::design_at(&model, Contact::RearOnly, q0, &u0, w0, w)?.k;
+        }
         Ok(WheelieBalance {
+            scheduled,
             model,
             law,
             ground,
@@ -318,6 +427,20 @@ impl WheelieBalance {
             z: lqr::state_of(&qe, &ue),
             w_ff: w,
         })
+    }
+
+    /// The hold law with its gains interpolated to the rear wheel speed `v` m/s between
+    /// the designs at [`SCHEDULE_SPEEDS_M_S`] (held at the ends).
+    pub fn law_at_speed(&self, v: f64) -> BalanceLaw {
+        let v0 = SCHEDULE_SPEEDS_M_S[0];
+        let step = SCHEDULE_SPEEDS_M_S[1] - v0;
+        let s = ((v - v0) / step).clamp(0.0, (SCHEDULE_LEN - 1) as f64);
+        let i = (s.floor() as usize).min(SCHEDULE_LEN - 2);
+        let f = s - i as f64;
+        BalanceLaw {
+            k: self.scheduled[i] * (1.0 - f) + self.scheduled[i + 1] * f,
+            ..self.law
+        }
     }
 
     /// Clamp inputs to the wheelie section's limits.

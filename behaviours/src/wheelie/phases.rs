@@ -6,11 +6,17 @@
 //! ([`SequenceSettings::last_phase`], [`WheelieSequence::starting_at`]; the registry
 //! builds them). `docs/wheelie.md` §4 says what works, within the balancer drive's
 //! limits and with the tyre's stick: the whole sequence with a turn, slowly (about
-//! 0.33°/s of turn) and with little margin (faster pulses lose the roll).
+//! 0.23°/s of turn) and with little margin (faster pulses lose the roll; through the
+//! sensors the turn's pulses lose it, §5).
 //!
-//! - `Lift`: the wheelie law from the first tick, its rear wheel force bounded a little
-//!   above the lift-off force (456 N); ends when the pitch is within 3° of the
-//!   reference and settled.
+//! - `Lift`: energy-shaped (docs/wheelie.md §4.1): the rear wheel pushes at
+//!   `lift_force_n` (480 N, a little above the 456 N lift-off force) until the energy
+//!   reaches what the coast needs to arrive at the wheelie pitch with zero pitch rate
+//!   ([`WheelieSequence::lift_energy_deficit`]), then coasts with the rear wheel free and
+//!   the second axis held; the hold law catches it, its speed reference ramping to rest
+//!   at `catch_deceleration_m_s2`. Ends when the pitch is within 3° of the reference and
+//!   settled and the robot slower than `caught_speed_m_s`. At rest the wheel-speed loop
+//!   finds the roll's balance point (`roll_offset_time_s`; an IMU bias).
 //! - `Hold`: the same law, the heading held; ends after `hold_s` once the wheel is
 //!   slow and the pitch within 1° (→ `Turn`), or after `hold_s` with no turn asked for,
 //!   or after `hold_timeout_s` (→ `SetDown`).
@@ -18,7 +24,9 @@
 //!   axis tilts the roll axis from 60° to [`TURN_AXIS_ELEVATION_RAD`] (113°) with the
 //!   wheel at rest, the wheel's pulses turn the robot on its stuck-and-slipping tyre
 //!   under the turn's law ([`WheelieBalance::turn`]), until the heading is within
-//!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°.
+//!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°. It
+//!   starts once the wheel's low-passed rate is below `turn_start_wheel_rad_s`; a turn
+//!   within the heading tolerance is done at once, without the tilts.
 //! - `SetDown`: still balanced, the second axis moves to 0 (arm square to the frame, so
 //!   upright once the frame is down); then a short backward push of the rear wheel
 //!   starts the fall forward, the wheel is free and the second axis is held at 0 until
@@ -96,6 +104,22 @@ pub struct SequenceSettings {
     pub turn_rate_rad_s: f64,
     /// The stick–slip ratchet's settings.
     pub ratchet: RatchetSettings,
+    /// Time constant of the wheel-speed loop that finds the roll's balance point at rest,
+    /// s.
+    pub roll_offset_time_s: f64,
+    /// The largest roll offset it may find, rad.
+    pub roll_offset_max_rad: f64,
+    /// The turn starts once the balancer wheel's low-passed rate (1 s) is below this,
+    /// rad/s (the wheel-speed loop has found the balance point).
+    pub turn_start_wheel_rad_s: f64,
+    /// The lift ends (→ `Hold`) once the rear wheel is slower than this, m/s (the
+    /// energy-shaped lift leaves it rolling at 6–8 m/s; braking, the law leans back
+    /// beyond the static pitch).
+    pub caught_speed_m_s: f64,
+    /// Deceleration of the hold's speed reference after the lift's coast is caught,
+    /// m/s² (the lift leaves the robot rolling at several m/s: a step to rest would make
+    /// the law lean far back to brake, the overshoot the energy-shaped lift avoids).
+    pub catch_deceleration_m_s2: f64,
     /// Longest turn, s (then `SetDown`, the turn not done).
     pub turn_timeout_s: f64,
     /// The turn's pulses stop when the heading is within this of the target with the
@@ -125,10 +149,15 @@ impl Default for SequenceSettings {
             settled_rate_rad_s: 0.1,
             lift_force_n: 480.0,
             turn_rad: 0.0,
-            hold_timeout_s: 15.0,
+            hold_timeout_s: 40.0,
             turn_start_speed_m_s: 0.05,
             turn_rate_rad_s: 0.5,
             ratchet: RatchetSettings::default(),
+            catch_deceleration_m_s2: 1.5,
+            caught_speed_m_s: 0.2,
+            roll_offset_time_s: 3.0,
+            roll_offset_max_rad: 1f64.to_radians(),
+            turn_start_wheel_rad_s: 0.5,
             turn_timeout_s: 900.0,
             heading_tolerance_rad: 2f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
@@ -151,7 +180,8 @@ pub fn next_phase(
         Phase::Lift
             if !obs.front_contact
                 && (obs.pitch - pitch_ref).abs() < 3f64.to_radians()
-                && obs.pitch_dot.abs() < s.settled_rate_rad_s =>
+                && obs.pitch_dot.abs() < s.settled_rate_rad_s
+                && obs.v_r.abs() < s.caught_speed_m_s =>
         {
             Phase::Hold
         }
@@ -179,6 +209,10 @@ pub fn next_phase(
         p => p,
     }
 }
+
+/// Time constant of the low-pass filter of the balancer wheel's rate that gates the
+/// turn's start, s.
+const WHEEL_RATE_FILTER_S: f64 = 1.0;
 
 /// Time constant of the balancer wheel's spin-down before the turn's tilt, s.
 const SPIN_DOWN_TIME_S: f64 = 0.2;
@@ -222,6 +256,22 @@ pub struct WheelieSequence {
     spinning_down: bool,
     /// The balancer wheel's inertia about its axis, kg m² (`M_beta,beta` at the wheelie).
     wheel_inertia: f64,
+    /// The lift's stage: the rear wheel has given the frame the energy to reach the
+    /// wheelie pitch (the push is over).
+    lift_pushed: bool,
+    /// The lift's stage: the coast has reached the wheelie pitch (the hold law catches it).
+    lift_caught: bool,
+    /// The balance point's roll in the observation, rad (learned by the wheel-speed loop).
+    roll_offset: f64,
+    /// The balancer wheel's low-passed rate at rest, rad/s.
+    wheel_rate_lp: f64,
+    /// The wheel-speed loop's gain, rad per rad of wheel angle.
+    roll_offset_gain: f64,
+    /// The rear wheel's speed when the coast was caught, m/s: the hold's speed
+    /// reference ramps from it to rest at [`SequenceSettings::catch_deceleration_m_s2`].
+    catch_speed: f64,
+    /// Time since the catch, s.
+    since_catch_s: f64,
 }
 
 impl WheelieSequence {
@@ -241,6 +291,24 @@ impl WheelieSequence {
             yaw_rate: 0.0,
             spinning_down: false,
             wheel_inertia: balance.model.mass_matrix(&balance.law.q0)[(u::BETA, u::BETA)],
+            lift_pushed: false,
+            lift_caught: false,
+            roll_offset: 0.0,
+            wheel_rate_lp: 0.0,
+            roll_offset_gain: {
+                // Steady at rest under a roll bias b: K_alpha b + K_beta' beta' = 0, so
+                // moving the offset at -(K_beta'/K_alpha) beta' / T closes the bias with
+                // the time constant T.
+                let k = balance.law_at_speed(0.0).k;
+                let ratio = k[(1, 4 + u::BETA)] / k[(1, 0)];
+                if ratio.is_finite() {
+                    ratio / settings.roll_offset_time_s
+                } else {
+                    0.0
+                }
+            },
+            catch_speed: 0.0,
+            since_catch_s: 0.0,
             hold: WheelieHold::new(balance),
             balance,
             settings,
@@ -284,6 +352,12 @@ impl WheelieSequence {
         self.turn_stage
     }
 
+    /// The roll of the balance point in the observation found by the wheel-speed loop,
+    /// rad (the observed roll's bias, at rest).
+    pub fn roll_offset(&self) -> f64 {
+        self.roll_offset
+    }
+
     /// The ratchet's pulses so far.
     pub fn pulses(&self) -> usize {
         self.ratchet.pulses()
@@ -312,6 +386,24 @@ impl WheelieSequence {
 }
 
 impl WheelieSequence {
+    /// The energy still missing for the coast to reach the wheelie pitch, J: with the
+    /// rear wheel free (`F_r = 0`) the wheel's momentum `p_phi = (M u)_phi` is conserved
+    /// (`phi` is cyclic and no input but `F_r` enters its row) and so is the energy
+    /// `T + V` (the second axis held, no yaw). At the top of the coast the pitch rate is
+    /// zero and everything rolls with the wheel: `T = p_phi^2 / (2 M_phi,phi(q_e))`. The
+    /// push stops when `T + V` reaches `p_phi^2 / (2 M_phi,phi(q_e)) + V(q_e)`.
+    pub fn lift_energy_deficit(&self, obs: &Observation) -> f64 {
+        let m = &self.balance.model;
+        let (qv, uv) = self.hold.model_state(obs);
+        let (t, v) = m.energy(&qv, &uv);
+        let p_phi = (m.mass_matrix(&qv) * nalgebra::Vector6::from_row_slice(&uv))[u::PHI];
+        let mut qe = self.balance.law.q0;
+        qe[draisine_sim::wheelie::model::q::BETA2] = obs.beta2;
+        let (_, v_e) = m.energy(&qe, &[0.0; 6]);
+        let m_phi = m.mass_matrix(&qe)[(u::PHI, u::PHI)];
+        0.5 * p_phi * p_phi / m_phi + v_e - (t + v)
+    }
+
     /// The wheelie held with the tyre stuck ([`WheelieBalance::hold_stuck`]): the second
     /// axis at `beta2` moving at `beta2_dot` (the pitch following the equilibrium
     /// manifold), no heading feedback.
@@ -348,6 +440,25 @@ impl WheelieSequence {
         command_of(b.clamp(law.command(&state_of(&qv, &uv), &r.z, &r.w_ff)))
     }
 
+    /// One step of the wheel-speed loop: a balancer wheel turning steadily at rest means
+    /// the observed roll is off the true balance point (an IMU bias); the roll's zero
+    /// moves until the wheel stops. Also keeps the wheel's low-passed rate.
+    fn adapt_roll_offset(&mut self, beta_dot: f64, dt: f64) {
+        let lim = self.settings.roll_offset_max_rad;
+        self.roll_offset =
+            (self.roll_offset - self.roll_offset_gain * beta_dot * dt).clamp(-lim, lim);
+        let a = (dt / WHEEL_RATE_FILTER_S).min(1.0);
+        self.wheel_rate_lp += (beta_dot - self.wheel_rate_lp) * a;
+    }
+
+    /// The second axis's torque holding it at `beta2` (a stiff PD around the arm's
+    /// gravity moment), N·m.
+    fn beta2_held(&self, obs: &Observation, beta2: f64) -> f64 {
+        let c = &self.balance.model.consts;
+        let tau_hold = c.m_b * c.g * c.h_b * (obs.pitch - obs.beta2).sin();
+        tau_hold - 200.0 * (obs.beta2 - beta2) - 30.0 * obs.beta2_dot
+    }
+
     /// The `Turn` phase's command: tilt in, pulse, tilt out (module docs).
     fn turn_command(&mut self, obs: &Observation, dt: f64) -> Command {
         let b = self.balance;
@@ -376,6 +487,7 @@ impl WheelieSequence {
                     let ff = (-self.wheel_inertia * obs.beta_dot / SPIN_DOWN_TIME_S)
                         .clamp(-r.slow_torque_nm, r.slow_torque_nm);
                     let mut c = self.stuck_with(law_from, obs, from, 0.0, 0.0);
+                    self.adapt_roll_offset(obs.beta_dot, dt);
                     let lim = self.ratchet.stuck_limit_nm();
                     c.tau_b = (c.tau_b + ff).clamp(-lim, lim);
                     self.stage_time_s = 0.0;
@@ -385,12 +497,29 @@ impl WheelieSequence {
                 let s = (self.stage_time_s / tilt_s).min(1.0);
                 let rate = if s < 1.0 { (to - from) / tilt_s } else { 0.0 };
                 let c = if s < 1.0 {
-                    // The wheel free: between the two elevations the stuck wheel's roll
-                    // authority passes through zero (its torque about the vertical at
-                    // 90°), so the tilt is quick and the roll left to itself; the pitch
-                    // law runs.
-                    let mut c = self.stuck_with(law_from, obs, from + (to - from) * s, rate, 0.0);
-                    c.tau_b = 0.0;
+                    // Between the two elevations the stuck wheel's roll authority passes
+                    // through zero (its torque about the vertical at 90°), so the tilt is
+                    // quick; the pitch law runs.
+                    let b2_now = from + (to - from) * s;
+                    let mut c = self.stuck_with(law_from, obs, b2_now, rate, 0.0);
+                    // The roll law of the nearer elevation while the stuck wheel's roll
+                    // authority is at least a third of the hold's (|cos e| >= 0.17,
+                    // outside 80°–100°), within the stuck tyre's share; free between.
+                    let e = obs.pitch - obs.beta2;
+                    let lim = self.ratchet.stuck_limit_nm();
+                    c.tau_b = if e < 80f64.to_radians() {
+                        let hold = if tilt_in { law_from } else { law_to };
+                        self.stuck_with(hold, obs, b2_now, rate, 0.0)
+                            .tau_b
+                            .clamp(-lim, lim)
+                    } else if e > 100f64.to_radians() {
+                        let turn = if tilt_in { law_to } else { law_from };
+                        self.stuck_with(turn, obs, b2_now, rate, 0.0)
+                            .tau_b
+                            .clamp(-lim, lim)
+                    } else {
+                        0.0
+                    };
                     c
                 } else {
                     let mut c = self.stuck_with(law_to, obs, to, 0.0, 0.0);
@@ -470,15 +599,28 @@ impl Behaviour for WheelieSequence {
         self.stage_time_s = 0.0;
         self.prev_theta = Some(observation.theta);
         self.yaw_rate = 0.0;
+        // Entered after the lift (`starting_at`), the wheelie is caught already.
+        self.lift_pushed = self.start > Phase::Lift;
+        self.lift_caught = self.start > Phase::Lift;
+        self.roll_offset = 0.0;
+        self.wheel_rate_lp = observation.beta_dot;
+        self.catch_speed = 0.0;
+        self.since_catch_s = 0.0;
     }
 
-    fn update(&mut self, obs: &Observation, reference: &Reference, dt: f64) -> Command {
-        if !obs.front_contact {
+    fn update(&mut self, raw: &Observation, reference: &Reference, dt: f64) -> Command {
+        if !raw.front_contact {
             self.lifted = true;
         }
-        if obs.alpha.abs() > self.settings.roll_limit_rad {
+        if raw.alpha.abs() > self.settings.roll_limit_rad {
             self.roll_failed = true;
         }
+        // The laws see the roll from the balance point the wheel-speed loop found.
+        let corrected = Observation {
+            alpha: raw.alpha - self.roll_offset,
+            ..*raw
+        };
+        let obs = &corrected;
         let next = next_phase(
             self.phase,
             self.time_in_phase_s,
@@ -499,6 +641,13 @@ impl Behaviour for WheelieSequence {
         {
             next = Phase::SetDown;
         }
+        if self.phase == Phase::Hold
+            && next == Phase::Turn
+            && self.wheel_rate_lp.abs() >= self.settings.turn_start_wheel_rad_s
+        {
+            // The wheel-speed loop has not found the balance point yet.
+            next = Phase::Hold;
+        }
         if next != self.phase && self.phase >= self.settings.last_phase {
             // This mode's part of the sequence is over: hold where it is (the engine's
             // guard moves on).
@@ -515,22 +664,58 @@ impl Behaviour for WheelieSequence {
                 self.turn_stage = TurnStage::TiltIn;
                 self.stage_time_s = 0.0;
                 self.spinning_down = true;
+                // A turn within the heading tolerance is done where it stands: the
+                // ratchet would stop before its first pulse (the heading within the
+                // tolerance, the wheel at rest), so the roll axis is not tilted.
+                self.turned = self.settings.turn_rad.abs() <= self.settings.heading_tolerance_rad;
             }
             self.phase = next;
             self.time_in_phase_s = 0.0;
         }
         self.time_in_phase_s += dt;
+        if matches!(self.phase, Phase::Lift | Phase::Hold) && self.lift_caught {
+            self.since_catch_s += dt;
+            if !obs.front_contact && obs.v_r.abs() <= super::balance::REST_SPEED_M_S {
+                // The wheel-speed loop at rest (`adapt_roll_offset`).
+                self.adapt_roll_offset(obs.beta_dot, dt);
+            }
+        }
         let heading = self.heading_reference();
         let b = &self.balance;
         match self.phase {
-            Phase::Turn => self.turn_command(obs, dt),
-            Phase::Lift | Phase::Hold => {
+            Phase::Turn if !(self.turned && self.turn_stage == TurnStage::TiltIn) => {
+                self.turn_command(obs, dt)
+            }
+            Phase::Lift | Phase::Hold | Phase::Turn => {
+                let dv = self.settings.catch_deceleration_m_s2 * self.since_catch_s;
+                let speed = self.catch_speed.signum() * (self.catch_speed.abs() - dv).max(0.0);
                 let mut c = self
                     .hold
-                    .update_towards(obs, 0.0, b.beta2_0, 0.0, heading, dt);
-                if self.phase == Phase::Lift {
-                    let lim = self.settings.lift_force_n;
-                    c.f_r = c.f_r.clamp(-lim, lim);
+                    .update_towards(obs, speed, b.beta2_0, 0.0, heading, dt);
+                if self.phase == Phase::Lift && !self.lift_caught {
+                    // The energy-shaped lift: push until the frame has the energy to
+                    // coast up to the wheelie pitch, then coast with the rear wheel
+                    // free and the second axis held, until the pitch stops rising.
+                    if !self.lift_pushed && self.lift_energy_deficit(obs) <= 0.0 {
+                        self.lift_pushed = true;
+                    }
+                    if self.lift_pushed
+                        && !obs.front_contact
+                        && (obs.pitch_dot <= 0.0
+                            || obs.pitch > self.pitch_ref() - 1f64.to_radians())
+                    {
+                        self.lift_caught = true;
+                        self.catch_speed = obs.v_r;
+                        self.since_catch_s = 0.0;
+                    }
+                    if !self.lift_caught {
+                        c.f_r = if self.lift_pushed {
+                            0.0
+                        } else {
+                            self.settings.lift_force_n
+                        };
+                        c.tau_b2 = self.beta2_held(obs, b.beta2_0);
+                    }
                 }
                 c
             }
