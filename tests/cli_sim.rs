@@ -179,3 +179,37 @@ fn a_malformed_wheelie_section_is_a_clear_error() {
     );
     assert!(!out.contains("completed"), "{out}");
 }
+
+/// A wheelie turn outside the tested envelope (docs/wheelie.md §4): `sim` refuses it like
+/// `validate` and writes no log; `sim --untested-wheelie` dry-runs it with a warning, its
+/// wheelie modes in the log (the narrow alley does not complete yet: its exit is not 0).
+#[test]
+fn an_untested_wheelie_turn_runs_only_when_asked_for() {
+    let mission = common::root().join("missions/wip/narrow-alley.ron");
+    let mission = mission.to_str().unwrap();
+    let log = scratch("narrow-alley.mcap");
+    let (code, _out, err) = draisine(&["sim", mission, "--log", log.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("exceeds the largest tested turn"), "{err}");
+    assert!(!log.exists(), "a rejected mission must not leave a log");
+    let (_code, out, err) = draisine(&[
+        "sim",
+        mission,
+        "--untested-wheelie",
+        "--seed",
+        "1",
+        "--max-time",
+        "1200",
+        "-q",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(err.contains("--untested-wheelie"), "the warning: {err}");
+    assert!(
+        out.contains("about.lift") && out.contains("about.turn"),
+        "{out}"
+    );
+    let (code, review, _) = draisine(&["review", log.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(review.contains("front_wheel_lifted"), "{review}");
+}

@@ -5,8 +5,8 @@
 //!
 //! The mission is `tests/missions/wheelie-straight.ron` (ride, stop, draw the mass in,
 //! lift, hold, turn 1°, set down, land, mass out, ride on), checked against the product's
-//! limits (`TurnEnvelope::TESTED`: up to 180° at 1 m/s). The turn is 1° to keep the test
-//! short: the stick–slip ratchet turns at about 0.23°/s (docs/wheelie.md §4).
+//! limits (`TurnEnvelope::TESTED`: 1° at 1 m/s, exactly what this test validates; the
+//! stick–slip ratchet's 180° passes only on the bare wheelie plant, docs/wheelie.md §4).
 //!
 //! What runs today: the whole mission completes with the true state as the observation
 //! and through the robot file's sensors and the state estimator (what `draisine sim`

@@ -142,11 +142,11 @@ fn wheelie_specs_build_the_phases_and_the_envelope_holds_no_turn() {
         plant.advance(1e-3).expect("advances");
     }
     assert!(lifted);
-    // The envelope: TurnEnvelope::TESTED, the turns up to 180° at 1 m/s that the
-    // sequence tests validate (docs/wheelie.md §4).
+    // The envelope: TurnEnvelope::TESTED, what tests/wheelie_sim.rs validates through
+    // the sensors (1° at 1 m/s; docs/wheelie.md §4).
     let e = reg.envelope();
     assert_eq!(e.max_wheelie_angle_rad, TurnEnvelope::TESTED.angle_max_rad);
-    assert_eq!(e.max_wheelie_angle_rad, std::f64::consts::PI);
+    assert_eq!(e.max_wheelie_angle_rad, 1f64.to_radians());
     assert_eq!(e.max_wheelie_speed_m_s, 1.0);
     assert_eq!(e.min_wheelie_speed_m_s, 1.0);
 }

@@ -247,7 +247,9 @@ fn the_swing_leaves_a_net_yaw_that_reverses_with_its_orientation() {
 #[test]
 fn the_check_reports_the_footprint_and_rejects_untested_turns() {
     let m = WheelieModel::nominal();
-    let env = TurnEnvelope::TESTED;
+    // The check's logic, with the envelope the wheelie plant's tests show (TESTED, what
+    // validate uses, holds 1°: the same logic, tested through the registry).
+    let env = TurnEnvelope::ON_THE_WHEELIE_PLANT;
     // Footprint at 1 m/s: the front wheel's reach at the 54° wheelie, b cos(psi_e) + r
     // = 1.06 cos(54.3°) + 0.212 = 0.83 m, against a U-turn's outer radius of
     // sqrt(R² + b²) + r = 1.86 m with R = b / tan(40°) = 1.26 m.
@@ -293,16 +295,17 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
 
 #[test]
 fn the_check_reads_the_robot_file() {
-    // The robot file of the repository with the wheelie section of this branch: a 180°
-    // turn at 1 m/s is inside the tested envelope, so the robot file's rear drive decides:
-    // it must lift the front (456 N, lift_off_force), else the reason; never a panic.
+    // The robot file of the repository with its wheelie section: a 1° turn at 1 m/s (the
+    // hop, inside TESTED) is feasible when the robot file's rear drive lifts the front
+    // (456 N, lift_off_force), else the reason; a 180° turn is outside TESTED (it passes
+    // only on the bare wheelie plant, docs/wheelie.md §4); never a panic.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
     let robot =
         draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
             .expect("robot file loads");
     let text = std::fs::read_to_string(format!("{dir}passol-wheelie.ron")).expect("exists");
     let wheelie = draisine_sim::wheelie::WheelieParams::from_ron_str(&text).expect("parses");
-    let got = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0);
+    let got = check_wheelie_turn(&robot, &wheelie, 1f64.to_radians(), 1.0);
     let lift = lift_off_force(&WheelieModel::new(
         &draisine_sim::params::ModelParams::from_robot(&robot),
         &wheelie,
@@ -313,7 +316,7 @@ fn the_check_reads_the_robot_file() {
         let err = got.expect_err("the drive cannot lift the front");
         assert!(err.contains("rear wheel force"), "{err}");
     }
-    let err = check_wheelie_turn(&robot, &wheelie, 270f64.to_radians(), 1.0).expect_err("no");
+    let err = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).expect_err("no");
     assert!(err.contains("largest tested turn"), "{err}");
 }
 #[test]

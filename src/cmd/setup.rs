@@ -47,7 +47,18 @@ pub fn prepare(
     robot: Option<&Path>,
     gains: Option<&Path>,
 ) -> Result<miette::Result<Prepared>, ExitCode> {
-    let v = super::validate::load_checked(mission, robot, gains)?;
+    prepare_in(mission, robot, gains, false)
+}
+
+/// [`prepare`], checked with [`super::validate::load_checked_in`] (`untested_wheelie`:
+/// `draisine sim --untested-wheelie` only).
+pub fn prepare_in(
+    mission: &Path,
+    robot: Option<&Path>,
+    gains: Option<&Path>,
+    untested_wheelie: bool,
+) -> Result<miette::Result<Prepared>, ExitCode> {
+    let v = super::validate::load_checked_in(mission, robot, gains, untested_wheelie)?;
     let registry = Registry::new(&v.robot, v.gains.clone());
     let automaton = compile::compile(&v.checked);
     let dt = 1.0 / v.robot.control_rate_hz;

@@ -43,15 +43,24 @@ pub struct Args {
     /// Abort the run after this much simulated time, s.
     #[arg(long, default_value_t = 600.0, value_name = "S")]
     pub max_time: f64,
+    /// Accept wheelie turns beyond the tested envelope, up to what passes on the bare
+    /// wheelie plant (180°), to work on the turn (docs/wheelie.md §4). A dry run only:
+    /// `validate` and `run` never accept them.
+    #[arg(long)]
+    pub untested_wheelie: bool,
 }
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let mut prepared =
-        match setup::prepare(&args.mission, args.robot.as_deref(), args.gains.as_deref()) {
-            Ok(p) => p?,
-            Err(code) => return Ok(code),
-        };
+    let mut prepared = match setup::prepare_in(
+        &args.mission,
+        args.robot.as_deref(),
+        args.gains.as_deref(),
+        args.untested_wheelie,
+    ) {
+        Ok(p) => p?,
+        Err(code) => return Ok(code),
+    };
     let bus_faults = prepared
         .checked
         .scenario

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::envelope_of;
+use draisine_behaviours::wheelie::check::TurnEnvelope;
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
@@ -76,6 +77,19 @@ pub fn load_checked(
     robot: Option<&Path>,
     gains: Option<&Path>,
 ) -> Result<Valid, ExitCode> {
+    load_checked_in(mission, robot, gains, false)
+}
+
+/// [`load_checked`]; with `untested_wheelie` (only `draisine sim --untested-wheelie`) the
+/// wheelie turn's angle is held to what passes on the bare wheelie plant
+/// ([`TurnEnvelope::ON_THE_WHEELIE_PLANT`]) instead of the tested envelope, with a
+/// warning: a dry run to work on the turn, never a mission for the robot.
+pub fn load_checked_in(
+    mission: &Path,
+    robot: Option<&Path>,
+    gains: Option<&Path>,
+    untested_wheelie: bool,
+) -> Result<Valid, ExitCode> {
     let fail = |d: Diagnostics| {
         report(&d);
         ExitCode::FAILURE
@@ -103,7 +117,18 @@ pub fn load_checked(
         eprintln!("error: {e}");
         ExitCode::FAILURE
     })?;
-    let limits = Limits::from_robot(&robot_file).within(&envelope_of(&gain_table));
+    let mut envelope = envelope_of(&gain_table);
+    if untested_wheelie {
+        let wide = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
+        eprintln!(
+            "warning: --untested-wheelie: wheelie turns up to {:.0}° are accepted, beyond the \
+             tested envelope ({:.0}°; docs/wheelie.md §4): a dry run only",
+            wide.to_degrees(),
+            envelope.max_wheelie_angle_rad.to_degrees()
+        );
+        envelope.max_wheelie_angle_rad = wide;
+    }
+    let limits = Limits::from_robot(&robot_file).within(&envelope);
     let checked = check::check(&loaded, &limits).map_err(fail)?;
     Ok(Valid {
         loaded,

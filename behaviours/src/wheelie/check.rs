@@ -41,19 +41,30 @@ pub struct TurnEnvelope {
 }
 
 impl TurnEnvelope {
-    /// What has been tested so far (see `docs/wheelie.md` §4): the turn on the spot meets
-    /// 180° ± 5° and 90° ± 5° in closed loop, but the whole step (lift, turn, set-down,
-    /// landing, ride on) does not, so no angle is inside the envelope and every
-    /// `WheelieTurn` step is rejected with that reason. The speeds are the
-    /// issue's 1 m/s approach; the riding limits are 40° of steering (a bicycle's usual
-    /// stop; the robot file's value replaces it) and 10° of roll (the failsafe of the
-    /// example missions).
+    /// What has been tested as the robot runs it (see `docs/wheelie.md` §4): the whole
+    /// step (lift at the end of a 1 m/s straight, hold, set-down, landing, ride on) in
+    /// `draisine sim` through the robot file's sensors and the estimator, on seeds 1–3
+    /// (`tests/wheelie_sim.rs`, `tests/missions/wheelie-straight.ron`), with a heading
+    /// change of 1°. The 180° and 90° turns pass only on the wheelie plant from a
+    /// perfect, noise-free start ([`TurnEnvelope::ON_THE_WHEELIE_PLANT`]); through the
+    /// sensors the ratchet turn loses the roll in its first pulses, so `draisine validate`
+    /// refuses them. The speeds are the 1 m/s approach; the riding limits are 40°
+    /// of steering (a bicycle's usual stop; the robot file's value replaces it) and 10° of
+    /// roll (the failsafe of the example missions).
     pub const TESTED: TurnEnvelope = TurnEnvelope {
         speed_min: 1.0,
         speed_max: 1.0,
-        angle_max_rad: std::f64::consts::PI,
+        angle_max_rad: 1.0 * std::f64::consts::PI / 180.0,
         steer_max_rad: 40.0 * std::f64::consts::PI / 180.0,
         roll_max_rad: 10.0 * std::f64::consts::PI / 180.0,
+    };
+
+    /// What the sequence tests show on the bare wheelie plant with the true state and no
+    /// sensor noise (`behaviours/tests/wheelie_sequence.rs`: 180° and −90° within 5°):
+    /// not an envelope a mission may use, the target of the work on the turn.
+    pub const ON_THE_WHEELIE_PLANT: TurnEnvelope = TurnEnvelope {
+        angle_max_rad: std::f64::consts::PI,
+        ..TurnEnvelope::TESTED
     };
 }
 
