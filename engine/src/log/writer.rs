@@ -356,19 +356,47 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
     next_flush_ns: u64,
     stats: LogStats,
     closed: bool,
+    /// Deleting the log this one replaces ([`McapRecorder::create`]), joined at the end.
+    cleanup: Option<JoinHandle<()>>,
 }
 
 impl McapRecorder<File> {
     /// Create the log file at `path` and write the run's metadata, attachments and static
     /// scene. The file is not buffered: the recorder hands it whole records (a chunk with
     /// its indexes is one write).
+    ///
+    /// A log already at `path` is replaced: it is first moved aside (to `.NAME.replaced`
+    /// beside it) and deleted on a helper thread, because freeing its blocks takes about
+    /// 35 ms for an 80 MB log (ext4, measured with `rm` and `truncate`), a quarter of a
+    /// 150 s dry run's time, which truncating it in place would make the run wait for.
     pub fn create(path: &Path, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
+        let cleanup = replace_aside(path);
         let file = File::create(path).map_err(|source| LogError::Io {
             path: path.display().to_string(),
             source,
         })?;
-        McapRecorder::new(file, info, options)
+        let mut recorder = McapRecorder::new(file, info, options)?;
+        recorder.cleanup = cleanup;
+        Ok(recorder)
     }
+}
+
+/// Move an existing regular file at `path` aside and delete it on a helper thread
+/// ([`McapRecorder::create`]). `None` when there is nothing to replace, or when it cannot
+/// be moved (then `File::create` truncates it in place, as before).
+fn replace_aside(path: &Path) -> Option<JoinHandle<()>> {
+    if !std::fs::symlink_metadata(path).ok()?.is_file() {
+        return None;
+    }
+    let name = path.file_name()?.to_string_lossy();
+    let aside = path.with_file_name(format!(".{name}.replaced"));
+    std::fs::rename(path, &aside).ok()?;
+    std::thread::Builder::new()
+        .name("log-cleanup".into())
+        .spawn(move || {
+            let _ = std::fs::remove_file(&aside);
+        })
+        .ok()
 }
 
 fn encode<T: Encode>(what: &'static str, message: &T, buf: &mut Vec<u8>) -> Result<(), LogError> {
@@ -477,6 +505,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             mode: String::with_capacity(64),
             next_flush_ns: seconds_to_ns(options.flush_interval_s),
             stats: LogStats::default(),
+            cleanup: None,
             closed: false,
         })
     }
@@ -510,6 +539,10 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
                 self.stats.messages = *messages;
             }
             self.ended = Some(ended);
+        }
+        if let Some(cleanup) = self.cleanup.take() {
+            // Deleting the replaced log is best effort: a failure leaves `.NAME.replaced`.
+            let _ = cleanup.join();
         }
     }
 
