@@ -2,9 +2,6 @@
 //! disturbances and faults. Numbers come from the model (Table 2.1), the robot file
 //! (`missions/robots/passol.ron`) or a derivation stated in each test.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use draisine_engine::plant::DriveState;
 use draisine_engine::robot::{Robot, load_str};
 use draisine_engine::scenario::{
@@ -14,23 +11,12 @@ use draisine_engine::{Command, Estimator, Measurement, Observation, Plant};
 use draisine_sim::full::{Locks, ix};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
-struct Counting;
-// Allocations of the calling thread only: the other tests of this file run on threads of
-// their own at the same time, and a process-wide count saw their allocations too.
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|a| a.set(a.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+// The project's counting allocator: it counts the allocations of the threads that
+// arm it, so the other tests, on threads of their own, do not count.
+#[path = "../../engine/tests/common/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::{ALLOCATIONS, ARMED};
+use std::sync::atomic::Ordering;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
@@ -121,7 +107,8 @@ fn ticks_do_not_allocate() {
     let mut x = [0.0; 10];
     x[ix::V_R] = 2.0;
     p.set_state(x, 0.25);
-    let before = ALLOCS.with(Cell::get);
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    ARMED.with(|a| a.set(true));
     for k in 0..500 {
         let o = p.observe();
         p.actuate(&Command {
@@ -138,8 +125,9 @@ fn ticks_do_not_allocate() {
             }));
         }
     }
+    ARMED.with(|a| a.set(false));
     assert_eq!(
-        ALLOCS.with(Cell::get) - before,
+        ALLOCATIONS.load(Ordering::Relaxed) - before,
         0,
         "allocations in 500 ticks"
     );

@@ -6,9 +6,6 @@
 //! wheelie section (`passol-wheelie.ron` = `WheelieParams::default()`) and the
 //! derivations stated in each test.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use draisine_engine::robot::{Robot, load_str};
 use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
 use draisine_engine::{Command, Measurement, Observation, Plant};
@@ -19,22 +16,12 @@ use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
 const DT: f64 = 1e-3;
 
-struct Counting;
-// Allocations of the calling thread only (the other tests run on threads of their own).
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|a| a.set(a.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+// The project's counting allocator: it counts the allocations of the threads that
+// arm it, so the other tests, on threads of their own, do not count.
+#[path = "../../engine/tests/common/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::{ALLOCATIONS, ARMED};
+use std::sync::atomic::Ordering;
 
 fn passol() -> Robot {
     load_str(
@@ -332,7 +319,8 @@ fn the_handover_is_refused_with_the_reason() {
 #[test]
 fn wheelie_ticks_do_not_allocate() {
     let mut p = riding(1.0, 2, true);
-    let before = ALLOCS.with(Cell::get);
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    ARMED.with(|a| a.set(true));
     for k in 0..3000 {
         let c = match k {
             0..250 => wheelie_command(480.0),
@@ -342,7 +330,8 @@ fn wheelie_ticks_do_not_allocate() {
         };
         tick(&mut p, &c);
     }
-    let after = ALLOCS.with(Cell::get);
+    ARMED.with(|a| a.set(false));
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
     assert!(!p.in_wheelie());
     assert_eq!(p.wheelie_events().count(), 2);
     assert_eq!(after - before, 0);
