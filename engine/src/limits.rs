@@ -27,8 +27,10 @@ impl BusNodes {
             .iter()
             .map(|d| d.node_id)
             .chain([bus.imu.node_id, bus.wheel_encoder.node_id]);
-        for id in ids {
-            b.nodes[usize::from(id / 64) % 2] |= 1 << (id % 64);
+        // Ids outside CANopen's 1..=127 are the drivers' configuration error to report
+        // (drivers::config); they name no node here.
+        for id in ids.filter(|&id| id < 128) {
+            b.nodes[usize::from(id / 64)] |= 1 << (id % 64);
         }
         for d in &bus.drives {
             b.drives |= 1 << (d.actuator as u8);
@@ -248,5 +250,22 @@ mod tests {
             ..Command::default()
         };
         assert_eq!(l.clamp(&ok), (ok, false));
+    }
+
+    /// The robot file's bus (passol.ron: drives 1–4, IMU 10, wheel encoder 11), and an id
+    /// outside CANopen's range names no node (before, 200 set node 72's bit).
+    #[test]
+    fn bus_nodes_are_the_robot_files() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/robots/passol.ron");
+        let robot = crate::robot::load_file(&path).expect("passol.ron loads");
+        let mut bus = robot.bus.expect("passol.ron has a bus section");
+        let b = BusNodes::of(&bus);
+        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 10, 11]);
+        assert!(b.has_drive(Actuator::Balancer) && !b.has_drive(Actuator::BalancerPitch));
+        bus.imu.node_id = 200;
+        let b = BusNodes::of(&bus);
+        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 11]);
+        assert!(!b.has_node(200) && !b.has_node(72));
     }
 }
