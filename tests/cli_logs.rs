@@ -331,6 +331,16 @@ fn review_json_has_every_key_of_the_sim_summary() {
         assert_eq!(sim[k], review[k], "{k}");
     }
     assert_eq!(review["expected"], true);
+    // The log keeps no wall time (so that it is the same bit for bit): the review says
+    // none, rather than a wall time of zero (it printed `wall 0.00 s` before).
+    assert!(sim["wall_time_s"].as_f64().is_some_and(|w| w > 0.0));
+    assert!(review["wall_time_s"].is_null(), "{}", review["wall_time_s"]);
+    let text_out = draisine(&["review", log.to_str().expect("utf-8 path")]);
+    assert!(
+        !text(&text_out.stdout).contains("wall"),
+        "{}",
+        text(&text_out.stdout)
+    );
     let names = |v: &serde_json::Value| -> Vec<String> {
         v["modes"]
             .as_array()

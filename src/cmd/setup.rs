@@ -214,7 +214,9 @@ pub fn finish_run(
                 .map(|e| format!("{}: {}", e.kind, e.detail))
                 .unwrap_or_default(),
             expected: summary.expected,
-            wall_time_s: 0.0,
+            // Not recorded (NaN is left out of the end record): the log stays the same
+            // bit for bit, and a review does not print a wall time of zero.
+            wall_time_s: f64::NAN,
         };
         let stats = log
             .finish(&end)

@@ -266,7 +266,8 @@ fn logged_run(
         outcome: result.outcome.clone(),
         reason: result.cause.clone(),
         expected: result.success,
-        wall_time_s: 0.0,
+        // Not recorded, as in `sim` (see `setup::finish_run`).
+        wall_time_s: f64::NAN,
     };
     log.finish(&end)
         .into_diagnostic()
