@@ -212,4 +212,9 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
     let (code, review, _) = draisine(&["review", log.to_str().unwrap()]);
     assert_eq!(code, 0);
     assert!(review.contains("front_wheel_lifted"), "{review}");
+    // The log says that the run was beyond the tested envelope, first thing.
+    assert!(
+        review.starts_with("WARNING   --untested-wheelie"),
+        "{review}"
+    );
 }

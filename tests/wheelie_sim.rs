@@ -226,6 +226,7 @@ fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
             balancer_joint_height_m: s.robot.params.l.value,
             balancer_arm_m: s.robot.params.h_b.value,
         },
+        warnings: Vec::new(),
     };
     let mut mcap = McapRecorder::create(&log, &info, LogOptions::default()).expect("creates");
     let (summary, _, _) = run(true, 1, &mut mcap);

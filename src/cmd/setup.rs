@@ -37,6 +37,9 @@ pub struct Prepared {
     pub runtime: Runtime,
     /// The robot's wheelie section, if it has one (the simulator's wheelie plant).
     pub wheelie: Option<draisine_sim::wheelie::WheelieParams>,
+    /// What the checks let through only because the operator asked for it (recorded in
+    /// the log's run metadata, shown first by `draisine review`).
+    pub warnings: Vec<String>,
 }
 
 /// Load, check and compile `mission`; `robot` and `gains` override the files the mission
@@ -72,6 +75,7 @@ pub fn prepare_in(
             checked: v.checked,
             runtime,
             wheelie: v.wheelie,
+            warnings: v.warnings,
         }))
 }
 
@@ -176,6 +180,7 @@ impl Prepared {
                 balancer_joint_height_m: self.robot.params.l.value,
                 balancer_arm_m: self.robot.params.h_b.value,
             },
+            warnings: self.warnings.clone(),
         })
     }
 

@@ -47,6 +47,9 @@ pub struct Valid {
     /// The robot's wheelie section (`<robot name>-wheelie.ron` beside the robot file),
     /// when there is one: the simulator's wheelie plant is built from it.
     pub wheelie: Option<WheelieParams>,
+    /// What the checks let through only because the operator asked for it (printed when
+    /// it is, and recorded in the run's log).
+    pub warnings: Vec<String>,
 }
 
 /// Print diagnostics as miette reports, each headed `file:line:col: message` on one line
@@ -118,14 +121,17 @@ pub fn load_checked_in(
         ExitCode::FAILURE
     })?;
     let mut envelope = envelope_of(&gain_table);
+    let mut warnings = Vec::new();
     if untested_wheelie {
         let wide = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
-        eprintln!(
-            "warning: --untested-wheelie: wheelie turns up to {:.0}° are accepted, beyond the \
-             tested envelope ({:.0}°; docs/wheelie.md §4): a dry run only",
+        let warning = format!(
+            "--untested-wheelie: wheelie turns up to {:.0}° are accepted, beyond the tested \
+             envelope ({:.0}°; docs/wheelie.md §4): a dry run only",
             wide.to_degrees(),
             envelope.max_wheelie_angle_rad.to_degrees()
         );
+        eprintln!("warning: {warning}");
+        warnings.push(warning);
         envelope.max_wheelie_angle_rad = wide;
     }
     let limits = Limits::from_robot(&robot_file).within(&envelope);
@@ -138,6 +144,7 @@ pub fn load_checked_in(
         limits,
         checked,
         wheelie,
+        warnings,
     })
 }
 

@@ -129,6 +129,9 @@ pub struct Summary {
     pub sampling: Sampling,
     /// The log file's state.
     pub log: LogHealth,
+    /// What the checks let through only because the operator asked for it (the run
+    /// metadata's `warnings`: `draisine sim --untested-wheelie`), one sentence each.
+    pub warnings: Vec<String>,
 }
 
 fn max_abs(v: &[f64]) -> f64 {
@@ -333,6 +336,12 @@ impl Summary {
                 lost_bytes: log.recovery.lost_bytes(),
                 lost_span_s: log.recovery.lost_span_s,
             },
+            // A log written before the key existed, or a list that does not parse, has
+            // none.
+            warnings: log
+                .meta(RUN_METADATA, "warnings")
+                .and_then(|w| serde_json::from_str(w).ok())
+                .unwrap_or_default(),
         }
     }
 
@@ -343,6 +352,9 @@ impl Summary {
             s.push_str(&l);
             s.push('\n');
         };
+        for w in &self.warnings {
+            line(format!("WARNING   {w}"));
+        }
         line(format!("mission   {}", self.mission));
         line(format!("robot     {}", self.robot));
         line(format!(

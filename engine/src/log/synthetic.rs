@@ -105,5 +105,6 @@ pub fn info() -> RunInfo {
             })
             .collect(),
         geometry: Default::default(),
+        warnings: Vec::new(),
     }
 }

@@ -798,3 +798,30 @@ fn a_group_written_on_change_draws_steps_and_keeps_keyframes() {
     assert_eq!(table.len(), 3500);
     assert!(table.columns.iter().flatten().all(|v| *v == 0.0));
 }
+
+#[test]
+fn warnings_of_the_run_are_kept_and_shown_first() {
+    let warned = RunInfo {
+        warnings: vec!["--untested-wheelie: turns up to 180° accepted".into()],
+        ..info()
+    };
+    let mut recorder =
+        McapRecorder::new(Cursor::new(Vec::new()), &warned, LogOptions::default()).expect("starts");
+    synthetic_run(&mut recorder, 0.2, 1000.0);
+    let log = LogReader::from_bytes(&finish_to_vec(recorder)).expect("reads");
+    let s = Summary::of(&log);
+    assert_eq!(s.warnings, warned.warnings);
+    assert!(
+        s.to_text()
+            .starts_with("WARNING   --untested-wheelie: turns up to 180° accepted\n"),
+        "{}",
+        s.to_text()
+    );
+    // A run without warnings shows none (and its JSON has an empty list).
+    let (bytes, _, _) = write_log(0.2, LogOptions::default());
+    let s = Summary::of(&LogReader::from_bytes(&bytes).expect("reads"));
+    assert!(s.warnings.is_empty());
+    assert!(!s.to_text().contains("WARNING"));
+    let json = serde_json::to_value(&s).expect("JSON");
+    assert_eq!(json["warnings"], serde_json::json!([]));
+}

@@ -200,6 +200,9 @@ pub struct RunInfo {
     pub planned_path: Vec<[f64; 2]>,
     /// Dimensions of the drawn bicycle.
     pub geometry: BicycleGeometry,
+    /// What the checks let through only because the operator asked (`draisine sim
+    /// --untested-wheelie`), one sentence each: the review shows them first.
+    pub warnings: Vec<String>,
 }
 
 /// How a run ended, written in the `draisine.end` record.
@@ -773,6 +776,10 @@ impl<W: Write> Sink<W> {
             serde_json::to_string(&info.geometry).unwrap_or_default(),
         );
         put("draisine_version", env!("CARGO_PKG_VERSION").to_string());
+        put(
+            "warnings",
+            serde_json::to_string(&info.warnings).unwrap_or_default(),
+        );
         writer.write_metadata(RUN_METADATA, &run)?;
         for (name, source) in [
             (MISSION_ATTACHMENT, &info.mission_source),
