@@ -180,6 +180,56 @@ fn a_malformed_wheelie_section_is_a_clear_error() {
     assert!(!out.contains("completed"), "{out}");
 }
 
+/// A wheelie turn's own feasibility (`validate`, and `sim` before it runs): `validate`
+/// says the room it needs (the disc swept about the rear contact, against the riding
+/// U-turn's circle) and the lift-off force; a robot whose rear wheel may not push the
+/// 456 N the lift-off needs (passol.ron's mass and centre of gravity, `lift_off_force`),
+/// or that has no wheelie section, is refused at the step, and `sim` does not run it.
+#[test]
+fn a_wheelie_turn_the_robot_cannot_make_is_refused_at_its_step() {
+    let mission = common::root().join("tests/missions/wheelie-straight.ron");
+    let mission = mission.to_str().expect("utf-8");
+    let (code, out, err) = draisine(&["validate", mission]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(
+        out.contains("hop.turn: wheelie turn of 1° left at 1 m/s sweeps a disc of 0.83 m")
+            && out.contains("the lift-off needs 456 N of the rear wheel's 480 N"),
+        "{out}"
+    );
+
+    let dir = common::temp_dir("weak-rear-wheel");
+    let robots = common::root().join("missions/robots");
+    for f in ["passol-gains.ron", "passol-wheelie.ron"] {
+        std::fs::copy(robots.join(f), dir.join(f)).expect("copies");
+    }
+    let text = std::fs::read_to_string(robots.join("passol.ron")).expect("reads");
+    assert!(text.contains("f_r_max: 480.0"));
+    std::fs::write(
+        dir.join("passol.ron"),
+        text.replace("f_r_max: 480.0", "f_r_max: 300.0"),
+    )
+    .expect("writes");
+    let robot = dir.join("passol.ron");
+    let robot = robot.to_str().expect("utf-8");
+    let (code, _out, err) = draisine(&["validate", mission, "--robot", robot]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("wheelie turn `hop.turn`: lifting the front wheel needs 456 N")
+            && err.contains("allows 300 N"),
+        "{err}"
+    );
+    let (code, out, err) = draisine(&["sim", mission, "--robot", robot]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!out.contains("completed"), "{out}");
+
+    // Without the wheelie section beside the robot file.
+    std::fs::remove_file(dir.join("passol-wheelie.ron")).expect("removes");
+    std::fs::write(dir.join("passol.ron"), &text).expect("writes");
+    let (code, _out, err) = draisine(&["validate", mission, "--robot", robot]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("has no wheelie section"), "{err}");
+}
+
 /// A wheelie turn outside the tested envelope (docs/wheelie.md §4): `sim` refuses it like
 /// `validate` and writes no log; `sim --untested-wheelie` dry-runs it with a warning, its
 /// wheelie modes in the log (the narrow alley does not complete yet: its exit is not 0).

@@ -8,13 +8,16 @@ use std::process::ExitCode;
 
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::envelope_of;
-use draisine_behaviours::wheelie::check::TurnEnvelope;
+use draisine_behaviours::wheelie::check::{TurnEnvelope, check_wheelie_turn_in, lift_off_force};
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
+use draisine_engine::mission::path::Turn;
+use draisine_engine::registry::{BehaviourSpec, WheeliePhase};
 use draisine_engine::robot::Robot;
-use draisine_engine::source::Diagnostics;
-use draisine_sim::wheelie::WheelieParams;
+use draisine_engine::source::{Diagnostic, Diagnostics};
+use draisine_sim::params::ModelParams;
+use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// Arguments of `draisine validate`.
 #[derive(Debug, clap::Args)]
@@ -50,6 +53,9 @@ pub struct Valid {
     /// What the checks let through only because the operator asked for it (printed when
     /// it is, and recorded in the run's log).
     pub warnings: Vec<String>,
+    /// The room and force each wheelie turn needs, a sentence per turn (`validate`
+    /// prints them; see [`check_wheelie_turns`]).
+    pub wheelie_turns: Vec<String>,
 }
 
 /// Print diagnostics as miette reports, each headed `file:line:col: message` on one line
@@ -122,6 +128,11 @@ pub fn load_checked_in(
     })?;
     let mut envelope = envelope_of(&gain_table);
     let mut warnings = Vec::new();
+    let turn_envelope = if untested_wheelie {
+        TurnEnvelope::ON_THE_WHEELIE_PLANT
+    } else {
+        TurnEnvelope::TESTED
+    };
     if untested_wheelie {
         let wide = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
         let warning = format!(
@@ -136,6 +147,9 @@ pub fn load_checked_in(
     }
     let limits = Limits::from_robot(&robot_file).within(&envelope);
     let checked = check::check(&loaded, &limits).map_err(fail)?;
+    let wheelie_turns =
+        check_wheelie_turns(&checked, &robot_file, wheelie.as_ref(), &turn_envelope)
+            .map_err(fail)?;
     Ok(Valid {
         loaded,
         robot: robot_file,
@@ -145,7 +159,79 @@ pub fn load_checked_in(
         checked,
         wheelie,
         warnings,
+        wheelie_turns,
     })
+}
+
+/// The wheelie turns' own feasibility, beyond the mission check's speed and angle: the
+/// robot must have a wheelie section (the simulator's wheelie plant and the controller
+/// are built from it), its rear wheel must be allowed the force that lifts the front
+/// wheel, and the turn must fit the wheelie controller's envelope
+/// ([`check_wheelie_turn_in`], the behaviours' check). A turn that passes gets a sentence
+/// with the room it needs: the disc it sweeps about the rear contact against the circle a
+/// riding U-turn at that speed needs. A turn that fails is an error at its step.
+pub fn check_wheelie_turns(
+    checked: &Checked,
+    robot: &Robot,
+    wheelie: Option<&WheelieParams>,
+    envelope: &TurnEnvelope,
+) -> Result<Vec<String>, Diagnostics> {
+    let mut lines = Vec::new();
+    let mut diags = Diagnostics::new();
+    let envelope = TurnEnvelope {
+        steer_max_rad: robot.limits.phi_max_deg.to_radians(),
+        ..*envelope
+    };
+    for mode in &checked.modes {
+        let BehaviourSpec::Wheelie {
+            phase: WheeliePhase::Turn,
+            angle_rad,
+            turn,
+            speed_m_s,
+            ..
+        } = mode.spec
+        else {
+            continue;
+        };
+        let Some(file) = checked.files.get(mode.loc.file) else {
+            continue;
+        };
+        let at = |message: String| Diagnostic::at(file, mode.loc.span.clone(), message);
+        let Some(wheelie) = wheelie else {
+            diags.push(at(format!(
+                "wheelie turn `{}`: the robot `{}` has no wheelie section \
+                 (`{}-wheelie.ron` beside the robot file)",
+                mode.name, robot.name, robot.name
+            )));
+            continue;
+        };
+        let model = WheelieModel::new(&ModelParams::from_robot(robot), wheelie);
+        let f_r_max = robot.limits.f_r_max.min(wheelie.rear_force_max_n);
+        match check_wheelie_turn_in(&model, &envelope, f_r_max, angle_rad, speed_m_s) {
+            Ok(fp) => lines.push(format!(
+                "{}: wheelie turn of {:.0}° {} at {} m/s sweeps a disc of {:.2} m about the \
+                 rear contact (a riding U-turn at that speed needs a circle of {:.2} m); the \
+                 lift-off needs {:.0} N of the rear wheel's {:.0} N",
+                mode.name,
+                angle_rad.to_degrees(),
+                match turn {
+                    Turn::Left => "left",
+                    Turn::Right => "right",
+                },
+                speed_m_s,
+                fp.radius_m,
+                fp.turning_circle_radius_m,
+                lift_off_force(&model),
+                f_r_max
+            )),
+            Err(why) => diags.push(at(format!("wheelie turn `{}`: {why}", mode.name))),
+        }
+    }
+    if diags.is_empty() {
+        Ok(lines)
+    } else {
+        Err(diags)
+    }
 }
 
 /// Run the command.
@@ -161,6 +247,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
                 a.failsafes.len(),
                 v.checked.scenario.items.len()
             );
+            for line in &v.wheelie_turns {
+                println!("  {line}");
+            }
             Ok(ExitCode::SUCCESS)
         }
         Err(code) => Ok(code),
