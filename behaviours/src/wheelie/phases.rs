@@ -26,7 +26,16 @@
 //!   under the turn's law ([`WheelieBalance::turn`]), until the heading is within
 //!   `heading_tolerance_rad` with the wheel at rest; the axis tilts back to 60°. It
 //!   starts once the wheel's low-passed rate is below `turn_start_wheel_rad_s`; a turn
-//!   within the heading tolerance is done at once, without the tilts.
+//!   within the heading tolerance is done at once, without the tilts. When the observed
+//!   roll or the wheel leaves the stuck law's reach (after the tilt in or between pulses:
+//!   [`RatchetSettings::retreat_roll_rad`], [`RatchetSettings::retreat_wheel_rad_s`]),
+//!   the sequence retreats: the axis tilts back, the hold's side with the full drive, and
+//!   the phase returns to `Hold` (its region 0.8°, its wheel-speed loop); the turn then
+//!   resumes towards the same target. Through the sensors most of the heading is gained
+//!   in these retreats (docs/wheelie.md §5).
+//! - At rest (`Hold`, `Turn`) the rear wheel's speed loop finds the pitch's balance point
+//!   (`pitch_offset_time_s`): an IMU pitch bias otherwise makes the wheelie creep (2.5 cm/s
+//!   for the robot file's 0.1°, 10 m over a 10-minute turn).
 //! - `SetDown`: still balanced, the second axis moves to 0 (arm square to the frame, so
 //!   upright once the frame is down); then a short backward push of the rear wheel
 //!   starts the fall forward, the wheel is free and the second axis is held at 0 until
@@ -47,7 +56,7 @@ use draisine_sim::wheelie::model::u;
 use super::balance::{TURN_AXIS_ELEVATION_RAD, WHEELIE_CHANNELS, WheelieBalance, command_of};
 use super::hold::WheelieHold;
 use super::lqr::state_of;
-use super::turn::{RatchetSettings, StickSlipTurn};
+use super::turn::{PulseStage, RatchetSettings, StickSlipTurn};
 
 /// The phase of the sequence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -130,6 +139,10 @@ pub struct SequenceSettings {
     pub settled_yaw_rate_rad_s: f64,
     /// Time the pitch law settles after each tilt of the roll axis, s.
     pub turn_settle_s: f64,
+    /// Time constant of the rear wheel's speed loop that finds the pitch's balance point
+    /// at rest, s (slower than the roll's: with 3 s it overshot to 0.28° for the 0.1° of
+    /// bias and lost the tilt; 20 s finds 0.10°–0.13°, measured through the sensors).
+    pub pitch_offset_time_s: f64,
     /// The sequence stops after this phase (the engine's modes each run part of it:
     /// `.lift` ends at the lift-off, `.turn` after [`Phase::Turn`], `.land` at the
     /// landing); [`Phase::RideOn`] runs it to the end.
@@ -162,6 +175,7 @@ impl Default for SequenceSettings {
             heading_tolerance_rad: 2f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
             turn_settle_s: 0.5,
+            pitch_offset_time_s: 20.0,
             last_phase: Phase::RideOn,
         }
     }
@@ -210,6 +224,26 @@ pub fn next_phase(
     }
 }
 
+/// The gain of a wheel-speed loop at rest: in the rest law's row and angle column `at`
+/// and the wheel's rate column `rate`, a steady wheel rate `w` under an observed angle's
+/// bias `b` satisfies `K_angle b + K_rate w = 0`, so moving the angle's zero at
+/// `-(K_rate / K_angle) w / T` closes the bias with the time constant `T`. 0 if the law
+/// has no such gain.
+fn speed_loop_gain(
+    balance: &WheelieBalance,
+    at: (usize, usize),
+    rate: usize,
+    time_constant_s: f64,
+) -> f64 {
+    let k = balance.law_at_speed(0.0).k;
+    let ratio = k[(at.0, rate)] / k[at];
+    if ratio.is_finite() {
+        ratio / time_constant_s
+    } else {
+        0.0
+    }
+}
+
 /// Time constant of the low-pass filter of the balancer wheel's rate that gates the
 /// turn's start, s.
 const WHEEL_RATE_FILTER_S: f64 = 1.0;
@@ -246,6 +280,15 @@ pub struct WheelieSequence {
     heading_start: f64,
     heading_hold: f64,
     turned: bool,
+    /// The turn has begun (its target heading is set): after a retreat to the hold it
+    /// resumes towards the same target.
+    turn_begun: bool,
+    /// The current tilt out is a retreat to the hold, not the turn's end.
+    retreating: bool,
+    /// The retreat's tilt is over: back to `Hold`.
+    retreat_done: bool,
+    /// Retreats to the hold so far.
+    retreats: usize,
     start: Phase,
     ratchet: StickSlipTurn,
     turn_stage: TurnStage,
@@ -267,6 +310,11 @@ pub struct WheelieSequence {
     wheel_rate_lp: f64,
     /// The wheel-speed loop's gain, rad per rad of wheel angle.
     roll_offset_gain: f64,
+    /// The pitch of the balance point in the observation, rad (learned at rest by the
+    /// rear wheel's speed loop).
+    pitch_offset: f64,
+    /// The rear wheel's speed loop gain, rad per rad of rear wheel angle.
+    pitch_offset_gain: f64,
     /// The rear wheel's speed when the coast was caught, m/s: the hold's speed
     /// reference ramps from it to rest at [`SequenceSettings::catch_deceleration_m_s2`].
     catch_speed: f64,
@@ -295,18 +343,23 @@ impl WheelieSequence {
             lift_caught: false,
             roll_offset: 0.0,
             wheel_rate_lp: 0.0,
-            roll_offset_gain: {
-                // Steady at rest under a roll bias b: K_alpha b + K_beta' beta' = 0, so
-                // moving the offset at -(K_beta'/K_alpha) beta' / T closes the bias with
-                // the time constant T.
-                let k = balance.law_at_speed(0.0).k;
-                let ratio = k[(1, 4 + u::BETA)] / k[(1, 0)];
-                if ratio.is_finite() {
-                    ratio / settings.roll_offset_time_s
-                } else {
-                    0.0
-                }
-            },
+            // Steady at rest under a roll bias b: K_alpha b + K_beta' beta' = 0 (the
+            // roll axis's row of the rest law).
+            roll_offset_gain: speed_loop_gain(
+                &balance,
+                (1, 0),
+                4 + u::BETA,
+                settings.roll_offset_time_s,
+            ),
+            pitch_offset: 0.0,
+            // Steady creep at rest under a pitch bias b: K_psi b + K_phi' phi' = 0 (the
+            // rear wheel's row).
+            pitch_offset_gain: speed_loop_gain(
+                &balance,
+                (0, 1),
+                4 + u::PHI,
+                settings.pitch_offset_time_s,
+            ),
             catch_speed: 0.0,
             since_catch_s: 0.0,
             hold: WheelieHold::new(balance),
@@ -322,6 +375,10 @@ impl WheelieSequence {
             heading_start: 0.0,
             heading_hold: 0.0,
             turned: false,
+            turn_begun: false,
+            retreating: false,
+            retreat_done: false,
+            retreats: 0,
             start: Phase::Lift,
         }
     }
@@ -358,9 +415,20 @@ impl WheelieSequence {
         self.roll_offset
     }
 
-    /// The ratchet's pulses so far.
+    /// The ratchet's pulses so far (since the turn last resumed after a retreat).
     pub fn pulses(&self) -> usize {
         self.ratchet.pulses()
+    }
+
+    /// The turn's retreats to the hold so far.
+    pub fn retreats(&self) -> usize {
+        self.retreats
+    }
+
+    /// The pitch of the balance point in the observation found by the rear wheel's
+    /// speed loop, rad (the observed pitch's bias, at rest).
+    pub fn pitch_offset(&self) -> f64 {
+        self.pitch_offset
     }
 
     /// The current phase.
@@ -459,6 +527,24 @@ impl WheelieSequence {
         tau_hold - 200.0 * (obs.beta2 - beta2) - 30.0 * obs.beta2_dot
     }
 
+    /// The observed roll or the balancer wheel is beyond what the turn's stuck-tyre law
+    /// recovers ([`RatchetSettings::retreat_roll_rad`],
+    /// [`RatchetSettings::retreat_wheel_rad_s`]).
+    fn out_of_reach(&self, obs: &Observation) -> bool {
+        let r = &self.settings.ratchet;
+        obs.alpha.abs() > r.retreat_roll_rad || obs.beta_dot.abs() > r.retreat_wheel_rad_s
+    }
+
+    /// Start the retreat to the hold: the roll axis tilts back (the hold's side with the
+    /// full drive), then the phase returns to `Hold`.
+    fn retreat(&mut self, obs: &Observation) {
+        self.heading_hold = obs.theta;
+        self.turn_stage = TurnStage::TiltOut;
+        self.stage_time_s = 0.0;
+        self.retreating = true;
+        self.retreats += 1;
+    }
+
     /// The `Turn` phase's command: tilt in, pulse, tilt out (module docs).
     fn turn_command(&mut self, obs: &Observation, dt: f64) -> Command {
         let b = self.balance;
@@ -507,11 +593,19 @@ impl WheelieSequence {
                     // outside 80°–100°), within the stuck tyre's share; free between.
                     let e = obs.pitch - obs.beta2;
                     let lim = self.ratchet.stuck_limit_nm();
+                    // Tilting in and retreating, the hold's side has the full drive: a
+                    // slip of the tyre costs less than the roll (through the sensors the
+                    // tilt in was lost from 0.1° of roll within the stuck share).
+                    let lim_hold = if tilt_in || self.retreating {
+                        f64::INFINITY
+                    } else {
+                        lim
+                    };
                     c.tau_b = if e < 80f64.to_radians() {
                         let hold = if tilt_in { law_from } else { law_to };
                         self.stuck_with(hold, obs, b2_now, rate, 0.0)
                             .tau_b
-                            .clamp(-lim, lim)
+                            .clamp(-lim_hold, lim_hold)
                     } else if e > 100f64.to_radians() {
                         let turn = if tilt_in { law_to } else { law_from };
                         self.stuck_with(turn, obs, b2_now, rate, 0.0)
@@ -530,10 +624,17 @@ impl WheelieSequence {
                     }
                     c
                 };
+                if tilt_in && s >= 1.0 && self.out_of_reach(obs) {
+                    // The tilt left the roll beyond the turn's law: straight back.
+                    self.retreat(obs);
+                    return c;
+                }
                 if s >= 1.0 && self.stage_time_s >= tilt_s + self.settings.turn_settle_s {
                     if tilt_in {
                         self.turn_stage = TurnStage::Pulses;
                         self.ratchet.start();
+                    } else if self.retreating {
+                        self.retreat_done = true;
                     } else {
                         self.turned = true;
                     }
@@ -556,6 +657,9 @@ impl WheelieSequence {
                     self.heading_hold = obs.theta;
                     self.turn_stage = TurnStage::TiltOut;
                     self.stage_time_s = 0.0;
+                } else if self.ratchet.stage() == PulseStage::Slow && self.out_of_reach(obs) {
+                    // Out of the stuck law's reach: back to the hold's elevation and law.
+                    self.retreat(obs);
                 }
                 let (qv, mut uv) = self.hold.model_state(obs);
                 uv[u::THETA] = self.yaw_rate;
@@ -595,6 +699,10 @@ impl Behaviour for WheelieSequence {
         self.heading_start = observation.theta;
         self.heading_hold = observation.theta;
         self.turned = false;
+        self.turn_begun = false;
+        self.retreating = false;
+        self.retreat_done = false;
+        self.retreats = 0;
         self.turn_stage = TurnStage::TiltIn;
         self.stage_time_s = 0.0;
         self.prev_theta = Some(observation.theta);
@@ -603,6 +711,7 @@ impl Behaviour for WheelieSequence {
         self.lift_pushed = self.start > Phase::Lift;
         self.lift_caught = self.start > Phase::Lift;
         self.roll_offset = 0.0;
+        self.pitch_offset = 0.0;
         self.wheel_rate_lp = observation.beta_dot;
         self.catch_speed = 0.0;
         self.since_catch_s = 0.0;
@@ -615,9 +724,15 @@ impl Behaviour for WheelieSequence {
         if raw.alpha.abs() > self.settings.roll_limit_rad {
             self.roll_failed = true;
         }
-        // The laws see the roll from the balance point the wheel-speed loop found.
+        // The laws see the roll and, on the rear wheel, the pitch from the balance point
+        // the wheel-speed loops found.
         let corrected = Observation {
             alpha: raw.alpha - self.roll_offset,
+            pitch: if raw.front_contact {
+                raw.pitch
+            } else {
+                raw.pitch - self.pitch_offset
+            },
             ..*raw
         };
         let obs = &corrected;
@@ -641,6 +756,9 @@ impl Behaviour for WheelieSequence {
         {
             next = Phase::SetDown;
         }
+        if self.phase == Phase::Turn && next == Phase::Turn && self.retreat_done {
+            next = Phase::Hold;
+        }
         if self.phase == Phase::Hold
             && next == Phase::Turn
             && self.wheel_rate_lp.abs() >= self.settings.turn_start_wheel_rad_s
@@ -648,7 +766,7 @@ impl Behaviour for WheelieSequence {
             // The wheel-speed loop has not found the balance point yet.
             next = Phase::Hold;
         }
-        if next != self.phase && self.phase >= self.settings.last_phase {
+        if next > self.phase && self.phase >= self.settings.last_phase {
             // This mode's part of the sequence is over: hold where it is (the engine's
             // guard moves on).
             next = self.phase;
@@ -659,8 +777,15 @@ impl Behaviour for WheelieSequence {
                 self.beta2_at_landing = obs.beta2;
                 self.beta_at_landing = obs.beta;
             }
+            if next == Phase::Hold && self.phase == Phase::Turn {
+                self.retreat_done = false;
+                self.retreating = false;
+            }
             if next == Phase::Turn {
-                self.heading_start = self.heading_hold;
+                if !self.turn_begun {
+                    self.heading_start = self.heading_hold;
+                    self.turn_begun = true;
+                }
                 self.turn_stage = TurnStage::TiltIn;
                 self.stage_time_s = 0.0;
                 self.spinning_down = true;
@@ -679,6 +804,20 @@ impl Behaviour for WheelieSequence {
                 // The wheel-speed loop at rest (`adapt_roll_offset`).
                 self.adapt_roll_offset(obs.beta_dot, dt);
             }
+        }
+        let at_rest_ref =
+            self.settings.catch_deceleration_m_s2 * self.since_catch_s >= self.catch_speed.abs();
+        if matches!(self.phase, Phase::Hold | Phase::Turn)
+            && at_rest_ref
+            && !obs.front_contact
+            && obs.v_r.abs() <= super::balance::REST_SPEED_M_S
+        {
+            // The rear wheel's speed loop at rest (the speed reference at rest): a steady
+            // creep means the observed pitch is off the balance point.
+            let lim = self.settings.roll_offset_max_rad;
+            let phi_dot = obs.v_r / self.balance.model.consts.r;
+            self.pitch_offset =
+                (self.pitch_offset - self.pitch_offset_gain * phi_dot * dt).clamp(-lim, lim);
         }
         let heading = self.heading_reference();
         let b = &self.balance;

@@ -133,13 +133,27 @@ pub struct RatchetSettings {
     /// Share of the kinetic scrub torque the wheel's yaw torque may take while the tyre
     /// is stuck (the roll law's torque is clamped to it).
     pub stuck_torque_share: f64,
+    /// Between pulses (and after the tilt in), an observed roll beyond this sends the
+    /// sequence back to the hold: the roll axis tilts back to the hold's elevation, where
+    /// the hold law has the full drive (region 0.8°, its wheel-speed loop), and the turn
+    /// resumes from there, rad. The stuck tyre's share of torque (3.1 N·m) recovers about
+    /// a tenth of a degree (docs/wheelie.md §3.4).
+    pub retreat_roll_rad: f64,
+    /// ... as does the balancer wheel faster than this, rad/s (the stuck law cannot hold
+    /// the roll and the wheel runs away towards its no-load speed).
+    pub retreat_wheel_rad_s: f64,
 }
 
 impl Default for RatchetSettings {
     /// The measured configuration (`behaviours/tests/wheelie_ratchet.rs`): 3 rad/s
     /// pulses, a 2 N·m spin-down (yaw share 1.84 N·m against the 3.2 N·m kinetic scrub),
     /// full swing torque, the coast ending below 0.02 rad/s; faster pulses (3.5 and
-    /// 4 rad/s) lose the roll.
+    /// 4 rad/s) lose the roll. The retreat: 0.1° of observed roll (about the stuck law's
+    /// region) or 12 rad/s of wheel: through the sensors the narrow alley's turn then
+    /// completes on seeds 1–3 (docs/wheelie.md §5); on the bare plant, from a perfect
+    /// state, the pulses never reach it (roll at most 0.07°, wheel 9.2 rad/s) and the
+    /// sequence tests turn exactly as before. 0.06° and 8 rad/s also complete through the
+    /// sensors but retreat on the bare plant too.
     fn default() -> Self {
         RatchetSettings {
             pulse_speed_rad_s: 3.0,
@@ -150,6 +164,8 @@ impl Default for RatchetSettings {
             wheel_rest_rad_s: 0.5,
             tilt_s: 0.5,
             stuck_torque_share: 0.9,
+            retreat_roll_rad: 0.1f64.to_radians(),
+            retreat_wheel_rad_s: 12.0,
         }
     }
 }
