@@ -21,6 +21,7 @@ use std::collections::BTreeMap;
 use draisine::dry_run::{DryRun, wheelie_section};
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::envelope_of;
+use draisine_behaviours::wheelie::check::TurnEnvelope;
 use draisine_engine::limits::Limits;
 use draisine_engine::log::{
     BicycleGeometry, LogOptions, McapRecorder, Recorder, RunEnd, RunInfo, TickRecord,
@@ -31,8 +32,12 @@ use draisine_sim::wheelie::ContactEvent;
 use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 
 const MISSION: &str = "tests/missions/wheelie-straight.ron";
+/// The issue's narrow alley: a 180° turn, outside `TurnEnvelope::TESTED` (run with the
+/// bare plant's envelope, as `draisine sim --untested-wheelie`).
+const NARROW_ALLEY: &str = "missions/wip/narrow-alley.ron";
 
-/// One tick as the tests look at it: time, mode, true pitch, roll and front contact.
+/// One tick as the tests look at it: time, mode, true pitch, roll, front contact, heading,
+/// position and rear wheel speed.
 #[derive(Debug, Clone, PartialEq)]
 struct Row {
     t_s: f64,
@@ -40,6 +45,10 @@ struct Row {
     pitch: f64,
     alpha: f64,
     front_contact: bool,
+    theta: f64,
+    x: f64,
+    y: f64,
+    v_r: f64,
 }
 
 /// Keeps a [`Row`] of every tick and passes the tick on.
@@ -57,6 +66,10 @@ impl Recorder for Trace<'_> {
             pitch: truth.pitch,
             alpha: truth.alpha,
             front_contact: truth.front_contact,
+            theta: truth.theta,
+            x: truth.x,
+            y: truth.y,
+            v_r: truth.v_r,
         });
         self.inner.record(t);
     }
@@ -69,20 +82,31 @@ struct Setup {
 }
 
 fn setup() -> Setup {
-    let path = common::root().join(MISSION);
+    setup_of(MISSION, 120.0)
+}
+
+/// The dry run of `mission` (relative to the repository) for at most `max_time_s`; a
+/// mission with a turn beyond `TurnEnvelope::TESTED` is checked against the bare plant's
+/// envelope, as `draisine sim --untested-wheelie` does.
+fn setup_of(mission: &str, max_time_s: f64) -> Setup {
+    let path = common::root().join(mission);
     let loaded = parse::load_file(&path).expect("the mission parses");
     let robot = parse::load_robot(&loaded, None).expect("its robot loads");
     let robot_path = parse::robot_path(&loaded);
     let gains_path = robot_path.with_file_name("passol-gains.ron");
     let gains = GainTable::load(&gains_path).expect("the gain table loads");
-    let limits = Limits::from_robot(&robot).within(&envelope_of(&gains));
+    let mut envelope = envelope_of(&gains);
+    if mission == NARROW_ALLEY {
+        envelope.max_wheelie_angle_rad = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
+    }
+    let limits = Limits::from_robot(&robot).within(&envelope);
     let checked = check::check(&loaded, &limits).expect("the mission checks");
     let wheelie = wheelie_section(&robot_path, &robot).expect("the wheelie section loads");
     assert!(
         wheelie.is_some(),
         "passol-wheelie.ron lies beside passol.ron"
     );
-    let config = RunConfig { max_time_s: 120.0 };
+    let config = RunConfig { max_time_s };
     Setup {
         dry: DryRun::new(robot.clone(), gains, &checked, limits, config).with_wheelie(wheelie),
         robot,
@@ -97,7 +121,18 @@ fn run(
     seed: u64,
     recorder: &mut dyn Recorder,
 ) -> (Summary, Vec<Row>, Vec<ContactEvent>) {
-    let s = setup();
+    run_of(MISSION, 120.0, perfect, seed, recorder)
+}
+
+/// [`run`] of `mission` for at most `max_time_s`.
+fn run_of(
+    mission: &str,
+    max_time_s: f64,
+    perfect: bool,
+    seed: u64,
+    recorder: &mut dyn Recorder,
+) -> (Summary, Vec<Row>, Vec<ContactEvent>) {
+    let s = setup_of(mission, max_time_s);
     let mut runtime = s.dry.runtime().expect("the runtime builds");
     let mut plant = if perfect {
         let w = wheelie_section(&common::root().join("missions/robots/passol.ron"), &s.robot)
@@ -129,7 +164,7 @@ fn run(
         &mut plant,
         &truth,
         &mut trace,
-        &RunConfig { max_time_s: 120.0 },
+        &RunConfig { max_time_s },
     );
     (summary, trace.rows, plant.wheelie_events().collect())
 }
@@ -274,5 +309,85 @@ fn through_the_sensors_and_estimator_a_wheelie_on_a_straight_completes() {
         assert!(event_time(&s, "landed").is_some());
         let max_roll = rows.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
         assert!(max_roll < 10f64.to_radians(), "{}", max_roll.to_degrees());
+    }
+}
+
+/// The narrow alley's 180° wheelie turn through the sensors and the estimator (issue 7's
+/// done-means; docs/wheelie.md §5): on seeds 1, 2, 3 the front wheel lifts and lands,
+/// the true heading at the landing is 180° ± 5° (measured 178.7°, 181.1°, 178.4°), |roll|
+/// stays below 10° with the front wheel up (0.42–0.44°), the pitch at rest on the rear
+/// wheel (the hold and the turn, before the set-down's preparation moves its reference)
+/// stays within 3° of the wheelie's 54.3° (0.21°), and the rear contact moves less than
+/// the turning circle's 1.86 m less the front wheel's reach (0.83 m) while at rest on
+/// the rear wheel (0.27 m). Not asserted: the mission's end. Seed 1 completes; seeds 2
+/// and 3 fall in the ride out, the balancer arm left turning at an arbitrary angle by
+/// the pulses meeting its end stop as the mass goes out (§5). About 10 minutes of
+/// simulated turn per seed: ignored in the dev suite (`cargo test --release --test
+/// wheelie_sim -- --ignored`: about 15 s for the three seeds; `draisine sim` of one
+/// seed in release: 4 s).
+#[test]
+#[ignore = "long: 10 minutes of simulated wheelie per seed; run in release"]
+fn through_the_sensors_the_narrow_alley_turns_180_degrees_on_the_rear_wheel() {
+    /// The wheelie pitch with the mass at the centre (docs/wheelie.md §1).
+    const PITCH_REF_DEG: f64 = 54.3;
+    /// The front wheel's reach about the rear contact, m (`b cos(psi_e) + r`, §2).
+    const REACH_M: f64 = 0.83;
+    /// The smallest turning circle at 1 m/s with the 40° steering stop, m (§2).
+    const TURNING_CIRCLE_M: f64 = 1.86;
+    for seed in 1..=3 {
+        let (s, rows, contact) = run_of(
+            NARROW_ALLEY,
+            3000.0,
+            false,
+            seed,
+            &mut draisine_engine::log::NullRecorder,
+        );
+        let lifted = event_time(&s, "front_wheel_lifted").expect("front_wheel_lifted");
+        let landed = event_time(&s, "landed")
+            .unwrap_or_else(|| panic!("seed {seed}: no landing: {:?}", s.events));
+        assert!(
+            matches!(contact.first(), Some(ContactEvent::LiftOff { .. })),
+            "{contact:?}"
+        );
+        let at_landing = rows
+            .iter()
+            .find(|r| r.t_s >= landed)
+            .expect("rows after the landing");
+        let heading = at_landing.theta.to_degrees();
+        assert!(
+            (heading - 180.0).abs() <= 5.0,
+            "seed {seed}: heading at the landing {heading}°"
+        );
+        let up: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.t_s > lifted && r.t_s < landed)
+            .collect();
+        let max_roll = up.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
+        assert!(
+            max_roll < 10f64.to_radians(),
+            "seed {seed}: roll {}",
+            max_roll.to_degrees()
+        );
+        // At rest on the rear wheel: from the first tick slower than 5 cm/s after the
+        // lift's roll-out to the set-down's preparation (2 s, then a 0.3 s fall).
+        let rest = up
+            .iter()
+            .position(|r| r.v_r.abs() < 0.05)
+            .expect("the wheelie comes to rest");
+        let at_rest: Vec<&&Row> = up[rest..].iter().filter(|r| r.t_s < landed - 2.6).collect();
+        let worst_pitch = at_rest
+            .iter()
+            .map(|r| (r.pitch.to_degrees() - PITCH_REF_DEG).abs())
+            .fold(0.0, f64::max);
+        assert!(worst_pitch < 3.0, "seed {seed}: pitch error {worst_pitch}°");
+        let (x0, y0) = (up[rest].x, up[rest].y);
+        let travel = at_rest
+            .iter()
+            .map(|r| (r.x - x0).hypot(r.y - y0))
+            .fold(0.0, f64::max);
+        assert!(
+            REACH_M + travel < TURNING_CIRCLE_M,
+            "seed {seed}: the contact moved {travel} m at rest"
+        );
     }
 }
