@@ -45,10 +45,11 @@ impl TurnEnvelope {
     /// step (lift at the end of a 1 m/s straight, hold, set-down, landing, ride on) in
     /// `draisine sim` through the robot file's sensors and the estimator, on seeds 1–3
     /// (`tests/wheelie_sim.rs`, `tests/missions/wheelie-straight.ron`), with a heading
-    /// change of 1°. The 180° and 90° turns pass only on the wheelie plant from a
-    /// perfect, noise-free start ([`TurnEnvelope::ON_THE_WHEELIE_PLANT`]); through the
-    /// sensors the ratchet turn loses the roll in its first pulses, so `draisine validate`
-    /// refuses them. The speeds are the 1 m/s approach; the riding limits are 40°
+    /// change of 1°. The 180° and 90° turns pass on the wheelie plant from a perfect,
+    /// noise-free start ([`TurnEnvelope::ON_THE_WHEELIE_PLANT`]); through the sensors the
+    /// narrow alley's 180° wheelie turn lands within 2° on seeds 1–3 but its ride out
+    /// falls on seeds 2 and 3 (docs/wheelie.md §5.1), so `draisine validate` refuses
+    /// them. The speeds are the 1 m/s approach; the riding limits are 40°
     /// of steering (a bicycle's usual stop; the robot file's value replaces it) and 10° of
     /// roll (the failsafe of the example missions).
     pub const TESTED: TurnEnvelope = TurnEnvelope {

@@ -7,7 +7,7 @@
 //! builds them). `docs/wheelie.md` §4 says what works, within the balancer drive's
 //! limits and with the tyre's stick: the whole sequence with a turn, slowly (about
 //! 0.23°/s of turn) and with little margin (faster pulses lose the roll; through the
-//! sensors the turn's pulses lose it, §5).
+//! sensors the turn goes on by retreats to the hold, §5.1).
 //!
 //! - `Lift`: energy-shaped (docs/wheelie.md §4.1): the rear wheel pushes at
 //!   `lift_force_n` (480 N, a little above the 456 N lift-off force) until the energy
