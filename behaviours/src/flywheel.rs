@@ -22,6 +22,14 @@
 //!   with hysteresis: to flywheel when `|s| > s_to_flywheel`, back to balancer once
 //!   `|s| < s_to_balancer`, the arm within `arm_to_balancer` of a whole turn and slower
 //!   than `arm_rate_to_balancer`, all for `dwell_s`.
+//! - **The mass goes out slowly, in fast** ([`FlywheelGains::shift_out_rate_m_s`], 0.04 m/s:
+//!   0.25 m in 6.25 s): the linear motor's target steps inwards at once (a push asks for the
+//!   flywheel now) but ramps outwards. Stepped out, the mass reached a quarter of its travel
+//!   in about 0.25 s, the roll it stirred tripped the indicator, and the hand-back chattered
+//!   for minutes after 6 N·s pushes (`missions/rubble-crossing.ron` with 6 N·s, seeds 0–3,
+//!   7, 42: braces of 88 s to over 270 s); ramped, every seed hands back within 20 s of
+//!   the first push, and the region and push limits are unchanged (searches in
+//!   `behaviours/tests/flywheel.rs`).
 //!
 //! **Bumpless hand-over.** The chain target `chi*` is recomputed every tick with the current
 //! `h_b` (the integral `∫ M12/M11` depends on it), so neither a switch nor the mass's motion
@@ -74,6 +82,9 @@ pub struct FlywheelBalance {
     mode: ShiftMode,
     calm_s: f64,
     switches: u32,
+    /// The linear motor's target as sent: towards the mode's at most
+    /// `shift_out_rate_m_s` outwards, at once inwards, m.
+    shift_cmd: f64,
     observer: RollBiasObserver,
     cache: ChainCache,
 }
@@ -101,6 +112,7 @@ impl FlywheelBalance {
             },
             calm_s: 0.0,
             switches: 0,
+            shift_cmd: geometry.shift_out,
             observer: RollBiasObserver::new(balancer.bias_observer_omega, balancer.bias_limit),
             cache: ChainCache::new(&params, &geometry, geometry.shift_out),
         }
@@ -154,6 +166,20 @@ impl FlywheelBalance {
     }
 }
 
+impl FlywheelBalance {
+    /// The linear motor's target this tick: `target` at once when it is further in than
+    /// the last one sent, else no more than `shift_out_rate_m_s * dt` further out.
+    fn ramp_shift(&mut self, target: f64, dt: f64) -> f64 {
+        let step = self.gains.shift_out_rate_m_s * dt;
+        self.shift_cmd = if target <= self.shift_cmd {
+            target
+        } else {
+            target.min(self.shift_cmd + step)
+        };
+        self.shift_cmd
+    }
+}
+
 impl Behaviour for FlywheelBalance {
     fn name(&self) -> &str {
         match self.policy {
@@ -171,6 +197,7 @@ impl Behaviour for FlywheelBalance {
             .reset(&self.params.case1_at(h_b, i_b), &FrontalState::of(o));
         self.calm_s = 0.0;
         self.switches = 0;
+        self.shift_cmd = o.shift;
         self.mode = match self.policy {
             ShiftPolicy::Balancer => ShiftMode::Balancer,
             ShiftPolicy::Flywheel => ShiftMode::Flywheel,
@@ -208,8 +235,59 @@ impl Behaviour for FlywheelBalance {
         self.observer.fold(&model, p, g, dt);
         Command {
             tau_b,
-            shift_target,
+            shift_target: self.ramp_shift(shift_target, dt),
             ..Command::default()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gains::GainTable;
+
+    fn balance() -> FlywheelBalance {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/passol.ron");
+        let robot = draisine_engine::robot::load_file(std::path::Path::new(path)).expect("robot");
+        let g = GainTable::passol().expect("gains");
+        let p = DesignParams::from_robot(&robot);
+        let geo = BalancerGeometry::from_robot(&robot, &p);
+        FlywheelBalance::new(
+            p,
+            geo,
+            &g.output_zeroing,
+            &g.flywheel,
+            ShiftPolicy::Switching,
+        )
+    }
+
+    #[test]
+    fn the_mass_ramps_out_and_steps_in() {
+        let mut b = balance();
+        let rate = b.gains.shift_out_rate_m_s;
+        assert!(rate > 0.0);
+        let dt = 0.001;
+        b.shift_cmd = 0.0;
+        // Outwards: `rate * dt` a tick (0.04 m/s: 4e-5 m a tick) until the target.
+        let first = b.ramp_shift(0.25, dt);
+        assert!((first - rate * dt).abs() < 1e-15, "{first}");
+        let mut last = first;
+        let mut ticks: usize = 1;
+        while last < 0.25 {
+            last = b.ramp_shift(0.25, dt);
+            ticks += 1;
+            assert!(ticks < 1_000_000);
+        }
+        assert_eq!(last, 0.25);
+        let expect = (0.25 / (rate * dt)).ceil() as usize;
+        assert!(
+            ticks.abs_diff(expect) <= 1,
+            "{ticks} ticks, {expect} expected"
+        );
+        // Inwards: at once, from anywhere on the way out.
+        b.shift_cmd = 0.1;
+        assert_eq!(b.ramp_shift(0.0, dt), 0.0);
+        // And the ramp restarts from there.
+        assert!((b.ramp_shift(0.25, dt) - rate * dt).abs() < 1e-15);
     }
 }

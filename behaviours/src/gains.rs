@@ -61,6 +61,10 @@ pub struct FlywheelGains {
     /// While the mass moves, the chain gains are `k_fly + λ^e (k_bal - k_fly)` with `λ` the
     /// fraction of the way out; this is `e` (> 0; small keeps the balancer's gains longer).
     pub gain_blend_exponent: f64,
+    /// The mass goes out (to balancer mode) no faster than this, m/s; it comes in as fast
+    /// as the linear motor can (a push asks for the flywheel at once). See the
+    /// `flywheel` module: stepped out, the hand-back chattered.
+    pub shift_out_rate_m_s: f64,
 }
 
 /// Cooperative balance by steering and balancer at speed (gain-scheduled LQR on the
@@ -262,6 +266,7 @@ impl GainTable {
         positive("flywheel.arm_rate_to_balancer", fw.arm_rate_to_balancer)?;
         non_negative("flywheel.dwell_s", fw.dwell_s)?;
         positive("flywheel.gain_blend_exponent", fw.gain_blend_exponent)?;
+        positive("flywheel.shift_out_rate_m_s", fw.shift_out_rate_m_s)?;
         let co = &self.cooperative;
         check_len(origin, "cooperative.q", &co.q, 6)?;
         for (i, q) in co.q.iter().enumerate() {
@@ -376,5 +381,13 @@ mod tests {
         let text = PASSOL_GAINS.replacen("        r: 0.1,", "        r: -0.1,", 1);
         let err = GainTable::from_ron_str(&text, "g.ron").expect_err("must fail");
         assert!(err.to_string().contains("lqr.r"), "{err}");
+        // The mass's ramp out: zero would never hand back.
+        let text = PASSOL_GAINS.replacen("shift_out_rate_m_s: 0.04", "shift_out_rate_m_s: 0.0", 1);
+        assert_ne!(text, PASSOL_GAINS);
+        let err = GainTable::from_ron_str(&text, "g.ron").expect_err("must fail");
+        assert!(
+            err.to_string().contains("flywheel.shift_out_rate_m_s"),
+            "{err}"
+        );
     }
 }

@@ -25,11 +25,17 @@ fn make(r: &Robot, policy: ShiftPolicy) -> Box<dyn Behaviour> {
     ))
 }
 
+/// How long a run has to end upright within 1° of upright, s: the switching law's
+/// hand-back puts the mass out at `shift_out_rate_m_s` (0.25 m in 5 s) after the
+/// flywheel has calmed, and the roll settles after that (12 s, the window before the
+/// ramp, ended in the middle of it).
+const WINDOW_S: f64 = 30.0;
+
 /// All three modes run on the flywheel balancer (its arm turns freely, no end stops in
 /// any mode). [`plain_robot`] is the plain balancer robot instead: case 1 (2.30) with the
 /// arm's 80° end stops (`beta_max_deg` of passol.ron).
 fn setup_for(r: &Robot, _policy: ShiftPolicy, alpha0: f64) -> RunSetup {
-    let mut s = RunSetup::standstill(r, alpha0, 12.0);
+    let mut s = RunSetup::standstill(r, alpha0, WINDOW_S);
     s.configuration = Configuration::Flywheel;
     s
 }
@@ -125,7 +131,7 @@ fn survives_push(r: &Robot, policy: ShiftPolicy, impulse: f64) -> bool {
 }
 
 fn survives_push_on(r: &Robot, policy: ShiftPolicy, impulse: f64, mut s: RunSetup) -> bool {
-    s.seconds = 16.0;
+    s.seconds = WINDOW_S;
     s.scenario = Scenario {
         items: vec![ScenarioItem::Push {
             at: Trigger::AtTime(4.0),
