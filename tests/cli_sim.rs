@@ -232,7 +232,8 @@ fn a_wheelie_turn_the_robot_cannot_make_is_refused_at_its_step() {
 
 /// A wheelie turn outside the tested envelope (docs/wheelie.md §4): `sim` refuses it like
 /// `validate` and writes no log; `sim --untested-wheelie` dry-runs it with a warning, its
-/// wheelie modes in the log (the narrow alley does not complete yet: its exit is not 0).
+/// wheelie modes in the log. Seed 1 completes it (turn 178.7° true, landing, mass out, ride
+/// out; seed 3 falls in the ride out, docs/wheelie.md §5.1: why it stays in `wip/`).
 #[test]
 fn an_untested_wheelie_turn_runs_only_when_asked_for() {
     let mission = common::root().join("missions/wip/narrow-alley.ron");
@@ -242,7 +243,7 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
     assert_ne!(code, 0);
     assert!(err.contains("exceeds the largest tested turn"), "{err}");
     assert!(!log.exists(), "a rejected mission must not leave a log");
-    let (_code, out, err) = draisine(&[
+    let (code, out, err) = draisine(&[
         "sim",
         mission,
         "--untested-wheelie",
@@ -251,6 +252,9 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
         "--max-time",
         "1200",
         "-q",
+        // ~600 s simulated: every 10th tick keeps the log at ~30 MB (288 MB at the full rate).
+        "--decimation",
+        "10",
         "--log",
         log.to_str().unwrap(),
     ]);
@@ -259,6 +263,8 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
         out.contains("about.lift") && out.contains("about.turn"),
         "{out}"
     );
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("finished completed"), "{out}");
     let (code, review, _) = draisine(&["review", log.to_str().unwrap()]);
     assert_eq!(code, 0);
     assert!(review.contains("front_wheel_lifted"), "{review}");
