@@ -10,9 +10,10 @@ use common::{draisine, scratch, summary};
 
 #[test]
 fn every_example_mission_ends_as_it_declares() {
-    // The issue's list of example missions (issue 4, item 6), minus the wheelie's
-    // narrow-alley, which is the wheelie issue's.
+    // The issue's list of example missions (issue 4, item 6) and the wheelie's narrow
+    // alley (issue 7: its 180° turn through the sensors; about 564 s simulated).
     for (mission, outcome) in [
+        ("narrow-alley", "completed"),
         ("standstill", "completed"),
         ("path-tour", "completed"),
         ("rubble-crossing", "completed"),
@@ -230,18 +231,18 @@ fn a_wheelie_turn_the_robot_cannot_make_is_refused_at_its_step() {
     assert!(err.contains("has no wheelie section"), "{err}");
 }
 
-/// A wheelie turn outside the tested envelope (docs/wheelie.md §4): `sim` refuses it like
-/// `validate` and writes no log; `sim --untested-wheelie` dry-runs it with a warning, its
-/// wheelie modes in the log. Seed 1 completes it (turn 178.7° true, landing, mass out, ride
-/// out; seed 3 falls in the ride out, docs/wheelie.md §5.1: why it stays in `wip/`).
+/// A wheelie turn the tested envelope leaves out (a quarter turn: the hop and the U-turn
+/// are tested, docs/wheelie.md §5.1): `sim` refuses it like `validate` and writes no log;
+/// `sim --untested-wheelie` dry-runs it with a warning that the log keeps. Seed 1 completes
+/// it (seeds 2 and 3 fall in the ride out: why it is left out).
 #[test]
 fn an_untested_wheelie_turn_runs_only_when_asked_for() {
-    let mission = common::root().join("missions/wip/narrow-alley.ron");
+    let mission = common::root().join("tests/missions/wheelie-quarter.ron");
     let mission = mission.to_str().unwrap();
-    let log = scratch("narrow-alley.mcap");
+    let log = scratch("wheelie-quarter.mcap");
     let (code, _out, err) = draisine(&["sim", mission, "--log", log.to_str().unwrap()]);
     assert_ne!(code, 0);
-    assert!(err.contains("exceeds the largest tested turn"), "{err}");
+    assert!(err.contains("is outside the tested envelope"), "{err}");
     assert!(!log.exists(), "a rejected mission must not leave a log");
     let (code, out, err) = draisine(&[
         "sim",
@@ -249,10 +250,8 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
         "--untested-wheelie",
         "--seed",
         "1",
-        "--max-time",
-        "1200",
         "-q",
-        // ~600 s simulated: every 10th tick keeps the log at ~30 MB (288 MB at the full rate).
+        // ~460 s simulated: every 10th tick keeps the log small (220 MB at the full rate).
         "--decimation",
         "10",
         "--log",

@@ -34,7 +34,7 @@ use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 const MISSION: &str = "tests/missions/wheelie-straight.ron";
 /// The narrow alley: a 180° turn, outside `TurnEnvelope::TESTED` (run with the
 /// bare plant's envelope, as `draisine sim --untested-wheelie`).
-const NARROW_ALLEY: &str = "missions/wip/narrow-alley.ron";
+const NARROW_ALLEY: &str = "missions/narrow-alley.ron";
 
 /// One tick as the tests look at it: time, mode, true pitch, roll, front contact, heading,
 /// position and rear wheel speed.
@@ -82,7 +82,7 @@ struct Setup {
 }
 
 fn setup() -> Setup {
-    setup_of(MISSION, 120.0)
+    setup_of(MISSION, 400.0)
 }
 
 /// The dry run of `mission` (relative to the repository) for at most `max_time_s`; a
@@ -121,7 +121,7 @@ fn run(
     seed: u64,
     recorder: &mut dyn Recorder,
 ) -> (Summary, Vec<Row>, Vec<ContactEvent>) {
-    run_of(MISSION, 120.0, perfect, seed, recorder)
+    run_of(MISSION, 400.0, perfect, seed, recorder)
 }
 
 /// [`run`] of `mission` for at most `max_time_s`.

@@ -199,6 +199,8 @@ pub fn envelope_of(g: &GainTable) -> Envelope {
         max_wheelie_speed_m_s: TurnEnvelope::TESTED.speed_max,
         min_wheelie_speed_m_s: TurnEnvelope::TESTED.speed_min,
         max_wheelie_angle_rad: TurnEnvelope::TESTED.angle_max_rad,
+        wheelie_run_out_m: TurnEnvelope::TESTED.lift_run_out_m,
+        wheelie_angle_gap_rad: TurnEnvelope::TESTED.angle_gap_rad,
         ..Envelope::default()
     }
 }

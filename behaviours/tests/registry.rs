@@ -102,7 +102,7 @@ fn track_spec_builds_and_tracks() {
 }
 
 #[test]
-fn wheelie_specs_build_the_phases_and_the_envelope_holds_no_turn() {
+fn wheelie_specs_build_the_phases_and_the_envelope_holds_the_tested_turns() {
     use draisine_behaviours::wheelie::check::TurnEnvelope;
     use draisine_engine::mission::path::Turn;
     use draisine_engine::registry::WheeliePhase;
@@ -142,11 +142,15 @@ fn wheelie_specs_build_the_phases_and_the_envelope_holds_no_turn() {
         plant.advance(1e-3).expect("advances");
     }
     assert!(lifted);
-    // The envelope: TurnEnvelope::TESTED, what tests/wheelie_sim.rs validates through
-    // the sensors (1° at 1 m/s; docs/wheelie.md §4).
+    // The envelope: TurnEnvelope::TESTED, what passes through the sensors as `draisine
+    // sim` runs it (the 1° hop and the narrow alley's U-turn at 1 m/s, not the turns
+    // between; docs/wheelie.md §5.1), with the lift's measured roll-out for the plan.
     let e = reg.envelope();
     assert_eq!(e.max_wheelie_angle_rad, TurnEnvelope::TESTED.angle_max_rad);
-    assert_eq!(e.max_wheelie_angle_rad, 1f64.to_radians());
+    assert_eq!(e.max_wheelie_angle_rad, std::f64::consts::PI);
+    let (lo, hi) = e.wheelie_angle_gap_rad;
+    assert!((lo.to_degrees() - 1.0).abs() < 1e-9 && (hi.to_degrees() - 175.0).abs() < 1e-9);
+    assert_eq!(e.wheelie_run_out_m, 24.5);
     assert_eq!(e.max_wheelie_speed_m_s, 1.0);
     assert_eq!(e.min_wheelie_speed_m_s, 1.0);
 }

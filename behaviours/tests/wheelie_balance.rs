@@ -297,8 +297,7 @@ fn the_check_reports_the_footprint_and_rejects_untested_turns() {
 fn the_check_reads_the_robot_file() {
     // The robot file of the repository with its wheelie section: a 1° turn at 1 m/s (the
     // hop, inside TESTED) is feasible when the robot file's rear drive lifts the front
-    // (456 N, lift_off_force), else the reason; a 180° turn is outside TESTED (it passes
-    // only on the bare wheelie plant, docs/wheelie.md §4); never a panic.
+    // (456 N, lift_off_force), else the reason; never a panic.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
     let robot =
         draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
@@ -316,7 +315,12 @@ fn the_check_reads_the_robot_file() {
         let err = got.expect_err("the drive cannot lift the front");
         assert!(err.contains("rear wheel force"), "{err}");
     }
-    let err = check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).expect_err("no");
+    // The U-turn is inside TESTED (through the sensors, docs/wheelie.md §5.1), a quarter
+    // turn is not (the envelope's gap between the hop and the U-turn).
+    assert!(check_wheelie_turn(&robot, &wheelie, 180f64.to_radians(), 1.0).is_ok());
+    let err = check_wheelie_turn(&robot, &wheelie, 90f64.to_radians(), 1.0).expect_err("gap");
+    assert!(err.contains("outside the tested envelope"), "{err}");
+    let err = check_wheelie_turn(&robot, &wheelie, 200f64.to_radians(), 1.0).expect_err("no");
     assert!(err.contains("largest tested turn"), "{err}");
 }
 #[test]

@@ -76,6 +76,13 @@ pub struct Limits {
     /// Largest heading change of a wheelie turn, rad (the wheelie controller's tested
     /// envelope; 0 when no wheelie turn has been validated).
     pub max_wheelie_angle_rad: f64,
+    /// How far a wheelie turn carries the robot along its heading before it turns (the
+    /// lift's roll-out), m: the plan puts the turn there, so the path after it starts
+    /// where the robot lands (0 when the controller does not say).
+    pub wheelie_run_out_m: f64,
+    /// Wheelie-turn angles strictly between these are not inside the tested envelope
+    /// (below `max_wheelie_angle_rad` but not validated), rad; `(0, 0)`: no such gap.
+    pub wheelie_angle_gap_rad: (f64, f64),
     /// Roll beyond which the robot has fallen (the run ends as `fell`), rad.
     pub fall_roll_rad: f64,
     /// Balancer torque bound `|tau_b|`, N·m.
@@ -108,6 +115,8 @@ impl Default for Limits {
             max_wheelie_speed_m_s: 0.5,
             min_wheelie_speed_m_s: 0.0,
             max_wheelie_angle_rad: f64::INFINITY,
+            wheelie_run_out_m: 0.0,
+            wheelie_angle_gap_rad: (0.0, 0.0),
             fall_roll_rad: 30f64.to_radians(),
             max_tau_b_nm: 40.0,
             max_tau_sigma: 20.0,
@@ -133,6 +142,10 @@ pub struct Envelope {
     pub min_wheelie_speed_m_s: f64,
     /// Largest wheelie-turn heading change, rad.
     pub max_wheelie_angle_rad: f64,
+    /// The wheelie turn's roll-out along the heading before the turn, m (0: none known).
+    pub wheelie_run_out_m: f64,
+    /// Wheelie-turn angles strictly between these are not tested, rad (`(0, 0)`: none).
+    pub wheelie_angle_gap_rad: (f64, f64),
     /// Largest step of equilibrium lean at a join, rad.
     pub max_lean_step_rad: f64,
 }
@@ -145,6 +158,8 @@ impl Default for Envelope {
             max_wheelie_speed_m_s: f64::INFINITY,
             min_wheelie_speed_m_s: 0.0,
             max_wheelie_angle_rad: f64::INFINITY,
+            wheelie_run_out_m: 0.0,
+            wheelie_angle_gap_rad: (0.0, 0.0),
             max_lean_step_rad: f64::INFINITY,
         }
     }
@@ -183,6 +198,10 @@ impl Limits {
         self.max_wheelie_speed_m_s = self.max_wheelie_speed_m_s.min(e.max_wheelie_speed_m_s);
         self.min_wheelie_speed_m_s = self.min_wheelie_speed_m_s.max(e.min_wheelie_speed_m_s);
         self.max_wheelie_angle_rad = self.max_wheelie_angle_rad.min(e.max_wheelie_angle_rad);
+        self.wheelie_run_out_m = self.wheelie_run_out_m.max(e.wheelie_run_out_m);
+        if e.wheelie_angle_gap_rad.1 > e.wheelie_angle_gap_rad.0 {
+            self.wheelie_angle_gap_rad = e.wheelie_angle_gap_rad;
+        }
         self.max_lean_step_rad = self.max_lean_step_rad.min(e.max_lean_step_rad);
         self
     }

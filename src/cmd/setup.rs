@@ -79,6 +79,11 @@ pub fn prepare_in(
         }))
 }
 
+/// The default bound on a dry run's simulated time, s (`sim --max-time`, `sweep
+/// --max-time`): the longest example, the narrow alley, takes 564-863 s (its wheelie turn
+/// about 9-14 minutes), so 1800 s; a run that passes it is aborted.
+pub const DEFAULT_MAX_TIME_S: f64 = 1800.0;
+
 /// How `sim` and `run` record a run in their log and show its progress.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordArgs {

@@ -41,10 +41,11 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub summary_json: Option<PathBuf>,
     /// Abort the run after this much simulated time, s.
-    #[arg(long, default_value_t = 600.0, value_name = "S")]
+    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S")]
     pub max_time: f64,
-    /// Accept wheelie turns beyond the tested envelope, up to what passes on the bare
-    /// wheelie plant (180°), to work on the turn (docs/wheelie.md §4). A dry run only:
+    /// Accept wheelie turns the tested envelope leaves out (angles between the hop and the
+    /// U-turn), up to what passes on the bare wheelie plant (180°), to work on the turn
+    /// (docs/wheelie.md §5.1). A dry run only:
     /// `validate` and `run` never accept them.
     #[arg(long)]
     pub untested_wheelie: bool,

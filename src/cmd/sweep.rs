@@ -81,7 +81,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
     /// Abort each run after this much simulated time, s.
-    #[arg(long, default_value_t = 600.0, value_name = "S")]
+    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S")]
     pub max_time: f64,
 }
 
@@ -296,7 +296,7 @@ impl Rerun {
         if let Some(g) = &args.gains {
             base += &format!(" --gains {}", quote(&g.display().to_string()));
         }
-        if args.max_time != 600.0 {
+        if args.max_time != super::setup::DEFAULT_MAX_TIME_S {
             base += &format!(" --max-time {}", args.max_time);
         }
         Rerun { base }

@@ -135,15 +135,20 @@ pub fn load_checked_in(
     };
     if untested_wheelie {
         let wide = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
+        let (lo, hi) = envelope.wheelie_angle_gap_rad;
         let warning = format!(
-            "--untested-wheelie: wheelie turns up to {:.0}° are accepted, beyond the tested \
-             envelope ({:.0}°; docs/wheelie.md §4): a dry run only",
+            "--untested-wheelie: wheelie turns of any angle up to {:.0}° are accepted, also \
+             those the tested envelope leaves out ({:.0}° to {:.0}°, and beyond {:.0}°; \
+             docs/wheelie.md §5.1): a dry run only",
             wide.to_degrees(),
+            lo.to_degrees(),
+            hi.to_degrees(),
             envelope.max_wheelie_angle_rad.to_degrees()
         );
         eprintln!("warning: {warning}");
         warnings.push(warning);
         envelope.max_wheelie_angle_rad = wide;
+        envelope.wheelie_angle_gap_rad = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_gap_rad;
     }
     let limits = Limits::from_robot(&robot_file).within(&envelope);
     let checked = check::check(&loaded, &limits).map_err(fail)?;

@@ -34,37 +34,53 @@ pub struct TurnEnvelope {
     pub speed_max: f64,
     /// Largest turn angle tested, rad.
     pub angle_max_rad: f64,
+    /// Turn angles strictly between these are not tested (below `angle_max_rad`), rad;
+    /// `(0, 0)`: no gap.
+    pub angle_gap_rad: (f64, f64),
     /// Steering limit `phi_max`, rad (the robot file's; not in Table 2.1).
     pub steer_max_rad: f64,
     /// Largest roll the balance accepts in a steady turn, rad.
     pub roll_max_rad: f64,
+    /// How far the robot rolls on along its heading from the start of the step to where
+    /// it turns on the rear wheel (the lift pushes at 480 N until the frame coasts up,
+    /// then the hold brakes to rest at 1.5 m/s², docs/wheelie.md §4.1), m.
+    pub lift_run_out_m: f64,
 }
 
 impl TurnEnvelope {
-    /// What has been tested as the robot runs it (see `docs/wheelie.md` §4): the whole
-    /// step (lift at the end of a 1 m/s straight, hold, set-down, landing, ride on) in
-    /// `draisine sim` through the robot file's sensors and the estimator, on seeds 1–3
-    /// (`tests/wheelie_sim.rs`, `tests/missions/wheelie-straight.ron`), with a heading
-    /// change of 1°. The 180° and 90° turns pass on the wheelie plant from a perfect,
-    /// noise-free start ([`TurnEnvelope::ON_THE_WHEELIE_PLANT`]); through the sensors the
-    /// narrow alley's 180° wheelie turn lands within 2° on seeds 1–3 but its ride out
-    /// falls on seeds 2 and 3 (docs/wheelie.md §5.1), so `draisine validate` refuses
-    /// them. The speeds are the issue's 1 m/s approach; the riding limits are 40°
-    /// of steering (a bicycle's usual stop; the robot file's value replaces it) and 10° of
-    /// roll (the failsafe of the example missions).
+    /// What has been tested as the robot runs it (see `docs/wheelie.md` §5.1): the whole
+    /// step (lift, hold, turn, set-down, landing, mass out, ride on) in `draisine sim`
+    /// through the robot file's sensors and the estimator, on seeds 1–3: the 180° left
+    /// turn of `missions/narrow-alley.ron` completes (CI, `tests/cli_sim.rs`) and so does
+    /// the 1° hop of `tests/missions/wheelie-straight.ron` (`tests/wheelie_sim.rs`). Turns
+    /// between are not: the 90° right turn of `tests/missions/wheelie-quarter.ron` lands
+    /// within 2° but its ride out falls on seeds 2 and 3 (it starts 0.37 m beside the
+    /// planned path, which the tracker does not take up from rest, docs/wheelie.md §5.1),
+    /// hence `angle_gap_rad`. The speeds are the issue's 1 m/s
+    /// approach (from a standstill after a stop); the riding limits are 40° of steering
+    /// (a bicycle's usual stop; the robot file's value replaces it) and 10° of roll (the
+    /// failsafe of the example missions). The roll-out is measured on the narrow alley,
+    /// lift-off to landing, true positions: 24.61, 24.56, 24.34 m on seeds 1–3.
     pub const TESTED: TurnEnvelope = TurnEnvelope {
         speed_min: 1.0,
         speed_max: 1.0,
-        angle_max_rad: 1.0 * std::f64::consts::PI / 180.0,
+        angle_max_rad: std::f64::consts::PI,
+        angle_gap_rad: (
+            1.0 * std::f64::consts::PI / 180.0,
+            175.0 * std::f64::consts::PI / 180.0,
+        ),
         steer_max_rad: 40.0 * std::f64::consts::PI / 180.0,
         roll_max_rad: 10.0 * std::f64::consts::PI / 180.0,
+        lift_run_out_m: 24.5,
     };
 
     /// What the sequence tests show on the bare wheelie plant with the true state and no
     /// sensor noise (`behaviours/tests/wheelie_sequence.rs`: 180° and −90° within 5°):
-    /// not an envelope a mission may use, the target of the work on the turn.
+    /// the same turns as [`TurnEnvelope::TESTED`] now that they pass through the sensors
+    /// (`draisine sim --untested-wheelie` widens nothing beyond it today).
     pub const ON_THE_WHEELIE_PLANT: TurnEnvelope = TurnEnvelope {
         angle_max_rad: std::f64::consts::PI,
+        angle_gap_rad: (0.0, 0.0),
         ..TurnEnvelope::TESTED
     };
 }
@@ -130,6 +146,17 @@ pub fn check_wheelie_turn_in(
             "wheelie turn speed {speed:.2} m/s is outside the tested approach speeds \
              {:.2}..{:.2} m/s",
             envelope.speed_min, envelope.speed_max
+        ));
+    }
+    let (gap_lo, gap_hi) = envelope.angle_gap_rad;
+    if angle_rad > gap_lo && angle_rad < gap_hi && angle_rad <= envelope.angle_max_rad {
+        return Err(format!(
+            "wheelie turn of {:.1}° is outside the tested envelope: turns of up to {:.1}° \
+             and from {:.1}° to {:.1}° are tested, not between",
+            angle_rad.to_degrees(),
+            gap_lo.to_degrees(),
+            gap_hi.to_degrees(),
+            envelope.angle_max_rad.to_degrees()
         ));
     }
     if angle_rad > envelope.angle_max_rad {

@@ -172,7 +172,10 @@ impl Default for SequenceSettings {
             roll_offset_max_rad: 1f64.to_radians(),
             turn_start_wheel_rad_s: 0.5,
             turn_timeout_s: 900.0,
-            heading_tolerance_rad: 2f64.to_radians(),
+            // 0.5°: with 2° the narrow alley's turn stopped up to 2.5° short in the
+            // estimate, and the tracker's start on the path after it lost the roll
+            // (seed 3); with 0.5° seeds 1-3 complete (docs/wheelie.md §5.1).
+            heading_tolerance_rad: 0.5f64.to_radians(),
             settled_yaw_rate_rad_s: 0.05,
             turn_settle_s: 0.5,
             pitch_offset_time_s: 20.0,

@@ -1261,7 +1261,26 @@ fn build_spec(
                     .positive(f, &s.angle, Dim::ANGLE, a, "the turn angle")
                     .unwrap_or(0.0);
                 let lim = ctx.limits.max_wheelie_angle_rad;
-                if angle > lim {
+                let (gap_lo, gap_hi) = ctx.limits.wheelie_angle_gap_rad;
+                if angle > gap_lo && angle < gap_hi && angle <= lim {
+                    ctx.error(
+                        &Loc {
+                            file: f,
+                            span: s.angle.span(),
+                        },
+                        format!(
+                            "wheelie turn of {:.0}° is outside the tested envelope: turns of \
+                             up to {:.0}° and from {:.0}° to {:.0}° are tested, not between",
+                            angle.to_degrees(),
+                            gap_lo.to_degrees(),
+                            gap_hi.to_degrees(),
+                            lim.to_degrees()
+                        ),
+                        "the registry's envelope holds the turns its closed-loop tests \
+                         validate (lift, turn, landing and ride on); docs/wheelie.md says \
+                         what works and what does not",
+                    );
+                } else if angle > lim {
                     ctx.error(
                         &Loc {
                             file: f,
@@ -1291,6 +1310,12 @@ fn build_spec(
             };
             let speed = quiet_speed(ctx, f, &s.speed, a);
             if r.phase == Some(WheeliePhase::Land) {
+                // The lift carries the robot on along its heading before it turns on the
+                // rear wheel (the controller's measured roll-out): the turn, and the path
+                // after it, are planned there.
+                let run_out = ctx.limits.wheelie_run_out_m;
+                pose.x += run_out * pose.theta.cos();
+                pose.y += run_out * pose.theta.sin();
                 pose.theta += s.direction.sign() * angle;
             }
             *prev_track = None;
