@@ -495,6 +495,14 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
                 path: "log".into(),
                 source,
             })?;
+        // One blocking wait here, on this (the control) thread, so that a tick's first
+        // wait that has to sleep (`wait_for` after its spins and yields: on a loaded
+        // machine) allocates nothing: the channel's blocking path makes its thread-local
+        // context and its waker list on first use. Nothing can arrive yet (the recording
+        // thread gives a batch back only after a hand-over), so this times out: 0.2 ms at
+        // the start of a log. (`engine/tests/log_alloc.rs` once saw that allocation under
+        // load.)
+        let _ = spare.recv_timeout(std::time::Duration::from_micros(200));
         Ok(McapRecorder {
             options,
             batch: Batch::with_capacity(batch_capacity),
