@@ -1262,43 +1262,35 @@ fn build_spec(
                     .unwrap_or(0.0);
                 let lim = ctx.limits.max_wheelie_angle_rad;
                 let (gap_lo, gap_hi) = ctx.limits.wheelie_angle_gap_rad;
-                if angle > gap_lo && angle < gap_hi && angle <= lim {
-                    ctx.error(
-                        &Loc {
-                            file: f,
-                            span: s.angle.span(),
-                        },
-                        format!(
-                            "wheelie turn of {:.0}° is outside the tested envelope: turns of \
-                             up to {:.0}° and from {:.0}° to {:.0}° are tested, not between",
-                            angle.to_degrees(),
-                            gap_lo.to_degrees(),
-                            gap_hi.to_degrees(),
-                            lim.to_degrees()
-                        ),
-                        "the registry's envelope holds the turns its closed-loop tests \
-                         validate (lift, turn, landing and ride on); docs/wheelie.md says \
-                         what works and what does not",
-                    );
+                let deg = angle.to_degrees();
+                let untested = if angle > gap_lo && angle < gap_hi && angle <= lim {
+                    Some(format!(
+                        "wheelie turn of {deg:.0}° is outside the tested envelope: turns of up \
+                         to {:.0}° and from {:.0}° to {:.0}° are tested, not between",
+                        gap_lo.to_degrees(),
+                        gap_hi.to_degrees(),
+                        lim.to_degrees()
+                    ))
+                } else if angle > lim && lim == 0.0 {
+                    Some(format!(
+                        "wheelie turn of {deg:.0}°: no wheelie turn is inside the wheelie \
+                         controller's tested envelope"
+                    ))
                 } else if angle > lim {
+                    Some(format!(
+                        "wheelie turn of {deg:.0}° exceeds the largest tested turn, {:.0}°",
+                        lim.to_degrees()
+                    ))
+                } else {
+                    None
+                };
+                if let Some(message) = untested {
                     ctx.error(
                         &Loc {
                             file: f,
                             span: s.angle.span(),
                         },
-                        if lim == 0.0 {
-                            format!(
-                                "wheelie turn of {:.0}°: no wheelie turn is inside the \
-                                 wheelie controller's tested envelope",
-                                angle.to_degrees()
-                            )
-                        } else {
-                            format!(
-                                "wheelie turn of {:.0}° exceeds the largest tested turn, {:.0}°",
-                                angle.to_degrees(),
-                                lim.to_degrees()
-                            )
-                        },
+                        message,
                         "the registry's envelope holds the turns its closed-loop tests \
                          validate (lift, turn, landing and ride on); docs/wheelie.md says \
                          what works and what does not",
