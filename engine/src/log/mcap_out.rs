@@ -104,8 +104,13 @@ pub struct McapOut<W: Write> {
     zstd: Option<zstd::bulk::Compressor<'static>>,
     /// The LZ4 frame header every chunk starts with (empty unless LZ4).
     lz4_header: Vec<u8>,
-    /// Records of the open chunk, uncompressed.
+    /// Records of the open chunk, uncompressed. Without compression they follow a
+    /// placeholder for the chunk record's header ([`UNCOMPRESSED_CHUNK_HEADER`] bytes,
+    /// filled in when the chunk closes), so that the chunk is written from this buffer
+    /// as it stands, with no copy.
     chunk: Vec<u8>,
+    /// Where the records start in `chunk` (the header placeholder's length, or 0).
+    chunk_base: usize,
     /// Time span of the open chunk's messages.
     chunk_span: Option<(u64, u64)>,
     /// Per channel id: the open chunk's message index entries (log time, offset), as
@@ -144,6 +149,7 @@ impl<W: Write> McapOut<W> {
             zstd,
             lz4_header,
             chunk: Vec::with_capacity(1 << 16),
+            chunk_base: 0,
             chunk_span: None,
             index: Vec::new(),
             record: Vec::with_capacity(1 << 16),
@@ -157,6 +163,10 @@ impl<W: Write> McapOut<W> {
             span: None,
             finished: false,
         };
+        if compression == LogCompression::None {
+            w.chunk_base = UNCOMPRESSED_CHUNK_HEADER;
+            w.chunk.resize(UNCOMPRESSED_CHUNK_HEADER, 0);
+        }
         w.record.extend_from_slice(MAGIC);
         let at = begin(&mut w.record, op::HEADER);
         put_str(&mut w.record, "");
@@ -242,10 +252,11 @@ impl<W: Write> McapOut<W> {
         }
         let b = &mut self.chunk;
         let start = b.len();
-        // The message index entry (log time, offset in the chunk), as it goes in the file.
+        // The message index entry (log time, offset in the chunk's records), as it goes
+        // in the file.
         let mut entry = [0u8; 16];
         entry[..8].copy_from_slice(&log_time.to_le_bytes());
-        entry[8..].copy_from_slice(&(start as u64).to_le_bytes());
+        entry[8..].copy_from_slice(&((start - self.chunk_base) as u64).to_le_bytes());
         self.index[c].extend_from_slice(&entry);
         self.counts[c] += 1;
         // The record's header (opcode, length, channel, sequence, log and publish time)
@@ -279,6 +290,9 @@ impl<W: Write> McapOut<W> {
     }
 
     fn write_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
+        if self.compression == LogCompression::None {
+            return self.write_uncompressed_chunk(start_ns, end_ns);
+        }
         let crc = crc32fast::hash(&self.chunk);
         let offset = self.pos;
         let name = compression_name(self.compression);
@@ -315,21 +329,8 @@ impl<W: Write> McapOut<W> {
         b[size_at..data_at].copy_from_slice(&data_len.to_le_bytes());
         end(b, at);
         let length = b.len() as u64;
-        // Message indexes, one per channel with messages in the chunk, in channel order.
-        let mut message_index_offsets = Vec::new();
-        for (id, entries) in self.index.iter_mut().enumerate() {
-            if entries.is_empty() {
-                continue;
-            }
-            message_index_offsets.push((id as u16, offset + b.len() as u64));
-            let at = begin(b, op::MESSAGE_INDEX);
-            put_u16(b, id as u16);
-            put_u32(b, entries.len() as u32);
-            b.extend_from_slice(entries);
-            end(b, at);
-            entries.clear();
-        }
-        let message_index_length = b.len() as u64 - length;
+        let (message_index_offsets, message_index_length) =
+            append_message_indexes(b, &mut self.index, offset);
         self.chunk_indexes.push(ChunkIndex {
             start_ns,
             end_ns,
@@ -342,6 +343,46 @@ impl<W: Write> McapOut<W> {
         });
         self.chunk.clear();
         self.emit()
+    }
+
+    /// [`McapOut::write_chunk`] without compression: the records are already in place
+    /// behind the header's placeholder, which is filled in; the message indexes follow
+    /// them, and the whole is one write.
+    fn write_uncompressed_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
+        let base = self.chunk_base;
+        let offset = self.pos;
+        let b = &mut self.chunk;
+        let records = (b.len() - base) as u64;
+        let crc = crc32fast::hash(&b[base..]);
+        let mut header = [0u8; UNCOMPRESSED_CHUNK_HEADER];
+        header[0] = op::CHUNK;
+        // The record's length: the fields after the opcode and length, then the records.
+        header[1..9]
+            .copy_from_slice(&(records + UNCOMPRESSED_CHUNK_HEADER as u64 - 9).to_le_bytes());
+        header[9..17].copy_from_slice(&start_ns.to_le_bytes());
+        header[17..25].copy_from_slice(&end_ns.to_le_bytes());
+        header[25..33].copy_from_slice(&records.to_le_bytes());
+        header[33..37].copy_from_slice(&crc.to_le_bytes());
+        // The compression's name, "": a zero length (bytes 37..41).
+        header[41..49].copy_from_slice(&records.to_le_bytes());
+        b[..base].copy_from_slice(&header);
+        let length = b.len() as u64;
+        let (message_index_offsets, message_index_length) =
+            append_message_indexes(b, &mut self.index, offset);
+        self.chunk_indexes.push(ChunkIndex {
+            start_ns,
+            end_ns,
+            offset,
+            length,
+            message_index_offsets,
+            message_index_length,
+            compressed_size: records,
+            uncompressed_size: records,
+        });
+        self.out.write_all(b).map_err(io)?;
+        self.pos += b.len() as u64;
+        b.truncate(base);
+        Ok(())
     }
 
     /// Write a metadata record (closing the open chunk first: metadata lives outside
@@ -516,6 +557,35 @@ impl<W: Write> McapOut<W> {
 }
 
 /// The name of a chunk compression in MCAP (`""` for none).
+/// Length of an uncompressed chunk record up to its records: opcode, length, start and end
+/// time, uncompressed size, CRC, the empty compression name and the records' length.
+const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
+
+/// Append the open chunk's message indexes to `b` (one per channel with messages in it, in
+/// channel order) and empty them; `offset` is where `b` starts in the file. Returns the
+/// indexes' offsets by channel and their total length, for the chunk index.
+fn append_message_indexes(
+    b: &mut Vec<u8>,
+    index: &mut [Vec<u8>],
+    offset: u64,
+) -> (Vec<(u16, u64)>, u64) {
+    let start = b.len() as u64;
+    let mut offsets = Vec::new();
+    for (id, entries) in index.iter_mut().enumerate() {
+        if entries.is_empty() {
+            continue;
+        }
+        offsets.push((id as u16, offset + b.len() as u64));
+        let at = begin(b, op::MESSAGE_INDEX);
+        put_u16(b, id as u16);
+        put_u32(b, entries.len() as u32);
+        b.extend_from_slice(entries);
+        end(b, at);
+        entries.clear();
+    }
+    (offsets, b.len() as u64 - start)
+}
+
 fn compression_name(c: LogCompression) -> &'static str {
     match c {
         LogCompression::None => "",
