@@ -71,7 +71,7 @@ fn run(runtime: &mut Runtime, plant: &mut SimPlant, recorder: &mut dyn Recorder)
 
 fn recorder() -> McapRecorder<Cursor<Vec<u8>>> {
     McapRecorder::new(
-        Cursor::new(Vec::with_capacity(64 << 20)),
+        Cursor::new(Vec::with_capacity(128 << 20)),
         &info(),
         LogOptions::default(),
     )
@@ -83,18 +83,29 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     for mission in ["standstill.ron", "path-tour.ron", "disaster-area.ron"] {
         let s = setup(mission);
-        // Three runs of each kind outside criterion, for the printed figures (the
-        // fastest of three, in wall time and in the process's CPU time: the recorder
-        // encodes and writes on a thread of its own, whose work counts too).
+        // Pairs of runs outside criterion, for the printed figures: a run without the log
+        // and one with it, alternating, so that both kinds meet the same state of this
+        // shared machine (its speed drifts by a fifth between minutes). Printed: the
+        // fastest of each kind, in wall time and in the process's CPU time (the recorder
+        // encodes and writes on a thread of its own, whose work counts too), and the
+        // median over the pairs of the logged run's wall time over the bare one's.
+        // `DRY_RUN_PAIRS` sets how many pairs (5 by default).
+        let pairs: usize = std::env::var("DRY_RUN_PAIRS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(5)
+            .max(1);
         let (mut bare, mut bare_cpu, mut logged, mut logged_cpu) =
             (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
+        let mut ratios = Vec::with_capacity(pairs);
         let mut summary = None;
         let mut bytes = 0;
-        for _ in 0..3 {
+        for _ in 0..pairs {
             let (mut rt, mut plant) = build(&s);
             let (t0, c0) = (Instant::now(), cpu_s());
             summary = Some(run(&mut rt, &mut plant, &mut NullRecorder));
-            bare = bare.min(t0.elapsed().as_secs_f64());
+            let wall_bare = t0.elapsed().as_secs_f64();
+            bare = bare.min(wall_bare);
             bare_cpu = bare_cpu.min(cpu_s() - c0);
             let (mut rt, mut plant) = build(&s);
             let mut rec = recorder();
@@ -103,17 +114,22 @@ fn bench(c: &mut Criterion) {
             let (_, out) = rec
                 .finish_into_inner(&RunEnd::default())
                 .unwrap_or_else(|e| panic!("{e}"));
-            logged = logged.min(t0.elapsed().as_secs_f64());
+            let wall_logged = t0.elapsed().as_secs_f64();
+            logged = logged.min(wall_logged);
             logged_cpu = logged_cpu.min(cpu_s() - c0);
+            ratios.push(wall_logged / wall_bare);
             bytes = out.into_inner().len();
         }
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
         let summary = summary.unwrap_or_else(|| unreachable!());
         let t = summary.sim_time_s;
         eprintln!(
             "{mission}: {t:.1} s simulated ({}). Without log: {bare:.3} s wall = {:.0}x real \
              time, {bare_cpu:.3} s CPU = {:.0}x. With log: {logged:.3} s wall = {:.0}x, \
              {logged_cpu:.3} s CPU (all threads) = {:.0}x; logging costs +{:.0} % CPU, \
-             +{:.0} % wall; {:.1} MB, {:.1} MB per simulated minute",
+             +{:.0} % wall (fastest of {pairs}), +{:.0} % wall (median of {pairs} pairs); \
+             {:.1} MB, {:.1} MB per simulated minute",
             summary.outcome.name(),
             t / bare,
             t / bare_cpu,
@@ -121,6 +137,7 @@ fn bench(c: &mut Criterion) {
             t / logged_cpu,
             100.0 * (logged_cpu - bare_cpu) / bare_cpu,
             100.0 * (logged - bare) / bare,
+            100.0 * (median - 1.0),
             bytes as f64 / 1e6,
             bytes as f64 / 1e6 / (t / 60.0),
         );
@@ -136,7 +153,10 @@ fn bench(c: &mut Criterion) {
                 || (build(&s), recorder()),
                 |((mut rt, mut plant), mut rec)| {
                     black_box(run(&mut rt, &mut plant, &mut rec));
-                    black_box(rec.finish_into_inner(&RunEnd::default()).is_ok())
+                    // The log (in memory) is returned, so that criterion frees it after
+                    // the timing: freeing 80 MB is no part of recording it (a log file's
+                    // pages stay in the page cache).
+                    rec.finish_into_inner(&RunEnd::default())
                 },
                 BatchSize::LargeInput,
             )
