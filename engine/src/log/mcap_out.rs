@@ -328,19 +328,9 @@ impl<W: Write> McapOut<W> {
         let data_len = (b.len() - data_at) as u64;
         b[size_at..data_at].copy_from_slice(&data_len.to_le_bytes());
         end(b, at);
-        let length = b.len() as u64;
-        let (message_index_offsets, message_index_length) =
-            append_message_indexes(b, &mut self.index, offset);
-        self.chunk_indexes.push(ChunkIndex {
-            start_ns,
-            end_ns,
-            offset,
-            length,
-            message_index_offsets,
-            message_index_length,
-            compressed_size: data_len,
-            uncompressed_size: self.chunk.len() as u64,
-        });
+        let sizes = (data_len, self.chunk.len() as u64);
+        let entry = index_chunk(b, &mut self.index, (start_ns, end_ns), offset, sizes);
+        self.chunk_indexes.push(entry);
         self.chunk.clear();
         self.emit()
     }
@@ -366,19 +356,14 @@ impl<W: Write> McapOut<W> {
         // The compression's name, "": a zero length (bytes 37..41).
         header[41..49].copy_from_slice(&records.to_le_bytes());
         b[..base].copy_from_slice(&header);
-        let length = b.len() as u64;
-        let (message_index_offsets, message_index_length) =
-            append_message_indexes(b, &mut self.index, offset);
-        self.chunk_indexes.push(ChunkIndex {
-            start_ns,
-            end_ns,
+        let entry = index_chunk(
+            b,
+            &mut self.index,
+            (start_ns, end_ns),
             offset,
-            length,
-            message_index_offsets,
-            message_index_length,
-            compressed_size: records,
-            uncompressed_size: records,
-        });
+            (records, records),
+        );
+        self.chunk_indexes.push(entry);
         self.out.write_all(b).map_err(io)?;
         self.pos += b.len() as u64;
         b.truncate(base);
@@ -561,21 +546,24 @@ impl<W: Write> McapOut<W> {
 /// time, uncompressed size, CRC, the empty compression name and the records' length.
 const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
 
-/// Append the open chunk's message indexes to `b` (one per channel with messages in it, in
-/// channel order) and empty them; `offset` is where `b` starts in the file. Returns the
-/// indexes' offsets by channel and their total length, for the chunk index.
-fn append_message_indexes(
+/// Append the open chunk's message indexes to `b`, which holds the chunk record (whole)
+/// and starts at `offset` in the file: one per channel with messages in the chunk, in
+/// channel order, each emptied. Returns the chunk's index entry; `sizes` are the chunk's
+/// compressed and uncompressed sizes.
+fn index_chunk(
     b: &mut Vec<u8>,
     index: &mut [Vec<u8>],
+    (start_ns, end_ns): (u64, u64),
     offset: u64,
-) -> (Vec<(u16, u64)>, u64) {
-    let start = b.len() as u64;
-    let mut offsets = Vec::new();
+    (compressed_size, uncompressed_size): (u64, u64),
+) -> ChunkIndex {
+    let length = b.len() as u64;
+    let mut message_index_offsets = Vec::new();
     for (id, entries) in index.iter_mut().enumerate() {
         if entries.is_empty() {
             continue;
         }
-        offsets.push((id as u16, offset + b.len() as u64));
+        message_index_offsets.push((id as u16, offset + b.len() as u64));
         let at = begin(b, op::MESSAGE_INDEX);
         put_u16(b, id as u16);
         put_u32(b, entries.len() as u32);
@@ -583,7 +571,16 @@ fn append_message_indexes(
         end(b, at);
         entries.clear();
     }
-    (offsets, b.len() as u64 - start)
+    ChunkIndex {
+        start_ns,
+        end_ns,
+        offset,
+        length,
+        message_index_offsets,
+        message_index_length: b.len() as u64 - length,
+        compressed_size,
+        uncompressed_size,
+    }
 }
 
 fn compression_name(c: LogCompression) -> &'static str {
