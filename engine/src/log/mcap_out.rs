@@ -293,14 +293,15 @@ impl<W: Write> McapOut<W> {
         if self.compression == LogCompression::None {
             return self.write_uncompressed_chunk(start_ns, end_ns);
         }
-        let crc = crc32fast::hash(&self.chunk);
+        let records = &self.chunk[self.chunk_base..];
+        let crc = crc32fast::hash(records);
         let offset = self.pos;
         let name = compression_name(self.compression);
         let b = &mut self.record;
         let at = begin(b, op::CHUNK);
         put_u64(b, start_ns);
         put_u64(b, end_ns);
-        put_u64(b, self.chunk.len() as u64);
+        put_u64(b, records.len() as u64);
         put_u32(b, crc);
         put_str(b, name);
         // The records' size, written once known: the data is compressed straight into
@@ -309,17 +310,16 @@ impl<W: Write> McapOut<W> {
         put_u64(b, 0);
         let data_at = b.len();
         match self.compression {
-            LogCompression::None => b.extend_from_slice(&self.chunk),
-            LogCompression::Lz4 => {
-                lz4_frame(&self.chunk, &self.lz4_header, &mut self.compressed, b)?
-            }
+            // (Not reached: uncompressed chunks are written in place, above.)
+            LogCompression::None => b.extend_from_slice(records),
+            LogCompression::Lz4 => lz4_frame(records, &self.lz4_header, &mut self.compressed, b)?,
             LogCompression::Zstd => {
                 // zstd writes from the start of its buffer: compress aside, then append.
-                let bound = zstd::zstd_safe::compress_bound(self.chunk.len());
+                let bound = zstd::zstd_safe::compress_bound(records.len());
                 self.compressed.clear();
                 self.compressed.reserve(bound);
                 if let Some(z) = self.zstd.as_mut() {
-                    z.compress_to_buffer(&self.chunk[..], &mut self.compressed)
+                    z.compress_to_buffer(records, &mut self.compressed)
                         .map_err(io)?;
                 }
                 b.extend_from_slice(&self.compressed);
@@ -328,10 +328,10 @@ impl<W: Write> McapOut<W> {
         let data_len = (b.len() - data_at) as u64;
         b[size_at..data_at].copy_from_slice(&data_len.to_le_bytes());
         end(b, at);
-        let sizes = (data_len, self.chunk.len() as u64);
+        let sizes = (data_len, records.len() as u64);
         let entry = index_chunk(b, &mut self.index, (start_ns, end_ns), offset, sizes);
         self.chunk_indexes.push(entry);
-        self.chunk.clear();
+        self.chunk.truncate(self.chunk_base);
         self.emit()
     }
 
@@ -541,7 +541,6 @@ impl<W: Write> McapOut<W> {
     }
 }
 
-/// The name of a chunk compression in MCAP (`""` for none).
 /// Length of an uncompressed chunk record up to its records: opcode, length, start and end
 /// time, uncompressed size, CRC, the empty compression name and the records' length.
 const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
@@ -583,6 +582,7 @@ fn index_chunk(
     }
 }
 
+/// The name of a chunk compression in MCAP (`""` for none).
 fn compression_name(c: LogCompression) -> &'static str {
     match c {
         LogCompression::None => "",
