@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""What logging costs a dry run, end to end (README, "Logs and review").
+
+Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
+compression asked for), alternating, ROUNDS times, and reads the wall time each run's
+summary prints ("simulated ... s in X s wall": the run itself, without loading and
+checks). Each log is written as a new file (the one before is deleted first, outside the
+timing), so that deleting a replaced log is not counted. Prints, per mission, the
+fastest run without the log and, per compression, the fastest logged run's cost over it
+and the median over the rounds of each round's logged/unlogged ratio.
+
+    cargo build --release
+    python3 scripts/log-cost.py --rounds 15 standstill path-tour disaster-area
+
+Python 3 standard library only.
+"""
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+WALL = re.compile(r"simulated [0-9.]+ s in ([0-9.]+) s wall")
+
+
+def wall_of(args):
+    """The run's wall time, s, as its summary prints it."""
+    out = subprocess.run(args, capture_output=True, text=True)
+    m = WALL.search(out.stdout)
+    if out.returncode != 0 or m is None:
+        sys.exit(f"{' '.join(args)} failed:\n{out.stdout}{out.stderr}")
+    return float(m.group(1))
+
+
+def main():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("missions", nargs="+", help="example missions, by name (missions/NAME.ron)")
+    p.add_argument("--rounds", type=int, default=15)
+    p.add_argument("--bin", default=os.path.join(root, "target", "release", "draisine"))
+    p.add_argument("--compression", default="lz4,none", help="comma-separated: lz4, zstd, none")
+    a = p.parse_args()
+    kinds = a.compression.split(",")
+    with tempfile.TemporaryDirectory(prefix="draisine-log-cost-") as tmp:
+        for name in a.missions:
+            mission = os.path.join(root, "missions", f"{name}.ron")
+            base = [a.bin, "sim", mission, "--quiet"]
+            bare, logged = [], {k: [] for k in kinds}
+            for _ in range(a.rounds):
+                time.sleep(0.05)
+                bare.append(wall_of(base))
+                for k in kinds:
+                    log = os.path.join(tmp, f"{name}-{k}.mcap")
+                    if os.path.exists(log):
+                        os.unlink(log)
+                    time.sleep(0.05)
+                    logged[k].append(wall_of(base + ["--log", log, "--log-compression", k]))
+            line = f"{name}: without log {min(bare):.4f} s"
+            for k in kinds:
+                ratios = [w / b for w, b in zip(logged[k], bare)]
+                fastest = 100.0 * (min(logged[k]) / min(bare) - 1.0)
+                median = 100.0 * (statistics.median(ratios) - 1.0)
+                size = os.path.getsize(os.path.join(tmp, f"{name}-{k}.mcap")) / 1e6
+                line += f" | {k}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
+            print(line, flush=True)
+
+
+if __name__ == "__main__":
+    main()
