@@ -2,10 +2,11 @@
 """What logging costs a dry run, end to end (README, "Logs and review").
 
 Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
-compression asked for), alternating, ROUNDS times, and reads the wall time each run's
-summary prints ("simulated ... s in X s wall": the run itself, without loading and
-checks). Each log is written as a new file (the one before is deleted first, outside the
-timing), so that deleting a replaced log is not counted. Prints, per mission, the
+compression asked for), alternating, ROUNDS times, and reads the wall time of each run
+itself (without loading and checks) from its summary. Each log is written as a new file (the one before is deleted first, outside the
+timing), so that deleting a replaced log is not counted. The wall time is read from
+`--summary-json` (`wall_time_s`, full precision: the printed one has milliseconds only,
+a sixth of a standstill run). Prints, per mission, the
 fastest run without the log and, per compression, the fastest logged run's cost over it
 and the median over the rounds of each round's logged/unlogged ratio.
 
@@ -16,24 +17,21 @@ Python 3 standard library only.
 """
 
 import argparse
+import json
 import os
-import re
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 
-WALL = re.compile(r"simulated [0-9.]+ s in ([0-9.]+) s wall")
-
-
-def wall_of(args):
-    """The run's wall time, s, as its summary prints it."""
-    out = subprocess.run(args, capture_output=True, text=True)
-    m = WALL.search(out.stdout)
-    if out.returncode != 0 or m is None:
+def wall_of(args, summary):
+    """The run's wall time, s, from its JSON summary."""
+    out = subprocess.run(args + ["--summary-json", summary], capture_output=True, text=True)
+    if out.returncode != 0:
         sys.exit(f"{' '.join(args)} failed:\n{out.stdout}{out.stderr}")
-    return float(m.group(1))
+    with open(summary) as f:
+        return float(json.load(f)["wall_time_s"])
 
 
 def main():
@@ -48,18 +46,20 @@ def main():
     with tempfile.TemporaryDirectory(prefix="draisine-log-cost-") as tmp:
         for name in a.missions:
             mission = os.path.join(root, "missions", f"{name}.ron")
+            summary = os.path.join(tmp, "summary.json")
             base = [a.bin, "sim", mission, "--quiet"]
             bare, logged = [], {k: [] for k in kinds}
             for _ in range(a.rounds):
                 time.sleep(0.05)
-                bare.append(wall_of(base))
+                bare.append(wall_of(base, summary))
                 for k in kinds:
                     log = os.path.join(tmp, f"{name}-{k}.mcap")
                     if os.path.exists(log):
                         os.unlink(log)
                     time.sleep(0.05)
-                    logged[k].append(wall_of(base + ["--log", log, "--log-compression", k]))
-            line = f"{name}: without log {min(bare):.4f} s"
+                    args = base + ["--log", log, "--log-compression", k]
+                    logged[k].append(wall_of(args, summary))
+            line = f"{name}: without log {min(bare):.4f} s (fastest)"
             for k in kinds:
                 ratios = [w / b for w, b in zip(logged[k], bare)]
                 fastest = 100.0 * (min(logged[k]) / min(bare) - 1.0)
