@@ -344,18 +344,29 @@ impl<W: Write> McapOut<W> {
         let b = &mut self.chunk;
         let records = (b.len() - base) as u64;
         let crc = crc32fast::hash(&b[base..]);
-        let mut header = [0u8; UNCOMPRESSED_CHUNK_HEADER];
-        header[0] = op::CHUNK;
-        // The record's length: the fields after the opcode and length, then the records.
-        header[1..9]
-            .copy_from_slice(&(records + UNCOMPRESSED_CHUNK_HEADER as u64 - 9).to_le_bytes());
-        header[9..17].copy_from_slice(&start_ns.to_le_bytes());
-        header[17..25].copy_from_slice(&end_ns.to_le_bytes());
-        header[25..33].copy_from_slice(&records.to_le_bytes());
-        header[33..37].copy_from_slice(&crc.to_le_bytes());
-        // The compression's name, "": a zero length (bytes 37..41).
-        header[41..49].copy_from_slice(&records.to_le_bytes());
-        b[..base].copy_from_slice(&header);
+        // The header, with the same field writers as a compressed chunk's, in the record
+        // buffer (empty between records); its length counts the records behind it.
+        let h = &mut self.record;
+        let at = begin(h, op::CHUNK);
+        put_u64(h, start_ns);
+        put_u64(h, end_ns);
+        put_u64(h, records);
+        put_u32(h, crc);
+        put_str(h, compression_name(LogCompression::None));
+        put_u64(h, records);
+        let len = (h.len() - at - 8) as u64 + records;
+        h[at..at + 8].copy_from_slice(&len.to_le_bytes());
+        if h.len() != base {
+            return Err(LogError::Encode {
+                what: "chunk",
+                reason: format!(
+                    "an uncompressed chunk header of {} bytes, not {base}",
+                    h.len()
+                ),
+            });
+        }
+        b[..base].copy_from_slice(h);
+        h.clear();
         let entry = index_chunk(
             b,
             &mut self.index,
