@@ -11,14 +11,13 @@
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::io::Cursor;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
 use draisine_engine::log::synthetic::info;
-use draisine_engine::log::{LogOptions, McapRecorder, NullRecorder, Recorder, RunEnd};
+use draisine_engine::log::{LogOptions, LogWriter, McapRecorder, NullRecorder, Recorder, RunEnd};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
 use draisine_sim::SimPlant;
@@ -29,17 +28,30 @@ use draisine_sim::SimPlant;
 #[path = "../sim/benches/common/cpu.rs"]
 mod cpu;
 
-/// CPU time of the whole process, s: every thread, so the log's recording thread counts
-/// (0 where there is no such clock).
+/// CPU time of the whole process, s: every thread, so a recording thread counts; and its
+/// waited-for children, so a writer process counts once its log is finished (0 where
+/// there is no such clock).
 fn cpu_s() -> f64 {
     #[cfg(target_os = "linux")]
     {
-        cpu::process_now().as_secs_f64()
+        cpu::process_now().as_secs_f64() + children_cpu_s()
     }
     #[cfg(not(target_os = "linux"))]
     {
         0.0
     }
+}
+
+/// CPU time (user and system) of the children waited for, s.
+#[cfg(target_os = "linux")]
+fn children_cpu_s() -> f64 {
+    // SAFETY: `usage` is a valid, writable rusage.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) } != 0 {
+        return 0.0;
+    }
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(usage.ru_utime) + t(usage.ru_stime)
 }
 
 fn setup(mission: &str) -> DryRun {
@@ -69,13 +81,39 @@ fn run(runtime: &mut Runtime, plant: &mut SimPlant, recorder: &mut dyn Recorder)
     )
 }
 
-fn recorder() -> McapRecorder<Cursor<Vec<u8>>> {
-    McapRecorder::new(
-        Cursor::new(Vec::with_capacity(128 << 20)),
-        &info(),
-        LogOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+/// A log file for the benchmark's runs, deleted first (outside the timing: deleting a
+/// replaced log is no part of recording this one).
+fn log_path(name: &str) -> PathBuf {
+    let path =
+        std::env::temp_dir().join(format!("draisine-bench-{}-{name}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+/// A log written as `draisine sim --log` writes it, by `writer`.
+fn recorder(path: &Path, writer: LogWriter) -> McapRecorder {
+    let options = LogOptions {
+        writer,
+        ..LogOptions::default()
+    };
+    McapRecorder::create(path, &info(), options).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// One logged run, timed from creating the log to finishing it: wall and CPU time, s,
+/// and the log's size, bytes.
+fn logged_run(s: &DryRun, writer: LogWriter) -> (f64, f64, u64) {
+    let (mut rt, mut plant) = build(s);
+    let path = log_path(&format!("{writer:?}"));
+    let (t0, c0) = (Instant::now(), cpu_s());
+    let mut rec = recorder(&path, writer);
+    run(&mut rt, &mut plant, &mut rec);
+    rec.finish(&RunEnd::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_s() - c0;
+    let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+    let _ = std::fs::remove_file(&path);
+    (wall, cpu, bytes)
 }
 
 fn bench(c: &mut Criterion) {
@@ -83,64 +121,66 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     for mission in ["standstill.ron", "path-tour.ron", "disaster-area.ron"] {
         let s = setup(mission);
-        // Pairs of runs outside criterion, for the printed figures: a run without the log
-        // and one with it, alternating, so that both kinds meet the same state of this
-        // shared machine (its speed drifts by a fifth between minutes). Printed: the
-        // fastest of each kind, in wall time and in the process's CPU time (the recorder
-        // encodes and writes on a thread of its own, whose work counts too), and the
-        // median over the pairs of the logged run's wall time over the bare one's.
-        // `DRY_RUN_PAIRS` sets how many pairs (5 by default).
-        let pairs: usize = std::env::var("DRY_RUN_PAIRS")
+        // Rounds of runs outside criterion, for the printed figures: a run without the
+        // log, one logged by a writer process (the default) and one by a recording thread,
+        // alternating, so that all kinds meet the same state of this shared machine (its
+        // speed drifts by a fifth between minutes). A logged run is timed from creating
+        // its log file to finishing it. Printed: the fastest of each kind, in wall time and
+        // in CPU time (the writer's counts too), and the median over the rounds of the
+        // logged run's wall time over the bare one's. `DRY_RUN_PAIRS` sets how many rounds
+        // (5 by default).
+        let rounds: usize = std::env::var("DRY_RUN_PAIRS")
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(5)
             .max(1);
-        let (mut bare, mut bare_cpu, mut logged, mut logged_cpu) =
-            (f64::MAX, f64::MAX, f64::MAX, f64::MAX);
-        let mut ratios = Vec::with_capacity(pairs);
+        let (mut bare, mut bare_cpu) = (f64::MAX, f64::MAX);
+        let writers = [LogWriter::Process, LogWriter::Thread];
+        let mut logged = [(f64::MAX, f64::MAX); 2];
+        let mut ratios = [Vec::with_capacity(rounds), Vec::with_capacity(rounds)];
         let mut summary = None;
         let mut bytes = 0;
-        for _ in 0..pairs {
+        for _ in 0..rounds {
             let (mut rt, mut plant) = build(&s);
             let (t0, c0) = (Instant::now(), cpu_s());
             summary = Some(run(&mut rt, &mut plant, &mut NullRecorder));
             let wall_bare = t0.elapsed().as_secs_f64();
             bare = bare.min(wall_bare);
             bare_cpu = bare_cpu.min(cpu_s() - c0);
-            let (mut rt, mut plant) = build(&s);
-            let mut rec = recorder();
-            let (t0, c0) = (Instant::now(), cpu_s());
-            run(&mut rt, &mut plant, &mut rec);
-            let (_, out) = rec
-                .finish_into_inner(&RunEnd::default())
-                .unwrap_or_else(|e| panic!("{e}"));
-            let wall_logged = t0.elapsed().as_secs_f64();
-            logged = logged.min(wall_logged);
-            logged_cpu = logged_cpu.min(cpu_s() - c0);
-            ratios.push(wall_logged / wall_bare);
-            bytes = out.into_inner().len();
+            for (i, writer) in writers.into_iter().enumerate() {
+                let (wall, cpu, b) = logged_run(&s, writer);
+                logged[i].0 = logged[i].0.min(wall);
+                logged[i].1 = logged[i].1.min(cpu);
+                ratios[i].push(wall / wall_bare);
+                bytes = b;
+            }
         }
-        ratios.sort_by(f64::total_cmp);
-        let median = ratios[ratios.len() / 2];
         let summary = summary.unwrap_or_else(|| unreachable!());
         let t = summary.sim_time_s;
         eprintln!(
             "{mission}: {t:.1} s simulated ({}). Without log: {bare:.3} s wall = {:.0}x real \
-             time, {bare_cpu:.3} s CPU = {:.0}x. With log: {logged:.3} s wall = {:.0}x, \
-             {logged_cpu:.3} s CPU (all threads) = {:.0}x; logging costs +{:.0} % CPU, \
-             +{:.0} % wall (fastest of {pairs}), +{:.0} % wall (median of {pairs} pairs); \
-             {:.1} MB, {:.1} MB per simulated minute",
+             time, {bare_cpu:.3} s CPU = {:.0}x; log {:.1} MB, {:.1} MB per simulated minute",
             summary.outcome.name(),
             t / bare,
             t / bare_cpu,
-            t / logged,
-            t / logged_cpu,
-            100.0 * (logged_cpu - bare_cpu) / bare_cpu,
-            100.0 * (logged - bare) / bare,
-            100.0 * (median - 1.0),
             bytes as f64 / 1e6,
             bytes as f64 / 1e6 / (t / 60.0),
         );
+        for (i, writer) in writers.into_iter().enumerate() {
+            let (wall, cpu) = logged[i];
+            ratios[i].sort_by(f64::total_cmp);
+            let median = ratios[i][ratios[i].len() / 2];
+            eprintln!(
+                "  with log, {writer:?} writer: {wall:.3} s wall = {:.0}x, {cpu:.3} s CPU (all \
+                 threads and the writer process) = {:.0}x; logging costs +{:.0} % CPU, +{:.0} % \
+                 wall (fastest of {rounds}), +{:.0} % wall (median of {rounds} rounds)",
+                t / wall,
+                t / cpu,
+                100.0 * (cpu - bare_cpu) / bare_cpu,
+                100.0 * (wall - bare) / bare,
+                100.0 * (median - 1.0),
+            );
+        }
         group.bench_function(format!("{mission} without log"), |b| {
             b.iter_batched(
                 || build(&s),
@@ -148,19 +188,23 @@ fn bench(c: &mut Criterion) {
                 BatchSize::LargeInput,
             )
         });
+        let path = log_path("criterion");
         group.bench_function(format!("{mission} with log"), |b| {
             b.iter_batched(
-                || (build(&s), recorder()),
-                |((mut rt, mut plant), mut rec)| {
+                || {
+                    // The file of the iteration before, deleted outside the timing.
+                    let _ = std::fs::remove_file(&path);
+                    build(&s)
+                },
+                |(mut rt, mut plant)| {
+                    let mut rec = recorder(&path, LogWriter::Process);
                     black_box(run(&mut rt, &mut plant, &mut rec));
-                    // The log (in memory) is returned, so that criterion frees it after
-                    // the timing: freeing 80 MB is no part of recording it (a log file's
-                    // pages stay in the page cache).
-                    rec.finish_into_inner(&RunEnd::default())
+                    rec.finish(&RunEnd::default())
                 },
                 BatchSize::LargeInput,
             )
         });
+        let _ = std::fs::remove_file(&path);
     }
     group.finish();
 }

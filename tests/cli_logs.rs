@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use draisine_engine::log::synthetic::{info, synthetic_run};
+use draisine_engine::log::writer::END_METADATA;
 use draisine_engine::log::{LogOptions, LogReader, McapRecorder, RunEnd};
 
 mod common;
@@ -172,10 +173,12 @@ fn trace_time(line: &str) -> Option<f64> {
         .ok()
 }
 
-#[test]
-fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
-    let dir = temp_dir("kill");
-    let log = dir.join("killed.mcap");
+/// Run disaster-area with its log written by `writer` (`--log-writer`), SIGKILL the run's
+/// process once it has handed over 20 s of simulated time, and check the log loses at
+/// most 0.1 s of what the process had simulated (issue 5). Returns the log's reader, its
+/// path, and the last hand-over the process printed before it was frozen.
+fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64) {
+    let log = dir.join(format!("killed-{writer}.mcap"));
     // disaster-area runs 156.8 s of simulated time: long enough to be stopped at 20 s.
     let mission = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/disaster-area.ron");
     let mut child = Command::new(env!("CARGO_BIN_EXE_draisine"))
@@ -183,13 +186,16 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
         .arg(&mission)
         .arg("--log")
         .arg(&log)
-        .args(["--progress-trace", "--quiet"])
+        .args(["--log-writer", writer, "--progress-trace", "--quiet"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .expect("the sim starts");
     let stderr = child.stderr.take().expect("stderr piped");
     let (tx, rx) = mpsc::channel::<f64>();
+    // The pipe reads to its end once every process holding it has ended: the run's and,
+    // for `--log-writer process`, the writer process it forked (which finishes the file
+    // after the run is killed). So the log is read below only once it is written.
     let reader = std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
             if let Some(t) = trace_time(&line) {
@@ -204,7 +210,8 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
             .expect("the sim reports its progress");
     }
     // Freeze the process so that what it printed is all it did, then SIGKILL it
-    // (Child::kill is SIGKILL on Unix): a crash at an arbitrary instant.
+    // (Child::kill is SIGKILL on Unix): a crash at an arbitrary instant. Only the run's
+    // process: a writer process is not signalled.
     let stopped = Command::new("kill")
         .args(["-STOP", &child.id().to_string()])
         .status()
@@ -218,7 +225,11 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
     handed_over = rx.try_iter().fold(handed_over, f64::max);
 
     let cut = LogReader::open(&log).expect("a killed run's log reads");
-    assert!(!cut.recovery.complete);
+    assert_eq!(
+        cut.meta(END_METADATA, "outcome"),
+        None,
+        "the run did not end"
+    );
     let recovered = *cut
         .signals("/estimate")
         .expect("estimate")
@@ -231,7 +242,7 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
     let flush = LogOptions::default().flush_interval_s;
     let reached_at_most = handed_over + flush;
     eprintln!(
-        "killed after handing over {handed_over} s; the log holds {recovered} s; \
+        "{writer}: killed after handing over {handed_over} s; the log holds {recovered} s; \
          lost at most {:.3} s",
         reached_at_most - recovered
     );
@@ -250,6 +261,45 @@ fn a_sim_killed_midway_leaves_a_log_that_loses_at_most_a_tenth_of_a_second() {
     for topic in ["/state", "/command", "/tracking", "/health"] {
         assert_eq!(cut.signals(topic).expect(topic).len(), ticks, "{topic}");
     }
+    (cut, log, handed_over)
+}
+
+#[test]
+fn a_sim_killed_midway_leaves_a_whole_log_that_loses_at_most_a_batch() {
+    // The default writer, a process of its own, writes everything the run handed over
+    // and then the summary section: a whole file, which reads as a run that did not end.
+    let dir = temp_dir("kill-process");
+    let (cut, log, handed_over) = kill_midway(&dir, "process");
+    assert!(cut.recovery.complete, "{}", cut.recovery.describe());
+    let recovered = *cut
+        .signals("/estimate")
+        .expect("estimate")
+        .t_s
+        .last()
+        .expect("ticks");
+    assert!(
+        recovered >= handed_over - 1e-9,
+        "every batch handed over is in the file: {handed_over} s handed over, {recovered} s in it"
+    );
+    let out = draisine(&["review", log.to_str().expect("utf-8 path")]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("outcome   incomplete"));
+    assert!(
+        !text(&out.stderr).contains("truncated"),
+        "{}",
+        text(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sim_killed_midway_with_a_writer_thread_leaves_a_log_that_review_repairs() {
+    // A writer thread dies with the run: the file is cut short after its last whole
+    // chunk, and at most two batches (0.08 s) are lost.
+    let dir = temp_dir("kill-thread");
+    let (cut, log, _) = kill_midway(&dir, "thread");
+    assert!(!cut.recovery.complete);
+    let ticks = cut.signals("/estimate").expect("estimate").len();
 
     // review reads it and says what was recovered; --repair writes a clean copy.
     let repaired = dir.join("repaired.mcap");

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
 use draisine_engine::log::{
-    BicycleGeometry, LogCompression, LogOptions, McapRecorder, RunEnd, RunInfo,
+    BicycleGeometry, LogCompression, LogOptions, LogWriter, McapRecorder, RunEnd, RunInfo,
 };
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
@@ -98,12 +98,18 @@ pub struct RecordArgs {
     #[arg(long, default_value = "lz4", value_name = "KIND",
           value_parser = clap::builder::PossibleValuesParser::new(["lz4", "zstd", "none"]))]
     pub log_compression: String,
+    /// Who writes the log: a process forked from the run's (it finishes the file when the
+    /// run is killed, so a dry run need not wait for it) or a thread of the run (which dies
+    /// with it: the run waits for it after every chunk). Both write the same file.
+    #[arg(long, default_value = "process", value_name = "KIND",
+          value_parser = clap::builder::PossibleValuesParser::new(["process", "thread"]))]
+    pub log_writer: String,
     /// No progress bar (it is shown only when stderr is a terminal, for runs longer than
     /// a few seconds).
     #[arg(long, short = 'q')]
     pub quiet: bool,
     /// For tests: print a line to stderr each time a chunk of the log is handed to its
-    /// recording thread (the time of its last tick), so a test that kills the run knows
+    /// writer (the time of its last tick), so a test that kills the run knows
     /// how far it had got.
     #[arg(long, hide = true)]
     pub progress_trace: bool,
@@ -118,10 +124,15 @@ impl RecordArgs {
                 self.log_compression
             )
         })?;
+        let writer = match self.log_writer.as_str() {
+            "thread" => LogWriter::Thread,
+            _ => LogWriter::Process,
+        };
         Ok(LogOptions {
             decimation: self.decimation,
             scene_rate_hz: self.scene_rate,
             compression,
+            writer,
             ..LogOptions::default()
         })
     }
@@ -208,6 +219,22 @@ impl Prepared {
 /// End a run: close its log (if any) with the outcome, print the summary, write it as
 /// JSON on request, and give the exit code (0 when the mission ended as it declares).
 ///
+/// The `draisine.end` record of a run that ended as `summary` says.
+pub fn run_end(summary: &Summary) -> RunEnd {
+    RunEnd {
+        outcome: summary.outcome.name().to_string(),
+        reason: summary
+            .events
+            .last()
+            .map(|e| format!("{}: {}", e.kind, e.detail))
+            .unwrap_or_default(),
+        expected: summary.expected,
+        // Not recorded (NaN is left out of the end record): the log stays the same bit
+        // for bit, and a review does not print a wall time of zero.
+        wall_time_s: f64::NAN,
+    }
+}
+
 /// The log's end record carries no wall time, so the same mission, robot and seed give
 /// the same log bit for bit; the printed and JSON summaries carry it.
 pub fn finish_run(
@@ -216,20 +243,8 @@ pub fn finish_run(
     summary_json: Option<&Path>,
 ) -> miette::Result<ExitCode> {
     if let Some((log, path)) = log {
-        let end = RunEnd {
-            outcome: summary.outcome.name().to_string(),
-            reason: summary
-                .events
-                .last()
-                .map(|e| format!("{}: {}", e.kind, e.detail))
-                .unwrap_or_default(),
-            expected: summary.expected,
-            // Not recorded (NaN is left out of the end record): the log stays the same
-            // bit for bit, and a review does not print a wall time of zero.
-            wall_time_s: f64::NAN,
-        };
         let stats = log
-            .finish(&end)
+            .finish(&run_end(summary))
             .into_diagnostic()
             .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
         if stats.dropped_batches > 0 {

@@ -83,6 +83,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         ModelParams::from_robot(&prepared.robot),
         prepared.wheelie.as_ref(),
     );
+    // The run's wall time counts opening and closing its log (the file, its metadata, the
+    // writer's start; the last chunks and the summary section).
+    let wall = std::time::Instant::now();
     let mut log = match &args.log {
         Some(path) => {
             Some(prepared.open_log(path, &args.mission, args.seed, "sim", &args.record)?)
@@ -92,7 +95,6 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let config = RunConfig {
         max_time_s: args.max_time,
     };
-    let wall = std::time::Instant::now();
     let truth = |p: &SimPlant| Some(p.truth());
     let mut summary: Summary = {
         let mut recorder = Progress::new(
@@ -111,6 +113,10 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         recorder.finish();
         summary
     };
+    if let Some(log) = log.as_mut() {
+        // Closed here to be timed; `finish_run` then collects what the writer says.
+        log.close(&setup::run_end(&summary));
+    }
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     setup::finish_run(
         &summary,

@@ -547,6 +547,11 @@ impl<W: Write> McapOut<W> {
     }
 
     /// The underlying writer.
+    pub fn get_ref(&self) -> &W {
+        &self.out
+    }
+
+    /// The underlying writer.
     pub fn into_inner(self) -> W {
         self.out
     }

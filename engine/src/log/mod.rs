@@ -8,6 +8,7 @@ pub mod mcap_out;
 pub mod reader;
 pub mod record;
 pub mod review;
+mod ring;
 pub mod scene;
 pub mod signals;
 pub mod sweep;
@@ -21,4 +22,6 @@ pub use reader::{LogReader, Recovery, SignalTable, repair};
 pub use record::{Event, EventKind, NullRecorder, Recorder, TickRecord};
 pub use review::Summary;
 pub use scene::BicycleGeometry;
-pub use writer::{LogCompression, LogError, LogOptions, LogStats, McapRecorder, RunEnd, RunInfo};
+pub use writer::{
+    LogCompression, LogError, LogOptions, LogStats, LogWriter, McapRecorder, RunEnd, RunInfo,
+};

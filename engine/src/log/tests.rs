@@ -825,3 +825,108 @@ fn warnings_of_the_run_are_kept_and_shown_first() {
     let json = serde_json::to_value(&s).expect("JSON");
     assert_eq!(json["warnings"], serde_json::json!([]));
 }
+
+/// A new directory for a test's log files.
+fn test_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("draisine-writer-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    dir
+}
+
+fn test_end() -> RunEnd {
+    RunEnd {
+        outcome: "failsafe".into(),
+        reason: "abs(roll) > 8 deg for 50 ms".into(),
+        expected: true,
+        wall_time_s: 0.5,
+    }
+}
+
+#[test]
+fn a_writer_process_writes_the_same_file_as_a_writer_thread() {
+    // Each slot is one chunk, whoever writes it: the file depends on the ticks only.
+    let dir = test_dir("same");
+    let mut files = Vec::new();
+    for writer in [LogWriter::Process, LogWriter::Thread] {
+        let path = dir.join(format!("{writer:?}.mcap"));
+        let options = LogOptions {
+            writer,
+            ..LogOptions::default()
+        };
+        let mut recorder = McapRecorder::create(&path, &info(), options).expect("creates");
+        let ticks = synthetic_run(&mut recorder, 5.0, 1000.0);
+        let stats = recorder.finish(&test_end()).expect("finishes");
+        assert_eq!(stats.ticks, ticks);
+        let bytes = std::fs::read(&path).expect("the log");
+        let log = LogReader::from_bytes(&bytes).expect("reads");
+        assert!(log.recovery.complete, "{}", log.recovery.describe());
+        let linear = mcap::MessageStream::new(&bytes)
+            .expect("a linear reader")
+            .collect::<Result<Vec<_>, _>>()
+            .expect("every message reads");
+        assert!(stats.messages > 0);
+        assert_eq!(linear.len() as u64, stats.messages, "{writer:?}");
+        files.push(bytes);
+    }
+    let (in_memory, _, _) = write_log(5.0, LogOptions::default());
+    assert!(files[0] == files[1], "the writer process and thread differ");
+    assert!(
+        files[0] == in_memory,
+        "the file and the in-memory log differ"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_writer_process_that_fails_stops_the_log_and_finish_says_why() {
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::OpenOptionsExt;
+    use std::os::unix::io::AsRawFd;
+    // The log is a named pipe whose reader hangs up once the log is created: its start
+    // (header, metadata, attachments, schemas, written before the writer process starts)
+    // fits in the pipe's buffer; the writer process's first chunk meets a closed pipe.
+    let dir = test_dir("fifo");
+    let fifo = dir.join("pipe.mcap");
+    let c_path = std::ffi::CString::new(fifo.as_os_str().as_bytes()).expect("a path");
+    // SAFETY: a valid C string.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
+    let reader = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(&fifo)
+        .expect("the pipe's reader");
+    // SAFETY: a pipe's descriptor.
+    unsafe { libc::fcntl(reader.as_raw_fd(), libc::F_SETPIPE_SZ, 1 << 20) };
+    let mut recorder = McapRecorder::create(&fifo, &info(), LogOptions::default())
+        .expect("the log's start fits in the pipe");
+    drop(reader);
+    // The run goes on (a tick never waits for a writer that has stopped).
+    let ticks = synthetic_run(&mut recorder, 2.0, 1000.0);
+    assert!(recorder.stats().ticks <= ticks);
+    let error = recorder
+        .finish(&test_end())
+        .expect_err("the writer process failed");
+    assert!(matches!(error, LogError::Writer(_)), "{error:?}");
+    let text = error.to_string();
+    assert!(text.contains("Broken pipe"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_recorder_dropped_unfinished_leaves_a_whole_log_that_did_not_end() {
+    // With a writer process (the default): what was handed over, then the summary.
+    let dir = test_dir("dropped");
+    let path = dir.join("dropped.mcap");
+    let mut recorder =
+        McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
+    let ticks = synthetic_run(&mut recorder, 1.0, 1000.0);
+    drop(recorder);
+    let log = LogReader::open(&path).expect("reads");
+    assert!(log.recovery.complete, "{}", log.recovery.describe());
+    assert_eq!(log.meta(END_METADATA, "outcome"), None);
+    assert_eq!(
+        log.signals("/estimate").map(|s| s.len() as u64),
+        Some(ticks)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,25 +12,37 @@
 //! `draisine.end` record. Times are seconds since the start of the run, as MCAP
 //! nanoseconds.
 //!
-//! Cost: the tick that records only copies its record into a batch (no encoding, no
-//! allocation once the batches have grown to size); a recording thread encodes the
-//! batches, compresses the chunks and writes them. Each batch is one chunk, so what the
-//! file holds depends only on the ticks, never on how the two threads were scheduled: the
-//! same run gives the same file bit for bit.
+//! Cost: the tick that records only copies its record into the slot being filled of a
+//! shared ring (`log/ring.rs`: no encoding, no allocation); a writer encodes the
+//! slots, compresses each as one chunk and writes it. Each slot is one chunk, so what the
+//! file holds depends only on the ticks, never on how the two sides were scheduled: the
+//! same run gives the same file bit for bit, whoever writes it.
 //!
-//! Crash safety: chunks are built in memory and written whole, and a chunk is closed and
-//! handed to the operating system every [`LogOptions::flush_interval_s`] of simulated time
-//! (0.04 s by default). The tick that closes a batch waits until the recording thread has
-//! written the previous one, so at any instant at most two batches are not yet in the
-//! file: the one being written and the one being filled. A process killed at any instant
-//! therefore loses at most two batches of simulated time, each the flush interval rounded
-//! up to a whole tick: 0.08 s at 1 kHz, within issue 5's 0.1 s at any control rate from
-//! 100 Hz up.
+//! Who writes ([`LogOptions::writer`]): for a log file ([`McapRecorder::create`]), by
+//! default a writer process forked from the run's when the log is created; for any other
+//! writer ([`McapRecorder::new`]: memory, in tests), or on request, a recording thread.
 //!
-//! The two threads swap batches without a sleep and a wake-up each time: the side that
-//! has to wait spins a little, then yields the core, and sleeps only after a few hundred
-//! microseconds (a dry run swaps every few tens of microseconds; the futex round trips of
-//! a blocking hand-over were a fifth of both threads' time). On the robot
+//! Crash safety: a chunk is closed and handed over every [`LogOptions::flush_interval_s`]
+//! of simulated time (0.04 s by default), and written whole.
+//! - A writer process shares the ring with the run and outlives it: when the run's process
+//!   is killed (a crash, SIGKILL, an abort), it writes every slot the run handed over,
+//!   then MCAP's summary section (the file is whole, with no `draisine.end` record: it
+//!   reads as a run that did not end), and exits. Only the slot being filled is lost: at
+//!   most one flush interval. So the run need not wait for the writer: it hands over up to
+//!   63 slots ahead of it (2.5 s of simulated time at the default interval), and waits
+//!   only when they are all unwritten. (Were both processes killed at once, a whole
+//!   process group, what the writer had not written of those would be lost too.)
+//! - A recording thread dies with the run. The tick that closes a batch therefore waits
+//!   until the thread has written the previous one, so at any instant at most two batches
+//!   are not yet in the file: the one being written and the one being filled. A process
+//!   killed at any instant loses at most two batches of simulated time, each the flush
+//!   interval rounded up to a whole tick: 0.08 s at 1 kHz, within issue 5's 0.1 s at any
+//!   control rate from 100 Hz up.
+//!
+//! The two sides meet without a sleep and a wake-up each time: the side that has to wait
+//! spins a little, then yields the core, and sleeps only after a few hundred microseconds
+//! (a dry run hands over a slot every few tens of microseconds; the futex round trips of a
+//! blocking hand-over were a fifth of both threads' time). On the robot
 //! ([`RunInfo::plant`] `"robot"`) a stalled disk must not stall the control loop: a batch
 //! that would have to wait is dropped instead, counted in [`LogStats::dropped_batches`]
 //! and in the `draisine.end` record (`dropped_batches`); the log then has a gap there,
@@ -42,7 +54,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
-use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
+use std::sync::Arc;
 use std::thread::JoinHandle;
 
 use crate::log::mcap_out::McapOut;
@@ -50,6 +62,9 @@ use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
 use crate::log::record::{EventKind, Recorder, TickRecord};
+use crate::log::ring::{
+    ENDED, FAILED, Filling, RUNNING, Ring, SlotEnd, SlotKind, SlotRef, TickCopy,
+};
 use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
 use crate::log::signals::{
     self, GROUPS, KEYFRAME_S, MODE_SCHEMA, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY,
@@ -107,6 +122,22 @@ pub enum LogError {
     /// An option was out of its range.
     #[error("invalid log option: {0}")]
     Option(String),
+    /// The writer process stopped at an error (its text), or ended before the log was
+    /// closed.
+    #[error("the log's writer process: {0}")]
+    Writer(String),
+}
+
+/// Who writes a log file ([`McapRecorder::create`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogWriter {
+    /// A process forked from the run's: it keeps writing what the run handed over after
+    /// the run's process is killed, so the run need not wait for it (the default).
+    #[default]
+    Process,
+    /// A thread of the run's process, which dies with it: the run waits for it after each
+    /// chunk (see the module's doc).
+    Thread,
 }
 
 /// Chunk compression (Foxglove reads both).
@@ -127,8 +158,9 @@ pub struct LogOptions {
     /// Record the numeric groups every `decimation`-th tick (1: the full control rate).
     /// Events and mode changes are always recorded.
     pub decimation: u32,
-    /// Close a chunk and hand it to the OS after this much simulated time, s: a killed
-    /// process loses at most twice this much (see the module's doc).
+    /// Close a chunk and hand it to the writer after this much simulated time, s: a killed
+    /// run loses at most this much with a writer process, twice this much with a
+    /// recording thread (see the module's doc).
     pub flush_interval_s: f64,
     /// Rate of the frame transforms for the 3D panel, Hz (a display needs no more).
     pub scene_rate_hz: f64,
@@ -136,6 +168,9 @@ pub struct LogOptions {
     pub driven_path_piece_s: f64,
     /// Chunk compression.
     pub compression: LogCompression,
+    /// Who writes a log file (a log written to any other writer, [`McapRecorder::new`],
+    /// is written by a thread). Not recorded: both write the same file bit for bit.
+    pub writer: LogWriter,
 }
 
 impl Default for LogOptions {
@@ -146,6 +181,7 @@ impl Default for LogOptions {
             scene_rate_hz: 50.0,
             driven_path_piece_s: 1.0,
             compression: LogCompression::Lz4,
+            writer: LogWriter::Process,
         }
     }
 }
@@ -262,98 +298,50 @@ pub struct LogStats {
     pub dropped_ticks: u64,
 }
 
-/// One tick as the recording thread gets it: the record's values, its borrowed text (a new
-/// mode's name, the events' messages) copied into the batch's text.
-#[derive(Debug, Clone, Copy)]
-struct TickCopy {
-    /// The record's values (its `mode` and `events` are left empty: they are below).
-    record: TickRecord<'static>,
-    /// The new mode's name (a span of the batch's text), when the mode changed at this tick.
-    mode: Option<(usize, usize)>,
-    /// This tick's events: a span of the batch's events.
-    events: (usize, usize),
-    /// The numeric groups are written for this tick (decimation).
-    groups: bool,
+/// Who writes the log: a thread of this process, or a process forked from it.
+enum Writer<W> {
+    /// The recording thread ([`McapRecorder::new`]).
+    Thread(JoinHandle<Ended<W>>),
+    /// The writer process ([`McapRecorder::create`]); `out` is this process's handle on
+    /// the same file, given back by [`McapRecorder::finish_into_inner`].
+    Process {
+        pid: libc::pid_t,
+        out: W,
+        /// The process has been waited for (its exit seen while waiting for room).
+        reaped: bool,
+    },
 }
 
-/// An event of a [`TickCopy`]: its kind and its message (a span of the batch's text).
-#[derive(Debug, Clone, Copy)]
-struct EventCopy {
-    kind: EventKind,
-    message: (usize, usize),
-}
-
-/// The ticks of one chunk, handed whole to the recording thread. Batches go back and forth
-/// between the threads and keep their capacity, so recording allocates only while they
-/// grow to size.
-#[derive(Debug, Default)]
-struct Batch {
-    ticks: Vec<TickCopy>,
-    events: Vec<EventCopy>,
-    text: String,
-}
-
-impl Batch {
-    fn with_capacity(ticks: usize) -> Batch {
-        Batch {
-            ticks: Vec::with_capacity(ticks),
-            events: Vec::with_capacity(16),
-            text: String::with_capacity(1024),
-        }
-    }
-
-    fn clear(&mut self) {
-        self.ticks.clear();
-        self.events.clear();
-        self.text.clear();
-    }
-
-    fn push_text(&mut self, s: &str) -> (usize, usize) {
-        let start = self.text.len();
-        self.text.push_str(s);
-        (start, self.text.len())
-    }
-
-    fn text(&self, span: (usize, usize)) -> &str {
-        self.text.get(span.0..span.1).unwrap_or("")
-    }
-}
-
-/// What the recorder hands its recording thread.
-enum Job {
-    /// Write these ticks, then close the chunk and hand it to the OS.
-    Chunk(Batch),
-    /// Write these ticks and end the log (the batches dropped on the robot, for the end
-    /// record).
-    Close(Batch, RunEnd, u64),
-}
-
-/// What the recording thread gives back when it ends: the messages written and the
-/// writer, or the first error it met.
+/// What the writer gives back when it ends: the messages written and the writer, or the
+/// first error it met.
 type Ended<W> = Result<(u64, W), LogError>;
+
+/// Slots of the ring a writer process reads (a recording thread's has two).
+const PROCESS_SLOTS: usize = 64;
+/// Ticks one slot holds at most; a longer flush interval closes a chunk when it is full.
+const MAX_SLOT_TICKS: usize = 4096;
 
 /// The MCAP [`Recorder`].
 ///
-/// Each tick's record is copied into a batch; every [`LogOptions::flush_interval_s`] of
-/// simulated time the batch goes to a recording thread that encodes it, compresses it as
-/// one chunk and writes it (see the module's doc for why the file stays deterministic and
-/// what a crash loses).
+/// Each tick's record is copied into the slot being filled of a shared ring; every
+/// [`LogOptions::flush_interval_s`] of simulated time the slot is handed to the writer
+/// (a process or a thread, see the module's doc), which encodes it, compresses it as one
+/// chunk and writes it.
 ///
 /// Writing never fails a tick: the first error is kept, later ticks are skipped, and
 /// [`McapRecorder::finish`] returns it.
 pub struct McapRecorder<W: Write + Send + 'static = File> {
     options: LogOptions,
-    batch: Batch,
-    batch_capacity: usize,
-    jobs: Option<SyncSender<Job>>,
-    /// Batches the recording thread has written, given back empty.
-    spare: Receiver<Batch>,
-    /// A batch was handed over and has not come back yet (it is not yet in the file).
-    in_flight: bool,
-    /// On the robot: drop a batch rather than wait for the recording thread (see
+    ring: Arc<Ring>,
+    /// The slot being filled.
+    fill: Filling,
+    /// Slots handed over and not yet written, at most (the crash bound: see the module's
+    /// doc).
+    max_in_flight: u64,
+    /// On the robot: drop a batch rather than wait for the writer (see
     /// [`McapRecorder::hand_over`]).
     drop_when_busy: bool,
-    thread: Option<JoinHandle<Ended<W>>>,
+    writer: Option<Writer<W>>,
     ended: Option<Ended<W>>,
     mode: String,
     next_flush_ns: u64,
@@ -365,7 +353,8 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
 
 impl McapRecorder<File> {
     /// Create the log file at `path` and write the run's metadata, attachments and static
-    /// scene. The file is not buffered: the recorder hands it whole records (a chunk with
+    /// scene, then start its writer ([`LogOptions::writer`]: a writer process by
+    /// default). The file is not buffered: the writer hands it whole records (a chunk with
     /// its indexes is one write).
     ///
     /// A log already at `path` is replaced: it is first moved aside (to `.NAME.replaced`
@@ -373,14 +362,129 @@ impl McapRecorder<File> {
     /// 35 ms for an 80 MB log (ext4, measured with `rm` and `truncate`), a quarter of a
     /// 150 s dry run's time, which truncating it in place would make the run wait for.
     pub fn create(path: &Path, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
-        let cleanup = replace_aside(path);
-        let file = File::create(path).map_err(|source| LogError::Io {
+        let io = |source| LogError::Io {
             path: path.display().to_string(),
             source,
-        })?;
-        let mut recorder = McapRecorder::new(file, info, options)?;
+        };
+        let cleanup = replace_aside(path);
+        let file = File::create(path).map_err(io)?;
+        let mut recorder = match options.writer {
+            LogWriter::Thread => McapRecorder::new(file, info, options)?,
+            LogWriter::Process => {
+                let own = file.try_clone().map_err(io)?;
+                let sink = Sink::new(file, info, options)?;
+                let ring =
+                    Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
+                let pid = fork_writer(sink, &ring)?;
+                McapRecorder::started(
+                    options,
+                    info,
+                    ring,
+                    Writer::Process {
+                        pid,
+                        out: own,
+                        reaped: false,
+                    },
+                )
+            }
+        };
         recorder.cleanup = cleanup;
         Ok(recorder)
+    }
+}
+
+/// Ticks one slot holds for a run at `info`'s control rate: a whole flush interval, so
+/// that a chunk closes only when its interval is up.
+fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
+    let rate = if info.control_rate_hz.is_finite() && info.control_rate_hz > 0.0 {
+        info.control_rate_hz
+    } else {
+        1000.0
+    };
+    ((options.flush_interval_s * rate).ceil() as usize + 2).clamp(2, MAX_SLOT_TICKS)
+}
+
+/// Fork the writer process: it runs [`Sink::drain`] on the shared ring until the log is
+/// closed, or until this process is gone and nothing is left to write, then exits.
+///
+/// What the child does between `fork` and its exit is only the writer's own work
+/// (encoding, compressing, writing the file it was handed, allocating: glibc's `fork`
+/// leaves the allocator usable in the child), never a lock another thread of this process
+/// could hold at the fork: it prints nothing, and leaves with `_exit`, so no destructor or
+/// exit handler of this process runs twice. (Only a panic, a bug, would take the panic
+/// hook's lock and print; it is caught and reported through the ring. Setting a silent
+/// hook in the child would itself take that lock, which another thread may hold: a test
+/// harness's, for one, hung there.) It ignores
+/// SIGINT, SIGTERM and SIGHUP: a Ctrl-C or a closed terminal stops the run, and the writer
+/// then still writes what the run handed over and makes the file whole.
+fn fork_writer(sink: Sink<File>, ring: &Arc<Ring>) -> Result<libc::pid_t, LogError> {
+    use std::os::unix::io::AsRawFd;
+    let log_fd = sink.writer.get_ref().as_raw_fd();
+    // SAFETY: getpid cannot fail.
+    let parent = unsafe { libc::getpid() };
+    // SAFETY: the child only runs the writer (see above) and ends with `_exit`.
+    let pid = unsafe { libc::fork() };
+    if pid < 0 {
+        return Err(LogError::Io {
+            path: "log".into(),
+            source: std::io::Error::last_os_error(),
+        });
+    }
+    if pid == 0 {
+        // SAFETY: setting signal dispositions and the process name, in the child.
+        unsafe {
+            libc::signal(libc::SIGINT, libc::SIG_IGN);
+            libc::signal(libc::SIGTERM, libc::SIG_IGN);
+            libc::signal(libc::SIGHUP, libc::SIG_IGN);
+            libc::prctl(libc::PR_SET_NAME, c"draisine-log".as_ptr());
+            close_other_descriptors(log_fd);
+        }
+        let code = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            sink.drain(ring, Some(parent))
+        })) {
+            Ok(Ok(_)) => 0,
+            // The error is in the ring already.
+            Ok(Err(_)) => 1,
+            Err(_) => {
+                ring.set_ended(0, Some("the log's writer process panicked"));
+                2
+            }
+        };
+        // SAFETY: ends the child without running this process's destructors twice.
+        unsafe { libc::_exit(code) }
+    }
+    // This process's copy of the sink: its descriptor of the file closes, nothing is
+    // written (McapOut writes only when asked).
+    drop(sink);
+    Ok(pid)
+}
+
+/// Close every descriptor but the standard three and `keep` (the log file), in the writer
+/// process: it must not hold what the run's process opened (a CAN socket, the other end
+/// of a pipe somebody waits on to close), which would outlive the run by as long as the
+/// writer takes. The standard streams stay: a pipeline reading the run's output ends
+/// once its log is written.
+///
+/// # Safety
+/// Only in the forked writer process, which uses no other descriptor.
+unsafe fn close_other_descriptors(keep: libc::c_int) {
+    let keep = keep.max(0) as libc::c_uint;
+    for (first, last) in [
+        (3, keep.saturating_sub(1)),
+        ((keep + 1).max(3), libc::c_uint::MAX),
+    ] {
+        if first > last {
+            continue;
+        }
+        // SAFETY: closes descriptors this process does not use (see above).
+        let closed = unsafe { libc::syscall(libc::SYS_close_range, first, last, 0) } == 0;
+        if !closed {
+            // A kernel before 5.9: the descriptors a process usually has.
+            for fd in first..=last.min(4095) {
+                // SAFETY: as above.
+                unsafe { libc::close(fd as libc::c_int) };
+            }
+        }
     }
 }
 
@@ -434,33 +538,53 @@ pub fn event_level(kind: EventKind) -> Level {
 }
 
 /// Spin rounds (a doubling number of spin-loop hints each: about 10 µs in all) before
-/// [`wait_for`] starts yielding the core.
+/// [`Waiting`] starts yielding the core.
 const SPIN_ROUNDS: u32 = 8;
 /// Rounds of yielding the core (each a `sched_yield`, about a microsecond when nothing
-/// else wants the core) before [`wait_for`] sleeps.
+/// else wants the core) before [`Waiting`] sleeps.
 const YIELD_ROUNDS: u32 = 200;
+/// Sleeps of [`SHORT_SLEEP`] before [`Waiting`] sleeps [`LONG_SLEEP`] at a time.
+const SHORT_SLEEPS: u32 = 20;
+const SHORT_SLEEP: std::time::Duration = std::time::Duration::from_micros(50);
+const LONG_SLEEP: std::time::Duration = std::time::Duration::from_millis(1);
 
-/// Take the next value from `rx`, waiting for it: spin a little, then yield the core,
-/// then sleep until it comes. The two threads hand batches to each other every few tens
-/// of microseconds in a dry run; a sleep and the wake-up it needs cost about as much
-/// (measured with `perf`: futex wake-ups were a fifth of both threads' time), so a short
-/// wait is better spent awake.
-fn wait_for<T>(rx: &Receiver<T>) -> Result<T, mpsc::RecvError> {
-    for round in 0..SPIN_ROUNDS + YIELD_ROUNDS {
-        match rx.try_recv() {
-            Ok(v) => return Ok(v),
-            Err(TryRecvError::Disconnected) => return Err(mpsc::RecvError),
-            Err(TryRecvError::Empty) => {}
-        }
+/// How a side of the ring waits for the other: spin a little, then yield the core, then
+/// sleep. In a dry run the two sides meet every few tens of microseconds, less than a
+/// sleep and its wake-up cost (measured with `perf`: futex wake-ups were a fifth of both
+/// threads' time when the hand-over blocked), so a short wait is better spent awake; on
+/// the robot, which runs in real time, an idle writer sleeps a millisecond at a time.
+struct Waiting {
+    round: u32,
+}
+
+impl Waiting {
+    fn new() -> Waiting {
+        Waiting { round: 0 }
+    }
+
+    /// Wait a little more. Returns true once the waiting has come to sleeping (the time to
+    /// check that the other side is still there).
+    fn pause(&mut self) -> bool {
+        let round = self.round;
+        self.round = self.round.saturating_add(1);
         if round < SPIN_ROUNDS {
             for _ in 0..1u32 << round {
                 std::hint::spin_loop();
             }
-        } else {
+            false
+        } else if round < SPIN_ROUNDS + YIELD_ROUNDS {
             std::thread::yield_now();
+            false
+        } else {
+            let sleeps = round - SPIN_ROUNDS - YIELD_ROUNDS;
+            std::thread::sleep(if sleeps < SHORT_SLEEPS {
+                SHORT_SLEEP
+            } else {
+                LONG_SLEEP
+            });
+            true
         }
     }
-    rx.recv()
 }
 
 fn thread_gone() -> LogError {
@@ -471,54 +595,51 @@ fn thread_gone() -> LogError {
 }
 
 impl<W: Write + Send + 'static> McapRecorder<W> {
-    /// Start a log on any seekable writer (a file, or memory in tests): write the run's
-    /// metadata, attachments and static scene, and start the recording thread.
+    /// Start a log on any writer (a file, or memory in tests): write the run's metadata,
+    /// attachments and static scene, and start the recording thread.
     pub fn new(out: W, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         let sink = Sink::new(out, info, options)?;
-        // Ticks per batch at the run's control rate, so a batch never grows in a run.
-        let rate = if info.control_rate_hz.is_finite() && info.control_rate_hz > 0.0 {
-            info.control_rate_hz
-        } else {
-            1000.0
+        let io = |source| LogError::Io {
+            path: "log".into(),
+            source,
         };
-        let batch_capacity = ((options.flush_interval_s * rate).ceil() as usize + 2).min(1 << 16);
-        // Two batches go round: the one being filled and the one being written. A batch is
-        // handed over only once the one before has come back written (the crash bound of
-        // the module's doc), so each channel holds at most one batch and neither sending
-        // blocks nor allocates.
-        let (jobs, jobs_rx) = mpsc::sync_channel::<Job>(1);
-        let (spare_tx, spare) = mpsc::sync_channel::<Batch>(1);
+        // Two slots: the one being filled and the one being written (the crash bound of
+        // the module's doc for a writer that dies with this process).
+        let ring = Arc::new(Ring::new(2, slot_ticks(info, &options)).map_err(io)?);
+        let thread_ring = Arc::clone(&ring);
         let thread = std::thread::Builder::new()
             .name("draisine-log".into())
-            .spawn(move || sink.run(jobs_rx, spare_tx))
-            .map_err(|source| LogError::Io {
-                path: "log".into(),
-                source,
-            })?;
-        // One blocking wait here, on this (the control) thread, so that a tick's first
-        // wait that has to sleep (`wait_for` after its spins and yields: on a loaded
-        // machine) allocates nothing: the channel's blocking path makes its thread-local
-        // context and its waker list on first use. Nothing can arrive yet (the recording
-        // thread gives a batch back only after a hand-over), so this times out: 0.2 ms at
-        // the start of a log. (`engine/tests/log_alloc.rs` once saw that allocation under
-        // load.)
-        let _ = spare.recv_timeout(std::time::Duration::from_micros(200));
-        Ok(McapRecorder {
+            .spawn(move || sink.drain(&thread_ring, None))
+            .map_err(io)?;
+        Ok(McapRecorder::started(
             options,
-            batch: Batch::with_capacity(batch_capacity),
-            batch_capacity,
-            jobs: Some(jobs),
-            spare,
-            in_flight: false,
+            info,
+            ring,
+            Writer::Thread(thread),
+        ))
+    }
+
+    fn started(options: LogOptions, info: &RunInfo, ring: Arc<Ring>, writer: Writer<W>) -> Self {
+        // A writer that dies with this process may hold one slot (the ring's other);
+        // a writer process, every slot but the one being filled.
+        let max_in_flight = match writer {
+            Writer::Thread(_) => 1,
+            Writer::Process { .. } => ring.slots() - 1,
+        };
+        McapRecorder {
+            options,
+            ring,
+            fill: Filling::new(0),
+            max_in_flight,
             drop_when_busy: info.plant == "robot",
-            thread: Some(thread),
+            writer: Some(writer),
             ended: None,
             mode: String::with_capacity(64),
             next_flush_ns: seconds_to_ns(options.flush_interval_s),
             stats: LogStats::default(),
             cleanup: None,
             closed: false,
-        })
+        }
     }
 
     /// The options the log was started with.
@@ -527,8 +648,8 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
     }
 
     /// The first error met so far, if any (the recorder stops writing after it). Errors of
-    /// the recording thread are known here once it has stopped; [`McapRecorder::finish`]
-    /// returns them in any case.
+    /// the writer are known here once it has stopped; [`McapRecorder::finish`] returns
+    /// them in any case.
     pub fn error(&self) -> Option<&LogError> {
         match &self.ended {
             Some(Err(e)) => Some(e),
@@ -541,11 +662,52 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         self.stats
     }
 
-    /// Wait for the recording thread to end and keep what it gives back.
+    /// The writer has stopped (an error, a panic, a killed process) although the log is
+    /// not closed: nothing handed over now would be written.
+    fn writer_stopped(&mut self) -> bool {
+        if self.ring.state() != RUNNING {
+            return true;
+        }
+        match &mut self.writer {
+            None => true,
+            Some(Writer::Thread(handle)) => handle.is_finished(),
+            Some(Writer::Process { pid, reaped, .. }) => {
+                let mut status = 0;
+                // SAFETY: asks about our own child without blocking.
+                if !*reaped && unsafe { libc::waitpid(*pid, &mut status, libc::WNOHANG) } == *pid {
+                    *reaped = true;
+                }
+                *reaped
+            }
+        }
+    }
+
+    /// Wait for the writer to end and keep what it gives back.
     fn join(&mut self) {
-        self.jobs = None;
-        if let Some(thread) = self.thread.take() {
-            let ended = thread.join().unwrap_or_else(|_| Err(thread_gone()));
+        let ended = match self.writer.take() {
+            None => None,
+            Some(Writer::Thread(thread)) => {
+                Some(thread.join().unwrap_or_else(|_| Err(thread_gone())))
+            }
+            Some(Writer::Process { pid, out, reaped }) => {
+                let mut status = 0;
+                if !reaped {
+                    // SAFETY: waits for our own child; retried when a signal interrupts it.
+                    while unsafe { libc::waitpid(pid, &mut status, 0) } < 0
+                        && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted
+                    {
+                    }
+                }
+                Some(match self.ring.state() {
+                    ENDED => Ok((self.ring.messages(), out)),
+                    FAILED => Err(LogError::Writer(self.ring.error())),
+                    _ => Err(LogError::Writer(
+                        "the writer process ended before the log was closed".into(),
+                    )),
+                })
+            }
+        };
+        if let Some(ended) = ended {
             if let Ok((messages, _)) = &ended {
                 self.stats.messages = *messages;
             }
@@ -557,56 +719,49 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         }
     }
 
-    /// Hand the current batch to the recording thread and take the one it wrote last.
+    /// Hand the slot being filled to the writer (as `kind`, with the end record's fields
+    /// for [`SlotKind::Close`]) and start the next.
     ///
-    /// The batch before must be written first (the crash bound): in a dry run the tick
-    /// waits for it (spinning a little, then yielding the core, then sleeping: at a
-    /// thousand times real time a batch is written in tens of microseconds, less than a
-    /// sleep and a wake-up cost). With `may_drop` (on the robot, where a stalled disk
-    /// must not stall the control loop) a batch that would have to wait is dropped
-    /// instead, and counted.
-    fn hand_over(&mut self, close: Option<RunEnd>, may_drop: bool) {
-        let Some(jobs) = &self.jobs else {
+    /// At most `max_in_flight` slots may be handed over and not yet written (the crash
+    /// bound): in a dry run the tick waits for room (spinning a little, then yielding the
+    /// core, then sleeping: at a thousand times real time a batch is written in tens of
+    /// microseconds, less than a sleep and a wake-up cost). With `may_drop` (on the robot,
+    /// where a stalled disk must not stall the control loop) a batch that would have to
+    /// wait is dropped instead, and counted.
+    fn hand_over(&mut self, kind: SlotKind, end: Option<&RunEnd>, may_drop: bool) {
+        if self.writer.is_none() {
             return;
-        };
-        let next = if self.in_flight {
-            let written = match self.spare.try_recv() {
-                Ok(b) => Ok(b),
-                Err(TryRecvError::Empty) if may_drop => {
-                    self.stats.dropped_batches += 1;
-                    self.stats.dropped_ticks += self.batch.ticks.len() as u64;
-                    self.batch.clear();
-                    // The dropped batch may have held a mode change: the next tick
-                    // records its mode again.
-                    self.mode.clear();
-                    return;
-                }
-                Err(TryRecvError::Empty) => wait_for(&self.spare),
-                Err(TryRecvError::Disconnected) => Err(mpsc::RecvError),
-            };
-            match written {
-                Ok(b) => b,
-                Err(_) => {
-                    // The thread stopped (an error or a panic): collect why.
-                    self.join();
-                    return;
-                }
-            }
-        } else {
-            // The first hand-over: the second batch of the two.
-            Batch::with_capacity(self.batch_capacity)
-        };
-        let batch = std::mem::replace(&mut self.batch, next);
-        let job = match close {
-            Some(end) => Job::Close(batch, end, self.stats.dropped_batches),
-            None => Job::Chunk(batch),
-        };
-        self.in_flight = true;
-        // The channel's one slot is free: the thread took the last job before giving
-        // its batch back, so this never blocks.
-        if jobs.send(job).is_err() {
-            self.join();
         }
+        let mut waiting = Waiting::new();
+        let mut stopped = false;
+        while self.fill.seq() - self.ring.consumed() >= self.max_in_flight {
+            if may_drop {
+                self.stats.dropped_batches += 1;
+                self.stats.dropped_ticks += self.fill.ticks() as u64;
+                self.fill.clear();
+                // The dropped batch may have held a mode change: the next tick records
+                // its mode again.
+                self.mode.clear();
+                return;
+            }
+            if waiting.pause() && self.writer_stopped() {
+                stopped = true;
+                break;
+            }
+        }
+        if stopped || self.ring.state() != RUNNING {
+            // The writer stopped (an error or a panic): collect why.
+            self.join();
+            return;
+        }
+        let end = end.map(|e| SlotEnd {
+            outcome: &e.outcome,
+            reason: &e.reason,
+            expected: e.expected,
+            wall_time_s: e.wall_time_s,
+            dropped_batches: self.stats.dropped_batches,
+        });
+        self.fill = self.ring.publish(self.fill, kind, end.as_ref());
     }
 
     /// Close the log: the last driven path piece, the final mode sample, the
@@ -634,7 +789,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             return;
         }
         self.closed = true;
-        self.hand_over(Some(end.clone()), false);
+        self.hand_over(SlotKind::Close, Some(end), false);
         self.join();
     }
 
@@ -644,41 +799,54 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
     }
 
     /// Record one tick in the log's own form (what [`Recorder::record`] does): copy it into
-    /// the batch, and hand the batch over when the flush interval is up.
+    /// the slot being filled, and hand the slot over when the flush interval is up.
     pub fn record_tick(&mut self, tick: &TickRecord<'_>) {
-        if self.closed || self.jobs.is_none() {
+        if self.closed || self.writer.is_none() {
             return;
         }
-        let b = &mut self.batch;
+        let text = if self.mode != tick.mode {
+            tick.mode.len()
+        } else {
+            0
+        } + tick.events.iter().map(|e| e.message.len()).sum::<usize>();
+        if !self.ring.has_room(&self.fill, tick.events.len(), text) && self.fill.ticks() > 0 {
+            // A full slot (a long flush interval, or a burst of events) closes its chunk
+            // early; the chunks still depend on the ticks only.
+            self.hand_over(SlotKind::Chunk, None, self.drop_when_busy);
+            if self.writer.is_none() {
+                return;
+            }
+        }
+        let ring = &*self.ring;
+        let fill = &mut self.fill;
         let mode = if self.mode != tick.mode {
             self.mode.clear();
             self.mode.push_str(tick.mode);
-            Some(b.push_text(tick.mode))
+            ring.push_text(fill, tick.mode)
         } else {
             None
         };
-        let first_event = b.events.len();
+        let first_event = fill.events();
         for event in tick.events {
-            let message = b.push_text(event.message);
-            b.events.push(EventCopy {
-                kind: event.kind,
-                message,
-            });
+            ring.push_event(fill, event.kind, event.message);
         }
         let groups = self
             .stats
             .ticks
             .is_multiple_of(u64::from(self.options.decimation));
-        b.ticks.push(TickCopy {
-            record: TickRecord {
-                mode: "",
-                events: &[],
-                ..*tick
+        ring.push_tick(
+            fill,
+            TickCopy {
+                record: TickRecord {
+                    mode: "",
+                    events: &[],
+                    ..*tick
+                },
+                mode,
+                events: (first_event, fill.events()),
+                groups,
             },
-            mode,
-            events: (first_event, b.events.len()),
-            groups,
-        });
+        );
         self.stats.ticks += 1;
         self.stats.ticks_written += u64::from(groups);
         self.stats.last_t_s = tick.t_s;
@@ -688,7 +856,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         if t_ns >= self.next_flush_ns {
             self.next_flush_ns = t_ns + seconds_to_ns(self.options.flush_interval_s);
             self.stats.flushes += 1;
-            self.hand_over(None, self.drop_when_busy);
+            self.hand_over(SlotKind::Chunk, None, self.drop_when_busy);
         }
     }
 }
@@ -697,8 +865,8 @@ impl<W: Write + Send + 'static> Drop for McapRecorder<W> {
     /// A recorder dropped without [`McapRecorder::finish`] writes what it holds and MCAP's
     /// summary (no `draisine.end` record: the log reads as a run that did not end).
     fn drop(&mut self) {
-        if !self.closed && self.jobs.is_some() {
-            self.hand_over(None, false);
+        if !self.closed {
+            self.hand_over(SlotKind::Abandon, None, false);
         }
         self.join();
     }
@@ -857,47 +1025,63 @@ impl<W: Write> Sink<W> {
         Ok(sink)
     }
 
-    /// The thread's loop: write each batch, give it back, until the log is closed (or the
-    /// recorder dropped). After an error, batches are only given back.
-    fn run(mut self, jobs: Receiver<Job>, spare: SyncSender<Batch>) -> Ended<W> {
-        let mut error = None;
-        // The recorder hands the next batch over soon after this one is given back: wait
-        // for it the way the recorder waits for a written batch.
-        while let Ok(job) = wait_for(&jobs) {
-            let (mut batch, end) = match job {
-                Job::Chunk(b) => (b, None),
-                Job::Close(b, end, dropped) => (b, Some((end, dropped))),
-            };
-            if error.is_none() {
-                let mut result = self.write_batch(&batch);
-                if result.is_ok() {
-                    result = match &end {
-                        None => self.writer.flush(),
-                        Some((end, dropped)) => self.close(end, *dropped),
-                    };
+    /// The writer's loop: write each published slot in order and hand it back, until the
+    /// log is closed or abandoned; or, for a writer process (`parent` is the recorder's
+    /// process), until that process is gone and every slot it published is written: then
+    /// the summary section makes the file whole (it has no `draisine.end` record, so it
+    /// reads as a run that did not end). The first error stops the writer; it is also
+    /// left in the ring for the recorder.
+    fn drain(mut self, ring: &Ring, parent: Option<libc::pid_t>) -> Ended<W> {
+        let mut seq = 0u64;
+        loop {
+            let mut waiting = Waiting::new();
+            let mut orphaned = false;
+            while ring.published() <= seq {
+                // SAFETY: getppid cannot fail.
+                if waiting.pause() && parent.is_some_and(|p| unsafe { libc::getppid() } != p) {
+                    // Whatever the recorder published before it went is in the ring.
+                    orphaned = ring.published() <= seq;
+                    if orphaned {
+                        break;
+                    }
                 }
-                error = result.err();
             }
-            if end.is_some() {
-                return match error {
-                    Some(e) => Err(e),
-                    None => Ok((self.messages, self.writer.into_inner())),
-                };
+            let result = if orphaned {
+                self.writer.finish().map(|()| SlotKind::Abandon)
+            } else {
+                // SAFETY: `seq` is published and not yet consumed: the writer's.
+                let slot = unsafe { ring.slot_ref(seq) };
+                let kind = slot.kind();
+                self.write_slot(&slot)
+                    .and_then(|()| match kind {
+                        SlotKind::Chunk => self.writer.flush(),
+                        SlotKind::Close => {
+                            let end = slot.end();
+                            self.close(&end)
+                        }
+                        SlotKind::Abandon => self.writer.finish(),
+                    })
+                    .map(|()| kind)
+            };
+            match result {
+                Err(e) => {
+                    ring.set_ended(self.messages, Some(&e.to_string()));
+                    ring.consume(seq);
+                    return Err(e);
+                }
+                Ok(SlotKind::Chunk) => ring.consume(seq),
+                Ok(SlotKind::Close) => {
+                    ring.set_ended(self.messages, None);
+                    ring.consume(seq);
+                    return Ok((self.messages, self.writer.into_inner()));
+                }
+                Ok(SlotKind::Abandon) => {
+                    ring.set_ended(self.messages, None);
+                    ring.consume(seq);
+                    return Err(LogError::Option("the log was not closed".into()));
+                }
             }
-            batch.clear();
-            // The recorder may be gone already (it dropped): nothing to give back then.
-            // Its one slot is free: the recorder took the last batch before handing
-            // this one over.
-            let _ = spare.send(batch);
-        }
-        // The recorder was dropped without closing: the summary section makes the file
-        // whole (it has no `draisine.end` record, so it reads as a run that did not end).
-        if error.is_none() {
-            error = self.writer.finish().err();
-        }
-        match error {
-            Some(e) => Err(e),
-            None => Err(LogError::Option("the log was not closed".into())),
+            seq += 1;
         }
     }
 
@@ -975,14 +1159,14 @@ impl<W: Write> Sink<W> {
         Ok(())
     }
 
-    fn write_batch(&mut self, batch: &Batch) -> Result<(), LogError> {
-        for tick in &batch.ticks {
-            self.write_tick(batch, tick)?;
+    fn write_slot(&mut self, slot: &SlotRef<'_>) -> Result<(), LogError> {
+        for tick in slot.ticks() {
+            self.write_tick(slot, tick)?;
         }
         Ok(())
     }
 
-    fn write_tick(&mut self, batch: &Batch, tick: &TickCopy) -> Result<(), LogError> {
+    fn write_tick(&mut self, batch: &SlotRef<'_>, tick: &TickCopy) -> Result<(), LogError> {
         let t = tick.record.t_s;
         if let Some(span) = tick.mode {
             self.mode.clear();
@@ -991,8 +1175,8 @@ impl<W: Write> Sink<W> {
             self.write_buf(self.mode_channel, t)?;
         }
         for event in batch
-            .events
-            .get(tick.events.0..tick.events.1)
+            .events()
+            .get(tick.events.0 as usize..tick.events.1 as usize)
             .unwrap_or(&[])
         {
             let log = Log {
@@ -1044,7 +1228,7 @@ impl<W: Write> Sink<W> {
 
     /// The end of the log: the last driven path piece, the final mode sample, the
     /// `draisine.end` record, MCAP's summary section.
-    fn close(&mut self, end: &RunEnd, dropped_batches: u64) -> Result<(), LogError> {
+    fn close(&mut self, end: &SlotEnd<'_>) -> Result<(), LogError> {
         let t = self.last_t_s;
         // Groups written on change end with their values at the last recorded tick.
         for (i, channel) in self.group_channels.into_iter().enumerate() {
@@ -1060,15 +1244,18 @@ impl<W: Write> Sink<W> {
             self.write_buf(self.mode_channel, t)?;
         }
         let mut meta = BTreeMap::new();
-        meta.insert("outcome".to_string(), end.outcome.clone());
-        meta.insert("reason".to_string(), end.reason.clone());
+        meta.insert("outcome".to_string(), end.outcome.to_string());
+        meta.insert("reason".to_string(), end.reason.to_string());
         meta.insert("expected".to_string(), end.expected.to_string());
         meta.insert("sim_time_s".to_string(), t.to_string());
         if end.wall_time_s.is_finite() {
             meta.insert("wall_time_s".to_string(), end.wall_time_s.to_string());
         }
         meta.insert("ticks".to_string(), self.ticks.to_string());
-        meta.insert("dropped_batches".to_string(), dropped_batches.to_string());
+        meta.insert(
+            "dropped_batches".to_string(),
+            end.dropped_batches.to_string(),
+        );
         self.writer.write_metadata(END_METADATA, &meta)?;
         self.writer.finish()?;
         Ok(())
