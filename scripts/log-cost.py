@@ -2,8 +2,9 @@
 """What logging costs a dry run, end to end (README, "Logs and review").
 
 Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
-compression asked for), alternating, ROUNDS times, and reads the wall time of each run
-itself (without loading and checks) from its summary. Each log is written as a new file (the one before is deleted first, outside the
+compression and writer asked for), alternating, ROUNDS times, and reads the wall time of
+each run itself (without loading and checks; with opening and closing its log) from its
+summary. Each log is written as a new file (the one before is deleted first, outside the
 timing), so that deleting a replaced log is not counted. The wall time is read from
 `--summary-json` (`wall_time_s`, full precision: the printed one has milliseconds only,
 a sixth of a standstill run). Prints, per mission, the
@@ -41,8 +42,9 @@ def main():
     p.add_argument("--rounds", type=int, default=15)
     p.add_argument("--bin", default=os.path.join(root, "target", "release", "draisine"))
     p.add_argument("--compression", default="lz4,none", help="comma-separated: lz4, zstd, none")
+    p.add_argument("--writer", default="process", help="comma-separated: process, thread")
     a = p.parse_args()
-    kinds = a.compression.split(",")
+    kinds = [(c, w) for c in a.compression.split(",") for w in a.writer.split(",")]
     with tempfile.TemporaryDirectory(prefix="draisine-log-cost-") as tmp:
         for name in a.missions:
             mission = os.path.join(root, "missions", f"{name}.ron")
@@ -53,19 +55,19 @@ def main():
                 time.sleep(0.05)
                 bare.append(wall_of(base, summary))
                 for k in kinds:
-                    log = os.path.join(tmp, f"{name}-{k}.mcap")
+                    log = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
                     if os.path.exists(log):
                         os.unlink(log)
                     time.sleep(0.05)
-                    args = base + ["--log", log, "--log-compression", k]
+                    args = base + ["--log", log, "--log-compression", k[0], "--log-writer", k[1]]
                     logged[k].append(wall_of(args, summary))
             line = f"{name}: without log {min(bare):.4f} s (fastest)"
             for k in kinds:
                 ratios = [w / b for w, b in zip(logged[k], bare)]
                 fastest = 100.0 * (min(logged[k]) / min(bare) - 1.0)
                 median = 100.0 * (statistics.median(ratios) - 1.0)
-                size = os.path.getsize(os.path.join(tmp, f"{name}-{k}.mcap")) / 1e6
-                line += f" | {k}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
+                size = os.path.getsize(os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")) / 1e6
+                line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
             print(line, flush=True)
 
 

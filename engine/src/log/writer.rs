@@ -459,6 +459,31 @@ fn fork_writer(sink: Sink<File>, ring: &Arc<Ring>) -> Result<libc::pid_t, LogErr
     Ok(pid)
 }
 
+/// Collect the writer process `pid` if it has exited; true if it has.
+fn try_reap(pid: libc::pid_t) -> bool {
+    let mut status = 0;
+    // SAFETY: asks about our own child without blocking.
+    unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) == pid }
+}
+
+/// Collect the writer process `pid` once it exits, on a helper thread (or here, when no
+/// thread can be started), so that it leaves no zombie behind.
+fn reap_later(pid: libc::pid_t) {
+    fn wait(pid: libc::pid_t) {
+        let mut status = 0;
+        // SAFETY: waits for our own child; retried when a signal interrupts it.
+        while unsafe { libc::waitpid(pid, &mut status, 0) } < 0
+            && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted
+        {}
+    }
+    let spawned = std::thread::Builder::new()
+        .name("log-reaper".into())
+        .spawn(move || wait(pid));
+    if spawned.is_err() {
+        wait(pid);
+    }
+}
+
 /// Close every descriptor but the standard three and `keep` (the log file), in the writer
 /// process: it must not hold what the run's process opened (a CAN socket, the other end
 /// of a pipe somebody waits on to close), which would outlive the run by as long as the
@@ -672,11 +697,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             None => true,
             Some(Writer::Thread(handle)) => handle.is_finished(),
             Some(Writer::Process { pid, reaped, .. }) => {
-                let mut status = 0;
-                // SAFETY: asks about our own child without blocking.
-                if !*reaped && unsafe { libc::waitpid(*pid, &mut status, libc::WNOHANG) } == *pid {
-                    *reaped = true;
-                }
+                *reaped = *reaped || try_reap(*pid);
                 *reaped
             }
         }
@@ -689,14 +710,22 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             Some(Writer::Thread(thread)) => {
                 Some(thread.join().unwrap_or_else(|_| Err(thread_gone())))
             }
-            Some(Writer::Process { pid, out, reaped }) => {
-                let mut status = 0;
-                if !reaped {
-                    // SAFETY: waits for our own child; retried when a signal interrupts it.
-                    while unsafe { libc::waitpid(pid, &mut status, 0) } < 0
-                        && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted
-                    {
+            Some(Writer::Process {
+                pid,
+                out,
+                mut reaped,
+            }) => {
+                // Wait for the writer to say it has ended (the file is whole then), not for
+                // its exit: tearing down its copy of this process's memory takes up to a
+                // few milliseconds more (a third of a 10 s dry run's time).
+                let mut waiting = Waiting::new();
+                while self.ring.state() == RUNNING && !reaped {
+                    if waiting.pause() {
+                        reaped = try_reap(pid);
                     }
+                }
+                if !reaped {
+                    reap_later(pid);
                 }
                 Some(match self.ring.state() {
                     ENDED => Ok((self.ring.messages(), out)),
