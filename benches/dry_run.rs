@@ -110,6 +110,9 @@ fn logged_run(s: &DryRun, writer: LogWriter) -> (f64, f64, u64) {
     rec.finish(&RunEnd::default())
         .unwrap_or_else(|e| panic!("{e}"));
     let wall = t0.elapsed().as_secs_f64();
+    // A writer process is reaped by a helper thread soon after the log is finished; its
+    // CPU time counts (RUSAGE_CHILDREN) only then. The pause uses no CPU.
+    std::thread::sleep(std::time::Duration::from_millis(50));
     let cpu = cpu_s() - c0;
     let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
     let _ = std::fs::remove_file(&path);

@@ -34,7 +34,7 @@ pub struct Progress<'a> {
 impl<'a> Progress<'a> {
     /// Record into `log` (when there is one) and show progress against `bound_s` of
     /// simulated time, unless `quiet` or stderr is not a terminal. With `trace`, print a
-    /// line to stderr each time a chunk of the log is handed to its recording thread (what
+    /// line to stderr each time a chunk of the log is handed to its writer (what
     /// the kill test reads: see `--progress-trace`).
     pub fn new(log: Option<&'a mut McapRecorder>, bound_s: f64, quiet: bool, trace: bool) -> Self {
         let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {

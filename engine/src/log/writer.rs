@@ -143,9 +143,9 @@ pub enum LogWriter {
 /// Chunk compression (Foxglove reads both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogCompression {
-    /// Zstandard (smaller files, about twice the recording thread's time).
+    /// Zstandard (smaller files, about twice the writer's time).
     Zstd,
-    /// LZ4 (the default: the recording thread keeps up with the simulator).
+    /// LZ4 (the default: the writer keeps about the simulator's pace).
     #[default]
     Lz4,
     /// No compression.
@@ -284,15 +284,15 @@ pub struct LogStats {
     pub ticks: u64,
     /// Ticks whose numeric groups were written.
     pub ticks_written: u64,
-    /// Messages written, all channels (counted by the recording thread: complete once the
+    /// Messages written, all channels (counted by the writer: complete once the
     /// log is finished).
     pub messages: u64,
     /// Chunks closed by the flush interval.
     pub flushes: u64,
     /// Simulated time of the last tick, s.
     pub last_t_s: f64,
-    /// Batches dropped because the recording thread had not written the one before in
-    /// time (on the robot only: a dry run waits instead).
+    /// Batches dropped because the writer had not caught up in time (as many slots
+    /// unwritten as the crash bound allows; on the robot only: a dry run waits instead).
     pub dropped_batches: u64,
     /// Ticks in the dropped batches.
     pub dropped_ticks: u64,
@@ -930,7 +930,8 @@ impl Held {
     }
 }
 
-/// The recording thread's side: the MCAP writer and the state of the scene channels.
+/// The writer's side (a recording thread or a writer process): the MCAP writer and the
+/// state of the scene channels.
 struct Sink<W: Write> {
     writer: McapOut<W>,
     options: LogOptions,
