@@ -193,9 +193,6 @@ fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64)
         .expect("the sim starts");
     let stderr = child.stderr.take().expect("stderr piped");
     let (tx, rx) = mpsc::channel::<f64>();
-    // The pipe reads to its end once every process holding it has ended: the run's and,
-    // for `--log-writer process`, the writer process it forked (which finishes the file
-    // after the run is killed). So the log is read below only once it is written.
     let reader = std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
             if let Some(t) = trace_time(&line) {
@@ -220,6 +217,9 @@ fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64)
     child.kill().expect("SIGKILL");
     let status = child.wait().expect("the sim ends");
     assert!(!status.success(), "the sim was killed, not finished");
+    // Read at once, as an operator's script would: a writer process may still be writing
+    // the file, and the reader waits for it (its lock), not the test.
+    let cut = LogReader::open(&log).expect("a killed run's log reads");
     reader.join().expect("stderr read to its end");
     // Every line the process printed before it was frozen (the pipe is read to its end).
     handed_over = rx.try_iter().fold(handed_over, f64::max);

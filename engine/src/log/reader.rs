@@ -360,10 +360,40 @@ enum Decoder {
     Raw,
 }
 
+/// How long a reader waits for a log's writer process to finish the file.
+const WRITER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The bytes of the log file at `path`, once its writer process has finished it.
+///
+/// A writer process holds an exclusive `flock` on its log until the file is whole (see
+/// `log::writer`): after the run it writes for is killed, it still writes what the run had
+/// handed over, for a few milliseconds. A review started at once waits for that (up to
+/// [`WRITER_WAIT`], then reads what there is: a writer stuck that long is not finishing).
+fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    use std::os::unix::io::AsRawFd;
+    let mut file = std::fs::File::open(path)?;
+    let start = std::time::Instant::now();
+    // SAFETY: flock on a descriptor we own; a shared lock, taken only to wait for the
+    // writer's exclusive one, and released when `file` closes.
+    while unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::WouldBlock || start.elapsed() > WRITER_WAIT {
+            // No locks here (some file systems), or a writer that does not finish.
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let mut bytes = Vec::new();
+    file.read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
 impl LogReader {
-    /// Read a log file.
+    /// Read a log file (once its writer process, if one is still writing it, has finished
+    /// it).
     pub fn open(path: &Path) -> Result<LogReader, LogError> {
-        let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        let bytes = read_log_file(path).map_err(|source| LogError::Io {
             path: path.display().to_string(),
             source,
         })?;
@@ -636,7 +666,7 @@ pub fn repair(from: &Path, to: &Path) -> Result<(RepairStats, Recovery), LogErro
         let path = path.display().to_string();
         move |source| LogError::Io { path, source }
     };
-    let bytes = std::fs::read(from).map_err(io(from))?;
+    let bytes = read_log_file(from).map_err(io(from))?;
     let file = std::fs::File::create(to).map_err(io(to))?;
     repair_bytes(&bytes, std::io::BufWriter::new(file)).map_err(|e| match e {
         LogError::NotALog { reason, .. } => LogError::NotALog {

@@ -930,3 +930,27 @@ fn a_recorder_dropped_unfinished_leaves_a_whole_log_that_did_not_end() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_reader_waits_for_the_writer_process_to_finish_the_file() {
+    // The writer process holds its lock from its start until the file is whole; a review
+    // started meanwhile (after a killed run, say) waits for it instead of reading a file
+    // still being written.
+    let dir = test_dir("lock");
+    let path = dir.join("locked.mcap");
+    let mut recorder =
+        McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
+    synthetic_run(&mut recorder, 0.5, 1000.0);
+    let reading = path.clone();
+    let reader = std::thread::spawn(move || LogReader::open(&reading));
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    assert!(
+        !reader.is_finished(),
+        "the reader read the log while its writer was still writing it"
+    );
+    recorder.finish(&test_end()).expect("finishes");
+    let log = reader.join().expect("the reader").expect("reads");
+    assert!(log.recovery.complete, "{}", log.recovery.describe());
+    assert_eq!(log.meta(END_METADATA, "outcome"), Some("failsafe"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

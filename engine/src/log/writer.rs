@@ -27,7 +27,9 @@
 //! - A writer process shares the ring with the run and outlives it: when the run's process
 //!   is killed (a crash, SIGKILL, an abort), it writes every slot the run handed over,
 //!   then MCAP's summary section (the file is whole, with no `draisine.end` record: it
-//!   reads as a run that did not end), and exits. Only the slot being filled is lost: at
+//!   reads as a run that did not end), and exits; until then it holds an exclusive
+//!   `flock` on the file, which [`crate::log::LogReader::open`] waits for. Only the slot
+//!   being filled is lost: at
 //!   most one flush interval. So the run need not wait for the writer: it hands over up to
 //!   63 slots ahead of it (2.5 s of simulated time at the default interval), and waits
 //!   only when they are all unwritten. (Were both processes killed at once, a whole
@@ -375,17 +377,22 @@ impl McapRecorder<File> {
                 let sink = Sink::new(file, info, options)?;
                 let ring =
                     Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
-                let pid = fork_writer(sink, &ring)?;
-                McapRecorder::started(
-                    options,
-                    info,
-                    ring,
-                    Writer::Process {
+                let writer = match fork_writer(sink, &ring) {
+                    Ok(pid) => Writer::Process {
                         pid,
                         out: own,
                         reaped: false,
                     },
-                )
+                    Err((sink, e)) => {
+                        // Out of processes or memory: the log is still written, with the
+                        // recording thread's crash bound.
+                        tracing::warn!(
+                            "could not start the log's writer process ({e}): a thread writes it"
+                        );
+                        Writer::Thread(spawn_thread(sink, &ring)?)
+                    }
+                };
+                McapRecorder::started(options, info, ring, writer)
             }
         };
         recorder.cleanup = cleanup;
@@ -417,7 +424,10 @@ fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
 /// harness's, for one, hung there.) It ignores
 /// SIGINT, SIGTERM and SIGHUP: a Ctrl-C or a closed terminal stops the run, and the writer
 /// then still writes what the run handed over and makes the file whole.
-fn fork_writer(sink: Sink<File>, ring: &Arc<Ring>) -> Result<libc::pid_t, LogError> {
+fn fork_writer(
+    sink: Sink<File>,
+    ring: &Arc<Ring>,
+) -> Result<libc::pid_t, (Sink<File>, std::io::Error)> {
     use std::os::unix::io::AsRawFd;
     let log_fd = sink.writer.get_ref().as_raw_fd();
     // SAFETY: getpid cannot fail.
@@ -425,10 +435,7 @@ fn fork_writer(sink: Sink<File>, ring: &Arc<Ring>) -> Result<libc::pid_t, LogErr
     // SAFETY: the child only runs the writer (see above) and ends with `_exit`.
     let pid = unsafe { libc::fork() };
     if pid < 0 {
-        return Err(LogError::Io {
-            path: "log".into(),
-            source: std::io::Error::last_os_error(),
-        });
+        return Err((sink, std::io::Error::last_os_error()));
     }
     if pid == 0 {
         // SAFETY: setting signal dispositions and the process name, in the child.
@@ -439,9 +446,17 @@ fn fork_writer(sink: Sink<File>, ring: &Arc<Ring>) -> Result<libc::pid_t, LogErr
             libc::prctl(libc::PR_SET_NAME, c"draisine-log".as_ptr());
             close_other_descriptors(log_fd);
         }
-        let code = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // Readers wait for this lock (`LogReader::open`): the file is being written until it
+        // is released, after the file is whole. (Best effort: some file systems refuse.)
+        // SAFETY: flock on the log's descriptor, which this process holds.
+        unsafe { libc::flock(log_fd, libc::LOCK_EX | libc::LOCK_NB) };
+        let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             sink.drain(ring, Some(parent))
-        })) {
+        }));
+        // SAFETY: releases the lock taken above while the descriptor is still open (the
+        // run's process may hold the same open file, so closing it would not release it).
+        unsafe { libc::flock(log_fd, libc::LOCK_UN) };
+        let code = match ended {
             Ok(Ok(_)) => 0,
             // The error is in the ring already.
             Ok(Err(_)) => 1,
@@ -612,6 +627,21 @@ impl Waiting {
     }
 }
 
+/// Start the recording thread on `ring`.
+fn spawn_thread<W: Write + Send + 'static>(
+    sink: Sink<W>,
+    ring: &Arc<Ring>,
+) -> Result<JoinHandle<Ended<W>>, LogError> {
+    let ring = Arc::clone(ring);
+    std::thread::Builder::new()
+        .name("draisine-log".into())
+        .spawn(move || sink.drain(&ring, None))
+        .map_err(|source| LogError::Io {
+            path: "log".into(),
+            source,
+        })
+}
+
 fn thread_gone() -> LogError {
     LogError::Io {
         path: "log".into(),
@@ -631,11 +661,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         // Two slots: the one being filled and the one being written (the crash bound of
         // the module's doc for a writer that dies with this process).
         let ring = Arc::new(Ring::new(2, slot_ticks(info, &options)).map_err(io)?);
-        let thread_ring = Arc::clone(&ring);
-        let thread = std::thread::Builder::new()
-            .name("draisine-log".into())
-            .spawn(move || sink.drain(&thread_ring, None))
-            .map_err(io)?;
+        let thread = spawn_thread(sink, &ring)?;
         Ok(McapRecorder::started(
             options,
             info,
