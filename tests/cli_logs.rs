@@ -224,7 +224,6 @@ fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64)
     // Every line the process printed before it was frozen (the pipe is read to its end).
     handed_over = rx.try_iter().fold(handed_over, f64::max);
 
-    let cut = LogReader::open(&log).expect("a killed run's log reads");
     assert_eq!(
         cut.meta(END_METADATA, "outcome"),
         None,

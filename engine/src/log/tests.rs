@@ -833,6 +833,21 @@ fn test_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
+/// A log file written by a writer process (the default options) in a new directory
+/// named after `name`, with `seconds` of the synthetic run recorded and not yet finished:
+/// the directory, the file, the recorder and the ticks.
+fn file_log(
+    name: &str,
+    seconds: f64,
+) -> (std::path::PathBuf, std::path::PathBuf, McapRecorder, u64) {
+    let dir = test_dir(name);
+    let path = dir.join(format!("{name}.mcap"));
+    let mut recorder =
+        McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
+    let ticks = synthetic_run(&mut recorder, seconds, 1000.0);
+    (dir, path, recorder, ticks)
+}
+
 fn test_end() -> RunEnd {
     RunEnd {
         outcome: "failsafe".into(),
@@ -915,11 +930,7 @@ fn a_writer_process_that_fails_stops_the_log_and_finish_says_why() {
 #[test]
 fn a_recorder_dropped_unfinished_leaves_a_whole_log_that_did_not_end() {
     // With a writer process (the default): what was handed over, then the summary.
-    let dir = test_dir("dropped");
-    let path = dir.join("dropped.mcap");
-    let mut recorder =
-        McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
-    let ticks = synthetic_run(&mut recorder, 1.0, 1000.0);
+    let (dir, path, recorder, ticks) = file_log("dropped", 1.0);
     drop(recorder);
     let log = LogReader::open(&path).expect("reads");
     assert!(log.recovery.complete, "{}", log.recovery.describe());
@@ -936,11 +947,7 @@ fn a_reader_waits_for_the_writer_process_to_finish_the_file() {
     // The writer process holds its lock from its start until the file is whole; a review
     // started meanwhile (after a killed run, say) waits for it instead of reading a file
     // still being written.
-    let dir = test_dir("lock");
-    let path = dir.join("locked.mcap");
-    let mut recorder =
-        McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
-    synthetic_run(&mut recorder, 0.5, 1000.0);
+    let (dir, path, recorder, _) = file_log("lock", 0.5);
     let reading = path.clone();
     let reader = std::thread::spawn(move || LogReader::open(&reading));
     std::thread::sleep(std::time::Duration::from_millis(100));

@@ -383,7 +383,8 @@ impl McapRecorder<File> {
                         out: own,
                         reaped: false,
                     },
-                    Err((sink, e)) => {
+                    Err(failed) => {
+                        let (sink, e) = *failed;
                         // Out of processes or memory: the log is still written, with the
                         // recording thread's crash bound.
                         tracing::warn!(
@@ -427,7 +428,7 @@ fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
 fn fork_writer(
     sink: Sink<File>,
     ring: &Arc<Ring>,
-) -> Result<libc::pid_t, (Sink<File>, std::io::Error)> {
+) -> Result<libc::pid_t, Box<(Sink<File>, std::io::Error)>> {
     use std::os::unix::io::AsRawFd;
     let log_fd = sink.writer.get_ref().as_raw_fd();
     // SAFETY: getpid cannot fail.
@@ -435,7 +436,7 @@ fn fork_writer(
     // SAFETY: the child only runs the writer (see above) and ends with `_exit`.
     let pid = unsafe { libc::fork() };
     if pid < 0 {
-        return Err((sink, std::io::Error::last_os_error()));
+        return Err(Box::new((sink, std::io::Error::last_os_error())));
     }
     if pid == 0 {
         // SAFETY: setting signal dispositions and the process name, in the child.
