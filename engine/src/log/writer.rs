@@ -29,10 +29,9 @@
 //!   then MCAP's summary section (the file is whole, with no `draisine.end` record: it
 //!   reads as a run that did not end), and exits; until then it holds an exclusive
 //!   `flock` on the file, which [`crate::log::LogReader::open`] waits for. Only the slot
-//!   being filled is lost: at
-//!   most one flush interval. So the run need not wait for the writer: it hands over up to
-//!   63 slots ahead of it (2.5 s of simulated time at the default interval), and waits
-//!   only when they are all unwritten. (Were both processes killed at once, a whole
+//!   being filled is lost: at most one flush interval. So the run need not wait for the
+//!   writer: it hands over up to 63 slots ahead of it (2.5 s of simulated time at the
+//!   default interval), and waits only when they are all unwritten. (Were both processes killed at once, a whole
 //!   process group, what the writer had not written of those would be lost too.)
 //! - A recording thread dies with the run. The tick that closes a batch therefore waits
 //!   until the thread has written the previous one, so at any instant at most two batches
