@@ -17,6 +17,7 @@
 //! record's borrowed fields are left empty (the empty `&'static str` and `&[]`), which the
 //! forked writer, a copy of this process, reads at the same addresses.
 
+use std::cell::UnsafeCell;
 use std::io;
 use std::mem::{align_of, size_of};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
@@ -104,7 +105,9 @@ struct Header {
     state: AtomicU32,
     error_len: AtomicU32,
     messages: AtomicU64,
-    error: [u8; ERROR_BYTES],
+    /// Written by the writer through a shared reference (hence the cell), once, before
+    /// the release store of `error_len`.
+    error: UnsafeCell<[u8; ERROR_BYTES]>,
 }
 
 /// Events one slot holds (a batch holds a few: transitions, segment ends, failsafes).
@@ -206,7 +209,8 @@ impl Ring {
     pub fn error(&self) -> String {
         let n = (self.header().error_len.load(Ordering::Acquire) as usize).min(ERROR_BYTES);
         // SAFETY: the writer wrote these bytes before the release store of `error_len`.
-        let bytes = unsafe { std::slice::from_raw_parts(self.header().error.as_ptr(), n) };
+        let bytes =
+            unsafe { std::slice::from_raw_parts(self.header().error.get().cast::<u8>(), n) };
         String::from_utf8_lossy(bytes).into_owned()
     }
 
@@ -218,7 +222,7 @@ impl Ring {
             let n = floor_char_boundary(e, ERROR_BYTES);
             // SAFETY: only the writer writes the error bytes, once, before it stops.
             unsafe {
-                std::ptr::copy_nonoverlapping(e.as_ptr(), h.error.as_ptr().cast_mut(), n);
+                std::ptr::copy_nonoverlapping(e.as_ptr(), h.error.get().cast::<u8>(), n);
             }
             h.error_len.store(n as u32, Ordering::Release);
             h.state.store(FAILED, Ordering::Release);

@@ -31,8 +31,9 @@
 //!   `flock` on the file, which [`crate::log::LogReader::open`] waits for. Only the slot
 //!   being filled is lost: at most one flush interval. So the run need not wait for the
 //!   writer: it hands over up to 63 slots ahead of it (2.5 s of simulated time at the
-//!   default interval), and waits only when they are all unwritten. (Were both processes killed at once, a whole
-//!   process group, what the writer had not written of those would be lost too.)
+//!   default interval), and waits only when they are all unwritten. (Were both processes
+//!   killed at once, a whole process group, what the writer had not written of those
+//!   would be lost too.)
 //! - A recording thread dies with the run. The tick that closes a batch therefore waits
 //!   until the thread has written the previous one, so at any instant at most two batches
 //!   are not yet in the file: the one being written and the one being filled. A process
@@ -432,10 +433,20 @@ fn fork_writer(
     let log_fd = sink.writer.get_ref().as_raw_fd();
     // SAFETY: getpid cannot fail.
     let parent = unsafe { libc::getpid() };
+    // Readers wait for this lock (`LogReader::open`): the file is being written until the
+    // writer process releases it, once the file is whole. Taken here, before the fork, on
+    // the open file the child inherits, so that there is no moment between the fork and
+    // the child's start when a reader could find the file unlocked. (Best effort: some
+    // file systems refuse.)
+    // SAFETY: flock on the log's descriptor, which this process holds.
+    unsafe { libc::flock(log_fd, libc::LOCK_EX | libc::LOCK_NB) };
     // SAFETY: the child only runs the writer (see above) and ends with `_exit`.
     let pid = unsafe { libc::fork() };
     if pid < 0 {
-        return Err(Box::new((sink, std::io::Error::last_os_error())));
+        let e = std::io::Error::last_os_error();
+        // SAFETY: as above; the thread that writes instead takes no lock.
+        unsafe { libc::flock(log_fd, libc::LOCK_UN) };
+        return Err(Box::new((sink, e)));
     }
     if pid == 0 {
         // SAFETY: setting signal dispositions and the process name, in the child.
@@ -446,15 +457,12 @@ fn fork_writer(
             libc::prctl(libc::PR_SET_NAME, c"draisine-log".as_ptr());
             close_other_descriptors(log_fd);
         }
-        // Readers wait for this lock (`LogReader::open`): the file is being written until it
-        // is released, after the file is whole. (Best effort: some file systems refuse.)
-        // SAFETY: flock on the log's descriptor, which this process holds.
-        unsafe { libc::flock(log_fd, libc::LOCK_EX | libc::LOCK_NB) };
         let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             sink.drain(ring, Some(parent))
         }));
-        // SAFETY: releases the lock taken above while the descriptor is still open (the
-        // run's process may hold the same open file, so closing it would not release it).
+        // SAFETY: releases the lock taken before the fork while the descriptor is still
+        // open (the run's process may hold the same open file, so closing it would not
+        // release it).
         unsafe { libc::flock(log_fd, libc::LOCK_UN) };
         let code = match ended {
             Ok(Ok(_)) => 0,
