@@ -118,7 +118,7 @@ pub struct McapOut<W: Write> {
     index: Vec<Vec<u8>>,
     /// A record being assembled for the file.
     record: Vec<u8>,
-    /// Zstandard's output, or one LZ4 block's, before it is appended to the chunk record.
+    /// Zstandard's output, before it is appended to the chunk record.
     compressed: Vec<u8>,
     schemas: Vec<Schema>,
     channels: Vec<Channel>,
@@ -142,6 +142,7 @@ impl<W: Write> McapOut<W> {
             LogCompression::Lz4 => lz4_frame_header()?,
             _ => Vec::new(),
         };
+
         let mut w = McapOut {
             out,
             pos: 0,
@@ -312,7 +313,7 @@ impl<W: Write> McapOut<W> {
         match self.compression {
             // (Not reached: uncompressed chunks are written in place, above.)
             LogCompression::None => b.extend_from_slice(records),
-            LogCompression::Lz4 => lz4_frame(records, &self.lz4_header, &mut self.compressed, b)?,
+            LogCompression::Lz4 => lz4_frame(records, &self.lz4_header, b)?,
             LogCompression::Zstd => {
                 // zstd writes from the start of its buffer: compress aside, then append.
                 let bound = zstd::zstd_safe::compress_bound(records.len());
@@ -660,29 +661,58 @@ fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
     Ok(frame)
 }
 
+/// Compress `block` (at most [`LZ4_BLOCK`] bytes) with liblz4 into `out`'s spare
+/// capacity, which is first made `capacity` bytes; the compressed length (0 when it does
+/// not fit). Straight into the chunk record: the `lz4` crate's `compress_to_buffer` wants
+/// an initialised buffer, and copying out of one was 3.1 M of the writer's 68.6 M
+/// instructions on the standstill (`valgrind --tool=callgrind --separate-threads=yes
+/// draisine sim missions/standstill.ron --log x.mcap --log-writer thread`).
+fn lz4_compress(block: &[u8], out: &mut Vec<u8>, capacity: usize) -> usize {
+    out.reserve(capacity);
+    let (Ok(src_len), Ok(cap)) = (i32::try_from(block.len()), i32::try_from(capacity)) else {
+        return 0;
+    };
+    // SAFETY: `block` is `src_len` readable bytes; `out` has `capacity` bytes of spare
+    // room, of which liblz4 writes at most `cap` (it returns 0 rather than overrun).
+    let n = unsafe {
+        let dst = out.as_mut_ptr().add(out.len());
+        lz4::liblz4::LZ4_compress_fast(
+            block.as_ptr().cast(),
+            dst.cast(),
+            src_len,
+            cap,
+            LZ4_ACCELERATION,
+        )
+    };
+    let n = usize::try_from(n).unwrap_or(0).min(capacity);
+    // SAFETY: liblz4 wrote these `n` bytes.
+    unsafe { out.set_len(out.len() + n) };
+    n
+}
+
+/// liblz4's `LZ4_COMPRESSBOUND`: the most a block of `n` bytes compresses to.
+const fn lz4_bound(n: usize) -> usize {
+    n + n / 255 + 16
+}
+
 /// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
-/// with [`LZ4_ACCELERATION`] (a block that does not shrink is stored), the end mark.
-/// `scratch` keeps its size between calls, so it is zeroed only once.
-fn lz4_frame(
-    src: &[u8],
-    header: &[u8],
-    scratch: &mut Vec<u8>,
-    out: &mut Vec<u8>,
-) -> Result<(), LogError> {
+/// with [`LZ4_ACCELERATION`] straight into `out` (a block that does not shrink is stored
+/// instead), the end mark.
+fn lz4_frame(src: &[u8], header: &[u8], out: &mut Vec<u8>) -> Result<(), LogError> {
     out.extend_from_slice(header);
-    let bound = lz4::block::compress_bound(LZ4_BLOCK).map_err(io)?;
-    if scratch.len() < bound {
-        scratch.resize(bound, 0);
-    }
-    let mode = Some(lz4::block::CompressionMode::FAST(LZ4_ACCELERATION));
     for block in src.chunks(LZ4_BLOCK) {
-        let n = lz4::block::compress_to_buffer(block, mode, false, scratch).map_err(io)?;
+        let size_at = out.len();
+        put_u32(out, 0);
+        // Room for the worst case (liblz4's unchecked, faster path); a block that does
+        // not shrink is stored instead.
+        let n = lz4_compress(block, out, lz4_bound(block.len()));
         if n > 0 && n < block.len() {
-            put_u32(out, n as u32);
-            out.extend_from_slice(&scratch[..n]);
+            out[size_at..size_at + 4].copy_from_slice(&(n as u32).to_le_bytes());
         } else {
+            out.truncate(size_at + 4);
             // The high bit marks a stored block.
-            put_u32(out, block.len() as u32 | 0x8000_0000);
+            out[size_at..size_at + 4]
+                .copy_from_slice(&(block.len() as u32 | 0x8000_0000).to_le_bytes());
             out.extend_from_slice(block);
         }
     }

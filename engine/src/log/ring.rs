@@ -8,10 +8,19 @@
 //! every slot the recorder publishes, and keeps seeing them after the recorder's process
 //! is gone: that is what lets a killed run's log lose only the slot being filled.
 //!
-//! Two counters in the mapping's header say who owns what: slots `consumed..published`
-//! (counted from the start, taken modulo the slot count) are the writer's, every other
-//! slot is the recorder's. The recorder publishes with a release store after filling a
-//! slot; the writer reads the slot after an acquire load, and hands it back the same way.
+//! Two counters in the mapping's header say who owns what: batches `consumed..published`
+//! (counted from the start) are the writer's, every other slot is the recorder's. The
+//! recorder publishes with a release store after filling a slot; the writer reads the
+//! slot after an acquire load, and hands it back the same way.
+//!
+//! Which slot holds a batch is the recorder's choice, written in the mapping's table of
+//! places (indexed by the batch's number modulo the slot count) before the batch is
+//! published: it takes the slot the writer handed back last. While the writer keeps up,
+//! the recorder so cycles through two or three slots whose pages are mapped already,
+//! rather than through all of them: every first touch of a page of shared memory is a page
+//! fault, about 1.4–6 µs each on the CI machine (425 pages touched in a loop took
+//! 0.6–2.6 ms), and a 64-slot ring's first lap cost 425 faults, up to a third of a 10 s
+//! standstill's 6 ms dry run (`perf record -e page-faults`).
 //!
 //! A slot holds plain `Copy` data only ([`TickCopy`], [`EventCopy`], text bytes): the
 //! record's borrowed fields are left empty (the empty `&'static str` and `&[]`), which the
@@ -20,6 +29,7 @@
 use std::cell::UnsafeCell;
 use std::io;
 use std::mem::{align_of, size_of};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use crate::log::record::{EventKind, TickRecord};
@@ -103,6 +113,9 @@ struct Header {
     published: AtomicU64,
     consumed: AtomicU64,
     state: AtomicU32,
+    /// Non-zero once the writer has written the log's start (a writer process writes it
+    /// itself, see `fork_writer`).
+    started: AtomicU32,
     error_len: AtomicU32,
     messages: AtomicU64,
     /// Written by the writer through a shared reference (hence the cell), once, before
@@ -119,19 +132,32 @@ const fn align_up(n: usize, a: usize) -> usize {
     n.div_ceil(a) * a
 }
 
-/// The shared mapping: a header, then `slots` slots of `ticks_per_slot` ticks each.
+/// The shared mapping: a header, the table of places, then `slots` slots of
+/// `ticks_per_slot` ticks each.
 pub(crate) struct Ring {
     base: *mut u8,
     len: usize,
     slots: u64,
     ticks_per_slot: usize,
     slot_bytes: usize,
-    /// Where the first slot starts (after the header), bytes from the mapping's start.
+    /// Where the table of places starts (after the header): for batch `seq`, the slot
+    /// that holds it at `seq % slots`, written by the recorder before it publishes.
+    places_at: usize,
+    /// Where the first slot starts (after the table), bytes from the mapping's start.
     slots_at: usize,
     /// Where a slot's ticks, events and text start, bytes from the slot's start.
     ticks_at: usize,
     events_at: usize,
     text_at: usize,
+    /// The recorder's own bookkeeping of free slots (never read by the writer).
+    free: Mutex<FreeSlots>,
+}
+
+/// The slots the writer has handed back, the last one on top.
+struct FreeSlots {
+    stack: Vec<u32>,
+    /// Batches before this one have had their slots put back on the stack.
+    reclaimed: u64,
 }
 
 // The mapping is shared by design; who may touch which slot is decided by the header's
@@ -144,7 +170,8 @@ impl Ring {
     /// only as they are used).
     pub fn new(slots: usize, ticks_per_slot: usize) -> io::Result<Ring> {
         let a = 64;
-        let header = align_up(size_of::<Header>(), a);
+        let places_at = align_up(size_of::<Header>(), a);
+        let header = align_up(places_at + slots * size_of::<AtomicU32>(), a);
         let ticks_at = align_up(size_of::<SlotHeader>(), align_of::<TickCopy>().max(16));
         let events_at = align_up(
             ticks_at + ticks_per_slot * size_of::<TickCopy>(),
@@ -173,11 +200,56 @@ impl Ring {
             slots: slots as u64,
             ticks_per_slot,
             slot_bytes,
+            places_at,
             slots_at: header,
             ticks_at,
             events_at,
             text_at,
+            free: Mutex::new(FreeSlots {
+                stack: (0..slots as u32).rev().collect(),
+                reclaimed: 0,
+            }),
         })
+    }
+
+    /// The first slot to fill (batch 0). The recorder calls this once.
+    pub fn start(&self) -> Filling {
+        self.fill(0)
+    }
+
+    /// The entry of the table of places for batch `seq`.
+    fn place_entry(&self, seq: u64) -> &AtomicU32 {
+        // SAFETY: the table lies inside the mapping, aligned, zeroed at first (valid
+        // atomics); `seq % slots` is within it.
+        unsafe {
+            &*self
+                .base
+                .add(self.places_at)
+                .cast::<AtomicU32>()
+                .add((seq % self.slots) as usize)
+        }
+    }
+
+    /// A slot for batch `seq` (`consumed..seq` are the writer's, so a slot is free): the
+    /// one the writer handed back last, whose pages are mapped and warm.
+    fn fill(&self, seq: u64) -> Filling {
+        let mut free = self.free.lock().unwrap_or_else(|e| e.into_inner());
+        let consumed = self.consumed();
+        // Put back the slots of the batches written since the last call, in order, so
+        // that the last written is on top. Read before `seq`'s entry is written below: it
+        // may be the entry of batch `seq - slots`.
+        while free.reclaimed < consumed {
+            let place = self.place_entry(free.reclaimed).load(Ordering::Relaxed);
+            free.stack.push(place);
+            free.reclaimed += 1;
+        }
+        // Not empty: at most `slots - 1` batches are the writer's (the recorder waits for
+        // room before it publishes), so one of the `slots` slots is free. Slot 0 is the
+        // fallback that keeps a broken count from indexing outside the ring.
+        debug_assert!(!free.stack.is_empty(), "no free slot for batch {seq}");
+        let place = free.stack.pop().unwrap_or(0) % self.slots as u32;
+        self.place_entry(seq).store(place, Ordering::Relaxed);
+        Filling::new(seq, place)
     }
 
     fn header(&self) -> &Header {
@@ -198,6 +270,16 @@ impl Ring {
     /// The writer's state ([`RUNNING`], [`ENDED`], [`FAILED`]).
     pub fn state(&self) -> u32 {
         self.header().state.load(Ordering::Acquire)
+    }
+
+    /// The writer has written the log's start.
+    pub fn started(&self) -> bool {
+        self.header().started.load(Ordering::Acquire) != 0
+    }
+
+    /// The writer says it has written the log's start.
+    pub fn set_started(&self) {
+        self.header().started.store(1, Ordering::Release);
     }
 
     /// Messages the writer wrote (complete once it has ended).
@@ -236,29 +318,29 @@ impl Ring {
         self.slots
     }
 
-    /// Where slot `seq` starts, bytes from the mapping's start.
-    fn slot_base(&self, seq: u64) -> usize {
-        self.slots_at + (seq % self.slots) as usize * self.slot_bytes
+    /// Where slot `place` starts, bytes from the mapping's start.
+    fn slot_base(&self, place: u32) -> usize {
+        self.slots_at + (u64::from(place) % self.slots) as usize * self.slot_bytes
     }
 
-    fn slot_header(&self, seq: u64) -> *mut SlotHeader {
+    fn slot_header(&self, place: u32) -> *mut SlotHeader {
         // SAFETY: inside the mapping, 64-byte aligned.
-        unsafe { self.base.add(self.slot_base(seq)).cast() }
+        unsafe { self.base.add(self.slot_base(place)).cast() }
     }
 
-    fn ticks_ptr(&self, seq: u64) -> *mut TickCopy {
+    fn ticks_ptr(&self, place: u32) -> *mut TickCopy {
         // SAFETY: inside the mapping, aligned for `TickCopy` (see `Ring::new`).
-        unsafe { self.base.add(self.ticks_at + self.slot_base(seq)).cast() }
+        unsafe { self.base.add(self.ticks_at + self.slot_base(place)).cast() }
     }
 
-    fn events_ptr(&self, seq: u64) -> *mut EventCopy {
+    fn events_ptr(&self, place: u32) -> *mut EventCopy {
         // SAFETY: inside the mapping, aligned for `EventCopy`.
-        unsafe { self.base.add(self.events_at + self.slot_base(seq)).cast() }
+        unsafe { self.base.add(self.events_at + self.slot_base(place)).cast() }
     }
 
-    fn text_ptr(&self, seq: u64) -> *mut u8 {
+    fn text_ptr(&self, place: u32) -> *mut u8 {
         // SAFETY: inside the mapping.
-        unsafe { self.base.add(self.text_at + self.slot_base(seq)) }
+        unsafe { self.base.add(self.text_at + self.slot_base(place)) }
     }
 
     /// Publish the slot `fill` filled, with `kind` (and the end fields for
@@ -288,11 +370,11 @@ impl Ring {
                 .map_or(0, |(a, b)| b - a);
         }
         // SAFETY: the slot is the recorder's until the store below.
-        unsafe { self.slot_header(fill.seq).write(header) };
+        unsafe { self.slot_header(fill.place).write(header) };
         self.header()
             .published
             .store(fill.seq + 1, Ordering::Release);
-        Filling::new(fill.seq + 1)
+        self.fill(fill.seq + 1)
     }
 
     /// The slot `fill` has room for one more tick with `events` events and `text` bytes
@@ -313,7 +395,7 @@ impl Ring {
         unsafe {
             std::ptr::copy_nonoverlapping(
                 s.as_ptr(),
-                self.text_ptr(fill.seq).add(start as usize),
+                self.text_ptr(fill.place).add(start as usize),
                 n,
             );
         }
@@ -332,7 +414,7 @@ impl Ring {
             .unwrap_or((fill.text, fill.text));
         // SAFETY: the slot is the recorder's; `events < SLOT_EVENTS`.
         unsafe {
-            self.events_ptr(fill.seq)
+            self.events_ptr(fill.place)
                 .add(fill.events as usize)
                 .write(EventCopy { kind, message });
         }
@@ -347,7 +429,7 @@ impl Ring {
         }
         // SAFETY: the slot is the recorder's; `ticks < ticks_per_slot`.
         unsafe {
-            self.ticks_ptr(fill.seq)
+            self.ticks_ptr(fill.place)
                 .add(fill.ticks as usize)
                 .write(tick);
         }
@@ -359,11 +441,14 @@ impl Ring {
     /// # Safety
     /// Only the writer calls this, for a slot in `consumed..published`.
     pub unsafe fn slot_ref(&self, seq: u64) -> SlotRef<'_> {
+        // The recorder wrote the entry before publishing the batch (the caller's acquire
+        // load of `published` saw that).
+        let place = self.place_entry(seq).load(Ordering::Relaxed) % self.slots as u32;
         // SAFETY: the recorder wrote the header before publishing the slot.
-        let header = unsafe { self.slot_header(seq).read() };
+        let header = unsafe { self.slot_header(place).read() };
         SlotRef {
             ring: self,
-            seq,
+            place,
             header,
         }
     }
@@ -398,16 +483,19 @@ fn floor_char_boundary(s: &str, n: usize) -> usize {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Filling {
     seq: u64,
+    /// The slot that holds it.
+    place: u32,
     ticks: u32,
     events: u32,
     text: u32,
 }
 
 impl Filling {
-    /// An empty slot `seq`.
-    pub fn new(seq: u64) -> Filling {
+    /// Batch `seq`, empty, in slot `place`.
+    fn new(seq: u64, place: u32) -> Filling {
         Filling {
             seq,
+            place,
             ticks: 0,
             events: 0,
             text: 0,
@@ -431,14 +519,14 @@ impl Filling {
 
     /// Empty the slot (a dropped batch), to fill it again.
     pub fn clear(&mut self) {
-        *self = Filling::new(self.seq);
+        *self = Filling::new(self.seq, self.place);
     }
 }
 
 /// The writer's view of a published slot.
 pub(crate) struct SlotRef<'a> {
     ring: &'a Ring,
-    seq: u64,
+    place: u32,
     header: SlotHeader,
 }
 
@@ -456,21 +544,21 @@ impl SlotRef<'_> {
     pub fn ticks(&self) -> &[TickCopy] {
         let n = (self.header.ticks as usize).min(self.ring.ticks_per_slot);
         // SAFETY: the recorder wrote `n` ticks before publishing the slot.
-        unsafe { std::slice::from_raw_parts(self.ring.ticks_ptr(self.seq), n) }
+        unsafe { std::slice::from_raw_parts(self.ring.ticks_ptr(self.place), n) }
     }
 
     /// The slot's events.
     pub fn events(&self) -> &[EventCopy] {
         let n = (self.header.events as usize).min(SLOT_EVENTS);
         // SAFETY: the recorder wrote `n` events before publishing the slot.
-        unsafe { std::slice::from_raw_parts(self.ring.events_ptr(self.seq), n) }
+        unsafe { std::slice::from_raw_parts(self.ring.events_ptr(self.place), n) }
     }
 
     fn text_bytes(&self) -> &[u8] {
         let h = &self.header;
         let n = (h.text as usize + h.outcome_len as usize + h.reason_len as usize).min(SLOT_TEXT);
         // SAFETY: the recorder wrote `n` text bytes before publishing the slot.
-        unsafe { std::slice::from_raw_parts(self.ring.text_ptr(self.seq), n) }
+        unsafe { std::slice::from_raw_parts(self.ring.text_ptr(self.place), n) }
     }
 
     /// A span of the slot's text ("" for a span that is not text: never written so).
@@ -500,6 +588,92 @@ impl SlotRef<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::behaviour::{BehaviourStatus, Reference};
+    use crate::plant::{Command, Observation};
+
+    fn tick(t_s: f64) -> TickCopy {
+        TickCopy {
+            record: TickRecord {
+                t_s,
+                mode: "",
+                observation: Observation::default(),
+                truth: None,
+                reference: Reference::default(),
+                command_requested: Command::default(),
+                command_applied: Command::default(),
+                status: BehaviourStatus::default(),
+                distance_m: 0.0,
+                events: &[],
+            },
+            mode: None,
+            events: (0, 0),
+            groups: true,
+        }
+    }
+
+    /// Publish `batches` batches of 3 ticks (tick `j` of batch `b` at `b * 10 + j`, its
+    /// event's text "b"), the writer handing back the batches older than `lag(b)` behind
+    /// before batch `b` is filled; check that the writer reads each batch as it was
+    /// filled, in order, and return the slots used.
+    fn run(
+        slots: usize,
+        batches: u64,
+        lag: impl Fn(u64) -> u64,
+    ) -> std::collections::BTreeSet<u32> {
+        let ring = Ring::new(slots, 3).expect("maps");
+        let mut fill = ring.start();
+        let mut used = std::collections::BTreeSet::new();
+        let mut next_read = 0u64;
+        let read = |seq: u64| {
+            // SAFETY: `seq` is published and not yet consumed (the test is both sides).
+            let slot = unsafe { ring.slot_ref(seq) };
+            let ticks: Vec<f64> = slot.ticks().iter().map(|t| t.record.t_s).collect();
+            let base = seq as f64 * 10.0;
+            assert_eq!(ticks, vec![base, base + 1.0, base + 2.0], "batch {seq}");
+            assert_eq!(slot.events().len(), 1, "batch {seq}");
+            assert_eq!(slot.text(slot.events()[0].message), seq.to_string());
+            ring.consume(seq);
+        };
+        for b in 0..batches {
+            assert_eq!(fill.seq(), b);
+            used.insert(fill.place);
+            for j in 0..3 {
+                ring.push_tick(&mut fill, tick(b as f64 * 10.0 + j as f64));
+            }
+            ring.push_event(&mut fill, EventKind::Info, &b.to_string());
+            // The recorder's wait before it publishes (`McapRecorder::hand_over`): fewer
+            // than `slots - 1` batches are the writer's, so that the next has a slot.
+            let keep = lag(b).min(slots as u64 - 2);
+            while next_read + keep < b {
+                read(next_read);
+                next_read += 1;
+            }
+            fill = ring.publish(fill, SlotKind::Chunk, None);
+        }
+        while next_read < batches {
+            read(next_read);
+            next_read += 1;
+        }
+        used
+    }
+
+    #[test]
+    fn a_writer_that_keeps_up_gets_its_batches_in_the_same_few_slots() {
+        // Written as soon as published, or one behind: two or three slots of 64, so the
+        // recorder touches no new page after the first few batches.
+        assert_eq!(run(64, 500, |_| 0).len(), 2);
+        assert_eq!(run(64, 500, |_| 1).len(), 3);
+    }
+
+    #[test]
+    fn a_writer_that_falls_behind_gets_every_batch_in_order() {
+        // Lags that grow to the ring's limit and shrink again, and a lag that jumps about:
+        // no slot is refilled before the writer has handed it back.
+        let used = run(8, 400, |b| (b / 10) % 9);
+        assert_eq!(used.len(), 8);
+        run(8, 400, |b| (b * 7919) % 13);
+        run(2, 50, |_| 0);
+    }
 
     #[test]
     fn text_is_cut_at_a_character_boundary() {

@@ -897,9 +897,9 @@ fn a_writer_process_that_fails_stops_the_log_and_finish_says_why() {
     use std::os::unix::ffi::OsStrExt;
     use std::os::unix::fs::OpenOptionsExt;
     use std::os::unix::io::AsRawFd;
-    // The log is a named pipe whose reader hangs up once the log is created: its start
-    // (header, metadata, attachments, schemas, written before the writer process starts)
-    // fits in the pipe's buffer; the writer process's first chunk meets a closed pipe.
+    // The log is a named pipe whose reader hangs up once the log is created: the writer
+    // process's first write after that (the log's start or its first chunk, whichever
+    // comes after the hang-up) meets a closed pipe.
     let dir = test_dir("fifo");
     let fifo = dir.join("pipe.mcap");
     let c_path = std::ffi::CString::new(fifo.as_os_str().as_bytes()).expect("a path");
@@ -912,8 +912,8 @@ fn a_writer_process_that_fails_stops_the_log_and_finish_says_why() {
         .expect("the pipe's reader");
     // SAFETY: a pipe's descriptor.
     unsafe { libc::fcntl(reader.as_raw_fd(), libc::F_SETPIPE_SZ, 1 << 20) };
-    let mut recorder = McapRecorder::create(&fifo, &info(), LogOptions::default())
-        .expect("the log's start fits in the pipe");
+    let mut recorder =
+        McapRecorder::create(&fifo, &info(), LogOptions::default()).expect("creates");
     drop(reader);
     // The run goes on (a tick never waits for a writer that has stopped).
     let ticks = synthetic_run(&mut recorder, 2.0, 1000.0);
@@ -959,5 +959,63 @@ fn a_reader_waits_for_the_writer_process_to_finish_the_file() {
     let log = reader.join().expect("the reader").expect("reads");
     assert!(log.recovery.complete, "{}", log.recovery.describe());
     assert_eq!(log.meta(END_METADATA, "outcome"), Some("failsafe"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `/dev/full`: opens for writing, and every write fails with ENOSPC (a full disk). None
+/// where the system has no such device.
+fn full_device() -> Option<std::path::PathBuf> {
+    let path = std::path::PathBuf::from("/dev/full");
+    if std::fs::OpenOptions::new().write(true).open(&path).is_ok() {
+        Some(path)
+    } else {
+        eprintln!("skipped: no writable /dev/full on this system");
+        None
+    }
+}
+
+#[test]
+fn a_dry_run_whose_log_start_cannot_be_written_finishes_with_the_error() {
+    // The writer process writes the log's start: its failure comes back through the ring,
+    // the run is not held up, and finish says what failed.
+    let Some(full) = full_device() else { return };
+    let mut recorder =
+        McapRecorder::create(&full, &info(), LogOptions::default()).expect("creates");
+    synthetic_run(&mut recorder, 1.0, 1000.0);
+    let error = recorder.finish(&test_end()).expect_err("the disk is full");
+    assert!(matches!(error, LogError::Writer(_)), "{error:?}");
+    let text = error.to_string();
+    assert!(text.contains("No space left"), "{text}");
+}
+
+#[test]
+fn on_the_robot_a_log_whose_start_cannot_be_written_stops_the_run_before_it_starts() {
+    let Some(full) = full_device() else { return };
+    let mut robot = info();
+    robot.plant = "robot".into();
+    for writer in [LogWriter::Process, LogWriter::Thread] {
+        let options = LogOptions {
+            writer,
+            ..LogOptions::default()
+        };
+        match McapRecorder::create(&full, &robot, options) {
+            Ok(_) => panic!("{writer:?}: the robot's log was created on a full disk"),
+            Err(e) => {
+                let text = e.to_string();
+                assert!(text.contains("No space left"), "{writer:?}: {text}");
+            }
+        }
+    }
+    // And a robot run with a writable log starts (its writer process said it is ready).
+    let dir = test_dir("robot-start");
+    let path = dir.join("robot.mcap");
+    let mut recorder = McapRecorder::create(&path, &robot, LogOptions::default()).expect("creates");
+    let ticks = synthetic_run(&mut recorder, 0.5, 1000.0);
+    recorder.finish(&test_end()).expect("finishes");
+    let log = LogReader::open(&path).expect("reads");
+    assert_eq!(
+        log.signals("/estimate").map(|s| s.len() as u64),
+        Some(ticks)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -354,10 +354,17 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
 }
 
 impl McapRecorder<File> {
-    /// Create the log file at `path` and write the run's metadata, attachments and static
-    /// scene, then start its writer ([`LogOptions::writer`]: a writer process by
-    /// default). The file is not buffered: the writer hands it whole records (a chunk with
-    /// its indexes is one write).
+    /// Create the log file at `path` and start its writer ([`LogOptions::writer`]: a
+    /// writer process by default), which first writes the run's metadata, attachments and
+    /// static scene. The file is not buffered: the writer hands it whole records (a chunk
+    /// with its indexes is one write).
+    ///
+    /// A writer process writes that start while the run begins (see `fork_writer`): an
+    /// error there (a full disk) comes back from a later hand-over and from
+    /// [`McapRecorder::finish`]. On the robot ([`RunInfo::plant`] `"robot"`) this waits
+    /// until the start is written and returns its error, so that a run whose log cannot
+    /// be written does not start. Errors in the options and in creating the file are
+    /// returned here in every case.
     ///
     /// A log already at `path` is replaced: it is first moved aside (to `.NAME.replaced`
     /// beside it) and deleted on a helper thread, because freeing its blocks takes about
@@ -373,27 +380,35 @@ impl McapRecorder<File> {
         let mut recorder = match options.writer {
             LogWriter::Thread => McapRecorder::new(file, info, options)?,
             LogWriter::Process => {
+                options.check()?;
                 let own = file.try_clone().map_err(io)?;
-                let sink = Sink::new(file, info, options)?;
                 let ring =
                     Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
-                let writer = match fork_writer(sink, &ring) {
+                let writer = match fork_writer(file, info, options, &ring) {
                     Ok(pid) => Writer::Process {
                         pid,
                         out: own,
                         reaped: false,
                     },
                     Err(failed) => {
-                        let (sink, e) = *failed;
+                        let (file, e) = *failed;
                         // Out of processes or memory: the log is still written, with the
                         // recording thread's crash bound.
                         tracing::warn!(
                             "could not start the log's writer process ({e}): a thread writes it"
                         );
+                        let sink = Sink::new(file, info, options)?;
                         Writer::Thread(spawn_thread(sink, &ring)?)
                     }
                 };
-                McapRecorder::started(options, info, ring, writer)
+                let mut recorder = McapRecorder::started(options, info, ring, writer);
+                if recorder.drop_when_busy {
+                    // On the robot the run starts only once its log has its header,
+                    // metadata and attachments: a log that cannot be written stops it
+                    // here, before anything moves.
+                    recorder.wait_started()?;
+                }
+                recorder
             }
         };
         recorder.cleanup = cleanup;
@@ -412,8 +427,17 @@ fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
     ((options.flush_interval_s * rate).ceil() as usize + 2).clamp(2, MAX_SLOT_TICKS)
 }
 
-/// Fork the writer process: it runs [`Sink::drain`] on the shared ring until the log is
-/// closed, or until this process is gone and nothing is left to write, then exits.
+/// Fork the writer process: it writes the log's start ([`Sink::new`]: the header, the
+/// run's metadata and attachments, the schemas, channels and static scene), then runs
+/// [`Sink::drain`] on the shared ring until the log is closed, or until this process is
+/// gone and nothing is left to write, then exits.
+///
+/// Writing the start in the child takes it off the run's path: it was 0.25–0.35 ms of a
+/// 10 s standstill's 6 ms dry run, and dropping this process's copy of the sink 0.09 ms
+/// more (measured with temporary timestamps around each step). A failure there is
+/// reported through the ring, like any later write error: the recorder sees it at its
+/// next hand-over, [`McapRecorder::finish`] returns it, and on the robot
+/// [`McapRecorder::create`] waits for the start to be written ([`Ring::started`]).
 ///
 /// What the child does between `fork` and its exit is only the writer's own work
 /// (encoding, compressing, writing the file it was handed, allocating: glibc's `fork`
@@ -426,11 +450,13 @@ fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
 /// SIGINT, SIGTERM and SIGHUP: a Ctrl-C or a closed terminal stops the run, and the writer
 /// then still writes what the run handed over and makes the file whole.
 fn fork_writer(
-    sink: Sink<File>,
+    file: File,
+    info: &RunInfo,
+    options: LogOptions,
     ring: &Arc<Ring>,
-) -> Result<libc::pid_t, Box<(Sink<File>, std::io::Error)>> {
+) -> Result<libc::pid_t, Box<(File, std::io::Error)>> {
     use std::os::unix::io::AsRawFd;
-    let log_fd = sink.writer.get_ref().as_raw_fd();
+    let log_fd = file.as_raw_fd();
     // SAFETY: getpid cannot fail.
     let parent = unsafe { libc::getpid() };
     // Readers wait for this lock (`LogReader::open`): the file is being written until the
@@ -446,7 +472,7 @@ fn fork_writer(
         let e = std::io::Error::last_os_error();
         // SAFETY: as above; the thread that writes instead takes no lock.
         unsafe { libc::flock(log_fd, libc::LOCK_UN) };
-        return Err(Box::new((sink, e)));
+        return Err(Box::new((file, e)));
     }
     if pid == 0 {
         // SAFETY: setting signal dispositions and the process name, in the child.
@@ -458,7 +484,16 @@ fn fork_writer(
             close_other_descriptors(log_fd);
         }
         let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            sink.drain(ring, Some(parent))
+            match Sink::new(file, info, options) {
+                Ok(sink) => {
+                    ring.set_started();
+                    sink.drain(ring, Some(parent))
+                }
+                Err(e) => {
+                    ring.set_ended(0, Some(&e.to_string()));
+                    Err(e)
+                }
+            }
         }));
         // SAFETY: releases the lock taken before the fork while the descriptor is still
         // open (the run's process may hold the same open file, so closing it would not
@@ -476,9 +511,8 @@ fn fork_writer(
         // SAFETY: ends the child without running this process's destructors twice.
         unsafe { libc::_exit(code) }
     }
-    // This process's copy of the sink: its descriptor of the file closes, nothing is
-    // written (McapOut writes only when asked).
-    drop(sink);
+    // This process's descriptor of the file closes (the recorder keeps its own).
+    drop(file);
     Ok(pid)
 }
 
@@ -641,6 +675,8 @@ fn spawn_thread<W: Write + Send + 'static>(
     ring: &Arc<Ring>,
 ) -> Result<JoinHandle<Ended<W>>, LogError> {
     let ring = Arc::clone(ring);
+    // The sink has written the log's start.
+    ring.set_started();
     std::thread::Builder::new()
         .name("draisine-log".into())
         .spawn(move || sink.drain(&ring, None))
@@ -685,10 +721,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             Writer::Thread(_) => 1,
             Writer::Process { .. } => ring.slots() - 1,
         };
+        let fill = ring.start();
         McapRecorder {
             options,
             ring,
-            fill: Filling::new(0),
+            fill,
             max_in_flight,
             drop_when_busy: info.plant == "robot",
             writer: Some(writer),
@@ -734,6 +771,26 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
                 *reaped = *reaped || try_reap(*pid);
                 *reaped
             }
+        }
+    }
+
+    /// Wait until the writer has written the log's start, or has stopped: its error then.
+    fn wait_started(&mut self) -> Result<(), LogError> {
+        let mut waiting = Waiting::new();
+        while !self.ring.started() && self.ring.state() == RUNNING {
+            if waiting.pause() && self.writer_stopped() {
+                break;
+            }
+        }
+        if self.ring.started() && self.ring.state() == RUNNING {
+            return Ok(());
+        }
+        self.join();
+        match self.ended.take() {
+            Some(Err(e)) => Err(e),
+            _ => Err(LogError::Writer(
+                "the writer process ended before the log was started".into(),
+            )),
         }
     }
 
