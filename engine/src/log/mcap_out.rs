@@ -96,10 +96,16 @@ struct RecordIndex {
 
 /// The MCAP writer. Every record is written whole with one `write_all`, so what reaches the
 /// OS is always a sequence of complete records (a file cut short ends inside at most one).
+/// Records may be held and handed over together ([`McapOut::hold`]).
 pub struct McapOut<W: Write> {
     out: W,
-    /// Bytes written so far.
+    /// Bytes written so far (held ones included).
     pos: u64,
+    /// Hold records up to this many bytes before handing them to `out` (0: hand each one
+    /// over as it is made).
+    hold: usize,
+    /// Records made and not yet handed to `out`, whole.
+    held: Vec<u8>,
     compression: LogCompression,
     zstd: Option<zstd::bulk::Compressor<'static>>,
     /// The LZ4 frame header every chunk starts with (empty unless LZ4).
@@ -146,6 +152,8 @@ impl<W: Write> McapOut<W> {
         let mut w = McapOut {
             out,
             pos: 0,
+            hold: 0,
+            held: Vec::new(),
             compression,
             zstd,
             lz4_header,
@@ -177,11 +185,36 @@ impl<W: Write> McapOut<W> {
         Ok(w)
     }
 
+    /// Hold records until `bytes` of them are made, or until [`McapOut::flush`], and hand
+    /// them to the writer together; 0 (the default) hands each record over as it is made.
+    ///
+    /// For a writer that is behind (a dry run's writer process): ext4 took 1.2–2.0 ms of
+    /// CPU to take 4.2 MB (a standstill's LZ4 log) in 26 kB writes, its chunks' size, and
+    /// 0.5–0.8 ms in 260 kB writes (5 rounds each, `write` to a new file, kernel 6.18;
+    /// larger writes get larger page-cache folios).
+    pub fn hold(&mut self, bytes: usize) {
+        self.hold = bytes;
+    }
+
+    /// Bytes held, not yet handed to the writer.
+    pub fn held(&self) -> usize {
+        self.held.len()
+    }
+
     /// Write the assembled record(s) to the file.
     fn emit(&mut self) -> Result<(), LogError> {
-        self.out.write_all(&self.record).map_err(io)?;
+        hand_over(&mut self.out, &mut self.held, self.hold, &self.record)?;
         self.pos += self.record.len() as u64;
         self.record.clear();
+        Ok(())
+    }
+
+    /// Hand every held record to the writer.
+    fn release(&mut self) -> Result<(), LogError> {
+        if !self.held.is_empty() {
+            self.out.write_all(&self.held).map_err(io)?;
+            self.held.clear();
+        }
         Ok(())
     }
 
@@ -282,12 +315,20 @@ impl<W: Write> McapOut<W> {
     }
 
     /// Close the open chunk (if it holds anything): compress it, write it and its message
-    /// indexes, and hand everything to the OS.
+    /// indexes, and hand everything to the OS (held records too).
     pub fn flush(&mut self) -> Result<(), LogError> {
+        self.close_chunk()?;
+        self.release()?;
+        self.out.flush().map_err(io)
+    }
+
+    /// Close the open chunk (if it holds anything): compress it and write it and its
+    /// message indexes, or hold them ([`McapOut::hold`]).
+    pub fn close_chunk(&mut self) -> Result<(), LogError> {
         if let Some((start_ns, end_ns)) = self.chunk_span.take() {
             self.write_chunk(start_ns, end_ns)?;
         }
-        self.out.flush().map_err(io)
+        Ok(())
     }
 
     fn write_chunk(&mut self, start_ns: u64, end_ns: u64) -> Result<(), LogError> {
@@ -376,7 +417,7 @@ impl<W: Write> McapOut<W> {
             (records, records),
         );
         self.chunk_indexes.push(entry);
-        self.out.write_all(b).map_err(io)?;
+        hand_over(&mut self.out, &mut self.held, self.hold, b)?;
         self.pos += b.len() as u64;
         b.truncate(base);
         Ok(())
@@ -544,6 +585,7 @@ impl<W: Write> McapOut<W> {
         end(b, at);
         b.extend_from_slice(MAGIC);
         self.emit()?;
+        self.release()?;
         self.out.flush().map_err(io)
     }
 
@@ -552,7 +594,8 @@ impl<W: Write> McapOut<W> {
         &self.out
     }
 
-    /// The underlying writer.
+    /// The underlying writer (after [`McapOut::finish`] or [`McapOut::flush`]: records
+    /// still held are dropped).
     pub fn into_inner(self) -> W {
         self.out
     }
@@ -566,6 +609,26 @@ const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
 /// and starts at `offset` in the file: one per channel with messages in the chunk, in
 /// channel order, each emptied. Returns the chunk's index entry; `sizes` are the chunk's
 /// compressed and uncompressed sizes.
+/// Hand `bytes` (whole records) to `out`, or hold them in `held` up to `hold` bytes:
+/// what is held goes first once the two would pass `hold`.
+fn hand_over<W: Write>(
+    out: &mut W,
+    held: &mut Vec<u8>,
+    hold: usize,
+    bytes: &[u8],
+) -> Result<(), LogError> {
+    if held.len() + bytes.len() > hold && !held.is_empty() {
+        out.write_all(held).map_err(io)?;
+        held.clear();
+    }
+    if bytes.len() >= hold {
+        out.write_all(bytes).map_err(io)
+    } else {
+        held.extend_from_slice(bytes);
+        Ok(())
+    }
+}
+
 fn index_chunk(
     b: &mut Vec<u8>,
     index: &mut [Vec<u8>],

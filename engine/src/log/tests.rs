@@ -1019,3 +1019,98 @@ fn on_the_robot_a_log_whose_start_cannot_be_written_stops_the_run_before_it_star
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A writer that keeps what it is given and the size of each write.
+#[derive(Default)]
+struct CountedWrites {
+    bytes: Vec<u8>,
+    writes: Vec<usize>,
+}
+
+impl std::io::Write for CountedWrites {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.bytes.extend_from_slice(buf);
+        self.writes.push(buf.len());
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// 120 chunks of 20 messages of 1 kB each (2.4 MB) through an MCAP writer that holds
+/// `hold` bytes;
+/// the writer's output, and the bytes held after a flush half-way.
+fn held_log(hold: usize, compression: LogCompression) -> (CountedWrites, usize) {
+    use super::mcap_out::McapOut;
+    let mut out = McapOut::new(CountedWrites::default(), "test", compression).expect("header");
+    out.hold(hold);
+    let schema = out.add_schema("s", "protobuf", b"").expect("schema");
+    let channel = out
+        .add_channel(schema, "/c", "protobuf", &Default::default())
+        .expect("channel");
+    let mut held_after_flush = usize::MAX;
+    for chunk in 0..120u64 {
+        for i in 0..20u64 {
+            let t = chunk * 20 + i;
+            // Pseudo-random bytes (xorshift), which no compression shrinks much.
+            let mut x = t.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+            let data: Vec<u8> = (0..1000)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    x as u8
+                })
+                .collect();
+            out.write_message(channel, t as u32, t * 1_000_000, &data)
+                .expect("message");
+        }
+        out.close_chunk().expect("chunk");
+        if chunk == 60 {
+            out.flush().expect("flush");
+            held_after_flush = out.held();
+        }
+    }
+    out.finish().expect("finish");
+    assert_eq!(out.held(), 0, "finish leaves nothing held");
+    (out.into_inner(), held_after_flush)
+}
+
+#[test]
+fn held_records_are_written_together_and_the_file_is_the_same() {
+    for compression in LogCompression::ALL {
+        let (each, _) = held_log(0, compression);
+        let (held, after_flush) = held_log(256 * 1024, compression);
+        assert!(
+            each.bytes == held.bytes,
+            "{compression:?}: holding changed the file"
+        );
+        assert_eq!(
+            after_flush, 0,
+            "{compression:?}: flush hands over what is held"
+        );
+        // Without holding, one write per record (chunks and their indexes are one);
+        // holding, a write per 256 KiB or at a flush.
+        assert!(
+            each.writes.len() >= 120,
+            "{compression:?}: {}",
+            each.writes.len()
+        );
+        let bound = each.bytes.len() / (256 * 1024) + 4;
+        assert!(
+            held.writes.len() <= bound,
+            "{compression:?}: {} writes for {} bytes",
+            held.writes.len(),
+            held.bytes.len()
+        );
+        // Small writes: the header (written before holding starts), the flush half-way,
+        // and at the end what was held and the summary section.
+        let small = held.writes.iter().filter(|&&n| n <= 128 * 1024).count();
+        assert!(small <= 4, "{compression:?}: {:?}", held.writes);
+        // The held file reads back whole.
+        let log = LogReader::from_bytes(&held.bytes).expect("reads");
+        assert!(log.recovery.complete, "{}", log.recovery.describe());
+    }
+}

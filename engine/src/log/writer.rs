@@ -33,7 +33,8 @@
 //!   writer: it hands over up to 63 slots ahead of it (2.5 s of simulated time at the
 //!   default interval), and waits only when they are all unwritten. (Were both processes
 //!   killed at once, a whole process group, what the writer had not written of those
-//!   would be lost too.)
+//!   would be lost too, and the chunks it held: while it is behind, it writes its chunks
+//!   256 KiB at a time, which the kernel takes at half the cost of one chunk at a time.)
 //! - A recording thread dies with the run. The tick that closes a batch therefore waits
 //!   until the thread has written the previous one, so at any instant at most two batches
 //!   are not yet in the file: the one being written and the one being filled. A process
@@ -320,6 +321,12 @@ type Ended<W> = Result<(u64, W), LogError>;
 
 /// Slots of the ring a writer process reads (a recording thread's has two).
 const PROCESS_SLOTS: usize = 64;
+/// Bytes of chunks a writer process that is behind holds before it writes them (see
+/// [`McapOut::hold`]): it writes them together once it has caught up or holds this much.
+/// Its chunks reach the OS later than a thread's would, which costs nothing when the run
+/// is killed (the writer process writes them then) and loses them only with the writer
+/// process itself (see the module's doc).
+const PROCESS_HOLD: usize = 256 * 1024;
 /// Ticks one slot holds at most; a longer flush interval closes a chunk when it is full.
 const MAX_SLOT_TICKS: usize = 4096;
 
@@ -485,7 +492,8 @@ fn fork_writer(
         }
         let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             match Sink::new(file, info, options) {
-                Ok(sink) => {
+                Ok(mut sink) => {
+                    sink.writer.hold(PROCESS_HOLD);
                     ring.set_started();
                     sink.drain(ring, Some(parent))
                 }
@@ -1175,6 +1183,9 @@ impl<W: Write> Sink<W> {
                 let kind = slot.kind();
                 self.write_slot(&slot)
                     .and_then(|()| match kind {
+                        // Held while more slots wait (a writer that is behind), handed to
+                        // the OS once it has caught up or holds enough.
+                        SlotKind::Chunk if ring.published() > seq + 1 => self.writer.close_chunk(),
                         SlotKind::Chunk => self.writer.flush(),
                         SlotKind::Close => {
                             let end = slot.end();
