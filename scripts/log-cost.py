@@ -14,6 +14,12 @@ and the median over the rounds of each round's logged/unlogged ratio.
     cargo build --release
     python3 scripts/log-cost.py --rounds 15 standstill path-tour disaster-area
 
+`--against OTHER` times a second build (of another commit, say) in the same rounds, each
+round running both, so that a change is measured apart from the machine's drift:
+
+    git worktree add /tmp/before HEAD~1 && cargo build --release --manifest-path /tmp/before/Cargo.toml
+    python3 scripts/log-cost.py --rounds 30 --against /tmp/before/target/release/draisine standstill
+
 Python 3 standard library only.
 """
 
@@ -43,32 +49,42 @@ def main():
     p.add_argument("--bin", default=os.path.join(root, "target", "release", "draisine"))
     p.add_argument("--compression", default="lz4,none", help="comma-separated: lz4, zstd, none")
     p.add_argument("--writer", default="process", help="comma-separated: process, thread")
+    p.add_argument("--against", help="another draisine binary, timed in the same rounds")
     a = p.parse_args()
     kinds = [(c, w) for c in a.compression.split(",") for w in a.writer.split(",")]
+    bins = [a.bin] + ([a.against] if a.against else [])
+    for b in bins:
+        if not os.access(b, os.X_OK):
+            sys.exit(f"{b}: no such binary (cargo build --release first)")
     with tempfile.TemporaryDirectory(prefix="draisine-log-cost-") as tmp:
         for name in a.missions:
             mission = os.path.join(root, "missions", f"{name}.ron")
             summary = os.path.join(tmp, "summary.json")
-            base = [a.bin, "sim", mission, "--quiet"]
-            bare, logged = [], {k: [] for k in kinds}
+            bare = {b: [] for b in bins}
+            logged = {(b, k): [] for b in bins for k in kinds}
             for _ in range(a.rounds):
-                time.sleep(0.05)
-                bare.append(wall_of(base, summary))
-                for k in kinds:
-                    log = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
-                    if os.path.exists(log):
-                        os.unlink(log)
+                for b in bins:
+                    base = [b, "sim", mission, "--quiet"]
                     time.sleep(0.05)
-                    args = base + ["--log", log, "--log-compression", k[0], "--log-writer", k[1]]
-                    logged[k].append(wall_of(args, summary))
-            line = f"{name}: without log {min(bare):.4f} s (fastest)"
-            for k in kinds:
-                ratios = [w / b for w, b in zip(logged[k], bare)]
-                fastest = 100.0 * (min(logged[k]) / min(bare) - 1.0)
-                median = 100.0 * (statistics.median(ratios) - 1.0)
-                size = os.path.getsize(os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")) / 1e6
-                line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
-            print(line, flush=True)
+                    bare[b].append(wall_of(base, summary))
+                    for k in kinds:
+                        log = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
+                        if os.path.exists(log):
+                            os.unlink(log)
+                        time.sleep(0.05)
+                        args = base + ["--log", log, "--log-compression", k[0], "--log-writer", k[1]]
+                        logged[(b, k)].append(wall_of(args, summary))
+            for b in bins:
+                who = "" if len(bins) == 1 else f" [{b}]"
+                line = f"{name}{who}: without log {min(bare[b]):.4f} s (fastest)"
+                for k in kinds:
+                    runs = logged[(b, k)]
+                    ratios = [w / r for w, r in zip(runs, bare[b])]
+                    fastest = 100.0 * (min(runs) / min(bare[b]) - 1.0)
+                    median = 100.0 * (statistics.median(ratios) - 1.0)
+                    size = os.path.getsize(os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")) / 1e6
+                    line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
+                print(line, flush=True)
 
 
 if __name__ == "__main__":
