@@ -203,7 +203,7 @@ impl<W: Write> McapOut<W> {
 
     /// Write the assembled record(s) to the file.
     fn emit(&mut self) -> Result<(), LogError> {
-        hand_over(&mut self.out, &mut self.held, self.hold, &self.record)?;
+        write_or_hold(&mut self.out, &mut self.held, self.hold, &self.record)?;
         self.pos += self.record.len() as u64;
         self.record.clear();
         Ok(())
@@ -417,7 +417,7 @@ impl<W: Write> McapOut<W> {
             (records, records),
         );
         self.chunk_indexes.push(entry);
-        hand_over(&mut self.out, &mut self.held, self.hold, b)?;
+        write_or_hold(&mut self.out, &mut self.held, self.hold, b)?;
         self.pos += b.len() as u64;
         b.truncate(base);
         Ok(())
@@ -611,7 +611,7 @@ const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
 /// compressed and uncompressed sizes.
 /// Hand `bytes` (whole records) to `out`, or hold them in `held` up to `hold` bytes:
 /// what is held goes first once the two would pass `hold`.
-fn hand_over<W: Write>(
+fn write_or_hold<W: Write>(
     out: &mut W,
     held: &mut Vec<u8>,
     hold: usize,
@@ -753,11 +753,6 @@ fn lz4_compress(block: &[u8], out: &mut Vec<u8>, capacity: usize) -> usize {
     n
 }
 
-/// liblz4's `LZ4_COMPRESSBOUND`: the most a block of `n` bytes compresses to.
-const fn lz4_bound(n: usize) -> usize {
-    n + n / 255 + 16
-}
-
 /// Compress `src` into one LZ4 frame appended to `out`: the header, the blocks compressed
 /// with [`LZ4_ACCELERATION`] straight into `out` (a block that does not shrink is stored
 /// instead), the end mark.
@@ -768,7 +763,8 @@ fn lz4_frame(src: &[u8], header: &[u8], out: &mut Vec<u8>) -> Result<(), LogErro
         put_u32(out, 0);
         // Room for the worst case (liblz4's unchecked, faster path); a block that does
         // not shrink is stored instead.
-        let n = lz4_compress(block, out, lz4_bound(block.len()));
+        let bound = lz4::block::compress_bound(block.len()).map_err(io)?;
+        let n = lz4_compress(block, out, bound);
         if n > 0 && n < block.len() {
             out[size_at..size_at + 4].copy_from_slice(&(n as u32).to_le_bytes());
         } else {
