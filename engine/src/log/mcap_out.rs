@@ -148,7 +148,6 @@ impl<W: Write> McapOut<W> {
             LogCompression::Lz4 => lz4_frame_header()?,
             _ => Vec::new(),
         };
-
         let mut w = McapOut {
             out,
             pos: 0,
@@ -605,10 +604,6 @@ impl<W: Write> McapOut<W> {
 /// time, uncompressed size, CRC, the empty compression name and the records' length.
 const UNCOMPRESSED_CHUNK_HEADER: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4 + 8;
 
-/// Append the open chunk's message indexes to `b`, which holds the chunk record (whole)
-/// and starts at `offset` in the file: one per channel with messages in the chunk, in
-/// channel order, each emptied. Returns the chunk's index entry; `sizes` are the chunk's
-/// compressed and uncompressed sizes.
 /// Hand `bytes` (whole records) to `out`, or hold them in `held` up to `hold` bytes:
 /// what is held goes first once the two would pass `hold`.
 fn write_or_hold<W: Write>(
@@ -629,6 +624,10 @@ fn write_or_hold<W: Write>(
     }
 }
 
+/// Append the open chunk's message indexes to `b`, which holds the chunk record (whole)
+/// and starts at `offset` in the file: one per channel with messages in the chunk, in
+/// channel order, each emptied. Returns the chunk's index entry; `sizes` are the chunk's
+/// compressed and uncompressed sizes.
 fn index_chunk(
     b: &mut Vec<u8>,
     index: &mut [Vec<u8>],
