@@ -3,6 +3,7 @@
 //! plugin ([`McapRecorder`]), the reader that reads every channel back and recovers
 //! truncated files ([`LogReader`]), and the review built on it.
 
+mod cpus;
 pub mod figures;
 pub mod mcap_out;
 pub mod reader;

@@ -1114,3 +1114,31 @@ fn held_records_are_written_together_and_the_file_is_the_same() {
         assert!(log.recovery.complete, "{}", log.recovery.describe());
     }
 }
+
+#[test]
+fn the_writer_process_keeps_off_the_core_the_run_was_on() {
+    use super::cpus::{allowed, keep_to, two_or_more};
+    let Some(cpus) = two_or_more() else { return };
+    let dir = test_dir("cpus");
+    // The run on two CPUs: its writer gets the one it was not on. The run on one: its
+    // writer shares it (nothing is changed).
+    for run in [&cpus[..2], &cpus[..1]] {
+        keep_to(run);
+        let path = dir.join("cpus.mcap");
+        let mut recorder =
+            McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
+        let pid = recorder.writer_pid().expect("a writer process");
+        // The writer sets its CPUs before it starts the log.
+        recorder.wait_started().expect("the log starts");
+        let writer = allowed(pid);
+        synthetic_run(&mut recorder, 0.2, 1000.0);
+        recorder.finish(&test_end()).expect("finishes");
+        if run.len() == 2 {
+            assert_eq!(writer.len(), 1, "{writer:?}");
+            assert!(run.contains(&writer[0]), "{writer:?} not in {run:?}");
+        } else {
+            assert_eq!(writer, run, "a run on one CPU");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -45,7 +45,9 @@
 //! The two sides meet without a sleep and a wake-up each time: the side that has to wait
 //! spins a little, then yields the core, and sleeps only after a few hundred microseconds
 //! (a dry run hands over a slot every few tens of microseconds; the futex round trips of a
-//! blocking hand-over were a fifth of both threads' time). On the robot
+//! blocking hand-over were a fifth of both threads' time). The writer keeps off the core
+//! the run was on when the log was created (`log/cpus.rs`: left free, it often shared the
+//! run's core, and a logged run took far longer whenever it did). On the robot
 //! ([`RunInfo::plant`] `"robot"`) a stalled disk must not stall the control loop: a batch
 //! that would have to wait is dropped instead, counted in [`LogStats::dropped_batches`]
 //! and in the `draisine.end` record (`dropped_batches`); the log then has a gap there,
@@ -60,6 +62,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
+use crate::log::cpus::WriterCpus;
 use crate::log::mcap_out::McapOut;
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
@@ -473,6 +476,7 @@ fn fork_writer(
     // file systems refuse.)
     // SAFETY: flock on the log's descriptor, which this process holds.
     unsafe { libc::flock(log_fd, libc::LOCK_EX | libc::LOCK_NB) };
+    let cpus = WriterCpus::off_this_one();
     // SAFETY: the child only runs the writer (see above) and ends with `_exit`.
     let pid = unsafe { libc::fork() };
     if pid < 0 {
@@ -490,6 +494,7 @@ fn fork_writer(
             libc::prctl(libc::PR_SET_NAME, c"draisine-log".as_ptr());
             close_other_descriptors(log_fd);
         }
+        cpus.apply();
         let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             match Sink::new(file, info, options) {
                 Ok(mut sink) => {
@@ -685,9 +690,13 @@ fn spawn_thread<W: Write + Send + 'static>(
     let ring = Arc::clone(ring);
     // The sink has written the log's start.
     ring.set_started();
+    let cpus = WriterCpus::off_this_one();
     std::thread::Builder::new()
         .name("draisine-log".into())
-        .spawn(move || sink.drain(&ring, None))
+        .spawn(move || {
+            cpus.apply();
+            sink.drain(&ring, None)
+        })
         .map_err(|source| LogError::Io {
             path: "log".into(),
             source,
@@ -761,6 +770,15 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         }
     }
 
+    /// The writer process's id, if a process writes this log.
+    #[cfg(test)]
+    pub(crate) fn writer_pid(&self) -> Option<libc::pid_t> {
+        match self.writer {
+            Some(Writer::Process { pid, .. }) => Some(pid),
+            _ => None,
+        }
+    }
+
     /// What has been recorded so far.
     pub fn stats(&self) -> LogStats {
         self.stats
@@ -783,7 +801,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
     }
 
     /// Wait until the writer has written the log's start, or has stopped: its error then.
-    fn wait_started(&mut self) -> Result<(), LogError> {
+    pub(crate) fn wait_started(&mut self) -> Result<(), LogError> {
         let mut waiting = Waiting::new();
         while !self.ring.started() && self.ring.state() == RUNNING {
             if waiting.pause() && self.writer_stopped() {
