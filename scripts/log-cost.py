@@ -4,12 +4,13 @@
 Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
 compression and writer asked for), alternating, ROUNDS times, and reads the wall time of
 each run itself (without loading and checks; with opening and closing its log) from its
-summary. Each log is written as a new file (the one before is deleted first, outside the
-timing), so that deleting a replaced log is not counted. The wall time is read from
-`--summary-json` (`wall_time_s`, full precision: the printed one has milliseconds only,
-a sixth of a standstill run). Prints, per mission, the
-fastest run without the log and, per compression, the fastest logged run's cost over it
-and the median over the rounds of each round's logged/unlogged ratio.
+summary, and the whole command's, from its start to its exit (what a user timing
+`draisine sim` sees). Each log is written as a new file (the one before is deleted first,
+outside the timing), so that deleting a replaced log is not counted. The run's wall time
+is read from `--summary-json` (`wall_time_s`, full precision: the printed one has
+milliseconds only, a sixth of a standstill run). Prints, per mission and for each of the
+two times, the fastest run without the log and, per compression, the fastest logged run's
+cost over it and the median over the rounds of each round's logged/unlogged ratio.
 
     cargo build --release
     python3 scripts/log-cost.py --rounds 15 standstill path-tour disaster-area
@@ -33,12 +34,16 @@ import tempfile
 import time
 
 def wall_of(args, summary):
-    """The run's wall time, s, from its JSON summary."""
+    """The run's wall time, s, from its JSON summary, and the whole command's (from its
+    start to its exit, as a user timing `draisine sim` sees it: loading and checking the
+    mission and robot, building the automaton and the controllers, the run, the summary)."""
+    start = time.perf_counter()
     out = subprocess.run(args + ["--summary-json", summary], capture_output=True, text=True)
+    command = time.perf_counter() - start
     if out.returncode != 0:
         sys.exit(f"{' '.join(args)} failed:\n{out.stdout}{out.stderr}")
     with open(summary) as f:
-        return float(json.load(f)["wall_time_s"])
+        return float(json.load(f)["wall_time_s"]), command
 
 
 def main():
@@ -76,15 +81,19 @@ def main():
                         logged[(b, k)].append(wall_of(args, summary))
             for b in bins:
                 who = "" if len(bins) == 1 else f" [{b}]"
-                line = f"{name}{who}: without log {min(bare[b]):.4f} s (fastest)"
-                for k in kinds:
-                    runs = logged[(b, k)]
-                    ratios = [w / r for w, r in zip(runs, bare[b])]
-                    fastest = 100.0 * (min(runs) / min(bare[b]) - 1.0)
-                    median = 100.0 * (statistics.median(ratios) - 1.0)
-                    size = os.path.getsize(os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")) / 1e6
-                    line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %, {size:.1f} MB"
-                print(line, flush=True)
+                for i, what in enumerate(["run", "command"]):
+                    alone = [w[i] for w in bare[b]]
+                    line = f"{name}{who} {what}: without log {min(alone):.4f} s (fastest)"
+                    for k in kinds:
+                        runs = [w[i] for w in logged[(b, k)]]
+                        ratios = [w / r for w, r in zip(runs, alone)]
+                        fastest = 100.0 * (min(runs) / min(alone) - 1.0)
+                        median = 100.0 * (statistics.median(ratios) - 1.0)
+                        line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %"
+                        if what == "run":
+                            path = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
+                            line += f", {os.path.getsize(path) / 1e6:.1f} MB"
+                    print(line, flush=True)
 
 
 if __name__ == "__main__":
