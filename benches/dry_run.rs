@@ -7,7 +7,9 @@
 //! sensors and scenario, the state estimator, the behaviours' registry, the runtime at the
 //! robot file's 1 kHz); the set-up (loading, checks, compiling, gain design) is outside
 //! the timing. The real-time factor is the mission's simulated time over the measured time,
-//! printed once per mission: criterion's time per iteration gives the same figure.
+//! printed once per mission: criterion's time per iteration gives the same figure. The
+//! rounds also time the whole dry run, loading and set-up included ([`whole_dry_run`]),
+//! without and with the log: what a user timing `draisine sim` waits for.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -119,6 +121,29 @@ fn logged_run(s: &DryRun, writer: LogWriter) -> (f64, f64, u64) {
     (wall, cpu, bytes)
 }
 
+/// A whole dry run as `draisine sim --seed 1 [--log]` makes it, timed from loading the
+/// mission to the end of the run (and of its log, written by a writer process): loading,
+/// checks, compiling, gain design, building the runtime and the plant, the run. Only the
+/// process's own start and exit, parsing the command line and printing the summary are
+/// left out. Wall time, s.
+fn whole_dry_run(mission: &str, log: Option<&Path>) -> f64 {
+    let t0 = Instant::now();
+    let s = setup(mission);
+    let (mut rt, mut plant) = build(&s);
+    match log {
+        None => {
+            black_box(run(&mut rt, &mut plant, &mut NullRecorder));
+        }
+        Some(path) => {
+            let mut rec = recorder(path, LogWriter::Process);
+            black_box(run(&mut rt, &mut plant, &mut rec));
+            rec.finish(&RunEnd::default())
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+    t0.elapsed().as_secs_f64()
+}
+
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("dry_run");
     group.sample_size(10);
@@ -143,7 +168,18 @@ fn bench(c: &mut Criterion) {
         let mut ratios = [Vec::with_capacity(rounds), Vec::with_capacity(rounds)];
         let mut summary = None;
         let mut bytes = 0;
+        // The whole dry run's wall time, without the log and with it (writer process).
+        let (mut whole, mut whole_ratios) = ([f64::MAX; 2], Vec::with_capacity(rounds));
         for _ in 0..rounds {
+            let bare_whole = whole_dry_run(mission, None);
+            let path = log_path("whole");
+            let logged_whole = whole_dry_run(mission, Some(&path));
+            let _ = std::fs::remove_file(&path);
+            // Its writer process is reaped meanwhile, so that its CPU time is not counted
+            // in the next run's (as in `logged_run`).
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            whole = [whole[0].min(bare_whole), whole[1].min(logged_whole)];
+            whole_ratios.push(logged_whole / bare_whole);
             let (mut rt, mut plant) = build(&s);
             let (t0, c0) = (Instant::now(), cpu_s());
             summary = Some(run(&mut rt, &mut plant, &mut NullRecorder));
@@ -184,6 +220,16 @@ fn bench(c: &mut Criterion) {
                 100.0 * (median - 1.0),
             );
         }
+        whole_ratios.sort_by(f64::total_cmp);
+        eprintln!(
+            "  whole dry run (loading, checks, building, the run; the log by a writer \
+             process): {:.3} s without log, {:.3} s with it; logging costs +{:.0} % wall \
+             (fastest of {rounds}), +{:.0} % wall (median of {rounds} rounds)",
+            whole[0],
+            whole[1],
+            100.0 * (whole[1] - whole[0]) / whole[0],
+            100.0 * (whole_ratios[whole_ratios.len() / 2] - 1.0),
+        );
         group.bench_function(format!("{mission} without log"), |b| {
             b.iter_batched(
                 || build(&s),
