@@ -104,9 +104,29 @@ pub(crate) fn two_or_more() -> Option<Vec<usize>> {
     Some(cpus)
 }
 
-/// Keep the calling thread to `cpus`.
+/// Keep the calling thread to `cpus` until the guard is dropped, which gives it back the
+/// CPUs it had (a test leaves the thread as it found it, even if it fails).
 #[cfg(test)]
-pub(crate) fn keep_to(cpus: &[usize]) {
+#[must_use]
+pub(crate) fn keep_to(cpus: &[usize]) -> KeptTo {
+    let before = KeptTo(allowed(0));
+    set_allowed(cpus);
+    before
+}
+
+/// Gives the calling thread back the CPUs it had before [`keep_to`], when dropped.
+#[cfg(test)]
+pub(crate) struct KeptTo(Vec<usize>);
+
+#[cfg(test)]
+impl Drop for KeptTo {
+    fn drop(&mut self) {
+        set_allowed(&self.0);
+    }
+}
+
+#[cfg(test)]
+fn set_allowed(cpus: &[usize]) {
     // SAFETY: as in `off_this_one`.
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
@@ -124,18 +144,21 @@ mod tests {
 
     #[test]
     fn a_thread_on_one_cpu_leaves_its_writer_where_it_is() {
-        // Each test runs on its own thread: its affinity is its own.
         let cpus = allowed(0);
-        keep_to(&cpus[..1]);
-        let writer = WriterCpus::off_this_one();
-        assert_eq!(writer.count(), 0);
-        assert!(!writer.holds(cpus[0]));
+        {
+            let _kept = keep_to(&cpus[..1]);
+            let writer = WriterCpus::off_this_one();
+            assert_eq!(writer.count(), 0);
+            assert!(!writer.holds(cpus[0]));
+        }
+        // The thread has its CPUs back.
+        assert_eq!(allowed(0), cpus);
     }
 
     #[test]
     fn a_thread_on_two_cpus_sends_its_writer_to_the_other() {
         let Some(cpus) = two_or_more() else { return };
-        keep_to(&cpus[..2]);
+        let _kept = keep_to(&cpus[..2]);
         let writer = WriterCpus::off_this_one();
         // The thread may have moved between the two since: the writer has exactly one
         // of them, never a CPU the thread may not use.

@@ -1123,7 +1123,7 @@ fn the_writer_process_keeps_off_the_core_the_run_was_on() {
     // The run on two CPUs: its writer gets the one it was not on. The run on one: its
     // writer shares it (nothing is changed).
     for run in [&cpus[..2], &cpus[..1]] {
-        keep_to(run);
+        let _kept = keep_to(run);
         let path = dir.join("cpus.mcap");
         let mut recorder =
             McapRecorder::create(&path, &info(), LogOptions::default()).expect("creates");
