@@ -101,16 +101,28 @@ fn recorder(path: &Path, writer: LogWriter) -> McapRecorder {
     McapRecorder::create(path, &info(), options).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A run logged to `path` by `writer`, as `draisine sim --log` makes it: the log created,
+/// the run, the log finished.
+fn run_logged(
+    runtime: &mut Runtime,
+    plant: &mut SimPlant,
+    path: &Path,
+    writer: LogWriter,
+) -> Summary {
+    let mut rec = recorder(path, writer);
+    let summary = run(runtime, plant, &mut rec);
+    rec.finish(&RunEnd::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    summary
+}
+
 /// One logged run, timed from creating the log to finishing it: wall and CPU time, s,
 /// and the log's size, bytes.
 fn logged_run(s: &DryRun, writer: LogWriter) -> (f64, f64, u64) {
     let (mut rt, mut plant) = build(s);
     let path = log_path(&format!("{writer:?}"));
     let (t0, c0) = (Instant::now(), cpu_s());
-    let mut rec = recorder(&path, writer);
-    run(&mut rt, &mut plant, &mut rec);
-    rec.finish(&RunEnd::default())
-        .unwrap_or_else(|e| panic!("{e}"));
+    run_logged(&mut rt, &mut plant, &path, writer);
     let wall = t0.elapsed().as_secs_f64();
     // A writer process is reaped by a helper thread soon after the log is finished; its
     // CPU time counts (RUSAGE_CHILDREN) only then. The pause uses no CPU.
@@ -135,10 +147,7 @@ fn whole_dry_run(mission: &str, log: Option<&Path>) -> f64 {
             black_box(run(&mut rt, &mut plant, &mut NullRecorder));
         }
         Some(path) => {
-            let mut rec = recorder(path, LogWriter::Process);
-            black_box(run(&mut rt, &mut plant, &mut rec));
-            rec.finish(&RunEnd::default())
-                .unwrap_or_else(|e| panic!("{e}"));
+            black_box(run_logged(&mut rt, &mut plant, path, LogWriter::Process));
         }
     }
     t0.elapsed().as_secs_f64()
@@ -246,9 +255,7 @@ fn bench(c: &mut Criterion) {
                     build(&s)
                 },
                 |(mut rt, mut plant)| {
-                    let mut rec = recorder(&path, LogWriter::Process);
-                    black_box(run(&mut rt, &mut plant, &mut rec));
-                    rec.finish(&RunEnd::default())
+                    black_box(run_logged(&mut rt, &mut plant, &path, LogWriter::Process))
                 },
                 BatchSize::LargeInput,
             )

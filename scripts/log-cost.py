@@ -65,6 +65,7 @@ def main():
         for name in a.missions:
             mission = os.path.join(root, "missions", f"{name}.ron")
             summary = os.path.join(tmp, "summary.json")
+            log_of = lambda k: os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
             bare = {b: [] for b in bins}
             logged = {(b, k): [] for b in bins for k in kinds}
             for _ in range(a.rounds):
@@ -73,7 +74,7 @@ def main():
                     time.sleep(0.05)
                     bare[b].append(wall_of(base, summary))
                     for k in kinds:
-                        log = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
+                        log = log_of(k)
                         if os.path.exists(log):
                             os.unlink(log)
                         time.sleep(0.05)
@@ -91,8 +92,7 @@ def main():
                         median = 100.0 * (statistics.median(ratios) - 1.0)
                         line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %"
                         if what == "run":
-                            path = os.path.join(tmp, f"{name}-{k[0]}-{k[1]}.mcap")
-                            line += f", {os.path.getsize(path) / 1e6:.1f} MB"
+                            line += f", {os.path.getsize(log_of(k)) / 1e6:.1f} MB"
                     print(line, flush=True)
 
 

@@ -210,11 +210,7 @@ impl<W: Write> McapOut<W> {
 
     /// Hand every held record to the writer.
     fn release(&mut self) -> Result<(), LogError> {
-        if !self.held.is_empty() {
-            self.out.write_all(&self.held).map_err(io)?;
-            self.held.clear();
-        }
-        Ok(())
+        write_held(&mut self.out, &mut self.held)
     }
 
     /// Add a schema; returns its id (from 1: 0 means no schema).
@@ -612,9 +608,8 @@ fn write_or_hold<W: Write>(
     hold: usize,
     bytes: &[u8],
 ) -> Result<(), LogError> {
-    if held.len() + bytes.len() > hold && !held.is_empty() {
-        out.write_all(held).map_err(io)?;
-        held.clear();
+    if held.len() + bytes.len() > hold {
+        write_held(out, held)?;
     }
     if bytes.len() >= hold {
         out.write_all(bytes).map_err(io)
@@ -622,6 +617,15 @@ fn write_or_hold<W: Write>(
         held.extend_from_slice(bytes);
         Ok(())
     }
+}
+
+/// Hand what `held` holds (whole records) to `out`, and empty it.
+fn write_held<W: Write>(out: &mut W, held: &mut Vec<u8>) -> Result<(), LogError> {
+    if !held.is_empty() {
+        out.write_all(held).map_err(io)?;
+        held.clear();
+    }
+    Ok(())
 }
 
 /// Append the open chunk's message indexes to `b`, which holds the chunk record (whole)

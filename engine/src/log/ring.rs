@@ -245,9 +245,9 @@ impl Ring {
         }
         // Not empty: at most `slots - 1` batches are the writer's (the recorder waits for
         // room before it publishes), so one of the `slots` slots is free. Slot 0 is the
-        // fallback that keeps a broken count from indexing outside the ring.
+        // fallback for a broken count (`slot_base` keeps every place inside the ring).
         debug_assert!(!free.stack.is_empty(), "no free slot for batch {seq}");
-        let place = free.stack.pop().unwrap_or(0) % self.slots as u32;
+        let place = free.stack.pop().unwrap_or(0);
         self.place_entry(seq).store(place, Ordering::Relaxed);
         Filling::new(seq, place)
     }
@@ -318,7 +318,8 @@ impl Ring {
         self.slots
     }
 
-    /// Where slot `place` starts, bytes from the mapping's start.
+    /// Where slot `place` starts, bytes from the mapping's start (taken modulo the slot
+    /// count: whatever a place says, it is inside the ring).
     fn slot_base(&self, place: u32) -> usize {
         self.slots_at + (u64::from(place) % self.slots) as usize * self.slot_bytes
     }
@@ -443,7 +444,7 @@ impl Ring {
     pub unsafe fn slot_ref(&self, seq: u64) -> SlotRef<'_> {
         // The recorder wrote the entry before publishing the batch (the caller's acquire
         // load of `published` saw that).
-        let place = self.place_entry(seq).load(Ordering::Relaxed) % self.slots as u32;
+        let place = self.place_entry(seq).load(Ordering::Relaxed);
         // SAFETY: the recorder wrote the header before publishing the slot.
         let header = unsafe { self.slot_header(place).read() };
         SlotRef {
