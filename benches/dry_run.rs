@@ -18,10 +18,11 @@ use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
-use draisine_engine::log::synthetic::info;
-use draisine_engine::log::{LogOptions, LogWriter, McapRecorder, NullRecorder, Recorder, RunEnd};
+use draisine_engine::record::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
+use draisine_log::synthetic::info;
+use draisine_log::{LogOptions, LogWriter, McapRecorder, RunEnd};
 use draisine_sim::SimPlant;
 
 /// The thread's CPU time (the machine is shared: wall time counts waiting for a core).

@@ -34,7 +34,7 @@ fn cpu_s() -> f64 {
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
-use draisine_engine::log::sweep::{self, Shard, Variation};
+use draisine::sweep::{self, Shard, Variation};
 use draisine_engine::robot;
 use draisine_engine::runner::RunConfig;
 

@@ -9,15 +9,15 @@
 
 use std::collections::BTreeMap;
 
+use crate::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
 use draisine_engine::automaton::Automaton;
 use draisine_engine::limits::Limits;
-use draisine_engine::log::Recorder;
-use draisine_engine::log::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
+use draisine_engine::record::Recorder;
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
@@ -273,7 +273,7 @@ impl DryRun {
 
 impl SweepRunner for DryRun {
     fn run(&self, spec: &RunSpec) -> RunResult {
-        self.run_spec(spec, &mut draisine_engine::log::NullRecorder)
+        self.run_spec(spec, &mut draisine_engine::record::NullRecorder)
     }
 }
 
@@ -307,7 +307,7 @@ fn cause_of(s: &Summary) -> String {
 }
 
 /// A run's result from its summary and segment statistics.
-fn result_of(s: &Summary, segments: Vec<draisine_engine::log::sweep::SegmentResult>) -> RunResult {
+fn result_of(s: &Summary, segments: Vec<crate::sweep::SegmentResult>) -> RunResult {
     RunResult {
         outcome: s.outcome.name().to_string(),
         success: s.expected,

@@ -7,15 +7,15 @@ use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use draisine_engine::log::synthetic::{info, synthetic_run};
-use draisine_engine::log::writer::END_METADATA;
-use draisine_engine::log::{LogOptions, LogReader, McapRecorder, RunEnd};
+use draisine_log::synthetic::{info, synthetic_run};
+use draisine_log::writer::END_METADATA;
+use draisine_log::{LogOptions, LogReader, McapRecorder, RunEnd};
 
 mod common;
 
 use common::{draisine_output as draisine, temp_dir};
 
-/// Write the synthetic run (3 s at 1 kHz; see `draisine_engine::log::synthetic`) to `path`.
+/// Write the synthetic run (3 s at 1 kHz; see `draisine_log::synthetic`) to `path`.
 fn write_log(path: &Path) {
     let mut recorder =
         McapRecorder::create(path, &info(), LogOptions::default()).expect("creates the log");

@@ -5,7 +5,7 @@
 //! standstill and path-tour missions end like the direct simulation (issue 6: same
 //! outcome, path error within 10%).
 
-use draisine_engine::log::LogReader;
+use draisine_log::LogReader;
 
 mod common;
 
@@ -92,7 +92,7 @@ fn a_heartbeat_loss_from_the_mission_ends_in_its_declared_safe_stop() {
         "first heartbeat_lost at {first:?}, failsafe at {t}"
     );
     // The events channel: the drivers' cause, then the failsafe, at the same tick.
-    let lines = draisine_engine::log::review::events(&reader);
+    let lines = draisine_review::review::events(&reader);
     let cause_at = lines
         .iter()
         .position(|e| e.detail == "drivers: heartbeat lost (node 3)");

@@ -23,11 +23,10 @@ use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::envelope_of;
 use draisine_behaviours::wheelie::check::TurnEnvelope;
 use draisine_engine::limits::Limits;
-use draisine_engine::log::{
-    BicycleGeometry, LogOptions, McapRecorder, Recorder, RunEnd, RunInfo, TickRecord,
-};
 use draisine_engine::mission::{check, parse};
+use draisine_engine::record::{Recorder, TickRecord};
 use draisine_engine::runner::{self, RunConfig, Summary};
+use draisine_log::{BicycleGeometry, LogOptions, McapRecorder, RunEnd, RunInfo};
 use draisine_sim::wheelie::ContactEvent;
 use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 
@@ -181,7 +180,7 @@ fn event_time(s: &Summary, kind: &str) -> Option<f64> {
 /// and the ride goes on after it.
 #[test]
 fn with_the_true_state_a_wheelie_on_a_straight_completes() {
-    let (s, rows, contact) = run(true, 1, &mut draisine_engine::log::NullRecorder);
+    let (s, rows, contact) = run(true, 1, &mut draisine_engine::record::NullRecorder);
     assert!(s.expected, "{:?}: {:?}", s.outcome, s.events);
     let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
     let at = |n: &str| names.iter().position(|m| *m == n).unwrap_or(usize::MAX);
@@ -225,8 +224,8 @@ fn with_the_true_state_a_wheelie_on_a_straight_completes() {
 /// The same seed gives the same run bit for bit through the engine and both handovers.
 #[test]
 fn the_same_seed_gives_the_same_wheelie_run_bit_for_bit() {
-    let (a, ra, ca) = run(true, 4, &mut draisine_engine::log::NullRecorder);
-    let (b, rb, cb) = run(true, 4, &mut draisine_engine::log::NullRecorder);
+    let (a, ra, ca) = run(true, 4, &mut draisine_engine::record::NullRecorder);
+    let (b, rb, cb) = run(true, 4, &mut draisine_engine::record::NullRecorder);
     assert_eq!(ra, rb);
     assert_eq!(ca, cb);
     assert_eq!(a.events.len(), b.events.len());
@@ -236,7 +235,7 @@ fn the_same_seed_gives_the_same_wheelie_run_bit_for_bit() {
 }
 
 /// The run's MCAP log shows the wheelie's modes, and `draisine review` reads it and draws
-/// the pitch figure (engine/src/log/figures.rs draws it when the pitch is not all 0).
+/// the pitch figure (review/src/figures.rs draws it when the pitch is not all 0).
 #[test]
 fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
     let dir = common::temp_dir("wheelie-log");
@@ -304,7 +303,7 @@ fn the_wheelie_log_shows_its_modes_and_review_plots_the_pitch() {
 #[test]
 fn through_the_sensors_and_estimator_a_wheelie_on_a_straight_completes() {
     for seed in 1..=3 {
-        let (s, rows, _) = run(false, seed, &mut draisine_engine::log::NullRecorder);
+        let (s, rows, _) = run(false, seed, &mut draisine_engine::record::NullRecorder);
         assert!(s.expected, "seed {seed}: {:?}: {:?}", s.outcome, s.events);
         assert!(event_time(&s, "front_wheel_lifted").is_some());
         assert!(event_time(&s, "landed").is_some());
@@ -341,7 +340,7 @@ fn through_the_sensors_the_narrow_alley_turns_180_degrees_on_the_rear_wheel() {
             3000.0,
             false,
             seed,
-            &mut draisine_engine::log::NullRecorder,
+            &mut draisine_engine::record::NullRecorder,
         );
         let lifted = event_time(&s, "front_wheel_lifted").expect("front_wheel_lifted");
         let landed = event_time(&s, "landed")

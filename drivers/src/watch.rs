@@ -13,7 +13,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use draisine_engine::log::{Event, EventKind, Recorder, TickRecord};
+use draisine_engine::record::{Event, EventKind, Recorder, TickRecord};
 use draisine_engine::{Command, Observation, Plant, PlantError};
 
 use crate::plant::{RobotPlant, TROUBLE_LOG_CAPACITY, TroubleChange};

@@ -18,8 +18,8 @@ use draisine_drivers::transport::emulated::{BusFault, BusFaultKind, EmulatedBus}
 use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
 use draisine_engine::automaton::Outcome;
 use draisine_engine::limits::Limits;
-use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::record::NullRecorder;
 use draisine_engine::registry::BehaviourRegistry;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;

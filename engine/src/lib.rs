@@ -17,17 +17,19 @@ pub mod automaton;
 pub mod behaviour;
 pub mod estimate;
 pub mod limits;
-pub mod log;
 pub mod mission;
 pub mod plant;
+pub mod record;
 pub mod registry;
 pub mod robot;
 pub mod robot_bus;
 pub mod runner;
 pub mod runtime;
 pub mod scenario;
-pub mod source;
 
 pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
+/// The RON span layer the mission language is read with (the `draisine-source` crate).
+pub use draisine_source as source;
 pub use estimate::{Estimator, Measurement};
+
 pub use plant::{Command, DriveState, Health, Observation, Plant, PlantError};

@@ -12,9 +12,9 @@
 //! summaries apart from that one field.
 
 use crate::automaton::Outcome;
-use crate::log::Recorder;
 use crate::plant::Observation;
 use crate::plant::{Plant, PlantError};
+use crate::record::Recorder;
 use crate::runtime::{Cause, Event, Runtime};
 
 /// Time given to the safe stop after a time-limit abort, s.

@@ -30,7 +30,7 @@
 //!    goes through [`Limits::clamp`] — the single place where commands meet the robot's
 //!    limits; a mission cannot bypass it.
 //! 8. **Recording.** Each tick ends by handing a [`TickRecord`] (observation, reference,
-//!    command before and after the clamp, mode, events) to the recorder (`log::Recorder`).
+//!    command before and after the clamp, mode, events) to the recorder (`record::Recorder`).
 //! 9. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
 //!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
 //!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
@@ -41,9 +41,9 @@ use petgraph::graph::NodeIndex;
 use crate::automaton::{Automaton, Outcome, Reset, Terminal};
 use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
 use crate::limits::Limits;
-use crate::log::{self, EventKind, Recorder, TickRecord};
 use crate::mission::signals::{Signal, SignalValues};
 use crate::plant::{Command, Observation};
+use crate::record::{self, EventKind, Recorder, TickRecord};
 use crate::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
 
 /// Most transitions taken in one tick before the runtime reports chattering.
@@ -52,7 +52,7 @@ pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
 pub const MAX_EVENTS_PER_TICK: usize = 16;
 
 /// Something that happened at a tick. Mode numbers index [`Runtime::mode_names`].
-/// The recorder receives each as a [`log::Event`] with a message written once, when
+/// The recorder receives each as a [`record::Event`] with a message written once, when
 /// the runtime was built (so recording allocates nothing).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
@@ -652,13 +652,13 @@ impl Runtime {
             }
         }
 
-        let mut logged = [log::Event {
+        let mut logged = [record::Event {
             kind: EventKind::Info,
             message: "",
         }; MAX_EVENTS_PER_TICK];
         for (slot, e) in logged.iter_mut().zip(&self.events.items[..self.events.len]) {
             let (kind, message) = self.messages.of(e, &self.names);
-            *slot = log::Event { kind, message };
+            *slot = record::Event { kind, message };
         }
         recorder.record(&TickRecord {
             t_s: o.t_s,

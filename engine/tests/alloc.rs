@@ -6,8 +6,8 @@ mod common;
 use std::sync::atomic::Ordering;
 
 use common::*;
-use draisine_engine::log::NullRecorder;
 use draisine_engine::plant::Plant;
+use draisine_engine::record::NullRecorder;
 
 #[path = "common/counting_alloc.rs"]
 mod counting_alloc;

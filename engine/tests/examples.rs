@@ -3,8 +3,8 @@
 mod common;
 
 use common::*;
-use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::record::NullRecorder;
 use draisine_engine::runner::{self, RunConfig};
 use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::{ScenarioItem, SensorFault, Trigger};

@@ -11,8 +11,8 @@
 mod common;
 
 use common::*;
-use draisine_engine::log::NullRecorder;
 use draisine_engine::plant::Plant;
+use draisine_engine::record::NullRecorder;
 use proptest::prelude::*;
 
 fn step() -> impl Strategy<Value = String> {

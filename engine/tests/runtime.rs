@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 use common::*;
 use draisine_engine::automaton::Outcome;
-use draisine_engine::log::{EventKind, NullRecorder, Recorder, TickRecord};
 use draisine_engine::plant::Plant;
+use draisine_engine::record::{EventKind, NullRecorder, Recorder, TickRecord};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::{Cause, Event, MAX_TRANSITIONS_PER_TICK, Runtime};
 

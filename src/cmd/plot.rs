@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use draisine_engine::log::figures::{plan_of, write_plan};
+use draisine_review::figures::{plan_of, write_plan};
 use miette::{IntoDiagnostic, WrapErr};
 
 use super::setup;

@@ -11,7 +11,8 @@
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-use draisine_engine::log::{McapRecorder, Recorder, TickRecord};
+use draisine_engine::record::{Recorder, TickRecord};
+use draisine_log::McapRecorder;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 
 /// Wall time before the bar appears: a shorter run shows none.

@@ -4,7 +4,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use draisine_engine::log::{LogReader, Summary, figures, repair, review};
+use draisine_log::{LogReader, repair};
+use draisine_review::Summary;
+use draisine_review::figures;
+use draisine_review::review;
 use miette::{IntoDiagnostic, WrapErr};
 
 /// Arguments of `draisine review`.

@@ -9,9 +9,6 @@ use std::process::ExitCode;
 
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
-use draisine_engine::log::{
-    BicycleGeometry, LogCompression, LogOptions, LogWriter, McapRecorder, RunEnd, RunInfo,
-};
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
 use draisine_engine::mission::parse::Loaded;
@@ -19,6 +16,9 @@ use draisine_engine::registry::BehaviourSpec;
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;
+use draisine_log::{
+    BicycleGeometry, LogCompression, LogOptions, LogWriter, McapRecorder, RunEnd, RunInfo,
+};
 use miette::{IntoDiagnostic, WrapErr};
 
 /// A mission ready to run: loaded, checked, compiled, with its runtime.

@@ -2,10 +2,12 @@
 //! nothing, it only exercises every channel with signals whose statistics are known in
 //! closed form (see each field below).
 
-use crate::behaviour::{BehaviourStatus, Reference};
-use crate::log::record::{Event, EventKind, Recorder, TickRecord};
-use crate::log::writer::RunInfo;
-use crate::plant::{Command, Observation};
+use draisine_engine::behaviour::{BehaviourStatus, Reference};
+use draisine_engine::record::{Event, EventKind, Recorder, TickRecord};
+use std::io::Cursor;
+
+use crate::writer::{LogOptions, LogStats, McapRecorder, RunEnd, RunInfo};
+use draisine_engine::plant::{Command, Observation};
 
 /// A made-up run: a circle of radius 5 m at 2 m/s with a roll oscillation, three modes
 /// (`balance` until 1 s, `track` until 3 s, `stop` after), a failsafe event at 3 s,
@@ -107,4 +109,32 @@ pub fn info() -> RunInfo {
         geometry: Default::default(),
         warnings: Vec::new(),
     }
+}
+
+/// The synthetic run of `seconds` at 1 kHz recorded in memory with `options`: the
+/// finished log's bytes, the recorder's statistics and the number of ticks.
+pub fn write_log(seconds: f64, options: LogOptions) -> (Vec<u8>, LogStats, u64) {
+    let mut recorder =
+        McapRecorder::new(Cursor::new(Vec::new()), &info(), options).expect("recorder starts");
+    let ticks = synthetic_run(&mut recorder, seconds, 1000.0);
+    let stats = {
+        let r = &mut recorder;
+        assert!(r.error().is_none());
+        r.stats()
+    };
+    let bytes = finish_to_vec(recorder);
+    (bytes, stats, ticks)
+}
+
+/// Finish an in-memory recorder as a run that ended in its expected failsafe, giving
+/// the log's bytes.
+pub fn finish_to_vec(recorder: McapRecorder<Cursor<Vec<u8>>>) -> Vec<u8> {
+    let end = RunEnd {
+        outcome: "failsafe".into(),
+        reason: "abs(roll) > 8 deg for 50 ms".into(),
+        expected: true,
+        wall_time_s: 0.5,
+    };
+    let (_, cursor) = recorder.finish_into_inner(&end).expect("finishes");
+    cursor.into_inner()
 }

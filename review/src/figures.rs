@@ -14,10 +14,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::log::reader::{LogReader, SignalTable};
-use crate::log::review::{ModeSpan, mode_spans, planned_path};
-use crate::log::signals::{COMMAND, ESTIMATE, REFERENCE, STATE, TRACKING};
-use crate::log::writer::LogError;
+use crate::review::{ModeSpan, mode_spans, planned_path};
+use draisine_log::reader::{LogReader, SignalTable};
+use draisine_log::signals::{COMMAND, ESTIMATE, REFERENCE, STATE, TRACKING};
+use draisine_log::writer::LogError;
 
 const FONT: &str = "serif";
 const SIZE: (u32, u32) = (1000, 560);
@@ -585,8 +585,8 @@ pub struct Plan {
     pub marks: Vec<PlanMark>,
 }
 
-fn balance_name(b: &crate::registry::BalanceSpec) -> String {
-    use crate::registry::BalanceKind;
+fn balance_name(b: &draisine_engine::registry::BalanceSpec) -> String {
+    use draisine_engine::registry::BalanceKind;
     match b.kind {
         BalanceKind::Flywheel => "flywheel".into(),
         BalanceKind::Switching => "switching".into(),
@@ -596,9 +596,9 @@ fn balance_name(b: &crate::registry::BalanceSpec) -> String {
 }
 
 /// The plan of a compiled mission.
-pub fn plan_of(automaton: &crate::automaton::Automaton) -> Plan {
-    use crate::automaton::{Terminal, TransitionKind};
-    use crate::registry::{BehaviourSpec, WheeliePhase};
+pub fn plan_of(automaton: &draisine_engine::automaton::Automaton) -> Plan {
+    use draisine_engine::automaton::{Terminal, TransitionKind};
+    use draisine_engine::registry::{BehaviourSpec, WheeliePhase};
     let g = &automaton.graph;
     let mut segments = Vec::new();
     let mut marks = Vec::new();
@@ -679,8 +679,8 @@ pub fn plan_of(automaton: &crate::automaton::Automaton) -> Plan {
                             mode.name,
                             angle_rad.to_degrees(),
                             match turn {
-                                crate::mission::path::Turn::Left => "left",
-                                crate::mission::path::Turn::Right => "right",
+                                draisine_engine::mission::path::Turn::Left => "left",
+                                draisine_engine::mission::path::Turn::Right => "right",
                             }
                         ),
                     });
@@ -878,8 +878,8 @@ mod tests {
 
     #[test]
     fn the_plan_follows_the_step_sequence_and_marks_its_events() {
-        use crate::limits::Limits;
-        use crate::mission::{check, compile, parse};
+        use draisine_engine::limits::Limits;
+        use draisine_engine::mission::{check, compile, parse};
         let text = r#"Mission(
             name: "plan-test",
             robot: "robots/passol.ron",

@@ -1,3 +1,5 @@
+//! # draisine-source
+//!
 //! Located diagnostics for RON files.
 //!
 //! Draisine's mission files and robot parameter files are RON. This module parses them
@@ -9,7 +11,7 @@
 //! check pass a [`Diagnostics`].
 //!
 //! ```
-//! use draisine_engine::source::{self, Diagnostic, Spanned};
+//! use draisine_source::{self as source, Diagnostic, Spanned};
 //!
 //! #[derive(serde::Deserialize)]
 //! #[serde(deny_unknown_fields)]

@@ -3,7 +3,7 @@
 //!
 //! One producer (the recorder, on the control thread) fills a slot in place and publishes
 //! it; one consumer (the writer: a thread of this process, or a writer process forked
-//! from it, see [`crate::log::writer`]) writes the published slots in order and marks
+//! from it, see [`crate::writer`]) writes the published slots in order and marks
 //! them consumed. The mapping is `MAP_SHARED | MAP_ANONYMOUS`, so a forked writer sees
 //! every slot the recorder publishes, and keeps seeing them after the recorder's process
 //! is gone: that is what lets a killed run's log lose only the slot being filled.
@@ -32,7 +32,7 @@ use std::mem::{align_of, size_of};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
-use crate::log::record::{EventKind, TickRecord};
+use draisine_engine::record::{EventKind, TickRecord};
 
 /// One tick as the writer gets it: the record's values, its borrowed text (a new mode's
 /// name, the events' messages) copied into the slot's text.
@@ -589,8 +589,8 @@ impl SlotRef<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behaviour::{BehaviourStatus, Reference};
-    use crate::plant::{Command, Observation};
+    use draisine_engine::behaviour::{BehaviourStatus, Reference};
+    use draisine_engine::plant::{Command, Observation};
 
     fn tick(t_s: f64) -> TickCopy {
         TickCopy {

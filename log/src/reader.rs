@@ -12,8 +12,8 @@ use std::path::Path;
 
 use mcap::records::{self, Record};
 
-use crate::log::signals::{self, ESTIMATE, MODE_SCHEMA, ON_CHANGE, SAMPLING_KEY};
-use crate::log::writer::LogError;
+use crate::signals::{self, ESTIMATE, MODE_SCHEMA, ON_CHANGE, SAMPLING_KEY};
+use crate::writer::LogError;
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 

@@ -124,15 +124,13 @@ impl<'de, T: Deserialize<'de>> Deserialize<'de> for Spanned<T> {
             type Value = Spanned<T>;
 
             fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str(
-                    "a value read by draisine_engine::source (Spanned needs its deserializer)",
-                )
+                f.write_str("a value read by draisine_source (Spanned needs its deserializer)")
             }
 
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Spanned<T>, A::Error> {
                 let unsupported = || {
                     de::Error::custom(
-                        "Spanned<T> needs draisine_engine::source's deserializer, and cannot be \
+                        "Spanned<T> needs draisine_source's deserializer, and cannot be \
                          used inside #[serde(flatten)] or #[serde(untagged)] types",
                     )
                 };

@@ -7,14 +7,14 @@ use std::path::{Path, PathBuf};
 use foxglove::Decode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 
-use crate::log::reader::{ChannelData, LogReader, SignalTable};
-use crate::log::record::EventKind;
-use crate::log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, TRACKING};
-use crate::log::writer::{
+use draisine_engine::record::EventKind;
+use draisine_log::reader::{ChannelData, LogReader, SignalTable};
+use draisine_log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, TRACKING};
+use draisine_log::writer::{
     END_METADATA, EVENTS_TOPIC, LogError, PLANNED_PATH_TOPIC, RUN_METADATA, TF_TOPIC,
 };
 
-/// One stay in a mode: the sim summary's [`crate::runner::ModeSpan`] and its duration.
+/// One stay in a mode: the sim summary's [`draisine_engine::runner::ModeSpan`] and its duration.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModeSpan {
     /// The mode's name.
@@ -31,7 +31,7 @@ pub struct ModeSpan {
 /// One event of the log: the sim summary's own event type (`t_s`, `kind`, `detail`), so
 /// `draisine review --json` and `draisine sim --summary-json` agree on its keys. The kind is
 /// the log's [`EventKind`] name (`"failsafe"`, `"transition"`, ...).
-pub type EventLine = crate::runner::EventEntry;
+pub type EventLine = draisine_engine::runner::EventEntry;
 
 /// Time each command channel spent clamped by the robot's limits, and its peak.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -86,7 +86,7 @@ pub struct LogHealth {
 }
 
 /// The summary of a run, read from its log. Every key of the sim summary
-/// ([`crate::runner::Summary`]: `mission`, `outcome`, `expected`, `sim_time_s`,
+/// ([`draisine_engine::runner::Summary`]: `mission`, `outcome`, `expected`, `sim_time_s`,
 /// `wall_time_s`, `distance_m`, `max_abs_roll_deg`, `path_error_rms_m`, `path_error_max_m`,
 /// `modes`, `events`, the last two with the same keys per entry) comes first, in its order;
 /// the rest is what only a log tells.

@@ -1,7 +1,7 @@
 //! Cost of logging one tick at the full rate, and bytes per simulated minute.
 //!
 //! `cargo bench -p draisine-engine --bench log`. The synthetic run exercises every channel
-//! (see `draisine_engine::log::synthetic`); `no_log` is the synthetic run's own cost, to
+//! (see `draisine_log::synthetic`); `no_log` is the synthetic run's own cost, to
 //! subtract. Each compression's time is the work of both threads (the copies on the
 //! recording side, the encoding, compression and writing on the recording thread) and
 //! their 25 hand-overs per simulated second, so on a loaded machine it also measures the
@@ -13,10 +13,9 @@ use std::hint::black_box;
 use std::io::Cursor;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use draisine_engine::log::synthetic::{info, synthetic_run};
-use draisine_engine::log::{
-    LogCompression, LogOptions, McapRecorder, Recorder, RunEnd, TickRecord,
-};
+use draisine_engine::record::{Recorder, TickRecord};
+use draisine_log::synthetic::{info, synthetic_run};
+use draisine_log::{LogCompression, LogOptions, McapRecorder, RunEnd};
 
 /// A recorder that only makes the compiler keep each tick (the synthetic run's own cost).
 struct Keep;

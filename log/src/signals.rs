@@ -12,8 +12,8 @@ use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use crate::log::record::TickRecord;
-use crate::plant::{Command, DriveState, Observation};
+use draisine_engine::plant::{Command, DriveState, Observation};
+use draisine_engine::record::TickRecord;
 
 /// One group of numeric signals: a channel of the log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

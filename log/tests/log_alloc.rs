@@ -7,10 +7,11 @@
 use std::io::Cursor;
 use std::sync::atomic::Ordering;
 
-use draisine_engine::log::synthetic::{info, synthetic_run};
-use draisine_engine::log::{LogOptions, LogReader, McapRecorder, Recorder, RunEnd, TickRecord};
+use draisine_engine::record::{Recorder, TickRecord};
+use draisine_log::synthetic::{info, synthetic_run};
+use draisine_log::{LogOptions, LogReader, McapRecorder, RunEnd};
 
-#[path = "common/counting_alloc.rs"]
+#[path = "../../engine/tests/common/counting_alloc.rs"]
 mod counting_alloc;
 use counting_alloc::{ALLOCATIONS, ARMED};
 

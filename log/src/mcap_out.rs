@@ -19,7 +19,7 @@ use std::io::Write;
 
 use mcap::records::op;
 
-use crate::log::writer::{LogCompression, LogError};
+use crate::writer::{LogCompression, LogError};
 
 /// The MCAP magic, at both ends of a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";

@@ -1,7 +1,7 @@
 //! [`McapRecorder`]: the [`Recorder`] that writes a run to one MCAP file Foxglove opens
 //! with no plugin.
 //!
-//! What goes in (topics, schemas): the numeric groups of [`crate::log::signals`]
+//! What goes in (topics, schemas): the numeric groups of [`crate::signals`]
 //! (`/state`, `/estimate`, `/reference`, `/tracking`, `/command`, `/limits`, `/health`,
 //! protobuf, one message per recorded tick), `/mode` (`draisine.Mode`, at each change and at
 //! the end, for the State Transitions panel), `/events` (`foxglove.Log`), `/tf`
@@ -28,7 +28,7 @@
 //!   is killed (a crash, SIGKILL, an abort), it writes every slot the run handed over,
 //!   then MCAP's summary section (the file is whole, with no `draisine.end` record: it
 //!   reads as a run that did not end), and exits; until then it holds an exclusive
-//!   `flock` on the file, which [`crate::log::LogReader::open`] waits for. Only the slot
+//!   `flock` on the file, which [`crate::LogReader::open`] waits for. Only the slot
 //!   being filled is lost: at most one flush interval. So the run need not wait for the
 //!   writer: it hands over up to 63 slots ahead of it (2.5 s of simulated time at the
 //!   default interval), and waits only when they are all unwritten. (Were both processes
@@ -62,19 +62,15 @@ use std::path::Path;
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-use crate::log::cpus::WriterCpus;
-use crate::log::mcap_out::McapOut;
+use crate::cpus::WriterCpus;
+use crate::mcap_out::McapOut;
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
-use crate::log::record::{EventKind, Recorder, TickRecord};
-use crate::log::ring::{
-    ENDED, FAILED, Filling, RUNNING, Ring, SlotEnd, SlotKind, SlotRef, TickCopy,
-};
-use crate::log::scene::{self, BicycleGeometry, seconds_to_ns};
-use crate::log::signals::{
-    self, GROUPS, KEYFRAME_S, MODE_SCHEMA, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY,
-};
+use crate::ring::{ENDED, FAILED, Filling, RUNNING, Ring, SlotEnd, SlotKind, SlotRef, TickCopy};
+use crate::scene::{self, BicycleGeometry, seconds_to_ns};
+use crate::signals::{self, GROUPS, KEYFRAME_S, MODE_SCHEMA, MODE_TOPIC, ON_CHANGE, SAMPLING_KEY};
+use draisine_engine::record::{EventKind, Recorder, TickRecord};
 
 /// Topic of the events channel (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";

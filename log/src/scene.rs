@@ -18,7 +18,7 @@ use foxglove::schemas::{
     Vector3, line_primitive,
 };
 
-use crate::plant::Observation;
+use draisine_engine::plant::Observation;
 
 /// Dimensions of the bicycle model drawn in the 3D panel, m.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
