@@ -34,9 +34,9 @@ fn cpu_s() -> f64 {
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
-use draisine_engine::log::sweep::{self, Shard, Variation};
-use draisine_engine::robot;
+use draisine::sweep::{self, Shard, Variation};
 use draisine_engine::runner::RunConfig;
+use draisine_sim::robot;
 
 /// Enough runs that the two workers end together: with 16, the runs' lengths (a run that
 /// falls ends early) left one worker idle at the end, and the speed-up read 1.61.

@@ -9,19 +9,19 @@
 
 use std::collections::BTreeMap;
 
+use crate::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
 use draisine_engine::automaton::Automaton;
 use draisine_engine::limits::Limits;
 use draisine_engine::log::Recorder;
-use draisine_engine::log::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
-use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::Scenario;
+use draisine_sim::robot::Robot;
 use draisine_sim::wheelie::WheelieParams;
 use draisine_sim::{Configuration, ModelParams, ObservationSource, SimOptions, SimPlant};
 
@@ -165,18 +165,19 @@ impl DryRun {
     /// comes back as text. (The CLI loads through `draisine validate`'s loader, which
     /// prints located diagnostics and takes overrides.)
     pub fn load(path: &std::path::Path, config: RunConfig) -> Result<DryRun, String> {
-        use draisine_engine::mission::{check, parse};
+        use draisine_engine::mission::parse;
         let loaded = parse::load_file(path).map_err(|d| d.to_string())?;
-        let robot = parse::load_robot(&loaded, None).map_err(|d| d.to_string())?;
+        let file = crate::robot::load_for(&loaded, None).map_err(|d| d.to_string())?;
         let robot_path = parse::robot_path(&loaded);
         let gains_path = robot_path
             .parent()
             .unwrap_or(std::path::Path::new("."))
-            .join(format!("{}-gains.ron", robot.name));
+            .join(format!("{}-gains.ron", file.robot.name));
         let gains = GainTable::load(&gains_path).map_err(|e| e.to_string())?;
-        let limits =
-            Limits::from_robot(&robot).within(&draisine_behaviours::registry::envelope_of(&gains));
-        let checked = check::check(&loaded, &limits).map_err(|d| d.to_string())?;
+        let limits = Limits::from_section(&file.robot.limits)
+            .within(&draisine_behaviours::registry::envelope_of(&gains));
+        let checked = file.check(&loaded, &limits).map_err(|d| d.to_string())?;
+        let robot = file.robot;
         let wheelie = wheelie_section(&robot_path, &robot)?;
         Ok(DryRun::new(robot, gains, &checked, limits, config).with_wheelie(wheelie))
     }
@@ -307,7 +308,7 @@ fn cause_of(s: &Summary) -> String {
 }
 
 /// A run's result from its summary and segment statistics.
-fn result_of(s: &Summary, segments: Vec<draisine_engine::log::sweep::SegmentResult>) -> RunResult {
+fn result_of(s: &Summary, segments: Vec<crate::sweep::SegmentResult>) -> RunResult {
     RunResult {
         outcome: s.outcome.name().to_string(),
         success: s.expected,

@@ -2,3 +2,5 @@
 //! benchmarks and tests (the binary in `src/main.rs` only parses arguments and wires).
 
 pub mod dry_run;
+pub mod robot;
+pub mod sweep;

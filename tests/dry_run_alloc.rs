@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use draisine::dry_run::DryRun;
-use draisine_engine::log::sweep::{RunSpec, SweepRunner};
+use draisine::sweep::{RunSpec, SweepRunner};
 use draisine_engine::runner::RunConfig;
 
 #[path = "../engine/tests/common/counting_alloc.rs"]

@@ -77,7 +77,7 @@ impl Recorder for Trace<'_> {
 
 struct Setup {
     dry: DryRun,
-    robot: draisine_engine::robot::Robot,
+    robot: draisine_sim::robot::Robot,
     scenario: draisine_engine::scenario::Scenario,
 }
 
@@ -91,7 +91,8 @@ fn setup() -> Setup {
 fn setup_of(mission: &str, max_time_s: f64) -> Setup {
     let path = common::root().join(mission);
     let loaded = parse::load_file(&path).expect("the mission parses");
-    let robot = parse::load_robot(&loaded, None).expect("its robot loads");
+    let robot =
+        parse::load_robot(&loaded, None, draisine_sim::robot::load_file).expect("its robot loads");
     let robot_path = parse::robot_path(&loaded);
     let gains_path = robot_path.with_file_name("passol-gains.ron");
     let gains = GainTable::load(&gains_path).expect("the gain table loads");
@@ -99,7 +100,7 @@ fn setup_of(mission: &str, max_time_s: f64) -> Setup {
     if mission == NARROW_ALLEY {
         envelope.max_wheelie_angle_rad = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
     }
-    let limits = Limits::from_robot(&robot).within(&envelope);
+    let limits = Limits::from_section(&robot.limits).within(&envelope);
     let checked = check::check(&loaded, &limits).expect("the mission checks");
     let wheelie = wheelie_section(&robot_path, &robot).expect("the wheelie section loads");
     assert!(

@@ -8,10 +8,10 @@
 use crate::estimator::StateEstimator;
 use crate::gains::GainTable;
 use draisine_engine::behaviour::merge_channels;
-use draisine_engine::robot::Robot;
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Behaviour, Command, Observation, Plant, PlantError, Reference};
 use draisine_sim::full::ix;
+use draisine_sim::robot::Robot;
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
 /// One recorded tick.

@@ -248,7 +248,7 @@ mod tests {
 
     fn balance() -> FlywheelBalance {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/passol.ron");
-        let robot = draisine_engine::robot::load_file(std::path::Path::new(path)).expect("robot");
+        let robot = draisine_sim::robot::load_file(std::path::Path::new(path)).expect("robot");
         let g = GainTable::passol().expect("gains");
         let p = DesignParams::from_robot(&robot);
         let geo = BalancerGeometry::from_robot(&robot, &p);

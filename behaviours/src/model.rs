@@ -79,7 +79,7 @@ impl BalancerGeometry {
     }
 
     /// From a robot file.
-    pub fn from_robot(robot: &draisine_engine::robot::Robot, p: &DesignParams) -> Self {
+    pub fn from_robot(robot: &draisine_sim::robot::Robot, p: &DesignParams) -> Self {
         BalancerGeometry::new(p, ShiftParams::from_robot(robot, p))
     }
 

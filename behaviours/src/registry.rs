@@ -36,9 +36,9 @@ use draisine_engine::registry::WheeliePhase;
 use draisine_engine::registry::{
     BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
 };
-use draisine_engine::robot::Robot;
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::params::ModelParams;
+use draisine_sim::robot::Robot;
 use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// The behaviours of `draisine-behaviours`, for one robot and gain table.

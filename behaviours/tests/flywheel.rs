@@ -8,9 +8,9 @@ use draisine_behaviours::closed_loop::{RunSetup, recovers, region_of_attraction}
 use draisine_behaviours::flywheel::{FlywheelBalance, ShiftPolicy};
 use draisine_behaviours::model::{BalancerGeometry, DesignParams};
 use draisine_engine::Behaviour;
-use draisine_engine::robot::Robot;
 use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
 use draisine_sim::Configuration;
+use draisine_sim::robot::Robot;
 
 fn make(r: &Robot, policy: ShiftPolicy) -> Box<dyn Behaviour> {
     let p = DesignParams::from_robot(r);

@@ -7,7 +7,7 @@ use draisine_behaviours::closed_loop::{RunSetup, run};
 use draisine_behaviours::flywheel::{FlywheelBalance, ShiftPolicy};
 use draisine_behaviours::model::{BalancerGeometry, DesignParams};
 use draisine_engine::Reference;
-use draisine_engine::robot::{Param, Robot};
+use draisine_sim::robot::{Param, Robot};
 
 /// Which end of a parameter's range.
 #[derive(Clone, Copy, Debug)]

@@ -8,11 +8,7 @@ use draisine_behaviours::closed_loop::{RunSetup, run};
 use draisine_behaviours::model::{BalancerGeometry, DesignParams};
 use draisine_engine::Reference;
 
-fn design() -> (
-    draisine_engine::robot::Robot,
-    DesignParams,
-    BalancerGeometry,
-) {
+fn design() -> (draisine_sim::robot::Robot, DesignParams, BalancerGeometry) {
     let r = robot();
     let p = DesignParams::from_robot(&r);
     let g = BalancerGeometry::from_robot(&r, &p);

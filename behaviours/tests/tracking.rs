@@ -9,9 +9,9 @@ use draisine_behaviours::model::DesignParams;
 use draisine_behaviours::track::{Tracker, figure_eight};
 use draisine_engine::Reference;
 use draisine_engine::mission::path::{Path, Pose, Shape, SpeedProfile, Turn};
-use draisine_engine::robot::Robot;
 use draisine_sim::Configuration;
 use draisine_sim::full::{Locks, ix};
+use draisine_sim::robot::Robot;
 use std::sync::Arc;
 
 fn tracker(r: &Robot, path: Arc<Path>, profile: SpeedProfile, gamma: f64) -> Tracker {

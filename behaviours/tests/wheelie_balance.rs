@@ -299,9 +299,8 @@ fn the_check_reads_the_robot_file() {
     // hop, inside TESTED) is feasible when the robot file's rear drive lifts the front
     // (456 N, lift_off_force), else the reason; never a panic.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions/robots/");
-    let robot =
-        draisine_engine::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
-            .expect("robot file loads");
+    let robot = draisine_sim::robot::load_file(std::path::Path::new(&format!("{dir}passol.ron")))
+        .expect("robot file loads");
     let text = std::fs::read_to_string(format!("{dir}passol-wheelie.ron")).expect("exists");
     let wheelie = draisine_sim::wheelie::WheelieParams::from_ron_str(&text).expect("parses");
     let got = check_wheelie_turn(&robot, &wheelie, 1f64.to_radians(), 1.0);

@@ -317,8 +317,8 @@ pub mod mode {
 }
 
 /// The 0x6060 value of a robot-file drive mode.
-pub const fn mode_value(m: draisine_engine::robot_bus::DriveMode) -> i8 {
-    use draisine_engine::robot_bus::DriveMode as M;
+pub const fn mode_value(m: crate::bus::DriveMode) -> i8 {
+    use crate::bus::DriveMode as M;
     match m {
         M::CyclicSynchronousTorque => mode::CYCLIC_SYNC_TORQUE,
         M::CyclicSynchronousPosition => mode::CYCLIC_SYNC_POSITION,

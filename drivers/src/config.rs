@@ -6,7 +6,7 @@
 
 use std::f64::consts::TAU;
 
-use draisine_engine::robot_bus::{
+use crate::bus::{
     BusSection, DriveBus, DriveMode, DriveObject, DriveScaling, FieldKind, SensorBus, SensorFrame,
     SensorSignal,
 };

@@ -14,7 +14,7 @@
 //! no frames at all), a node that stops only its heartbeat. Bus faults (loss, delay,
 //! malformed frames, bus-off) are the emulated bus's ([`crate::transport::emulated`]).
 
-use draisine_engine::robot_bus::{DriveObject, DriveScaling, SensorSignal};
+use crate::bus::{DriveObject, DriveScaling, SensorSignal};
 use draisine_engine::scenario::Actuator;
 use draisine_engine::{Command, Measurement, PlantError};
 

@@ -9,12 +9,15 @@
 //!   backends;
 //! - [`canopen`]: CiA 301 services (NMT, SDO, PDO, SYNC, heartbeat, EMCY);
 //! - [`cia402`]: the drive profile's state machine, statusword and controlword;
-//! - [`config`]: the robot file's `bus` section, checked and compiled;
+//! - [`bus`]: the robot file's `bus` section (CANopen layouts) and its nodes, what the
+//!   mission checks may fault ([`bus::BusNodes`]);
+//! - [`config`]: the `bus` section checked and compiled;
 //! - [`plant`]: [`plant::RobotPlant`], the SYNC-driven cycle, the watchdog and arming;
 //! - [`watch`]: the watchdog's changes as events of the run's log;
 //! - [`emulator`]: emulated CiA 402 drives, IMU and wheel encoder on the emulated bus,
 //!   with the physics behind them supplied through [`emulator::EmulatedPhysics`].
 
+pub mod bus;
 pub mod canopen;
 pub mod cia402;
 pub mod config;

@@ -13,7 +13,7 @@
 //! Nothing in a cycle allocates; time comes from the bus ([`CanBus::now_s`]).
 //! Unarmed, the drives are never enabled and no receive PDO is sent at all.
 
-use draisine_engine::robot_bus::{DriveMode, SensorSignal};
+use crate::bus::{DriveMode, SensorSignal};
 use draisine_engine::scenario::{Actuator, Scenario, ScenarioItem};
 use draisine_engine::{
     Command, DriveState, Estimator, Health, Measurement, Observation, Plant, PlantError,
@@ -1164,7 +1164,7 @@ impl<B: CanBus> RobotPlant<B> {
         if layout
             .objects()
             .iter()
-            .any(|m| m.object == draisine_engine::robot_bus::DriveObject::Statusword)
+            .any(|m| m.object == crate::bus::DriveObject::Statusword)
         {
             match State402::from_statusword(values.statusword) {
                 Some(s) => {

@@ -3,10 +3,10 @@
 //! `draisine run --emulate` drives the same model `draisine sim` does, through the whole
 //! driver stack. This is the only place the drivers name the simulator.
 
-use draisine_engine::robot::Robot;
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Command, Measurement, Plant, PlantError};
 use draisine_sim::plant::{ObservationSource, SimOptions, SimPlant};
+use draisine_sim::robot::Robot;
 
 use crate::emulator::EmulatedPhysics;
 

@@ -2,12 +2,12 @@
 
 mod common;
 
+use draisine_drivers::bus::DriveObject;
 use draisine_drivers::config::BusConfig;
 use draisine_drivers::transport::emulated::{
     BusFault, BusFaultKind, EmulatedBus, EmulatedNodes, Outbox,
 };
 use draisine_drivers::{BusEvent, CanBus, Frame};
-use draisine_engine::robot_bus::DriveObject;
 
 /// Nodes that answer every frame from the master with three frames of decreasing id.
 struct Echo;
@@ -99,7 +99,7 @@ fn the_fixture_compiles_with_its_budget() {
     assert!((load - 0.7078).abs() < 0.001, "load {load}");
 }
 
-fn err(edit: impl FnOnce(&mut draisine_engine::robot_bus::BusSection)) -> String {
+fn err(edit: impl FnOnce(&mut draisine_drivers::bus::BusSection)) -> String {
     let mut s = common::bus_section();
     edit(&mut s);
     BusConfig::compile(&s).unwrap_err().to_string()
@@ -152,7 +152,7 @@ fn bad_bus_sections_are_refused_with_where_and_why() {
     let e = err(|s| s.sync_window_s = 0.003);
     assert!(e.contains("below the SYNC period"), "{e}");
     let e = err(|s| {
-        if let draisine_engine::robot_bus::DriveScaling::Rotary { wheel_radius_m, .. } =
+        if let draisine_drivers::bus::DriveScaling::Rotary { wheel_radius_m, .. } =
             &mut s.drives[2].scaling
         {
             *wheel_radius_m = None;
@@ -163,10 +163,10 @@ fn bad_bus_sections_are_refused_with_where_and_why() {
 
 #[test]
 fn the_bus_section_loads_inside_the_robot_file() {
-    // passol.ron carries the fixture as its `bus` section: the engine's robot loader
+    // passol.ron carries the fixture as its `bus` section: the drivers' section loader
     // (located diagnostics, hex literals) reads it, and it equals the fixture the driver
     // tests use.
     let robot = include_str!("../../missions/robots/passol.ron");
-    let r = draisine_engine::robot::load_str(robot, "passol.ron").expect("passol.ron loads");
-    assert_eq!(r.bus, Some(common::bus_section()));
+    let bus = draisine_drivers::bus::load_str(robot, "passol.ron").expect("passol.ron loads");
+    assert_eq!(bus, Some(common::bus_section()));
 }

@@ -3,6 +3,7 @@
 
 mod common;
 
+use draisine_drivers::bus::{DriveObject, FieldKind, PdoBus};
 use draisine_drivers::canopen::pdo::{DriveValues, PdoKind, PdoLayout};
 use draisine_drivers::canopen::sdo::{AbortCode, ObjectDictionary, SdoClient, SdoServer};
 use draisine_drivers::canopen::{emcy, heartbeat, nmt, sync};
@@ -12,7 +13,6 @@ use draisine_drivers::frame::Received;
 use draisine_drivers::transport::candump::parse_line;
 use draisine_drivers::{BusError, BusEvent, CanBus, Frame, RobotPlant};
 use draisine_engine::Plant;
-use draisine_engine::robot_bus::{DriveObject, FieldKind, PdoBus};
 use proptest::prelude::*;
 
 fn frame() -> impl Strategy<Value = Frame> {

@@ -75,11 +75,15 @@ fn run_mission(mission: &str, faults: Vec<Fault>, seed: u64) -> Run {
 fn run_mission_file(path: &std::path::Path, faults: Vec<Fault>, seed: u64) -> Run {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let loaded = parse::load_file(path).unwrap();
-    let robot = parse::load_robot(&loaded, None).unwrap();
+    let robot = parse::load_robot(&loaded, None, draisine_sim::robot::load_file).unwrap();
     let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron")).unwrap();
     let registry = Registry::new(&robot, gains.clone());
-    let limits = Limits::from_robot(&robot).within(&registry.envelope());
-    let checked = check::check(&loaded, &limits).unwrap();
+    let limits = Limits::from_section(&robot.limits).within(&registry.envelope());
+    let section = draisine_drivers::bus::load_file(&parse::robot_path(&loaded))
+        .unwrap()
+        .expect("passol.ron has a bus section");
+    let nodes = draisine_drivers::bus::BusNodes::of(&section);
+    let checked = check::check_with(&loaded, &limits, &nodes).unwrap();
     let mut runtime = Runtime::new(
         compile::compile(&checked),
         &registry,
@@ -87,8 +91,7 @@ fn run_mission_file(path: &std::path::Path, faults: Vec<Fault>, seed: u64) -> Ru
         1.0 / robot.control_rate_hz,
     )
     .unwrap();
-    let section = robot.bus.as_ref().expect("passol.ron has a bus section");
-    let config = BusConfig::compile(section).unwrap();
+    let config = BusConfig::compile(&section).unwrap();
     let geometry = SteeringGeometry {
         wheelbase_m: robot.params.b.value,
         head_angle_rad: robot.eta_rad(),

@@ -3,6 +3,7 @@
 //! CiA 402-2 (drives and motion control, = IEC 61800-7-201); the frames are written out
 //! by hand from the bit layouts those sections give.
 
+use draisine_drivers::bus::{DriveObject, PdoBus};
 use draisine_drivers::canopen::emcy;
 use draisine_drivers::canopen::heartbeat;
 use draisine_drivers::canopen::nmt::{self, NmtCommand, NmtState};
@@ -15,7 +16,6 @@ use draisine_drivers::cia402::{
 use draisine_drivers::transport::candump::parse_line;
 use draisine_drivers::{BusEvent, Frame};
 use draisine_engine::DriveState;
-use draisine_engine::robot_bus::{DriveObject, PdoBus};
 
 /// A frame from its candump text, e.g. `"605#2B17100064000000"`.
 fn f(text: &str) -> Frame {

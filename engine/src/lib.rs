@@ -22,7 +22,6 @@ pub mod mission;
 pub mod plant;
 pub mod registry;
 pub mod robot;
-pub mod robot_bus;
 pub mod runner;
 pub mod runtime;
 pub mod scenario;

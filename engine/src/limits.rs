@@ -2,57 +2,10 @@
 //! the clamps the runtime applies to every command.
 //!
 //! [`Limits`] is the engine's own view, filled from the robot file's `limits` section
-//! (`draisine_engine::robot`) and narrowed by the controllers' [`Envelope`] (what the
+//! ([`crate::robot::LimitsSection`]) and narrowed by the controllers' [`Envelope`] (what the
 //! behaviours registry says its controllers handle).
 
 use crate::plant::Command;
-use crate::scenario::Actuator;
-
-/// The nodes of the robot's CAN bus (its robot file's `bus` section), so that a mission's
-/// node faults are checked against the robot before anything runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-pub struct BusNodes {
-    /// The node ids present: bit `id % 64` of word `id / 64` (CANopen ids are 1..=127).
-    pub nodes: [u64; 2],
-    /// The actuators that have a drive on the bus: bit [`Actuator`] `as u8`.
-    pub drives: u8,
-}
-
-impl BusNodes {
-    /// The nodes of a robot file's bus section.
-    pub fn of(bus: &crate::robot_bus::BusSection) -> BusNodes {
-        let mut b = BusNodes::default();
-        let ids = bus
-            .drives
-            .iter()
-            .map(|d| d.node_id)
-            .chain([bus.imu.node_id, bus.wheel_encoder.node_id]);
-        // Ids outside CANopen's 1..=127 are the drivers' configuration error to report
-        // (drivers::config); they name no node here.
-        for id in ids.filter(|&id| id < 128) {
-            b.nodes[usize::from(id / 64)] |= 1 << (id % 64);
-        }
-        for d in &bus.drives {
-            b.drives |= 1 << (d.actuator as u8);
-        }
-        b
-    }
-
-    /// Whether node `id` is on the bus.
-    pub fn has_node(&self, id: u8) -> bool {
-        id < 128 && self.nodes[usize::from(id / 64)] & (1 << (id % 64)) != 0
-    }
-
-    /// Whether `actuator` has a drive on the bus.
-    pub fn has_drive(&self, actuator: Actuator) -> bool {
-        self.drives & (1 << (actuator as u8)) != 0
-    }
-
-    /// The node ids present, in increasing order.
-    pub fn node_ids(&self) -> impl Iterator<Item = u8> + '_ {
-        (1..128u8).filter(|&id| self.has_node(id))
-    }
-}
 
 /// The robot's and the controllers' limits, SI units.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -95,9 +48,6 @@ pub struct Limits {
     pub max_tau_b2_nm: f64,
     /// Linear motor range, m from the balancer joint.
     pub shift_range_m: (f64, f64),
-    /// The robot's CAN bus nodes (`None`: the robot file has no `bus` section, and node
-    /// faults are not checked against it).
-    pub bus: Option<BusNodes>,
 }
 
 impl Default for Limits {
@@ -123,7 +73,6 @@ impl Default for Limits {
             max_f_r_n: 60.0,
             max_tau_b2_nm: 40.0,
             shift_range_m: (0.0, 0.3),
-            bus: None,
         }
     }
 }
@@ -166,15 +115,14 @@ impl Default for Envelope {
 }
 
 impl Limits {
-    /// The limits of a robot file: its actuator bounds, speed, acceleration and path
+    /// The limits of a robot file's `limits` section: its actuator bounds, speed, acceleration and path
     /// curvature. The wheelie speed is bounded by the robot's speed `v_max` (the robot file
     /// sets no wheelie speed of its own: the wheelie controller's tested envelope narrows
     /// it, [`Limits::within`]); the second balancer axis by `tau_b_max` (the same
     /// actuator class on both axes, as the wheelie section of the robot file says). The
     /// robot file does not (yet) give a fall angle or a lean step: those keep
     /// [`Limits::default`]'s values.
-    pub fn from_robot(robot: &crate::robot::Robot) -> Limits {
-        let l = &robot.limits;
+    pub fn from_section(l: &crate::robot::LimitsSection) -> Limits {
         Limits {
             max_speed_m_s: l.v_max,
             max_wheelie_speed_m_s: l.v_max,
@@ -186,7 +134,6 @@ impl Limits {
             max_tau_sigma: l.tau_sigma_max,
             max_f_r_n: l.f_r_max,
             shift_range_m: (l.shift_min, l.shift_max),
-            bus: robot.bus.as_ref().map(BusNodes::of),
             ..Limits::default()
         }
     }
@@ -269,22 +216,5 @@ mod tests {
             ..Command::default()
         };
         assert_eq!(l.clamp(&ok), (ok, false));
-    }
-
-    /// The robot file's bus (passol.ron: drives 1–4, IMU 10, wheel encoder 11), and an id
-    /// outside CANopen's range names no node (before, 200 set node 72's bit).
-    #[test]
-    fn bus_nodes_are_the_robot_files() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/robots/passol.ron");
-        let robot = crate::robot::load_file(&path).expect("passol.ron loads");
-        let mut bus = robot.bus.expect("passol.ron has a bus section");
-        let b = BusNodes::of(&bus);
-        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 10, 11]);
-        assert!(b.has_drive(Actuator::Balancer) && !b.has_drive(Actuator::BalancerPitch));
-        bus.imu.node_id = 200;
-        let b = BusNodes::of(&bus);
-        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 11]);
-        assert!(!b.has_node(200) && !b.has_node(72));
     }
 }

@@ -1,136 +1,42 @@
-//! The robot file: everything Draisine knows of one physical robot, in RON
-//! (`missions/robots/passol.ron` is the thesis robot).
+//! What the engine reads of a robot file: its `limits` section ([`LimitsSection`]) and the
+//! control rate; the checks and the one command clamp ([`crate::limits::Limits`]) need no
+//! more.
 //!
-//! It lives in the engine because the engine's checks and its command clamping need the
-//! [`Limits`], and the drivers need the [`crate::robot_bus::BusSection`]; the simulator
-//! reads [`Params`], [`Sensors`] and [`Flywheel`].
+//! The rest of the file belongs to the crates that use it: Table 2.1's parameters, the
+//! sensors and the flywheel hardware to `draisine-sim` (`draisine_sim::robot`, which also
+//! holds the whole file, `Robot`), the `bus` section to `draisine-drivers`. This module
+//! gives them the shared pieces of a located check: [`Problem`], [`Check`] and [`locate`].
 //!
-//! # Units
-//! SI everywhere, except angles, which a person writes: every angle field says its unit in
-//! its name (`eta_deg`, `phi_max_deg`, `gyro_noise_deg_s`). The methods ending in `_rad`
-//! convert. Inside the program everything is SI.
-//!
-//! # Parameter ranges
-//! Each model parameter of Table 2.1 is a [`Param`]: a nominal `value` and its adjustable
-//! `range`, written either `Rel(0.3)` (±30 % of the value, as Table 2.1 prints it) or
-//! `Abs(min: 40.0, max: 60.0)`. Sweeps draw from the range; the model uses the value.
-//!
-//! # Validation
-//! Loading goes through [`crate::source`]: syntax errors, unknown or missing fields and
-//! wrong types are located at file:line:col. [`Robot::validate`] then returns every
-//! impossible value as a [`Problem`] (the dotted path of the field, `params.m.value`, and
-//! the reason), and [`load_source`] locates each at its value in the file.
+//! Units: SI, except angles, which a person writes: every angle field says its unit in
+//! its name (`phi_max_deg`).
 
 use serde::{Deserialize, Serialize};
 
-use crate::robot_bus::BusSection;
-use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
+use crate::source::{self, Diagnostic, Diagnostics, Document, SourceFile};
 
-/// A robot file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Robot {
-    /// Human name of the robot.
-    pub name: String,
-    /// The model parameters of Table 2.1 with their adjustable ranges.
-    pub params: Params,
-    /// Gravitational acceleration, m/s². 9.81 reproduces the printed (2.41) to all digits
-    /// (MODEL-NOTES.md).
-    pub g: f64,
+/// The engine's part of a robot file (the other sections are read and skipped, so any
+/// robot file loads; `draisine_sim::robot` checks them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "Robot")]
+pub struct EngineView {
     /// Actuator limits: the engine clamps every command to these.
-    pub limits: Limits,
-    /// Sensor specifications (the simulator's sensor models use them).
-    pub sensors: Sensors,
-    /// The flywheel balancer of chapter 5 (linear motor that moves the balancer mass).
-    pub flywheel: Flywheel,
-    /// Rate of the control loop (the runtime's tick), Hz. The thesis robot ran at 1 kHz.
+    pub limits: LimitsSection,
+    /// Rate of the control loop (the runtime's tick), Hz.
     pub control_rate_hz: f64,
-    /// How the drives and sensors sit on the CAN bus (drivers only; the simulator ignores it).
-    #[serde(default)]
-    pub bus: Option<BusSection>,
 }
 
-/// The adjustable range of a parameter.
+/// The `limits` section of a robot file. Chapters 1–2 of the thesis give none of them:
+/// each value says how it was chosen. [`crate::limits::Limits`] is the engine's view.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub enum Range {
-    /// ± this fraction of the nominal value (Table 2.1's "±30 %" is `Rel(0.3)`).
-    Rel(f64),
-    /// Explicit bounds, in the parameter's unit.
-    Abs {
-        /// Lower bound.
-        min: f64,
-        /// Upper bound.
-        max: f64,
-    },
-}
-
-/// A model parameter: nominal value and adjustable range.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Param {
-    /// Nominal value (the model uses it).
-    pub value: f64,
-    /// Adjustable range (parameter sweeps draw from it).
-    pub range: Range,
-}
-
-impl Param {
-    /// The range's bounds `(min, max)` in the parameter's unit.
-    pub fn bounds(&self) -> (f64, f64) {
-        match self.range {
-            Range::Rel(f) => {
-                let a = self.value * (1.0 - f);
-                let b = self.value * (1.0 + f);
-                (a.min(b), a.max(b))
-            }
-            Range::Abs { min, max } => (min, max),
-        }
-    }
-}
-
-/// The parameters of Table 2.1 (Keo 2010, p. 30). Values and ranges are the table's.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Params {
-    /// `m`: bicycle total mass, kg (Table 2.1: 51.2, ±30 %).
-    pub m: Param,
-    /// `h`: height of the bicycle's centre of mass, m (Table 2.1: 0.42, ±30 %).
-    pub h: Param,
-    /// `l`: ground to balancer joint, m (Table 2.1: 0.68, ±20 %).
-    pub l: Param,
-    /// `c`: rear contact to centre of mass, horizontal, m (Table 2.1: 0.35, ±30 %).
-    pub c: Param,
-    /// `b`: wheelbase, m (Table 2.1: 1.06, ±20 %).
-    pub b: Param,
-    /// `eta`: head angle, degrees (Table 2.1: 65°, ±20 %). Must lie in (0°, 90°].
-    pub eta_deg: Param,
-    /// `Delta`: trail, m (Table 2.1: 0.12, ±20 %).
-    pub delta: Param,
-    /// `J_s`: steering inertia, kg·m² (Table 2.1: 0.32, ±30 %).
-    pub j_s: Param,
-    /// `m_b`: balancer mass, kg (Table 2.1: 10.39, ±30 %).
-    pub m_b: Param,
-    /// `h_b`: balancer joint to balancer centre of mass, m (Table 2.1: 0.22, ±30 %), with the
-    /// flywheel balancer's mass "out" (see [`Flywheel`]).
-    pub h_b: Param,
-    /// `I_b`: balancer inertia about its centre of mass, kg·m² (Table 2.1: 0.18, ±30 %; the
-    /// printed unit "[m]" is a typo).
-    pub i_b: Param,
-}
-
-/// Actuator limits. Chapters 1–2 of the thesis give none of them: each value says how it
-/// was chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Limits {
+pub struct LimitsSection {
     /// Peak balancer torque `|tau_b|`, N·m (the drive's static limit: the amplifier's
     /// current limit through the gear).
     pub tau_b_max: f64,
     /// The balancer drive's power limit `|tau_b beta'| <= P`, W (the amplifier's output, in
     /// both quadrants). `sim::drive` applies it with `tau_b_max` and
-    /// [`Limits::beta_dot_no_load_rad_s`]; the wheelie's two balancer axes use the same
-    /// actuator.
+    /// [`LimitsSection::beta_dot_no_load_rad_s`]; the wheelie's two balancer axes use the
+    /// same actuator.
     pub tau_b_power_max_w: f64,
     /// The balancer drive's no-load speed at the joint, rad/s (the motor's no-load speed
     /// over the gear ratio): the motoring torque falls linearly from `tau_b_max` at rest
@@ -161,77 +67,7 @@ pub struct Limits {
     pub shift_rate_max: f64,
 }
 
-/// Sensor specifications.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Sensors {
-    /// The IMU.
-    pub imu: Imu,
-    /// The encoders.
-    pub encoders: Encoders,
-}
-
-/// The inertial measurement unit (roll angle from its attitude filter, gyro rates).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Imu {
-    /// Output rate, Hz.
-    pub rate_hz: f64,
-    /// Latency from motion to sample, s.
-    pub latency_s: f64,
-    /// Standard deviation of the roll angle's white noise, degrees.
-    pub angle_noise_deg: f64,
-    /// Constant roll angle bias, degrees.
-    pub angle_bias_deg: f64,
-    /// Standard deviation of the gyro's white noise, degrees/s.
-    pub gyro_noise_deg_s: f64,
-    /// Constant gyro bias, degrees/s.
-    pub gyro_bias_deg_s: f64,
-    /// Gyro full-scale range, degrees/s (readings saturate there).
-    pub gyro_range_deg_s: f64,
-}
-
-/// Joint and wheel encoders.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Encoders {
-    /// Sample rate of the encoder readings (drive PDOs), Hz.
-    pub rate_hz: f64,
-    /// Balancer joint encoder, counts per revolution of the joint.
-    pub balancer_counts_per_rev: f64,
-    /// Steering encoder, counts per revolution of the front wheel direction `phi`.
-    pub steering_counts_per_rev: f64,
-    /// Rear wheel encoder, counts per revolution of the wheel.
-    pub wheel_counts_per_rev: f64,
-    /// Rear wheel radius, m (turns wheel counts into distance).
-    pub wheel_radius_m: f64,
-    /// Linear motor position resolution, m.
-    pub shift_resolution_m: f64,
-}
-
-/// The flywheel balancer of chapter 5: the balancer arm turns freely (whole turns), and a
-/// linear motor moves a mass `moving_mass_kg` along it, between the joint's "centre"
-/// (gravity no longer depends on `beta`: a flywheel) and "out" (a balancer: Table 2.1).
-///
-/// Which parameters change with the shift: `h_b` and `I_b` (the first moment
-/// `m_b h_b = S0 + m_s r` and the inertia about the joint `I_b + m_b h_b² = J0 + m_s r²`,
-/// where `r` is the mass's distance from the joint); `m_b` does not. The fixed part
-/// (`S0`, `J0`) is derived so that at `shift_out_m` the balancer is Table 2.1's.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Flywheel {
-    /// Mass moved by the linear motor, kg (part of `m_b`).
-    pub moving_mass_kg: f64,
-    /// Position of the moving mass in flywheel mode ("centre"), m from the joint.
-    pub shift_centre_m: f64,
-    /// Position of the moving mass in balancer mode ("out"), m from the joint: here the
-    /// balancer has Table 2.1's `h_b` and `I_b`.
-    pub shift_out_m: f64,
-    /// Natural frequency of the linear motor's position servo, Hz (critically damped).
-    pub servo_bandwidth_hz: f64,
-}
-
-/// One impossible value found by [`Robot::validate`].
+/// One impossible value of a robot file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
     /// Dotted path of the field, e.g. `params.m.value`.
@@ -244,18 +80,23 @@ pub struct Problem {
 /// and column (`Display` prints one `path:line:col: message` line per problem).
 pub type RobotError = Diagnostics;
 
-struct Check<'a> {
-    problems: &'a mut Vec<Problem>,
+/// Collects the [`Problem`]s of a robot file's values.
+#[derive(Debug)]
+pub struct Check<'a> {
+    /// Where the problems go.
+    pub problems: &'a mut Vec<Problem>,
 }
 
 impl Check<'_> {
-    fn fail(&mut self, path: &str, reason: String) {
+    /// Record a problem at `path`.
+    pub fn fail(&mut self, path: &str, reason: String) {
         self.problems.push(Problem {
             path: path.to_string(),
             reason,
         });
     }
-    fn finite(&mut self, path: &str, v: f64) -> bool {
+    /// Whether `v` is finite (a problem at `path` if not).
+    pub fn finite(&mut self, path: &str, v: f64) -> bool {
         if v.is_finite() {
             true
         } else {
@@ -263,103 +104,22 @@ impl Check<'_> {
             false
         }
     }
-    fn positive(&mut self, path: &str, v: f64) {
+    /// A problem unless `v` is positive.
+    pub fn positive(&mut self, path: &str, v: f64) {
         if self.finite(path, v) && v <= 0.0 {
             self.fail(path, format!("must be positive, got {v}"));
         }
     }
-    fn non_negative(&mut self, path: &str, v: f64) {
+    /// A problem if `v` is negative.
+    pub fn non_negative(&mut self, path: &str, v: f64) {
         if self.finite(path, v) && v < 0.0 {
             self.fail(path, format!("must not be negative, got {v}"));
         }
     }
-    /// A Table 2.1 parameter whose value and whole range must lie in `(lo, hi]`
-    /// (`lo_open`: exclusive lower bound).
-    fn param(&mut self, name: &str, p: &Param, lo: f64, hi: f64, what: &str) {
-        let vpath = format!("params.{name}.value");
-        if !self.finite(&vpath, p.value) {
-            return;
-        }
-        if !(p.value > lo && p.value <= hi) {
-            self.fail(&vpath, format!("{what}, got {}", p.value));
-            return;
-        }
-        match p.range {
-            Range::Rel(f) => {
-                let rpath = format!("params.{name}.range");
-                if !self.finite(&rpath, f) {
-                    return;
-                }
-                if !(0.0..1.0).contains(&f) {
-                    self.fail(
-                        &rpath,
-                        format!("a relative range must be in [0, 1), got {f}"),
-                    );
-                    return;
-                }
-            }
-            Range::Abs { min, max } => {
-                let rpath = format!("params.{name}.range");
-                if !self.finite(&rpath, min) || !self.finite(&rpath, max) {
-                    return;
-                }
-                if min > max {
-                    self.fail(&rpath, format!("min {min} is above max {max}"));
-                    return;
-                }
-                if p.value < min || p.value > max {
-                    self.fail(
-                        &rpath,
-                        format!(
-                            "range [{min}, {max}] excludes the nominal value {}",
-                            p.value
-                        ),
-                    );
-                    return;
-                }
-            }
-        }
-        let (a, b) = p.bounds();
-        if !(a > lo && b <= hi) {
-            self.fail(
-                &format!("params.{name}.range"),
-                format!("the range [{a}, {b}] leaves the possible values: {what}"),
-            );
-        }
-    }
-}
 
-impl Robot {
-    /// Every impossible value, in the order of the file's sections. Empty when the robot
-    /// is usable.
-    pub fn validate(&self) -> Vec<Problem> {
-        let mut problems = Vec::new();
-        let mut c = Check {
-            problems: &mut problems,
-        };
-        let p = &self.params;
-        let inf = f64::INFINITY;
-        c.param("m", &p.m, 0.0, inf, "a mass must be positive");
-        c.param("h", &p.h, 0.0, inf, "a height must be positive");
-        c.param("l", &p.l, 0.0, inf, "a height must be positive");
-        c.param("c", &p.c, 0.0, inf, "a distance must be positive");
-        c.param("b", &p.b, 0.0, inf, "the wheelbase must be positive");
-        c.param(
-            "eta_deg",
-            &p.eta_deg,
-            0.0,
-            90.0,
-            "the head angle must lie in (0°, 90°]",
-        );
-        c.param("delta", &p.delta, 0.0, inf, "the trail must be positive");
-        c.param("j_s", &p.j_s, 0.0, inf, "an inertia must be positive");
-        c.param("m_b", &p.m_b, 0.0, inf, "a mass must be positive");
-        c.param("h_b", &p.h_b, 0.0, inf, "a length must be positive");
-        c.param("i_b", &p.i_b, 0.0, inf, "an inertia must be positive");
-        if c.finite("g", self.g) && !(self.g > 0.0 && self.g < 100.0) {
-            c.fail("g", format!("must be in (0, 100) m/s², got {}", self.g));
-        }
-        let l = &self.limits;
+    /// The impossible values of a `limits` section.
+    pub fn limits(&mut self, l: &LimitsSection) {
+        let c = self;
         c.positive("limits.tau_b_max", l.tau_b_max);
         c.positive("limits.tau_b_power_max_w", l.tau_b_power_max_w);
         c.positive("limits.beta_dot_no_load_rad_s", l.beta_dot_no_load_rad_s);
@@ -396,98 +156,39 @@ impl Robot {
             );
         }
         c.positive("limits.shift_rate_max", l.shift_rate_max);
-        let imu = &self.sensors.imu;
-        c.positive("sensors.imu.rate_hz", imu.rate_hz);
-        c.non_negative("sensors.imu.latency_s", imu.latency_s);
-        c.non_negative("sensors.imu.angle_noise_deg", imu.angle_noise_deg);
-        c.finite("sensors.imu.angle_bias_deg", imu.angle_bias_deg);
-        c.non_negative("sensors.imu.gyro_noise_deg_s", imu.gyro_noise_deg_s);
-        c.finite("sensors.imu.gyro_bias_deg_s", imu.gyro_bias_deg_s);
-        c.positive("sensors.imu.gyro_range_deg_s", imu.gyro_range_deg_s);
-        let e = &self.sensors.encoders;
-        c.positive("sensors.encoders.rate_hz", e.rate_hz);
-        c.positive(
-            "sensors.encoders.balancer_counts_per_rev",
-            e.balancer_counts_per_rev,
-        );
-        c.positive(
-            "sensors.encoders.steering_counts_per_rev",
-            e.steering_counts_per_rev,
-        );
-        c.positive(
-            "sensors.encoders.wheel_counts_per_rev",
-            e.wheel_counts_per_rev,
-        );
-        c.positive("sensors.encoders.wheel_radius_m", e.wheel_radius_m);
-        c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
-        let f = &self.flywheel;
-        c.positive("flywheel.moving_mass_kg", f.moving_mass_kg);
-        if f.moving_mass_kg.is_finite() && f.moving_mass_kg > p.m_b.value {
-            c.fail(
-                "flywheel.moving_mass_kg",
-                format!(
-                    "the moving mass ({} kg) is part of the balancer and cannot exceed m_b ({} kg)",
-                    f.moving_mass_kg, p.m_b.value
-                ),
-            );
-        }
-        for (path, v) in [
-            ("flywheel.shift_centre_m", f.shift_centre_m),
-            ("flywheel.shift_out_m", f.shift_out_m),
-        ] {
-            if c.finite(path, v) && (v < l.shift_min || v > l.shift_max) {
-                c.fail(
-                    path,
-                    format!(
-                        "{v} m is outside the linear motor's travel [{}, {}] m",
-                        l.shift_min, l.shift_max
-                    ),
-                );
-            }
-        }
-        // The fixed part of the balancer must keep a positive inertia about the joint.
-        let j_total = p.i_b.value + p.m_b.value * p.h_b.value * p.h_b.value;
-        let j0 = j_total - f.moving_mass_kg * f.shift_out_m * f.shift_out_m;
-        if j0.is_finite() && j0 <= 0.0 {
-            c.fail(
-                "flywheel.shift_out_m",
-                format!(
-                    "with the mass out at {} m the moving mass alone has more inertia about \
-                     the joint ({:.4} kg·m²) than the whole balancer of Table 2.1 ({j_total:.4} kg·m²)",
-                    f.shift_out_m,
-                    f.moving_mass_kg * f.shift_out_m * f.shift_out_m
-                ),
-            );
-        }
-        c.positive("flywheel.servo_bandwidth_hz", f.servo_bandwidth_hz);
-        if c.finite("control_rate_hz", self.control_rate_hz)
-            && !(self.control_rate_hz > 0.0 && self.control_rate_hz <= 100_000.0)
-        {
-            c.fail(
-                "control_rate_hz",
-                format!("must be in (0, 100000] Hz, got {}", self.control_rate_hz),
-            );
-        }
-        problems
     }
 
-    /// Head angle `eta`, rad.
-    pub fn eta_rad(&self) -> f64 {
-        self.params.eta_deg.value.to_radians()
+    /// A problem unless the control rate lies in (0, 100 kHz].
+    pub fn control_rate(&mut self, control_rate_hz: f64) {
+        if self.finite("control_rate_hz", control_rate_hz)
+            && !(control_rate_hz > 0.0 && control_rate_hz <= 100_000.0)
+        {
+            self.fail(
+                "control_rate_hz",
+                format!("must be in (0, 100000] Hz, got {control_rate_hz}"),
+            );
+        }
     }
 }
 
-/// Parse and validate a robot file. Syntax, type, unknown and missing fields stop at the
-/// first error; impossible values are all reported, each at its value.
-pub fn load_source(file: &SourceFile) -> Result<Robot, RobotError> {
-    let document = source::parse_document(file)?;
-    let robot: Robot = source::from_document(&document, file)?;
-    let problems = robot.validate();
-    if problems.is_empty() {
-        return Ok(robot);
+impl EngineView {
+    /// Every impossible value of the engine's part, in the file's order.
+    pub fn validate(&self) -> Vec<Problem> {
+        let mut problems = Vec::new();
+        let mut c = Check {
+            problems: &mut problems,
+        };
+        c.limits(&self.limits);
+        c.control_rate(self.control_rate_hz);
+        problems
     }
+}
+
+/// Each problem of `problems` located at its value in `document` (or at its field's name,
+/// or the file's head when the path names nothing there).
+pub fn locate(problems: Vec<Problem>, document: &Document, file: &SourceFile) -> Diagnostics {
     let root = &document.root;
-    Err(problems
+    problems
         .into_iter()
         .map(|p| {
             let span = root
@@ -496,15 +197,32 @@ pub fn load_source(file: &SourceFile) -> Result<Robot, RobotError> {
                 .unwrap_or_else(|| root.head_span());
             Diagnostic::at(file, span, format!("{}: {}", p.path, p.reason))
         })
-        .collect())
+        .collect()
 }
 
-/// Parse and validate a robot file's text; `name` names the file in errors.
-pub fn load_str(text: &str, name: &str) -> Result<Robot, RobotError> {
-    load_source(&SourceFile::new(name, text))
+/// Parse a robot file, read a `T` from it and validate it with `validate`: syntax, type,
+/// unknown and missing fields stop at the first error; impossible values are all
+/// reported, each at its value. The loader of every section (sim's, the drivers').
+pub fn load_with<T: serde::de::DeserializeOwned>(
+    file: &SourceFile,
+    validate: impl FnOnce(&T) -> Vec<Problem>,
+) -> Result<T, RobotError> {
+    let document = source::parse_document(file)?;
+    let value: T = source::from_document(&document, file)?;
+    let problems = validate(&value);
+    if problems.is_empty() {
+        Ok(value)
+    } else {
+        Err(locate(problems, &document, file))
+    }
 }
 
-/// Read, parse and validate a robot file.
-pub fn load_file(path: &std::path::Path) -> Result<Robot, RobotError> {
+/// Parse and validate the engine's part of a robot file.
+pub fn load_source(file: &SourceFile) -> Result<EngineView, RobotError> {
+    load_with(file, EngineView::validate)
+}
+
+/// Read, parse and validate the engine's part of a robot file.
+pub fn load_file(path: &std::path::Path) -> Result<EngineView, RobotError> {
     load_source(&SourceFile::read(path)?)
 }

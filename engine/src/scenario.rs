@@ -213,6 +213,30 @@ impl ScenarioItem {
     }
 }
 
+/// What the plant side can inject: the mission check asks it whether a bus or node fault
+/// names something the robot has (`draisine_drivers::bus::BusNodes` answers from the robot
+/// file's `bus` section). Each answer is `Err(reason)`, said to the mission's author,
+/// when the robot cannot take the fault.
+pub trait FaultTarget {
+    /// Whether node `id` (a CANopen node id, 1..=127) is there to fault.
+    fn check_node(&self, id: u8) -> Result<(), String>;
+    /// Whether `actuator` has a drive that can be sent to fault.
+    fn check_drive(&self, actuator: Actuator) -> Result<(), String>;
+}
+
+/// The target when nothing is known of the robot's bus: every fault is accepted.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AnyTarget;
+
+impl FaultTarget for AnyTarget {
+    fn check_node(&self, _id: u8) -> Result<(), String> {
+        Ok(())
+    }
+    fn check_drive(&self, _actuator: Actuator) -> Result<(), String> {
+        Ok(())
+    }
+}
+
 /// The scenario of a dry run: all its items, in the order the mission declared them.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Scenario {

@@ -16,8 +16,9 @@ fn run_example(name: &str) -> draisine_engine::runner::Summary {
 fn run_example_with(name: &str, plant: ToyPlant) -> draisine_engine::runner::Summary {
     let path = missions_dir().join(name);
     let loaded = parse::load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let limits = draisine_engine::limits::Limits::from_robot(&robot);
+    let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let limits = draisine_engine::limits::Limits::from_section(&robot.limits);
     let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{name}: {e:?}"));
     let automaton = compile::compile(&checked);
     let mut rt = Runtime::new(automaton, &TestRegistry::default(), toy_limits(), 1e-3).unwrap();

@@ -273,10 +273,10 @@ fn same_inputs_give_byte_identical_summaries() {
     let once = || {
         use draisine_engine::mission::{check, compile, parse};
         let loaded = parse::load_str(&missions_dir().join("disaster-area.ron"), &text).unwrap();
-        let robot = parse::load_robot(&loaded, None).unwrap();
+        let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file).unwrap();
         let checked = check::check(
             &loaded,
-            &draisine_engine::limits::Limits::from_robot(&robot),
+            &draisine_engine::limits::Limits::from_section(&robot.limits),
         )
         .unwrap();
         let mut rt = Runtime::new(

@@ -9,13 +9,13 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use draisine_engine::robot::load_str;
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Command, Plant};
 use draisine_sim::case1::BalancerOnly;
 use draisine_sim::flywheel::{FlywheelBalancer, ShiftParams};
 use draisine_sim::full::{FullModel, ix};
 use draisine_sim::ode::{OdeSystem, rk4_step};
+use draisine_sim::robot::load_str;
 use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 
 /// The calling thread's CPU time, as a criterion measurement.

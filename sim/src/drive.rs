@@ -38,7 +38,7 @@ pub struct DriveLimits {
 impl DriveLimits {
     /// The balancer drive of a robot file's `limits`: `tau_b_max`, `tau_b_power_max_w`,
     /// `beta_dot_no_load_rad_s`.
-    pub fn balancer(limits: &draisine_engine::robot::Limits) -> Self {
+    pub fn balancer(limits: &crate::robot::LimitsSection) -> Self {
         DriveLimits {
             torque_max_nm: limits.tau_b_max,
             power_max_w: limits.tau_b_power_max_w,

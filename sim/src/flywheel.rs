@@ -39,7 +39,7 @@
 //!
 //! State `[alpha, beta, alpha_dot, beta_dot, r, r_dot]`.
 
-use draisine_engine::robot::Robot;
+use crate::robot::Robot;
 
 use crate::ode::OdeSystem;
 use crate::params::ModelParams;

@@ -3,6 +3,8 @@
 //! The built-in simulator of the thesis robot (Keo 2010, chapter 2): parameters, models,
 //! integrators, sensors, disturbances and faults. Implements `draisine_engine::Plant`.
 //!
+//! - [`robot`]: the robot file ([`robot::Robot`]): Table 2.1's parameters, the sensors
+//!   and the flywheel hardware, with the engine's `limits` section.
 //! - [`params`]: [`ModelParams`], Table 2.1 in SI (from a robot file, or sampled from its
 //!   ranges for sweeps).
 //! - [`case1`]: the bicycle with only a balancer, (2.30) ([`case1::BalancerOnly`]).
@@ -27,6 +29,7 @@ pub mod ode;
 pub mod params;
 pub mod plant;
 pub mod response;
+pub mod robot;
 pub mod sensors;
 pub mod trig;
 pub mod wheelie;

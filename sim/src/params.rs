@@ -1,6 +1,6 @@
 //! The model's parameters in SI units, flat and `Copy` for the hot path.
 
-use draisine_engine::robot::Robot;
+use crate::robot::Robot;
 
 /// The parameters the model equations use (Table 2.1 symbols, SI units, `eta` in rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +74,7 @@ impl ModelParams {
     /// file (Table 2.1's ±%), for Monte Carlo sweeps; `g` stays the file's.
     pub fn sample(robot: &Robot, rng: &mut impl rand::Rng) -> Self {
         let p = &robot.params;
-        let mut draw = |q: &draisine_engine::robot::Param| {
+        let mut draw = |q: &crate::robot::Param| {
             let (lo, hi) = q.bounds();
             if hi > lo {
                 rng.random_range(lo..=hi)

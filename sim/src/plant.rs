@@ -3,7 +3,7 @@
 //! One `advance(dt)`:
 //! 1. the scenario's effects for the tick (pushes, wind, rough ground, faults);
 //! 2. the held [`Command`] through the actuator models: saturation at the robot's
-//!    [`Limits`], then faults (drive fault: zero; stuck: the output of the fault's start;
+//!    [`LimitsSection`], then faults (drive fault: zero; stuck: the output of the fault's start;
 //!    weak: scaled; saturated: capped); the brake is a rear-wheel force opposing the
 //!    motion, `-F_r_max clamp(v_r / 0.05 m/s, ±1)`;
 //!    the steering motor gives no torque that would drive it past its speed limit
@@ -60,8 +60,8 @@
 //! shift sets `h_b` and `I_b` at each tick (quasi-static: the shift's own reaction forces
 //! are left out there).
 
+use crate::robot::{LimitsSection, Robot};
 use draisine_engine::plant::{DriveState, Health};
-use draisine_engine::robot::{Limits, Robot};
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Command, Estimator, Measurement, Observation, Plant, PlantError};
 
@@ -157,7 +157,7 @@ impl Default for SimOptions {
 pub struct SimPlant {
     p0: ModelParams,
     shift_p: ShiftParams,
-    limits: Limits,
+    limits: LimitsSection,
     options: SimOptions,
     t: f64,
     x: [f64; 10],

@@ -13,9 +13,9 @@
 //! (`r phi`); a real one turns with the frame and would read `r (phi + psi)` while the
 //! pitch moves (the estimator would subtract `r psi'`): not modelled.
 
+use crate::robot::Sensors;
 use draisine_engine::Measurement;
 use draisine_engine::plant::Health;
-use draisine_engine::robot::Sensors;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;

@@ -3,12 +3,12 @@
 //! (`missions/robots/passol.ron`) or a derivation stated in each test.
 
 use draisine_engine::plant::DriveState;
-use draisine_engine::robot::{Robot, load_str};
 use draisine_engine::scenario::{
     Actuator, ActuatorFault, Scenario, ScenarioItem, Sensor, SensorFault, Trigger,
 };
 use draisine_engine::{Command, Estimator, Measurement, Observation, Plant};
 use draisine_sim::full::{Locks, ix};
+use draisine_sim::robot::{Robot, load_str};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};
 
 // The project's counting allocator: it counts the allocations of the threads that

@@ -1,8 +1,8 @@
 //! Robot files: the thesis robot loads with Table 2.1's numbers, and malformed files are
 //! rejected with the file, line and column of the fault (issue 2: at least 10 cases).
 
-use draisine_engine::robot::{RobotError, load_file, load_str};
 use draisine_sim::ModelParams;
+use draisine_sim::robot::{RobotError, load_file, load_str};
 
 const PASSOL: &str = include_str!("../../missions/robots/passol.ron");
 

@@ -6,10 +6,10 @@
 //! wheelie section (`passol-wheelie.ron` = `WheelieParams::default()`) and the
 //! derivations stated in each test.
 
-use draisine_engine::robot::{Robot, load_str};
 use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
 use draisine_engine::{Command, Measurement, Observation, Plant};
 use draisine_sim::full::{FullModel, ix};
+use draisine_sim::robot::{Robot, load_str};
 use draisine_sim::wheelie::model::split;
 use draisine_sim::wheelie::{ContactEvent, WheelieParams};
 use draisine_sim::{Configuration, ObservationSource, SimOptions, SimPlant};

@@ -4,11 +4,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use draisine_engine::robot::{Robot, load_file, load_str};
 use draisine_sim::ModelParams;
 use draisine_sim::full::Locks;
 use draisine_sim::linear::{self, About};
 use draisine_sim::response::{self, Integrator, ResponseModel};
+use draisine_sim::robot::{Robot, load_file, load_str};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// The thesis robot, built in (the same file as `missions/robots/passol.ron`).

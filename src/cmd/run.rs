@@ -69,7 +69,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         };
     let robot = prepared.robot.clone();
     let robot_path = prepared.robot_path.clone();
-    let bus_section = robot.bus.as_ref().ok_or_else(|| {
+    let bus_section = prepared.bus.as_ref().ok_or_else(|| {
         miette!(
             "the robot file {} has no `bus` section: the drivers need it to reach the robot \
              (see missions/robots/passol-bus.md)",

@@ -16,9 +16,9 @@ use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
 use draisine_engine::mission::parse::Loaded;
 use draisine_engine::registry::BehaviourSpec;
-use draisine_engine::robot::Robot;
 use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;
+use draisine_sim::robot::Robot;
 use miette::{IntoDiagnostic, WrapErr};
 
 /// A mission ready to run: loaded, checked, compiled, with its runtime.
@@ -27,6 +27,8 @@ pub struct Prepared {
     pub loaded: Loaded,
     /// The robot file in use.
     pub robot: Robot,
+    /// Its `bus` section, if it has one (the drivers').
+    pub bus: Option<draisine_drivers::bus::BusSection>,
     /// Where it was read from.
     pub robot_path: PathBuf,
     /// The gain table in use.
@@ -70,6 +72,7 @@ pub fn prepare_in(
         .map(|runtime| Prepared {
             loaded: v.loaded,
             robot: v.robot,
+            bus: v.bus,
             robot_path: v.robot_path,
             gains: v.gains,
             checked: v.checked,

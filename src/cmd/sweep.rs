@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use draisine::dry_run::DryRun;
-use draisine_engine::log::sweep::{self, RunSpec, Shard, SweepResults, SweepTable, Variation};
+use draisine::sweep::{self, RunSpec, Shard, SweepResults, SweepTable, Variation};
 use draisine_engine::log::{LogOptions, McapRecorder, RunEnd};
 use draisine_engine::runner::RunConfig;
 use draisine_engine::source::SourceFile;

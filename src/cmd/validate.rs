@@ -9,14 +9,15 @@ use std::process::ExitCode;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::envelope_of;
 use draisine_behaviours::wheelie::check::{TurnEnvelope, check_wheelie_turn_in, lift_off_force};
+use draisine_drivers::bus::BusSection;
 use draisine_engine::limits::Limits;
-use draisine_engine::mission::check::{self, Checked};
+use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::parse::{self, Loaded};
 use draisine_engine::mission::path::Turn;
 use draisine_engine::registry::{BehaviourSpec, WheeliePhase};
-use draisine_engine::robot::Robot;
 use draisine_engine::source::{Diagnostic, Diagnostics};
 use draisine_sim::params::ModelParams;
+use draisine_sim::robot::Robot;
 use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// Arguments of `draisine validate`.
@@ -39,6 +40,8 @@ pub struct Valid {
     pub loaded: Loaded,
     /// The robot file.
     pub robot: Robot,
+    /// The robot file's `bus` section, if it has one (the drivers').
+    pub bus: Option<BusSection>,
     /// Where the robot file was read from.
     pub robot_path: PathBuf,
     /// The gain table of the behaviours.
@@ -104,7 +107,8 @@ pub fn load_checked_in(
         ExitCode::FAILURE
     };
     let loaded = parse::load_file(mission).map_err(fail)?;
-    let robot_file = parse::load_robot(&loaded, robot).map_err(fail)?;
+    let file = draisine::robot::load_for(&loaded, robot).map_err(fail)?;
+    let robot_file = &file.robot;
     let robot_path = robot.map_or_else(|| parse::robot_path(&loaded), Path::to_path_buf);
     let gains_path = gains.map_or_else(
         || {
@@ -122,7 +126,7 @@ pub fn load_checked_in(
         );
         ExitCode::FAILURE
     })?;
-    let wheelie = draisine::dry_run::wheelie_section(&robot_path, &robot_file).map_err(|e| {
+    let wheelie = draisine::dry_run::wheelie_section(&robot_path, robot_file).map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::FAILURE
     })?;
@@ -150,14 +154,14 @@ pub fn load_checked_in(
         envelope.max_wheelie_angle_rad = wide;
         envelope.wheelie_angle_gap_rad = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_gap_rad;
     }
-    let limits = Limits::from_robot(&robot_file).within(&envelope);
-    let checked = check::check(&loaded, &limits).map_err(fail)?;
-    let wheelie_turns =
-        check_wheelie_turns(&checked, &robot_file, wheelie.as_ref(), &turn_envelope)
-            .map_err(fail)?;
+    let limits = Limits::from_section(&robot_file.limits).within(&envelope);
+    let checked = file.check(&loaded, &limits).map_err(fail)?;
+    let wheelie_turns = check_wheelie_turns(&checked, robot_file, wheelie.as_ref(), &turn_envelope)
+        .map_err(fail)?;
     Ok(Valid {
         loaded,
-        robot: robot_file,
+        robot: file.robot,
+        bus: file.bus,
         robot_path,
         gains: gain_table,
         limits,

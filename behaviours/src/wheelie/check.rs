@@ -5,8 +5,8 @@
 //! closed-loop turn has been tested, and how much room does it need (the [`Footprint`]),
 //! compared with the smallest turning circle the robot could ride at that speed.
 
-use draisine_engine::robot::Robot;
 use draisine_sim::params::ModelParams;
+use draisine_sim::robot::Robot;
 use draisine_sim::wheelie::{WheelieModel, WheelieParams};
 
 /// The region a wheelie turn sweeps, and what riding round would need instead.

@@ -2,13 +2,13 @@
 #![allow(dead_code)]
 
 use draisine_behaviours::gains::GainTable;
-use draisine_engine::robot::Robot;
+use draisine_sim::robot::Robot;
 use std::path::PathBuf;
 
 /// `missions/robots/passol.ron`, the thesis robot.
 pub fn robot() -> Robot {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../missions/robots/passol.ron");
-    match draisine_engine::robot::load_file(&path) {
+    match draisine_sim::robot::load_file(&path) {
         Ok(r) => r,
         Err(e) => panic!("{e}"),
     }

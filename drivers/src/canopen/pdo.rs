@@ -8,7 +8,7 @@
 //! (§7.5.2.36). The mapping is changed by the procedure §7.5.2.36 prescribes: make the
 //! PDO invalid, set sub 0 to 0, write the entries, set sub 0, make the PDO valid.
 
-use draisine_engine::robot_bus::{DriveObject, PdoBus};
+use crate::bus::{DriveObject, PdoBus};
 
 /// Direction of a PDO.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,11 +2,11 @@
 //! from the thesis, a pass-through estimator, and a pole-placement controller.
 #![allow(dead_code)]
 
+use draisine_drivers::bus::BusSection;
 use draisine_drivers::config::BusConfig;
 use draisine_drivers::emulator::{EmulatedPhysics, RobotEmulator};
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{RobotPlant, SteeringGeometry};
-use draisine_engine::robot_bus::BusSection;
 use draisine_engine::{Command, Estimator, Measurement, Observation, PlantError};
 
 /// The fixture: the bus section proposed for missions/robots/passol.ron.

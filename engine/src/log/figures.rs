@@ -895,9 +895,10 @@ mod tests {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/plan-test.ron");
         let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
-        let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
-        let checked =
-            check::check(&loaded, &Limits::from_robot(&robot)).unwrap_or_else(|e| panic!("{e}"));
+        let robot = parse::load_robot(&loaded, None, crate::robot::load_file)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let checked = check::check(&loaded, &Limits::from_section(&robot.limits))
+            .unwrap_or_else(|e| panic!("{e}"));
         let plan = plan_of(&compile::compile(&checked));
         let names: Vec<&str> = plan.segments.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["out", "back"]);

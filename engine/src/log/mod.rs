@@ -12,7 +12,6 @@ pub mod review;
 mod ring;
 pub mod scene;
 pub mod signals;
-pub mod sweep;
 pub mod synthetic;
 pub mod writer;
 

@@ -138,6 +138,7 @@ struct Val {
 struct Ctx<'a> {
     loaded: &'a Loaded,
     limits: &'a Limits,
+    faults: &'a dyn scenario::FaultTarget,
     diags: Vec<Diagnostic>,
     subs: BTreeMap<String, (usize, &'a ast::SubDecl)>,
     balance: BalanceSpec,
@@ -366,12 +367,24 @@ fn resolve_balance(b: &BalanceChoice, controller: Controller) -> Result<BalanceS
 }
 
 /// Check a loaded mission against the limits (the robot's, narrowed by the controllers'
-/// envelope). Returns the checked plan or every problem found.
+/// envelope), its bus and node faults unchecked ([`check_with`]). Returns the checked
+/// plan or every problem found.
 pub fn check(loaded: &Loaded, limits: &Limits) -> Result<Checked, Diagnostics> {
+    check_with(loaded, limits, &scenario::AnyTarget)
+}
+
+/// [`check`], with the bus and node faults checked against what `faults` (the plant
+/// side) can inject.
+pub fn check_with(
+    loaded: &Loaded,
+    limits: &Limits,
+    faults: &dyn scenario::FaultTarget,
+) -> Result<Checked, Diagnostics> {
     let m = &loaded.mission;
     let mut ctx = Ctx {
         loaded,
         limits,
+        faults,
         diags: Vec::new(),
         subs: BTreeMap::new(),
         balance: BalanceSpec {
@@ -1839,12 +1852,10 @@ fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         node_id(ctx, node).map(|node| scenario::NodeFaultKind::Silent { node })
                     }
                     ast::NodeFaultDecl::DriveFault { actuator, emcy } => {
-                        if let Some(bus) = ctx.limits.bus
-                            && !bus.has_drive(*actuator)
-                        {
+                        if let Err(reason) = ctx.faults.check_drive(*actuator) {
                             ctx.error(
                                 &Loc { file: 0, span: kind.span() },
-                                format!("the robot's bus has no {actuator:?} drive"),
+                                reason,
                                 "a drive fault names an actuator with a drive in the robot file's `bus` section",
                             );
                         }
@@ -1906,19 +1917,13 @@ fn probability_in(ctx: &mut Ctx<'_>, p: &crate::source::Spanned<f64>, what: &str
 fn node_id(ctx: &mut Ctx<'_>, n: &crate::source::Spanned<i64>) -> Option<u8> {
     match u8::try_from(*n.get()) {
         Ok(v) if (1..=127).contains(&v) => {
-            if let Some(bus) = ctx.limits.bus
-                && !bus.has_node(v)
-            {
-                let known: Vec<String> = bus.node_ids().map(|id| id.to_string()).collect();
+            if let Err(reason) = ctx.faults.check_node(v) {
                 ctx.error(
                     &Loc {
                         file: 0,
                         span: n.span(),
                     },
-                    format!(
-                        "node {v} is not on the robot's bus (its nodes: {})",
-                        known.join(", ")
-                    ),
+                    reason,
                     "the node ids are in the robot file's `bus` section",
                 );
                 return None;

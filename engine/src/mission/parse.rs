@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 use serde::de::DeserializeOwned;
 
 use crate::mission::ast::{Library, Mission, Text};
-use crate::robot::Robot;
 use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
 
 /// A mission and everything it includes.
@@ -160,11 +159,16 @@ pub fn robot_path(loaded: &Loaded) -> PathBuf {
     resolve(loaded, 0, &loaded.mission.robot)
 }
 
-/// Load the robot file the mission names (or `override_path`), reporting a failure at
+/// Load the robot file the mission names (or `override_path`) with `load` (the engine's
+/// part, [`crate::robot::load_file`], or a caller's whole file), reporting a failure at
 /// the mission's `robot` field.
-pub fn load_robot(loaded: &Loaded, override_path: Option<&Path>) -> Result<Robot, Diagnostics> {
+pub fn load_robot<R>(
+    loaded: &Loaded,
+    override_path: Option<&Path>,
+    load: impl FnOnce(&Path) -> Result<R, Diagnostics>,
+) -> Result<R, Diagnostics> {
     let path = override_path.map_or_else(|| robot_path(loaded), Path::to_path_buf);
-    crate::robot::load_file(&path).map_err(|e| {
+    load(&path).map_err(|e| {
         let d = match override_path {
             Some(_) => Diagnostic::without_position(
                 path.display().to_string(),

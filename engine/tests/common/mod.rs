@@ -297,8 +297,9 @@ pub fn runtime_for(text: &str, registry: &TestRegistry) -> draisine_engine::runt
     use draisine_engine::mission::{check, compile, parse};
     let path = missions_dir().join("inline-test.ron");
     let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
-    let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
-    let limits = Limits::from_robot(&robot);
+    let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let limits = Limits::from_section(&robot.limits);
     let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e}"));
     draisine_engine::runtime::Runtime::new(compile::compile(&checked), registry, toy_limits(), 1e-3)
         .unwrap_or_else(|e| panic!("{e}"))

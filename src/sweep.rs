@@ -17,9 +17,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::log::{Recorder, TickRecord};
-use crate::robot::{Param, Params, Range, Robot};
-use crate::source::{self, Diagnostic, Diagnostics, SourceFile};
+use draisine_engine::log::{Recorder, TickRecord};
+use draisine_engine::source::{self, Diagnostic, Diagnostics, SourceFile};
+use draisine_sim::robot::{Param, Params, Range, Robot};
 
 /// One parameter drawn in a sweep, uniformly in `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -979,11 +979,8 @@ mod tests {
     }
 
     fn passol() -> Robot {
-        crate::robot::load_str(
-            include_str!("../../../missions/robots/passol.ron"),
-            "passol.ron",
-        )
-        .expect("the thesis robot loads")
+        draisine_sim::robot::load_str(include_str!("../missions/robots/passol.ron"), "passol.ron")
+            .expect("the thesis robot loads")
     }
 
     #[test]
@@ -1039,8 +1036,8 @@ mod tests {
 
     #[test]
     fn segment_recorder_splits_a_run_by_mode() {
-        use crate::behaviour::{BehaviourStatus, Reference};
-        use crate::plant::{Command, Observation};
+        use draisine_engine::behaviour::{BehaviourStatus, Reference};
+        use draisine_engine::plant::{Command, Observation};
         let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
         let mut rec = SegmentRecorder::new(&names, 0.001);
         // 300 ticks in b at 2 deg roll tracking 0.1 m off, then 100 in a at 1 deg.

@@ -12,11 +12,15 @@
 //!
 //! Units: SI with the unit in the field name, except where the CANopen object itself has a
 //! unit (heartbeat times are whole milliseconds in objects 0x1016/0x1017). Everything here
-//! is checked by `draisine-drivers` before the bus is touched; the simulator ignores it.
+//! is checked by [`crate::config`] before the bus is touched; the simulator skips the
+//! section, and the engine learns of it only through [`BusNodes`], the
+//! [`FaultTarget`] its mission checks ask what the bus can inject.
 
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::Actuator;
+use draisine_engine::robot::{RobotError, load_with};
+use draisine_engine::scenario::{Actuator, FaultTarget};
+use draisine_engine::source::SourceFile;
 
 /// The robot's CAN bus layout.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -269,5 +273,118 @@ impl FieldKind {
             FieldKind::U16 | FieldKind::I16 => 2,
             FieldKind::U32 | FieldKind::I32 => 4,
         }
+    }
+}
+
+/// The `bus` section of a robot file (the other sections are skipped).
+#[derive(Deserialize)]
+#[serde(rename = "Robot")]
+struct BusOfRobot {
+    #[serde(default)]
+    bus: Option<BusSection>,
+}
+
+/// The `bus` section of a robot file, `None` when it has none; syntax and type errors
+/// located at file:line:col (the values are checked by [`crate::config`]).
+pub fn load_source(file: &SourceFile) -> Result<Option<BusSection>, RobotError> {
+    load_with(file, |_: &BusOfRobot| Vec::new()).map(|r| r.bus)
+}
+
+/// [`load_source`] of a robot file's text; `name` names the file in errors.
+pub fn load_str(text: &str, name: &str) -> Result<Option<BusSection>, RobotError> {
+    load_source(&SourceFile::new(name, text))
+}
+
+/// [`load_source`] of the robot file at `path`.
+pub fn load_file(path: &std::path::Path) -> Result<Option<BusSection>, RobotError> {
+    load_source(&SourceFile::read(path)?)
+}
+
+/// The nodes of the robot's CAN bus (its robot file's `bus` section), so that a mission's
+/// node faults are checked against the robot before anything runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BusNodes {
+    /// The node ids present: bit `id % 64` of word `id / 64` (CANopen ids are 1..=127).
+    pub nodes: [u64; 2],
+    /// The actuators that have a drive on the bus: bit [`Actuator`] `as u8`.
+    pub drives: u8,
+}
+
+impl BusNodes {
+    /// The nodes of a robot file's bus section.
+    pub fn of(bus: &BusSection) -> BusNodes {
+        let mut b = BusNodes::default();
+        let ids = bus
+            .drives
+            .iter()
+            .map(|d| d.node_id)
+            .chain([bus.imu.node_id, bus.wheel_encoder.node_id]);
+        // Ids outside CANopen's 1..=127 are the drivers' configuration error to report
+        // (drivers::config); they name no node here.
+        for id in ids.filter(|&id| id < 128) {
+            b.nodes[usize::from(id / 64)] |= 1 << (id % 64);
+        }
+        for d in &bus.drives {
+            b.drives |= 1 << (d.actuator as u8);
+        }
+        b
+    }
+
+    /// Whether node `id` is on the bus.
+    pub fn has_node(&self, id: u8) -> bool {
+        id < 128 && self.nodes[usize::from(id / 64)] & (1 << (id % 64)) != 0
+    }
+
+    /// Whether `actuator` has a drive on the bus.
+    pub fn has_drive(&self, actuator: Actuator) -> bool {
+        self.drives & (1 << (actuator as u8)) != 0
+    }
+
+    /// The node ids present, in increasing order.
+    pub fn node_ids(&self) -> impl Iterator<Item = u8> + '_ {
+        (1..128u8).filter(|&id| self.has_node(id))
+    }
+}
+
+impl FaultTarget for BusNodes {
+    fn check_node(&self, id: u8) -> Result<(), String> {
+        if self.has_node(id) {
+            return Ok(());
+        }
+        let known: Vec<String> = self.node_ids().map(|id| id.to_string()).collect();
+        Err(format!(
+            "node {id} is not on the robot's bus (its nodes: {})",
+            known.join(", ")
+        ))
+    }
+
+    fn check_drive(&self, actuator: Actuator) -> Result<(), String> {
+        if self.has_drive(actuator) {
+            Ok(())
+        } else {
+            Err(format!("the robot's bus has no {actuator:?} drive"))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The robot file's bus (passol.ron: drives 1–4, IMU 10, wheel encoder 11), and an id
+    /// outside CANopen's range names no node (before, 200 set node 72's bit).
+    #[test]
+    fn bus_nodes_are_the_robot_files() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/robots/passol.ron");
+        let bus = load_file(&path).expect("passol.ron loads");
+        let mut bus = bus.expect("passol.ron has a bus section");
+        let b = BusNodes::of(&bus);
+        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 10, 11]);
+        assert!(b.has_drive(Actuator::Balancer) && !b.has_drive(Actuator::BalancerPitch));
+        bus.imu.node_id = 200;
+        let b = BusNodes::of(&bus);
+        assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 11]);
+        assert!(!b.has_node(200) && !b.has_node(72));
     }
 }
