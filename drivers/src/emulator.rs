@@ -26,8 +26,9 @@ use crate::canopen::sdo::{AbortCode, ObjectDictionary, SdoServer};
 use crate::canopen::{COB_SYNC, sync};
 use crate::cia402::{self, DeviceStateMachine, State402, cw, sw};
 use crate::config::{BusConfig, Scale, SensorConfig, write_field};
+use crate::fault::{NodeFault, NodeFaultKind};
 use crate::frame::Frame;
-use crate::plant::SteeringGeometry;
+use crate::geometry::SteeringGeometry;
 use crate::transport::emulated::{EmulatedNodes, Outbox};
 
 /// The physics behind the emulated robot: the simulator's model, or a simpler one in
@@ -41,41 +42,6 @@ pub trait EmulatedPhysics {
     fn step(&mut self, actuation: &Command, dt: f64) -> Result<Measurement, PlantError>;
     /// What the sensors read now, before any step.
     fn measure(&self) -> Measurement;
-}
-
-/// A fault of an emulated node, active from `from_s` until `until_s`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NodeFault {
-    /// Start, s (emulated time).
-    pub from_s: f64,
-    /// End, s.
-    pub until_s: f64,
-    /// What happens.
-    pub kind: NodeFaultKind,
-}
-
-/// What a node fault does.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum NodeFaultKind {
-    /// The drive of this actuator goes to fault (once, at `from_s`), sending an EMCY with
-    /// this error code (e.g. 0x2310, continuous over-current). It stays in fault until
-    /// the computer resets it.
-    DriveFault {
-        /// The actuator.
-        actuator: Actuator,
-        /// The EMCY error code.
-        emcy_code: u16,
-    },
-    /// The node with this id sends nothing (dead node or broken wire).
-    Silent {
-        /// Node id.
-        node: u8,
-    },
-    /// The node with this id stops its heartbeat only.
-    NoHeartbeat {
-        /// Node id.
-        node: u8,
-    },
 }
 
 /// Time a node takes to answer a SYNC or an SDO request, s (a typical drive's

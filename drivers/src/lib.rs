@@ -12,6 +12,8 @@
 //! - [`bus`]: the robot file's `bus` section (CANopen layouts) and its nodes, what the
 //!   mission checks may fault ([`bus::BusNodes`]);
 //! - [`config`]: the `bus` section checked and compiled;
+//! - [`fault`], [`geometry`]: the emulated faults and the steering geometry the plant
+//!   and the emulator share (so imports point one way: plant and emulator down to them);
 //! - [`plant`]: [`plant::RobotPlant`], the SYNC-driven cycle, the watchdog and arming;
 //! - [`watch`]: the watchdog's changes as events of the run's log;
 //! - [`emulator`]: emulated CiA 402 drives, IMU and wheel encoder on the emulated bus,
@@ -22,7 +24,9 @@ pub mod canopen;
 pub mod cia402;
 pub mod config;
 pub mod emulator;
+pub mod fault;
 pub mod frame;
+pub mod geometry;
 pub mod plant;
 #[cfg(feature = "emulator-sim")]
 pub mod sim_physics;
@@ -32,8 +36,6 @@ pub mod watch;
 pub use config::{BusConfig, ConfigError};
 pub use emulator::{EmulatedPhysics, RobotEmulator};
 pub use frame::{BusEvent, Frame, Received};
-pub use plant::{
-    Arming, Diagnostics, DriverError, FaultError, RobotPlant, SteeringGeometry, Trouble,
-    TroubleChange,
-};
+pub use geometry::SteeringGeometry;
+pub use plant::{Arming, Diagnostics, DriverError, FaultError, RobotPlant, Trouble, TroubleChange};
 pub use transport::{BusError, CanBus, FaultInjection};

@@ -4,9 +4,8 @@ mod common;
 
 use draisine_drivers::bus::DriveObject;
 use draisine_drivers::config::BusConfig;
-use draisine_drivers::transport::emulated::{
-    BusFault, BusFaultKind, EmulatedBus, EmulatedNodes, Outbox,
-};
+use draisine_drivers::fault::{BusFault, BusFaultKind};
+use draisine_drivers::transport::emulated::{EmulatedBus, EmulatedNodes, Outbox};
 use draisine_drivers::{BusEvent, CanBus, Frame};
 
 /// Nodes that answer every frame from the master with three frames of decreasing id.

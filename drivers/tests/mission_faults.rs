@@ -12,9 +12,10 @@
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
-use draisine_drivers::emulator::{NodeFault, NodeFaultKind, RobotEmulator};
+use draisine_drivers::emulator::RobotEmulator;
+use draisine_drivers::fault::{BusFault, BusFaultKind, NodeFault, NodeFaultKind};
 use draisine_drivers::sim_physics::SimPhysics;
-use draisine_drivers::transport::emulated::{BusFault, BusFaultKind, EmulatedBus};
+use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
 use draisine_engine::automaton::Outcome;
 use draisine_engine::limits::Limits;

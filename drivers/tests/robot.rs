@@ -5,8 +5,7 @@ mod common;
 
 use common::*;
 use draisine_drivers::cia402::State402;
-use draisine_drivers::emulator::{NodeFault, NodeFaultKind};
-use draisine_drivers::transport::emulated::{BusFault, BusFaultKind};
+use draisine_drivers::fault::{BusFault, BusFaultKind, NodeFault, NodeFaultKind};
 use draisine_engine::scenario::Actuator;
 use draisine_engine::{Command, DriveState, Plant};
 

@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{BusError, CanBus, frame_bits};
+use crate::fault::{BusFault, BusFaultKind, NodeFault};
 use crate::frame::{BusErrorKind, BusEvent, Frame, Received};
 
 /// Frames the nodes queue for sending, collected during one node call.
@@ -59,59 +60,8 @@ pub trait EmulatedNodes {
     /// The next time the nodes want to act by themselves (`f64::INFINITY` for never).
     fn next_wakeup_s(&self) -> f64;
     /// Schedule a node fault; `false` (the default) when these nodes take none.
-    fn inject_fault(&mut self, _fault: crate::emulator::NodeFault) -> bool {
+    fn inject_fault(&mut self, _fault: NodeFault) -> bool {
         false
-    }
-}
-
-/// What a scheduled bus fault does.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BusFaultKind {
-    /// Each frame (from anybody) is lost with this probability. `cob_ids`: only frames
-    /// whose id is in this inclusive range.
-    Loss {
-        /// Probability of losing a frame, 0..=1.
-        probability: f64,
-        /// Inclusive id range the fault applies to.
-        cob_ids: (u32, u32),
-    },
-    /// Each frame node `node` sends (every COB-ID whose low 7 bits are the node id:
-    /// PDOs, heartbeat, EMCY, SDO answers) is lost with this probability.
-    LossFrom {
-        /// Probability of losing a frame, 0..=1.
-        probability: f64,
-        /// The sending node's id.
-        node: u8,
-    },
-    /// Frames to the master arrive this much later, s (a gateway or a slow driver).
-    Delay {
-        /// Extra delay, s.
-        delay_s: f64,
-    },
-    /// Each frame to the master is corrupted with this probability: another length and
-    /// random bytes (what a faulty node or a gateway might pass on).
-    Malformed {
-        /// Probability of corrupting a frame, 0..=1.
-        probability: f64,
-    },
-    /// The master's controller is bus-off: it neither sends nor receives.
-    BusOff,
-}
-
-/// A bus fault active from `from_s` until `until_s` (simulated time, s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BusFault {
-    /// Start, s.
-    pub from_s: f64,
-    /// End, s (`f64::INFINITY` for the rest of the run).
-    pub until_s: f64,
-    /// What happens.
-    pub kind: BusFaultKind,
-}
-
-impl BusFault {
-    fn active(&self, t_s: f64) -> bool {
-        t_s >= self.from_s && t_s < self.until_s
     }
 }
 
@@ -420,7 +370,7 @@ impl<N: EmulatedNodes> super::FaultInjection for EmulatedBus<N> {
     fn inject_bus_fault(&mut self, fault: BusFault) -> bool {
         self.inject(fault)
     }
-    fn inject_node_fault(&mut self, fault: crate::emulator::NodeFault) -> bool {
+    fn inject_node_fault(&mut self, fault: crate::fault::NodeFault) -> bool {
         self.nodes.inject_fault(fault)
     }
 }

@@ -62,9 +62,9 @@ pub trait CanBus {
 /// clock's ([`CanBus::now_s`]).
 pub trait FaultInjection {
     /// Schedule a bus fault; `false` when the bus holds no more.
-    fn inject_bus_fault(&mut self, fault: emulated::BusFault) -> bool;
+    fn inject_bus_fault(&mut self, fault: crate::fault::BusFault) -> bool;
     /// Schedule a node fault; `false` when the nodes take none or no more.
-    fn inject_node_fault(&mut self, fault: crate::emulator::NodeFault) -> bool;
+    fn inject_node_fault(&mut self, fault: crate::fault::NodeFault) -> bool;
 }
 
 impl<B: CanBus + ?Sized> CanBus for Box<B> {
