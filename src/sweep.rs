@@ -18,8 +18,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use draisine_engine::record::{Recorder, TickRecord};
-use draisine_engine::robot::{Param, Params, Range, Robot};
 use draisine_engine::source::{self, Diagnostic, Diagnostics, SourceFile};
+use draisine_sim::robot::{Param, Params, Range, Robot};
 
 /// One parameter drawn in a sweep, uniformly in `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -979,11 +979,8 @@ mod tests {
     }
 
     fn passol() -> Robot {
-        draisine_engine::robot::load_str(
-            include_str!("../missions/robots/passol.ron"),
-            "passol.ron",
-        )
-        .expect("the thesis robot loads")
+        draisine_sim::robot::load_str(include_str!("../missions/robots/passol.ron"), "passol.ron")
+            .expect("the thesis robot loads")
     }
 
     #[test]
