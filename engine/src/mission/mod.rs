@@ -16,9 +16,11 @@
 //! println!("{}", automaton.to_dot());
 //! ```
 
+pub(crate) mod analyze;
 pub mod ast;
 pub mod check;
 pub mod compile;
+pub(crate) mod expand;
 pub mod guard;
 pub mod parse;
 pub mod path;
