@@ -32,10 +32,10 @@ use crate::wheelie::balance::WheelieBalance;
 use crate::wheelie::check::TurnEnvelope;
 use crate::wheelie::phases::{Phase, SequenceSettings, WheelieSequence};
 use draisine_engine::limits::Envelope;
-use draisine_engine::registry::WheeliePhase;
-use draisine_engine::registry::{
-    BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
+use draisine_engine::mission::spec::{
+    BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase,
 };
+use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 use draisine_engine::robot::Robot;
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::params::ModelParams;

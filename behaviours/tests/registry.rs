@@ -6,9 +6,8 @@ use draisine_behaviours::Registry;
 use draisine_behaviours::closed_loop::{RunSetup, run};
 use draisine_engine::Reference;
 use draisine_engine::limits::Limits;
-use draisine_engine::registry::{
-    BalanceKind, BalanceSpec, BehaviourRegistry, BehaviourSpec, BuildContext, Controller,
-};
+use draisine_engine::mission::spec::{BalanceKind, BalanceSpec, BehaviourSpec, Controller};
+use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 
 fn ctx_limits() -> Limits {
     let _ = robot();
@@ -105,7 +104,7 @@ fn track_spec_builds_and_tracks() {
 fn wheelie_specs_build_the_phases_and_the_envelope_holds_the_tested_turns() {
     use draisine_behaviours::wheelie::check::TurnEnvelope;
     use draisine_engine::mission::path::Turn;
-    use draisine_engine::registry::WheeliePhase;
+    use draisine_engine::mission::spec::WheeliePhase;
     use draisine_engine::{Channels, Plant};
     use draisine_sim::wheelie::{WheelieModel, WheeliePlant};
     let r = robot();

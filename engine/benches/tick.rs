@@ -8,9 +8,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use draisine_engine::behaviour::{Behaviour, Channels, Reference};
 use draisine_engine::limits::Limits;
 use draisine_engine::log::NullRecorder;
+use draisine_engine::mission::spec::BehaviourSpec;
 use draisine_engine::mission::{check, compile, parse};
 use draisine_engine::plant::{Command, Observation};
-use draisine_engine::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
+use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 use draisine_engine::runtime::Runtime;
 
 struct Idle;

@@ -11,7 +11,7 @@ use petgraph::graph::{DiGraph, EdgeIndex, NodeIndex};
 use petgraph::visit::EdgeRef;
 
 use crate::mission::guard::{CompiledGuard, Guard};
-use crate::registry::BehaviourSpec;
+use crate::mission::spec::BehaviourSpec;
 
 /// How a run ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -43,8 +43,9 @@ use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
 use crate::limits::Limits;
 use crate::log::{self, EventKind, Recorder, TickRecord};
 use crate::mission::signals::{Signal, SignalValues};
+use crate::mission::spec::BehaviourSpec;
 use crate::plant::{Command, Observation};
-use crate::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
+use crate::registry::{BehaviourRegistry, BuildContext};
 
 /// Most transitions taken in one tick before the runtime reports chattering.
 pub const MAX_TRANSITIONS_PER_TICK: usize = 4;

@@ -15,7 +15,7 @@ use draisine_engine::log::{
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
 use draisine_engine::mission::parse::Loaded;
-use draisine_engine::registry::BehaviourSpec;
+use draisine_engine::mission::spec::BehaviourSpec;
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;

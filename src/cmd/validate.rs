@@ -13,7 +13,7 @@ use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
 use draisine_engine::mission::path::Turn;
-use draisine_engine::registry::{BehaviourSpec, WheeliePhase};
+use draisine_engine::mission::spec::{BehaviourSpec, WheeliePhase};
 use draisine_engine::robot::Robot;
 use draisine_engine::source::{Diagnostic, Diagnostics};
 use draisine_sim::params::ModelParams;

@@ -585,8 +585,8 @@ pub struct Plan {
     pub marks: Vec<PlanMark>,
 }
 
-fn balance_name(b: &crate::registry::BalanceSpec) -> String {
-    use crate::registry::BalanceKind;
+fn balance_name(b: &crate::mission::spec::BalanceSpec) -> String {
+    use crate::mission::spec::BalanceKind;
     match b.kind {
         BalanceKind::Flywheel => "flywheel".into(),
         BalanceKind::Switching => "switching".into(),
@@ -598,7 +598,7 @@ fn balance_name(b: &crate::registry::BalanceSpec) -> String {
 /// The plan of a compiled mission.
 pub fn plan_of(automaton: &crate::automaton::Automaton) -> Plan {
     use crate::automaton::{Terminal, TransitionKind};
-    use crate::registry::{BehaviourSpec, WheeliePhase};
+    use crate::mission::spec::{BehaviourSpec, WheeliePhase};
     let g = &automaton.graph;
     let mut segments = Vec::new();
     let mut marks = Vec::new();

@@ -32,7 +32,7 @@ pub struct Mission {
     pub balance: Option<Spanned<BalanceChoice>>,
     /// Which balance law, unless a step says otherwise.
     #[serde(default)]
-    pub controller: Option<crate::registry::Controller>,
+    pub controller: Option<crate::mission::spec::Controller>,
     /// Acceleration of the speed profiles, unless a step says otherwise (default: the
     /// robot's `a_max` / 2).
     #[serde(default)]

@@ -32,8 +32,8 @@ use crate::mission::ast::{self, Target, Text};
 use crate::mission::parse::Loaded;
 use crate::mission::path::Pose;
 use crate::mission::signals::Signal;
+use crate::mission::spec::{BalanceSpec, BehaviourSpec};
 use crate::mission::units::Dim;
-use crate::registry::{BalanceSpec, BehaviourSpec};
 use crate::scenario::Scenario;
 use crate::source::{Diagnostic, Diagnostics, SourceFile};
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::mission::ast::{Step, Text};
 use crate::mission::check::{Ctx, Loc};
-use crate::registry::WheeliePhase;
+use crate::mission::spec::WheeliePhase;
 
 /// A value of text after `$param` substitution, with where it came from.
 #[derive(Debug, Clone)]

@@ -25,4 +25,5 @@ pub mod guard;
 pub mod parse;
 pub mod path;
 pub mod signals;
+pub mod spec;
 pub mod units;

@@ -13,8 +13,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use draisine_engine::behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::path::Path;
+use draisine_engine::mission::spec::{BehaviourSpec, WheeliePhase};
 use draisine_engine::plant::{Command, Observation, Plant, PlantError};
-use draisine_engine::registry::{BehaviourRegistry, BehaviourSpec, BuildContext, WheeliePhase};
+use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 
 /// Pendulum height, m, and mass, kg (Keo-sized: m h ≈ 51.2 kg × 0.42 m of Table 2.1).
 pub const H: f64 = 0.42;

@@ -8,8 +8,8 @@ use crate::mission::ast::{BalanceChoice, Step, Text};
 use crate::mission::check::{Ctx, Loc};
 use crate::mission::expand::Raw;
 use crate::mission::path::{Path, Pose, Shape, SpeedProfile, Turn};
+use crate::mission::spec::{BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase};
 use crate::mission::units::{self, Dim};
-use crate::registry::{BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase};
 
 /// Standard gravity for the lean-step check, m/s².
 pub(crate) const G: f64 = 9.81;

@@ -8,7 +8,7 @@ use crate::mission::ast::{Step, Text};
 use crate::mission::check::names_list;
 use crate::mission::check::{Ctx, Loc, PlanEdge, PlanMode, SEQUENCE_PRIORITY};
 use crate::mission::expand::Raw;
-use crate::registry::{BehaviourSpec, WheeliePhase};
+use crate::mission::spec::{BehaviourSpec, WheeliePhase};
 
 pub(crate) fn mode_shell(r: &Raw<'_>, spec: BehaviourSpec) -> PlanMode {
     PlanMode {

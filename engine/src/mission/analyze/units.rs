@@ -3,8 +3,8 @@
 use crate::mission::ast::{Step, Text};
 use crate::mission::check::{Ctx, Loc};
 use crate::mission::expand::{Args, Raw};
+use crate::mission::spec::WheeliePhase;
 use crate::mission::units::{self, Dim};
-use crate::registry::WheeliePhase;
 
 impl<'a> Ctx<'a> {
     /// A quantity of one dimension.
