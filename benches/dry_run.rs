@@ -18,6 +18,7 @@ use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
+use draisine::inputs::{Inputs, Overrides};
 use draisine_engine::log::synthetic::info;
 use draisine_engine::log::{LogOptions, LogWriter, McapRecorder, NullRecorder, Recorder, RunEnd};
 use draisine_engine::runner::{self, RunConfig, Summary};
@@ -60,7 +61,8 @@ fn setup(mission: &str) -> DryRun {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("missions")
         .join(mission);
-    DryRun::load(&path, RunConfig { max_time_s: 600.0 }).unwrap_or_else(|e| panic!("{e}"))
+    let inputs = Inputs::load(&path, &Overrides::default()).unwrap_or_else(|e| panic!("{e}"));
+    DryRun::new(&inputs, RunConfig { max_time_s: 600.0 })
 }
 
 /// The runtime and plant of one run, as `draisine sim --seed 1` builds them.

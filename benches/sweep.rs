@@ -34,6 +34,7 @@ fn cpu_s() -> f64 {
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use draisine::dry_run::DryRun;
+use draisine::inputs::{Inputs, Overrides};
 use draisine_engine::log::sweep::{self, Shard, Variation};
 use draisine_engine::robot;
 use draisine_engine::runner::RunConfig;
@@ -44,8 +45,8 @@ const RUNS: u64 = 128;
 
 fn bench(c: &mut Criterion) {
     let missions = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions");
-    let dry = match DryRun::load(&missions.join("standstill.ron"), RunConfig::default()) {
-        Ok(d) => d,
+    let dry = match Inputs::load(&missions.join("standstill.ron"), &Overrides::default()) {
+        Ok(inputs) => DryRun::new(&inputs, RunConfig::default()),
         Err(e) => panic!("the standstill loads: {e}"),
     };
     let robot = match robot::load_file(&missions.join("robots/passol.ron")) {

@@ -12,12 +12,12 @@ use std::collections::BTreeMap;
 use draisine_behaviours::estimator::StateEstimator;
 use draisine_behaviours::gains::GainTable;
 use draisine_behaviours::registry::Registry;
+
+use crate::inputs::Inputs;
 use draisine_engine::automaton::Automaton;
 use draisine_engine::limits::Limits;
 use draisine_engine::log::Recorder;
 use draisine_engine::log::sweep::{RunResult, RunSpec, SegmentRecorder, SweepRunner, Tee};
-use draisine_engine::mission::check::Checked;
-use draisine_engine::mission::compile;
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
@@ -66,27 +66,6 @@ pub fn model_params(
     Ok(p)
 }
 
-/// The robot's wheelie section: `<robot name>-wheelie.ron` beside the robot file at
-/// `robot_path`, parsed and range-checked; `None` when there is no such file (the robot
-/// cannot run a wheelie in the simulator: a wheelie mode's handover is refused).
-pub fn wheelie_section(
-    robot_path: &std::path::Path,
-    robot: &Robot,
-) -> Result<Option<WheelieParams>, String> {
-    let path = robot_path
-        .parent()
-        .unwrap_or(std::path::Path::new("."))
-        .join(format!("{}-wheelie.ron", robot.name));
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("reading the wheelie section {}: {e}", path.display()))?;
-    WheelieParams::from_ron_str(&text)
-        .map(Some)
-        .map_err(|e| format!("{}: {e}", path.display()))
-}
-
 /// The simulated robot of a dry run: model parameters `params` (the robot file's limits,
 /// sensors and flywheel), the full model, the scenario and sensor noise drawn from `seed`,
 /// observations through the estimator designed for the nominal robot; with the robot's
@@ -132,53 +111,21 @@ pub struct DryRun {
 }
 
 impl DryRun {
-    /// Runs of `checked` on `robot` (nominal), with the behaviours of `gains` and commands
-    /// clamped to `limits` (the robot's, within the controllers' envelope).
-    pub fn new(
-        robot: Robot,
-        gains: GainTable,
-        checked: &Checked,
-        limits: Limits,
-        config: RunConfig,
-    ) -> DryRun {
+    /// Runs of the checked mission of `inputs` on its robot (nominal), with its
+    /// behaviours and commands clamped to its limits (the robot's, within the
+    /// controllers' envelope); with the robot's wheelie section, the simulator's wheelie
+    /// plant.
+    pub fn new(inputs: &Inputs, config: RunConfig) -> DryRun {
         DryRun {
-            registry: Registry::new(&robot, gains.clone()),
-            automaton: compile::compile(checked),
-            scenario: checked.scenario.clone(),
-            robot,
-            gains,
-            limits,
+            robot: inputs.robot.clone(),
+            gains: inputs.gains.clone(),
+            registry: inputs.registry.clone(),
+            automaton: inputs.checked.automaton.clone(),
+            limits: inputs.limits,
+            scenario: inputs.checked.scenario.clone(),
             config,
-            wheelie: None,
+            wheelie: inputs.wheelie,
         }
-    }
-
-    /// The same runs with the robot's wheelie section (the simulator's wheelie plant;
-    /// [`wheelie_section`] loads it).
-    pub fn with_wheelie(mut self, wheelie: Option<WheelieParams>) -> DryRun {
-        self.wheelie = wheelie;
-        self
-    }
-
-    /// Load and check the mission at `path` with the robot file it names and the gain
-    /// table beside it (`<robot name>-gains.ron`), for benchmarks and tests; every problem
-    /// comes back as text. (The CLI loads through `draisine validate`'s loader, which
-    /// prints located diagnostics and takes overrides.)
-    pub fn load(path: &std::path::Path, config: RunConfig) -> Result<DryRun, String> {
-        use draisine_engine::mission::{check, parse};
-        let loaded = parse::load_file(path).map_err(|d| d.to_string())?;
-        let robot = parse::load_robot(&loaded, None).map_err(|d| d.to_string())?;
-        let robot_path = parse::robot_path(&loaded);
-        let gains_path = robot_path
-            .parent()
-            .unwrap_or(std::path::Path::new("."))
-            .join(format!("{}-gains.ron", robot.name));
-        let gains = GainTable::load(&gains_path).map_err(|e| e.to_string())?;
-        let limits =
-            Limits::from_robot(&robot).within(&draisine_behaviours::registry::envelope_of(&gains));
-        let checked = check::check(&loaded, &limits).map_err(|d| d.to_string())?;
-        let wheelie = wheelie_section(&robot_path, &robot)?;
-        Ok(DryRun::new(robot, gains, &checked, limits, config).with_wheelie(wheelie))
     }
 
     /// The mission's runtime, at its initial mode.

@@ -2,3 +2,4 @@
 //! benchmarks and tests (the binary in `src/main.rs` only parses arguments and wires).
 
 pub mod dry_run;
+pub mod inputs;

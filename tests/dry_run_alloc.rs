@@ -8,6 +8,7 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use draisine::dry_run::DryRun;
+use draisine::inputs::{Inputs, Overrides};
 use draisine_engine::log::sweep::{RunSpec, SweepRunner};
 use draisine_engine::runner::RunConfig;
 
@@ -31,7 +32,8 @@ fn allocations(duration: &str) -> usize {
         std::process::id()
     ));
     std::fs::write(&path, text).expect("writes the mission");
-    let dry = DryRun::load(&path, RunConfig::default()).expect("loads");
+    let inputs = Inputs::load(&path, &Overrides::default()).expect("loads");
+    let dry = DryRun::new(&inputs, RunConfig::default());
     // The nominal mass drawn: a run that completes, so both lengths see the same events.
     let spec = RunSpec {
         index: 0,

@@ -18,15 +18,11 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use draisine::dry_run::{DryRun, wheelie_section};
-use draisine_behaviours::gains::GainTable;
-use draisine_behaviours::registry::envelope_of;
-use draisine_behaviours::wheelie::check::TurnEnvelope;
-use draisine_engine::limits::Limits;
+use draisine::dry_run::DryRun;
+use draisine::inputs::{Inputs, Overrides, wheelie_section};
 use draisine_engine::log::{
     BicycleGeometry, LogOptions, McapRecorder, Recorder, RunEnd, RunInfo, TickRecord,
 };
-use draisine_engine::mission::{check, parse};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_sim::wheelie::ContactEvent;
 use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
@@ -90,27 +86,20 @@ fn setup() -> Setup {
 /// envelope, as `draisine sim --untested-wheelie` does.
 fn setup_of(mission: &str, max_time_s: f64) -> Setup {
     let path = common::root().join(mission);
-    let loaded = parse::load_file(&path).expect("the mission parses");
-    let robot = parse::load_robot(&loaded, None).expect("its robot loads");
-    let robot_path = parse::robot_path(&loaded);
-    let gains_path = robot_path.with_file_name("passol-gains.ron");
-    let gains = GainTable::load(&gains_path).expect("the gain table loads");
-    let mut envelope = envelope_of(&gains);
-    if mission == NARROW_ALLEY {
-        envelope.max_wheelie_angle_rad = TurnEnvelope::ON_THE_WHEELIE_PLANT.angle_max_rad;
-    }
-    let limits = Limits::from_robot(&robot).within(&envelope);
-    let checked = check::check(&loaded, &limits).expect("the mission checks");
-    let wheelie = wheelie_section(&robot_path, &robot).expect("the wheelie section loads");
+    let overrides = Overrides {
+        untested_wheelie: mission == NARROW_ALLEY,
+        ..Overrides::default()
+    };
+    let inputs = Inputs::load(&path, &overrides).expect("the mission loads and checks");
     assert!(
-        wheelie.is_some(),
+        inputs.wheelie.is_some(),
         "passol-wheelie.ron lies beside passol.ron"
     );
     let config = RunConfig { max_time_s };
     Setup {
-        dry: DryRun::new(robot.clone(), gains, &checked, limits, config).with_wheelie(wheelie),
-        robot,
-        scenario: checked.scenario,
+        dry: DryRun::new(&inputs, config),
+        robot: inputs.robot,
+        scenario: inputs.checked.scenario,
     }
 }
 

@@ -29,13 +29,14 @@ use crate::gains::GainTable;
 use crate::model::{BalancerGeometry, DesignParams};
 use crate::track::Tracker;
 use crate::wheelie::balance::WheelieBalance;
-use crate::wheelie::check::TurnEnvelope;
+use crate::wheelie::check::{TurnEnvelope, check_wheelie_turn_in, lift_off_force};
 use crate::wheelie::phases::{Phase, SequenceSettings, WheelieSequence};
 use draisine_engine::limits::Envelope;
+use draisine_engine::mission::path::Turn;
 use draisine_engine::mission::spec::{
     BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase,
 };
-use draisine_engine::registry::{BehaviourRegistry, BuildContext};
+use draisine_engine::registry::{BehaviourRegistry, BuildContext, CheckContext, Finding};
 use draisine_engine::robot::Robot;
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::params::ModelParams;
@@ -48,6 +49,9 @@ pub struct Registry {
     geometry: BalancerGeometry,
     gains: GainTable,
     wheelie: Result<WheelieBalance, String>,
+    robot: Robot,
+    wheelie_section: Option<WheelieParams>,
+    turn_envelope: TurnEnvelope,
 }
 
 impl Registry {
@@ -60,7 +64,24 @@ impl Registry {
             geometry: BalancerGeometry::from_robot(robot, &params),
             gains,
             wheelie: WheelieBalance::nominal(model).map_err(|e| format!("wheelie balance: {e}")),
+            robot: robot.clone(),
+            wheelie_section: None,
+            turn_envelope: TurnEnvelope::TESTED,
         }
+    }
+
+    /// The same registry, checking wheelie turns against the robot's wheelie section
+    /// (`<robot name>-wheelie.ron` beside the robot file; `None`: the robot has none, and
+    /// a wheelie turn is refused) and the turn envelope `turns` ([`TurnEnvelope::TESTED`]
+    /// unless a dry run asks for [`TurnEnvelope::ON_THE_WHEELIE_PLANT`]).
+    pub fn checking_wheelies(
+        mut self,
+        section: Option<WheelieParams>,
+        turns: TurnEnvelope,
+    ) -> Registry {
+        self.wheelie_section = section;
+        self.turn_envelope = turns;
+        self
     }
 
     /// The gain table in use.
@@ -183,7 +204,67 @@ impl BehaviourRegistry for Registry {
     }
 
     fn envelope(&self) -> Envelope {
-        envelope_of(&self.gains)
+        // The turn angles as the registry checks them (tested, or the bare plant's).
+        Envelope {
+            max_wheelie_angle_rad: self.turn_envelope.angle_max_rad,
+            wheelie_angle_gap_rad: self.turn_envelope.angle_gap_rad,
+            ..envelope_of(&self.gains)
+        }
+    }
+
+    /// A wheelie turn's own feasibility, beyond the envelope's speed and angle: the robot
+    /// must have a wheelie section (the simulator's wheelie plant and the controller are
+    /// built from it), its rear wheel must be allowed the force that lifts the front
+    /// wheel, and the turn must fit the wheelie controller's envelope
+    /// ([`check_wheelie_turn_in`]). A turn that passes gets a note with the room it
+    /// needs: the disc it sweeps about the rear contact against the circle a riding
+    /// U-turn at that speed needs.
+    fn check(&self, spec: &BehaviourSpec, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let BehaviourSpec::Wheelie {
+            phase: WheeliePhase::Turn,
+            angle_rad,
+            turn,
+            speed_m_s,
+            ..
+        } = *spec
+        else {
+            return Vec::new();
+        };
+        let robot = &self.robot;
+        let Some(wheelie) = &self.wheelie_section else {
+            return vec![Finding::Error(format!(
+                "wheelie turn `{}`: the robot `{}` has no wheelie section \
+                 (`{}-wheelie.ron` beside the robot file)",
+                ctx.mode, robot.name, robot.name
+            ))];
+        };
+        let envelope = TurnEnvelope {
+            steer_max_rad: robot.limits.phi_max_deg.to_radians(),
+            ..self.turn_envelope
+        };
+        let model = WheelieModel::new(&ModelParams::from_robot(robot), wheelie);
+        let f_r_max = robot.limits.f_r_max.min(wheelie.rear_force_max_n);
+        vec![
+            match check_wheelie_turn_in(&model, &envelope, f_r_max, angle_rad, speed_m_s) {
+                Ok(fp) => Finding::Note(format!(
+                    "{}: wheelie turn of {:.0}° {} at {} m/s sweeps a disc of {:.2} m about the \
+                     rear contact (a riding U-turn at that speed needs a circle of {:.2} m); the \
+                     lift-off needs {:.0} N of the rear wheel's {:.0} N",
+                    ctx.mode,
+                    angle_rad.to_degrees(),
+                    match turn {
+                        Turn::Left => "left",
+                        Turn::Right => "right",
+                    },
+                    speed_m_s,
+                    fp.radius_m,
+                    fp.turning_circle_radius_m,
+                    lift_off_force(&model),
+                    f_r_max
+                )),
+                Err(why) => Finding::Error(format!("wheelie turn `{}`: {why}", ctx.mode)),
+            },
+        ]
     }
 }
 

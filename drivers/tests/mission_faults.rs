@@ -19,7 +19,7 @@ use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
 use draisine_engine::automaton::Outcome;
 use draisine_engine::limits::Limits;
 use draisine_engine::log::NullRecorder;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
 use draisine_engine::registry::BehaviourRegistry;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
@@ -79,9 +79,9 @@ fn run_mission_file(path: &std::path::Path, faults: Vec<Fault>, seed: u64) -> Ru
     let gains = GainTable::load(&root.join("missions/robots/passol-gains.ron")).unwrap();
     let registry = Registry::new(&robot, gains.clone());
     let limits = Limits::from_robot(&robot).within(&registry.envelope());
-    let checked = check::check(&loaded, &limits).unwrap();
+    let checked = check::check(&loaded, &limits, &registry).unwrap();
     let mut runtime = Runtime::new(
-        compile::compile(&checked),
+        checked.automaton,
         &registry,
         limits,
         1.0 / robot.control_rate_hz,

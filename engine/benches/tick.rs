@@ -9,7 +9,7 @@ use draisine_engine::behaviour::{Behaviour, Channels, Reference};
 use draisine_engine::limits::Limits;
 use draisine_engine::log::NullRecorder;
 use draisine_engine::mission::spec::BehaviourSpec;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
 use draisine_engine::plant::{Command, Observation};
 use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 use draisine_engine::runtime::Runtime;
@@ -70,8 +70,8 @@ fn thirty_modes() -> String {
 fn bench(c: &mut Criterion) {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/bench.ron");
     let loaded = parse::load_str(&dir, &thirty_modes()).expect("mission loads");
-    let checked = check::check(&loaded, &Limits::default()).expect("mission checks");
-    let automaton = compile::compile(&checked);
+    let checked = check::check(&loaded, &Limits::default(), &IdleRegistry).expect("mission checks");
+    let automaton = checked.automaton;
     assert!(automaton.graph.node_count() >= 30);
     let mut rt = Runtime::new(automaton, &IdleRegistry, Limits::default(), 1e-3).expect("runtime");
     let mut o = Observation {

@@ -21,7 +21,46 @@ pub struct BuildContext<'a> {
     pub limits: &'a Limits,
 }
 
-/// Builds behaviours from specs. The caller (the CLI) passes one to the compiler.
+/// A registry that builds no behaviour and checks nothing: for checking a mission
+/// against its limits alone (the fuzzer, tests of the check stage).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoBehaviours;
+
+impl BehaviourRegistry for NoBehaviours {
+    fn build(
+        &self,
+        spec: &BehaviourSpec,
+        _ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Behaviour>, String> {
+        Err(format!(
+            "no behaviour for `{}`: this registry only checks",
+            spec.kind_name()
+        ))
+    }
+}
+
+/// What the check stage tells the registry of the mode it checks.
+#[derive(Debug, Clone, Copy)]
+pub struct CheckContext<'a> {
+    /// The mode's name.
+    pub mode: &'a str,
+    /// The limits the mission is checked against (the robot's, narrowed by the
+    /// registry's envelope).
+    pub limits: &'a Limits,
+}
+
+/// One finding of a registry's check of a mode; the check stage locates it at the mode's
+/// text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Finding {
+    /// The registry's behaviours cannot do what the mode asks: the mission is rejected.
+    Error(String),
+    /// What the mode needs, for the operator (`draisine validate` prints it).
+    Note(String),
+}
+
+/// Builds behaviours from specs. The caller (the CLI) passes one to the check stage and
+/// to the runtime.
 pub trait BehaviourRegistry {
     /// A behaviour for `spec`, or a message saying why this registry cannot build one
     /// (the compiler reports it against the mode).
@@ -34,5 +73,12 @@ pub trait BehaviourRegistry {
     /// What the registry's controllers can handle; the checks hold missions to it.
     fn envelope(&self) -> Envelope {
         Envelope::default()
+    }
+
+    /// What this registry's behaviours check of `spec` beyond the envelope, run by the
+    /// check stage once the mission passes every other check. None by default.
+    fn check(&self, spec: &BehaviourSpec, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let _ = (spec, ctx);
+        Vec::new()
     }
 }

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use draisine_engine::log::NullRecorder;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
 use draisine_engine::runner::{self, RunConfig};
 use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::{ScenarioItem, SensorFault, Trigger};
@@ -18,8 +18,9 @@ fn run_example_with(name: &str, plant: ToyPlant) -> draisine_engine::runner::Sum
     let loaded = parse::load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
     let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{name}: {e}"));
     let limits = draisine_engine::limits::Limits::from_robot(&robot);
-    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{name}: {e:?}"));
-    let automaton = compile::compile(&checked);
+    let checked = check::check(&loaded, &limits, &TestRegistry::default())
+        .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+    let automaton = checked.automaton;
     let mut rt = Runtime::new(automaton, &TestRegistry::default(), toy_limits(), 1e-3).unwrap();
     let mut plant = plant;
     // The toy plant applies the scenario's sensor dropouts (the only item it models).

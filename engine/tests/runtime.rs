@@ -271,16 +271,17 @@ fn events_reach_the_recorder_with_their_messages() {
 fn same_inputs_give_byte_identical_summaries() {
     let text = std::fs::read_to_string(missions_dir().join("disaster-area.ron")).unwrap();
     let once = || {
-        use draisine_engine::mission::{check, compile, parse};
+        use draisine_engine::mission::{check, parse};
         let loaded = parse::load_str(&missions_dir().join("disaster-area.ron"), &text).unwrap();
         let robot = parse::load_robot(&loaded, None).unwrap();
         let checked = check::check(
             &loaded,
             &draisine_engine::limits::Limits::from_robot(&robot),
+            &TestRegistry::default(),
         )
         .unwrap();
         let mut rt = Runtime::new(
-            compile::compile(&checked),
+            checked.automaton,
             &TestRegistry::default(),
             toy_limits(),
             1e-3,
@@ -294,15 +295,15 @@ fn same_inputs_give_byte_identical_summaries() {
 
 #[test]
 fn the_registry_can_refuse_a_spec() {
-    use draisine_engine::mission::{check, compile, parse};
+    use draisine_engine::mission::{check, parse};
     let text = mission(r#"Straight(length: "2 m", speed: "0.5 m/s")"#, "");
     let loaded = parse::load_str(&missions_dir().join("x.ron"), &text).unwrap();
-    let checked = check::check(&loaded, &toy_limits()).unwrap();
     let reg = TestRegistry {
         refuse: Some("track"),
         ..TestRegistry::default()
     };
-    let err = Runtime::new(compile::compile(&checked), &reg, toy_limits(), 1e-3)
+    let checked = check::check(&loaded, &toy_limits(), &reg).unwrap();
+    let err = Runtime::new(checked.automaton, &reg, toy_limits(), 1e-3)
         .err()
         .expect("refused");
     assert!(err.to_string().contains("mode `straight-1`"), "{err}");

@@ -3,7 +3,8 @@
 #![no_main]
 
 use draisine_engine::limits::Limits;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
+use draisine_engine::registry::NoBehaviours;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -11,9 +12,8 @@ fuzz_target!(|data: &[u8]| {
     // Includes resolve next to a path that does not exist, so only the text is read.
     let path = std::path::Path::new("/nonexistent/fuzz/mission.ron");
     if let Ok(loaded) = parse::load_str(path, text)
-        && let Ok(checked) = check::check(&loaded, &Limits::default())
+        && let Ok(checked) = check::check(&loaded, &Limits::default(), &NoBehaviours)
     {
-        let automaton = compile::compile(&checked);
-        let _ = automaton.to_dot();
+        let _ = checked.automaton.to_dot();
     }
 });

@@ -5,8 +5,6 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use draisine_engine::mission::compile;
-
 /// Arguments of `draisine graph`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -22,11 +20,15 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let v = match super::validate::load_checked(&args.mission, args.robot.as_deref(), None) {
+    let overrides = draisine::inputs::Overrides {
+        robot: args.robot.clone(),
+        ..Default::default()
+    };
+    let v = match super::validate::load(&args.mission, &overrides) {
         Ok(v) => v,
         Err(code) => return Ok(code),
     };
-    let a = compile::compile(&v.checked);
+    let a = &v.checked.automaton;
     if args.dot {
         print!("{}", a.to_dot());
     } else {

@@ -33,8 +33,12 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let prepared = match setup::prepare(&args.mission, args.robot.as_deref(), args.gains.as_deref())
-    {
+    let overrides = draisine::inputs::Overrides {
+        robot: args.robot.clone(),
+        gains: args.gains.clone(),
+        untested_wheelie: false,
+    };
+    let prepared = match setup::prepare(&args.mission, &overrides) {
         Ok(p) => p?,
         Err(code) => return Ok(code),
     };

@@ -62,13 +62,19 @@ const ENABLE_CYCLES: usize = 200;
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let prepared =
-        match super::setup::prepare(&args.mission, args.robot.as_deref(), args.gains.as_deref()) {
-            Ok(p) => p?,
-            Err(code) => return Ok(code),
-        };
-    let robot = prepared.robot.clone();
-    let robot_path = prepared.robot_path.clone();
+    let prepared = match super::setup::prepare(
+        &args.mission,
+        &draisine::inputs::Overrides {
+            robot: args.robot.clone(),
+            gains: args.gains.clone(),
+            untested_wheelie: false,
+        },
+    ) {
+        Ok(p) => p?,
+        Err(code) => return Ok(code),
+    };
+    let robot = prepared.inputs.robot.clone();
+    let robot_path = prepared.inputs.robot_path.clone();
     let bus_section = robot.bus.as_ref().ok_or_else(|| {
         miette!(
             "the robot file {} has no `bus` section: the drivers need it to reach the robot \
@@ -84,13 +90,13 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     let estimator = Box::new(StateEstimator::new(
         robot.params.b.value,
-        &prepared.gains.estimator,
+        &prepared.inputs.gains.estimator,
     ));
 
     let (bus, iface): (Box<dyn CanBus>, String) = match (&args.can, args.emulate) {
         (Some(iface), _) => (open_can(iface)?, iface.clone()),
         (None, _) => {
-            let physics = SimPhysics::new(&robot, &prepared.checked.scenario, args.seed);
+            let physics = SimPhysics::new(&robot, &prepared.inputs.checked.scenario, args.seed);
             let emulator = RobotEmulator::new(&bus_config, geometry, physics);
             (
                 Box::new(EmulatedBus::new(
@@ -133,7 +139,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         plant.config().drives.len(),
         100.0 * plant.config().bus_load()
     );
-    apply_bus_faults(&mut plant, &prepared.checked.scenario, args.emulate)?;
+    apply_bus_faults(&mut plant, &prepared.inputs.checked.scenario, args.emulate)?;
     if !args.arm {
         finish_bus(plant, candump_path.as_deref())?;
         return Err(miette!(

@@ -1,82 +1,39 @@
-//! What `sim` and `run` share: load a mission and its robot and gain files, check
-//! it against the robot's limits and the controllers' envelope, compile it, and build the
-//! runtime with the behaviours of `draisine-behaviours`. A mission that fails a check
-//! never reaches a plant.
+//! What `sim` and `run` share: the mission's [`Inputs`] (loaded and checked once, by
+//! [`super::validate::load`]), the runtime built from them, and the log of the run. A
+//! mission that fails a check never reaches a plant.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use std::process::ExitCode;
 
-use draisine_behaviours::gains::GainTable;
-use draisine_behaviours::registry::Registry;
+use draisine::inputs::{Inputs, Overrides};
 use draisine_engine::log::{
     BicycleGeometry, LogCompression, LogOptions, LogWriter, McapRecorder, RunEnd, RunInfo,
 };
-use draisine_engine::mission::check::Checked;
-use draisine_engine::mission::compile;
-use draisine_engine::mission::parse::Loaded;
 use draisine_engine::mission::spec::BehaviourSpec;
-use draisine_engine::robot::Robot;
 use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;
 use miette::{IntoDiagnostic, WrapErr};
 
-/// A mission ready to run: loaded, checked, compiled, with its runtime.
+/// A mission ready to run: its inputs, with its runtime.
 pub struct Prepared {
-    /// The mission as loaded (sources of the mission and its includes).
-    pub loaded: Loaded,
-    /// The robot file in use.
-    pub robot: Robot,
-    /// Where it was read from.
-    pub robot_path: PathBuf,
-    /// The gain table in use.
-    pub gains: GainTable,
-    /// The checked mission (scenario, plan).
-    pub checked: Checked,
+    /// The mission, its robot, gains and registry, checked.
+    pub inputs: Inputs,
     /// The runtime, at its initial mode.
     pub runtime: Runtime,
-    /// The robot's wheelie section, if it has one (the simulator's wheelie plant).
-    pub wheelie: Option<draisine_sim::wheelie::WheelieParams>,
-    /// What the checks let through only because the operator asked for it (recorded in
-    /// the log's run metadata, shown first by `draisine review`).
-    pub warnings: Vec<String>,
 }
 
-/// Load, check and compile `mission`; `robot` and `gains` override the files the mission
-/// names (the gain table defaults to `<robot name>-gains.ron` beside the robot file). A
-/// mission that fails its checks has its diagnostics printed and gives `Err(exit code)`.
+/// Load and check `mission` with `overrides` and build its runtime. A mission that fails
+/// its checks has its diagnostics printed and gives `Err(exit code)`.
 pub fn prepare(
     mission: &Path,
-    robot: Option<&Path>,
-    gains: Option<&Path>,
+    overrides: &Overrides,
 ) -> Result<miette::Result<Prepared>, ExitCode> {
-    prepare_in(mission, robot, gains, false)
-}
-
-/// [`prepare`], checked with [`super::validate::load_checked_in`] (`untested_wheelie`:
-/// `draisine sim --untested-wheelie` only).
-pub fn prepare_in(
-    mission: &Path,
-    robot: Option<&Path>,
-    gains: Option<&Path>,
-    untested_wheelie: bool,
-) -> Result<miette::Result<Prepared>, ExitCode> {
-    let v = super::validate::load_checked_in(mission, robot, gains, untested_wheelie)?;
-    let registry = Registry::new(&v.robot, v.gains.clone());
-    let automaton = compile::compile(&v.checked);
-    let dt = 1.0 / v.robot.control_rate_hz;
-    Ok(Runtime::new(automaton, &registry, v.limits, dt)
+    let inputs = super::validate::load(mission, overrides)?;
+    Ok(inputs
+        .runtime()
         .into_diagnostic()
-        .map(|runtime| Prepared {
-            loaded: v.loaded,
-            robot: v.robot,
-            robot_path: v.robot_path,
-            gains: v.gains,
-            checked: v.checked,
-            runtime,
-            wheelie: v.wheelie,
-            warnings: v.warnings,
-        }))
+        .map(|runtime| Prepared { inputs, runtime }))
 }
 
 /// The default bound on a dry run's simulated time, s (`sim --max-time`, `sweep
@@ -165,38 +122,39 @@ impl Prepared {
     /// The robot file is read again for its text (the loader keeps only the parsed robot):
     /// a log must not carry an empty robot attachment, so a failed read is an error.
     pub fn run_info(&self, mission: &Path, seed: u64, plant: &str) -> miette::Result<RunInfo> {
-        let robot_source = std::fs::read_to_string(&self.robot_path)
+        let inputs = &self.inputs;
+        let robot_source = std::fs::read_to_string(&inputs.robot_path)
             .into_diagnostic()
             .wrap_err_with(|| {
                 format!(
                     "reading the robot file {} for the log",
-                    self.robot_path.display()
+                    inputs.robot_path.display()
                 )
             })?;
         Ok(RunInfo {
             mission_name: self.runtime.automaton().name.clone(),
             mission_path: mission.display().to_string(),
-            mission_source: self
+            mission_source: inputs
                 .loaded
                 .files
                 .first()
                 .map(|f| f.text().to_string())
                 .unwrap_or_default(),
-            robot_name: self.robot.name.clone(),
-            robot_path: self.robot_path.display().to_string(),
+            robot_name: inputs.robot.name.clone(),
+            robot_path: inputs.robot_path.display().to_string(),
             robot_source,
             seed,
-            control_rate_hz: self.robot.control_rate_hz,
+            control_rate_hz: inputs.robot.control_rate_hz,
             plant: plant.to_string(),
             command_line: std::env::args().collect::<Vec<_>>().join(" "),
             planned_path: self.planned_path(),
             geometry: BicycleGeometry {
-                wheelbase_m: self.robot.params.b.value,
-                wheel_radius_m: self.robot.sensors.encoders.wheel_radius_m,
-                balancer_joint_height_m: self.robot.params.l.value,
-                balancer_arm_m: self.robot.params.h_b.value,
+                wheelbase_m: inputs.robot.params.b.value,
+                wheel_radius_m: inputs.robot.sensors.encoders.wheel_radius_m,
+                balancer_joint_height_m: inputs.robot.params.l.value,
+                balancer_arm_m: inputs.robot.params.h_b.value,
             },
-            warnings: self.warnings.clone(),
+            warnings: inputs.warnings.clone(),
         })
     }
 

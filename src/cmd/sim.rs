@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use draisine::dry_run;
+use draisine::inputs::Overrides;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_sim::{ModelParams, SimPlant};
 
@@ -53,16 +54,17 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
-    let mut prepared = match setup::prepare_in(
-        &args.mission,
-        args.robot.as_deref(),
-        args.gains.as_deref(),
-        args.untested_wheelie,
-    ) {
+    let overrides = Overrides {
+        robot: args.robot.clone(),
+        gains: args.gains.clone(),
+        untested_wheelie: args.untested_wheelie,
+    };
+    let mut prepared = match setup::prepare(&args.mission, &overrides) {
         Ok(p) => p?,
         Err(code) => return Ok(code),
     };
     let bus_faults = prepared
+        .inputs
         .checked
         .scenario
         .items
@@ -76,12 +78,12 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         );
     }
     let mut plant = dry_run::plant(
-        &prepared.robot,
-        &prepared.gains,
-        &prepared.checked.scenario,
+        &prepared.inputs.robot,
+        &prepared.inputs.gains,
+        &prepared.inputs.checked.scenario,
         args.seed,
-        ModelParams::from_robot(&prepared.robot),
-        prepared.wheelie.as_ref(),
+        ModelParams::from_robot(&prepared.inputs.robot),
+        prepared.inputs.wheelie.as_ref(),
     );
     // The run's wall time counts opening and closing its log (the file, its metadata, the
     // writer's start; the last chunks and the summary section).

@@ -136,16 +136,21 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         )),
         _ => return Err(miette!("--log-worst takes K and DIR")),
     };
-    let prepared = match setup::prepare(&mission, args.robot.as_deref(), args.gains.as_deref()) {
+    let overrides = draisine::inputs::Overrides {
+        robot: args.robot.clone(),
+        gains: args.gains.clone(),
+        untested_wheelie: false,
+    };
+    let prepared = match setup::prepare(&mission, &overrides) {
         Ok(p) => p?,
         Err(code) => return Ok(code),
     };
     let variation = if args.vary == "table" {
-        Variation::from_robot(&prepared.robot)
+        Variation::from_robot(&prepared.inputs.robot)
     } else {
         let loaded = SourceFile::read(&args.vary)
             .map_err(|d| std::iter::once(d).collect())
-            .and_then(|file| Variation::from_file(&file, &prepared.robot));
+            .and_then(|file| Variation::from_file(&file, &prepared.inputs.robot));
         match loaded {
             Ok(v) => v,
             Err(diags) => {
@@ -158,14 +163,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let config = RunConfig {
         max_time_s: args.max_time,
     };
-    let dry = DryRun::new(
-        prepared.robot.clone(),
-        prepared.gains.clone(),
-        &prepared.checked,
-        *prepared.runtime.limits(),
-        config,
-    )
-    .with_wheelie(prepared.wheelie);
+    let dry = DryRun::new(&prepared.inputs, config);
     let rerun = Rerun::new(&args, &mission, runs);
     let shard = args.shard.unwrap_or(Shard::ALL);
     let specs = match args.only {
@@ -195,7 +193,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     let wall_s = wall.elapsed().as_secs_f64();
     let results = SweepResults {
-        mission: prepared.checked.name.clone(),
+        mission: prepared.inputs.checked.automaton.name.clone(),
         master_seed: args.seed,
         runs,
         variation,

@@ -879,7 +879,7 @@ mod tests {
     #[test]
     fn the_plan_follows_the_step_sequence_and_marks_its_events() {
         use crate::limits::Limits;
-        use crate::mission::{check, compile, parse};
+        use crate::mission::{check, parse};
         let text = r#"Mission(
             name: "plan-test",
             robot: "robots/passol.ron",
@@ -896,9 +896,13 @@ mod tests {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../missions/plan-test.ron");
         let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
         let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
-        let checked =
-            check::check(&loaded, &Limits::from_robot(&robot)).unwrap_or_else(|e| panic!("{e}"));
-        let plan = plan_of(&compile::compile(&checked));
+        let checked = check::check(
+            &loaded,
+            &Limits::from_robot(&robot),
+            &crate::registry::NoBehaviours,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let plan = plan_of(&checked.automaton);
         let names: Vec<&str> = plan.segments.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["out", "back"]);
         assert_eq!(plan.segments[0].speed_m_s, 1.0);

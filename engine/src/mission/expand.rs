@@ -1,11 +1,15 @@
-//! Stage 2, **expand**: sub-missions and includes resolved into one list of steps.
+//! Stage 2, **expand**: the sequence and the detached modes of a [`Loaded`] mission, with
+//! its sub-missions (its own and its includes') expanded in place, become one list of
+//! named steps ([`Expanded`]), each with the file it was written in, its arguments and
+//! where it goes. Checked here: sub-missions known, with known and complete arguments,
+//! no recursion; `$param`s bound; mode names unique and not reserved.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
 use std::sync::Arc;
 
-use crate::mission::ast::{Step, Text};
-use crate::mission::check::{Ctx, Loc};
+use crate::mission::ast::{self, Step, Text};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::spec::WheeliePhase;
 
 /// A value of text after `$param` substitution, with where it came from.
@@ -33,6 +37,109 @@ pub(crate) struct Raw<'a> {
     pub(crate) in_sequence: bool,
     /// For wheelie turns: which phase this raw entry is.
     pub(crate) phase: Option<WheeliePhase>,
+}
+
+/// The mission with its sub-missions expanded: one [`Raw`] per mode to build, the
+/// sequence first, then the detached modes; `done` and `safe_stop` follow them.
+pub(crate) struct Expanded<'a> {
+    /// The steps, one per mode.
+    pub(crate) raws: Vec<Raw<'a>>,
+    /// Mode names to their index (with `done` and `safe_stop`).
+    pub(crate) index: BTreeMap<String, usize>,
+    /// Index of `done`.
+    pub(crate) done: usize,
+    /// Index of `safe_stop`.
+    pub(crate) safe_stop: usize,
+}
+
+/// Expand the mission of `ctx`: its sub-missions, then its sequence and detached modes,
+/// then the names.
+pub(crate) fn expand_mission<'a>(ctx: &mut Ctx<'a>) -> Expanded<'a> {
+    let loaded = ctx.loaded;
+    let m = &loaded.mission;
+    let none = Args::new();
+    // Sub-missions, from the mission and its includes.
+    let mut all_subs: Vec<(usize, &ast::SubDecl)> = m.subs.iter().map(|s| (0, s)).collect();
+    for (f, lib) in &loaded.libraries {
+        all_subs.extend(lib.subs.iter().map(|s| (*f, s)));
+    }
+    for (f, s) in all_subs {
+        if ctx.subs.contains_key(s.name.as_str()) {
+            ctx.error(
+                &Loc {
+                    file: f,
+                    span: s.name.span(),
+                },
+                format!("sub-mission `{}` is defined twice", s.name.get()),
+                "",
+            );
+            continue;
+        }
+        let mut seen = BTreeSet::new();
+        for p in &s.params {
+            if !seen.insert(p.name.get().clone()) {
+                ctx.error(
+                    &Loc {
+                        file: f,
+                        span: p.name.span(),
+                    },
+                    format!("parameter `{}` is declared twice", p.name.get()),
+                    "",
+                );
+            }
+        }
+        ctx.subs.insert(s.name.get().clone(), (f, s));
+    }
+
+    // Expand the sequence and the detached modes.
+    let mut raws: Vec<Raw<'_>> = Vec::new();
+    if m.steps.is_empty() {
+        ctx.error(
+            &Loc {
+                file: 0,
+                span: m.steps.span(),
+            },
+            "the mission has no steps",
+            "a mission needs at least one step, e.g. `steps: [Balance(duration: \"5 s\")]`",
+        );
+    }
+    let top_names = Arc::new(BTreeSet::new());
+    let mut stack = Vec::new();
+    expand(
+        ctx, &m.steps, 0, "", &none, &top_names, &mut stack, true, &mut raws,
+    );
+    expand(
+        ctx, &m.modes, 0, "", &none, &top_names, &mut stack, false, &mut raws,
+    );
+
+    // Unique names.
+    let mut index: BTreeMap<String, usize> = BTreeMap::new();
+    for (i, r) in raws.iter().enumerate() {
+        if matches!(r.name.as_str(), "done" | "safe_stop") {
+            ctx.error(
+                &r.name_loc,
+                format!("`{}` is a reserved mode name", r.name),
+                "`done` is the mission's end and `safe_stop` its safe stop; choose another name",
+            );
+        } else if index.insert(r.name.clone(), i).is_some() {
+            ctx.error(
+                &r.name_loc,
+                format!("two modes are named `{}`", r.name),
+                "mode names must be unique",
+            );
+        }
+    }
+    let n = raws.len();
+    let (done, safe_stop) = (n, n + 1);
+    index.insert("done".into(), done);
+    index.insert("safe_stop".into(), safe_stop);
+
+    Expanded {
+        raws,
+        index,
+        done,
+        safe_stop,
+    }
 }
 
 impl<'a> Ctx<'a> {

@@ -295,13 +295,13 @@ pub fn missions_dir() -> std::path::PathBuf {
 /// Load, check and compile a mission given as text (robot file: passol), and build its
 /// runtime with `registry` at 1 kHz.
 pub fn runtime_for(text: &str, registry: &TestRegistry) -> draisine_engine::runtime::Runtime {
-    use draisine_engine::mission::{check, compile, parse};
+    use draisine_engine::mission::{check, parse};
     let path = missions_dir().join("inline-test.ron");
     let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
     let robot = parse::load_robot(&loaded, None).unwrap_or_else(|e| panic!("{e}"));
     let limits = Limits::from_robot(&robot);
-    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e}"));
-    draisine_engine::runtime::Runtime::new(compile::compile(&checked), registry, toy_limits(), 1e-3)
+    let checked = check::check(&loaded, &limits, registry).unwrap_or_else(|e| panic!("{e}"));
+    draisine_engine::runtime::Runtime::new(checked.automaton, registry, toy_limits(), 1e-3)
         .unwrap_or_else(|e| panic!("{e}"))
 }
 

@@ -1,90 +1,93 @@
-//! The graph: reachability and a way to the safe stop.
+//! The graph, on the lowered automaton's one petgraph graph: every mode can be reached
+//! from the start, and every mode can reach the safe stop (through the mission's
+//! transitions, failsafes and invariants; the built-in abort does not count).
+//!
+//! A failsafe holds in every mode and an invariant that fails leads to the safe stop, so
+//! neither is an edge of the graph: the traversals add them as they go (a failsafe's
+//! target is reached from the first ordinary mode reached; a mode reaches the safe stop
+//! through a failsafe whose target reaches it, unless the target is the mode itself).
 
-use crate::automaton::Terminal;
-use crate::mission::check::{Ctx, Loc, PlanFailsafe, PlanMode};
-use crate::mission::expand::Raw;
-use petgraph::graph::{DiGraph, NodeIndex};
+use petgraph::graph::NodeIndex;
+use petgraph::visit::{Dfs, Reversed};
 
-pub(crate) fn graph_checks(
-    ctx: &mut Ctx<'_>,
-    raws: &[Raw<'_>],
-    modes: &[PlanMode],
-    failsafes: &[PlanFailsafe],
-    done: usize,
-    safe_stop: usize,
-) {
-    let mut g: DiGraph<usize, ()> = DiGraph::new();
-    let nodes: Vec<NodeIndex> = (0..modes.len()).map(|i| g.add_node(i)).collect();
-    for (i, m) in modes.iter().enumerate() {
-        for e in &m.edges {
-            g.add_edge(nodes[i], nodes[e.target], ());
-        }
-        if m.terminal != Terminal::No {
+use crate::automaton::{Automaton, Terminal};
+use crate::source::Diagnostic;
+
+/// The graph's problems, each located by `at` at a mode's (or the mission's) text.
+pub(crate) fn check(
+    a: &Automaton,
+    at: &dyn Fn(NodeIndex, String, &str) -> Diagnostic,
+) -> Vec<Diagnostic> {
+    let g = &a.graph;
+    let ordinary = |n: NodeIndex| g[n].terminal == Terminal::No;
+    let mut diags = Vec::new();
+
+    // Reachability from the start: failsafe targets are reachable from every mode, an
+    // invariant leads to the safe stop.
+    let mut reach = Dfs::new(g, a.initial);
+    let mut reached = vec![false; g.node_count()];
+    let mut failsafes_in = false;
+    while let Some(n) = reach.next(g) {
+        reached[n.index()] = true;
+        if !ordinary(n) {
             continue;
         }
-        if m.invariant.is_some() {
-            g.add_edge(nodes[i], nodes[safe_stop], ());
+        if g[n].invariant.is_some() {
+            reach.stack.push(a.safe_stop);
+        }
+        if !failsafes_in {
+            failsafes_in = true;
+            reach.stack.extend(a.failsafes.iter().map(|f| f.target));
         }
     }
-    // Reachability from the start: failsafe targets are reachable from every mode.
-    let mut reach = vec![false; modes.len()];
-    let mut stack = vec![0usize];
-    while let Some(i) = stack.pop() {
-        if std::mem::replace(&mut reach[i], true) {
-            continue;
-        }
-        for n in g.neighbors(nodes[i]) {
-            stack.push(g[n]);
-        }
-        if modes[i].terminal == Terminal::No {
-            for f in failsafes {
-                stack.push(f.target);
+    for n in g
+        .node_indices()
+        .filter(|n| ordinary(*n) && !reached[n.index()])
+    {
+        diags.push(at(
+            n,
+            format!("mode `{}` can never be reached", g[n].name),
+            "nothing leads to it: no step ends into it, no transition or failsafe goes to it",
+        ));
+    }
+
+    // A way to the safe stop, walking the transitions backwards from it (the built-in
+    // abort does not count).
+    let back = Reversed(g);
+    let mut to_stop = Dfs::new(back, a.safe_stop);
+    to_stop.stack.extend(
+        g.node_indices()
+            .filter(|n| ordinary(*n) && g[*n].invariant.is_some()),
+    );
+    let mut stops = vec![false; g.node_count()];
+    let mut taken = vec![false; a.failsafes.len()];
+    while let Some(n) = to_stop.next(back) {
+        stops[n.index()] = true;
+        for (k, f) in a.failsafes.iter().enumerate() {
+            if !f.is_abort && f.target == n && !taken[k] {
+                taken[k] = true;
+                to_stop
+                    .stack
+                    .extend(g.node_indices().filter(|m| ordinary(*m) && *m != n));
             }
         }
     }
-    for (i, r) in raws.iter().enumerate() {
-        if !reach[i] {
-            ctx.error(
-                &r.name_loc,
-                format!("mode `{}` can never be reached", r.name),
-                "nothing leads to it: no step ends into it, no transition or failsafe goes to it",
-            );
-        }
-    }
-    // A way to the safe stop (the built-in abort does not count).
-    let mut to_stop = vec![false; modes.len()];
-    to_stop[safe_stop] = true;
-    let mut changed = true;
-    while changed {
-        changed = false;
-        for i in 0..modes.len() {
-            if to_stop[i] || modes[i].terminal != Terminal::No {
-                continue;
-            }
-            let via_edge = g.neighbors(nodes[i]).any(|n| to_stop[g[n]]);
-            let via_fs = failsafes
-                .iter()
-                .any(|f| !f.is_abort && f.target != i && to_stop[f.target]);
-            if via_edge || via_fs {
-                to_stop[i] = true;
-                changed = true;
-            }
-        }
-    }
-    let _ = done;
-    let stuck: Vec<usize> = (0..raws.len())
-        .filter(|i| reach[*i] && !to_stop[*i])
+    let modes: Vec<NodeIndex> = g.node_indices().filter(|n| ordinary(*n)).collect();
+    let stuck: Vec<NodeIndex> = modes
+        .iter()
+        .copied()
+        .filter(|n| reached[n.index()] && !stops[n.index()])
         .collect();
-    if !stuck.is_empty() && stuck.len() == raws.len() {
-        let m = &ctx.loaded.mission;
-        ctx.error(
-            &Loc { file: 0, span: m.name.span() },
-            "no mode can reach the safe stop",
+    if !stuck.is_empty() && stuck.len() == modes.len() {
+        diags.push(at(
+            a.safe_stop,
+            "no mode can reach the safe stop".into(),
             "declare a failsafe, e.g. `failsafes: [Failsafe(name: \"tilt\", when: \"abs(roll) > 15 deg for 50 ms\", then: SafeStop)]`",
-        );
+        ));
     } else {
-        for i in stuck {
-            ctx.error(&raws[i].name_loc, format!("mode `{}` has no path to the safe stop", raws[i].name), "every failsafe that could leave it leads back to it; add a transition or failsafe to the safe stop");
+        for n in stuck {
+            diags.push(at(n, format!("mode `{}` has no path to the safe stop", g[n].name), "every failsafe that could leave it leads back to it; add a transition or failsafe to the safe stop"));
         }
     }
+    diags
 }

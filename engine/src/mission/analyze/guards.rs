@@ -2,7 +2,7 @@
 
 use crate::automaton::GuardCode;
 use crate::mission::ast::Text;
-use crate::mission::check::{Ctx, Loc};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::expand::Args;
 use crate::mission::guard::Guard;
 use crate::mission::signals::Signal;

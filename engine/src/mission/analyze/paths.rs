@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::mission::analyze::units::{quiet_speed, subst_quiet};
 use crate::mission::ast::{BalanceChoice, Step, Text};
-use crate::mission::check::{Ctx, Loc};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::expand::Raw;
 use crate::mission::path::{Path, Pose, Shape, SpeedProfile, Turn};
 use crate::mission::spec::{BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase};

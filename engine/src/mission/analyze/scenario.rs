@@ -1,7 +1,7 @@
 //! The scenario of disturbances and faults.
 
 use crate::mission::ast::{self, Text};
-use crate::mission::check::{Ctx, Loc};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::expand::Args;
 use crate::mission::units::{self, Dim};
 use crate::scenario::{self, Scenario, ScenarioItem, Trigger};

@@ -4,9 +4,9 @@ use std::collections::BTreeMap;
 
 use crate::automaton::{GuardCode, Reset, Terminal, TransitionKind};
 use crate::mission::analyze::units::subst_quiet;
+use crate::mission::analyze::{PlanEdge, PlanMode, SEQUENCE_PRIORITY};
 use crate::mission::ast::{Step, Text};
-use crate::mission::check::names_list;
-use crate::mission::check::{Ctx, Loc, PlanEdge, PlanMode, SEQUENCE_PRIORITY};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::expand::Raw;
 use crate::mission::spec::{BehaviourSpec, WheeliePhase};
 
@@ -176,4 +176,12 @@ pub(crate) fn phase_successor(name: &str) -> String {
     } else {
         name.to_string()
     }
+}
+
+pub(crate) fn names_list(index: &BTreeMap<String, usize>) -> String {
+    index
+        .keys()
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .join(", ")
 }

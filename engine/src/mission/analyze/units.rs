@@ -1,7 +1,7 @@
 //! Quantities with units, speeds and their limits.
 
 use crate::mission::ast::{Step, Text};
-use crate::mission::check::{Ctx, Loc};
+use crate::mission::ctx::{Ctx, Loc};
 use crate::mission::expand::{Args, Raw};
 use crate::mission::spec::WheeliePhase;
 use crate::mission::units::{self, Dim};

@@ -1,4 +1,5 @@
-//! Stage 3, **compile**: a [`Checked`] mission becomes an [`Automaton`] (petgraph).
+//! Stage 4, **lower**: the analyzed [`Plan`] becomes the [`Automaton`], one petgraph
+//! graph that the runtime runs and the graph checks walk.
 //!
 //! Modes keep their order (the initial mode is node 0; `done` and `safe_stop` are the
 //! last two nodes); transitions keep their written order within a priority.
@@ -6,20 +7,21 @@
 use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::automaton::{Automaton, Failsafe, Mode, Origin, Transition};
-use crate::mission::check::{Checked, Loc};
+use crate::mission::analyze::Plan;
+use crate::mission::ctx::Loc;
+use crate::source::SourceFile;
 
-/// Build the automaton of a checked mission.
-pub fn compile(checked: &Checked) -> Automaton {
+/// Build the automaton of a plan; `files` are the loaded files its places point into.
+pub fn lower(plan: &Plan, files: &[SourceFile]) -> Automaton {
     let origin = |loc: &Loc| Origin {
-        file: checked
-            .files
+        file: files
             .get(loc.file)
             .map(|f| f.name().to_string())
             .unwrap_or_default(),
         span: loc.span.clone(),
     };
-    let mut graph: DiGraph<Mode, Transition> = DiGraph::with_capacity(checked.modes.len(), 0);
-    let nodes: Vec<NodeIndex> = checked
+    let mut graph: DiGraph<Mode, Transition> = DiGraph::with_capacity(plan.modes.len(), 0);
+    let nodes: Vec<NodeIndex> = plan
         .modes
         .iter()
         .map(|m| {
@@ -33,7 +35,7 @@ pub fn compile(checked: &Checked) -> Automaton {
             })
         })
         .collect();
-    for (i, m) in checked.modes.iter().enumerate() {
+    for (i, m) in plan.modes.iter().enumerate() {
         for e in &m.edges {
             graph.add_edge(
                 nodes[i],
@@ -48,7 +50,7 @@ pub fn compile(checked: &Checked) -> Automaton {
             );
         }
     }
-    let failsafes = checked
+    let failsafes = plan
         .failsafes
         .iter()
         .map(|f| Failsafe {
@@ -60,12 +62,12 @@ pub fn compile(checked: &Checked) -> Automaton {
         })
         .collect();
     Automaton {
-        name: checked.name.clone(),
+        name: plan.name.clone(),
         graph,
         initial: nodes[0],
-        done: nodes[checked.done],
-        safe_stop: nodes[checked.safe_stop],
+        done: nodes[plan.done],
+        safe_stop: nodes[plan.safe_stop],
         failsafes,
-        expect_safe_stop: checked.expect_safe_stop,
+        expect_safe_stop: plan.expect_safe_stop,
     }
 }
