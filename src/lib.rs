@@ -2,5 +2,6 @@
 //! benchmarks and tests (the binary in `src/main.rs` only parses arguments and wires).
 
 pub mod dry_run;
+pub mod inputs;
 pub mod robot;
 pub mod sweep;

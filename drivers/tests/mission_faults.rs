@@ -19,7 +19,7 @@ use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, RobotPlant, SteeringGeometry};
 use draisine_engine::automaton::Outcome;
 use draisine_engine::limits::Limits;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
 use draisine_engine::record::NullRecorder;
 use draisine_engine::registry::BehaviourRegistry;
 use draisine_engine::runner::{self, RunConfig, Summary};
@@ -84,9 +84,9 @@ fn run_mission_file(path: &std::path::Path, faults: Vec<Fault>, seed: u64) -> Ru
         .unwrap()
         .expect("passol.ron has a bus section");
     let nodes = draisine_drivers::bus::BusNodes::of(&section);
-    let checked = check::check_with(&loaded, &limits, &nodes).unwrap();
+    let checked = check::check_with(&loaded, &limits, &registry, &nodes).unwrap();
     let mut runtime = Runtime::new(
-        compile::compile(&checked),
+        checked.automaton,
         &registry,
         limits,
         1.0 / robot.control_rate_hz,

@@ -42,9 +42,10 @@ use crate::automaton::{Automaton, Outcome, Reset, Terminal};
 use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
 use crate::limits::Limits;
 use crate::mission::signals::{Signal, SignalValues};
+use crate::mission::spec::BehaviourSpec;
 use crate::plant::{Command, Observation};
 use crate::record::{self, EventKind, Recorder, TickRecord};
-use crate::registry::{BehaviourRegistry, BehaviourSpec, BuildContext};
+use crate::registry::{BehaviourRegistry, BuildContext};
 
 /// Most transitions taken in one tick before the runtime reports chattering.
 pub const MAX_TRANSITIONS_PER_TICK: usize = 4;

@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use draisine_engine::mission::{check, compile, parse};
+use draisine_engine::mission::{check, parse};
 use draisine_engine::record::NullRecorder;
 use draisine_engine::runner::{self, RunConfig};
 use draisine_engine::runtime::Runtime;
@@ -19,8 +19,9 @@ fn run_example_with(name: &str, plant: ToyPlant) -> draisine_engine::runner::Sum
     let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file)
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let limits = draisine_engine::limits::Limits::from_section(&robot.limits);
-    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{name}: {e:?}"));
-    let automaton = compile::compile(&checked);
+    let checked = check::check(&loaded, &limits, &TestRegistry::default())
+        .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+    let automaton = checked.automaton;
     let mut rt = Runtime::new(automaton, &TestRegistry::default(), toy_limits(), 1e-3).unwrap();
     let mut plant = plant;
     // The toy plant applies the scenario's sensor dropouts (the only item it models).

@@ -585,8 +585,8 @@ pub struct Plan {
     pub marks: Vec<PlanMark>,
 }
 
-fn balance_name(b: &draisine_engine::registry::BalanceSpec) -> String {
-    use draisine_engine::registry::BalanceKind;
+fn balance_name(b: &draisine_engine::mission::spec::BalanceSpec) -> String {
+    use draisine_engine::mission::spec::BalanceKind;
     match b.kind {
         BalanceKind::Flywheel => "flywheel".into(),
         BalanceKind::Switching => "switching".into(),
@@ -598,7 +598,7 @@ fn balance_name(b: &draisine_engine::registry::BalanceSpec) -> String {
 /// The plan of a compiled mission.
 pub fn plan_of(automaton: &draisine_engine::automaton::Automaton) -> Plan {
     use draisine_engine::automaton::{Terminal, TransitionKind};
-    use draisine_engine::registry::{BehaviourSpec, WheeliePhase};
+    use draisine_engine::mission::spec::{BehaviourSpec, WheeliePhase};
     let g = &automaton.graph;
     let mut segments = Vec::new();
     let mut marks = Vec::new();
@@ -879,7 +879,7 @@ mod tests {
     #[test]
     fn the_plan_follows_the_step_sequence_and_marks_its_events() {
         use draisine_engine::limits::Limits;
-        use draisine_engine::mission::{check, compile, parse};
+        use draisine_engine::mission::{check, parse};
         let text = r#"Mission(
             name: "plan-test",
             robot: "robots/passol.ron",
@@ -897,9 +897,13 @@ mod tests {
         let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
         let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file)
             .unwrap_or_else(|e| panic!("{e}"));
-        let checked = check::check(&loaded, &Limits::from_section(&robot.limits))
-            .unwrap_or_else(|e| panic!("{e}"));
-        let plan = plan_of(&compile::compile(&checked));
+        let checked = check::check(
+            &loaded,
+            &Limits::from_section(&robot.limits),
+            &draisine_engine::registry::NoBehaviours,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let plan = plan_of(&checked.automaton);
         let names: Vec<&str> = plan.segments.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["out", "back"]);
         assert_eq!(plan.segments[0].speed_m_s, 1.0);

@@ -13,8 +13,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use draisine_engine::behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::path::Path;
+use draisine_engine::mission::spec::{BehaviourSpec, WheeliePhase};
 use draisine_engine::plant::{Command, Observation, Plant, PlantError};
-use draisine_engine::registry::{BehaviourRegistry, BehaviourSpec, BuildContext, WheeliePhase};
+use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 
 /// Pendulum height, m, and mass, kg (Keo-sized: m h ≈ 51.2 kg × 0.42 m of Table 2.1).
 pub const H: f64 = 0.42;
@@ -294,14 +295,14 @@ pub fn missions_dir() -> std::path::PathBuf {
 /// Load, check and compile a mission given as text (robot file: passol), and build its
 /// runtime with `registry` at 1 kHz.
 pub fn runtime_for(text: &str, registry: &TestRegistry) -> draisine_engine::runtime::Runtime {
-    use draisine_engine::mission::{check, compile, parse};
+    use draisine_engine::mission::{check, parse};
     let path = missions_dir().join("inline-test.ron");
     let loaded = parse::load_str(&path, text).unwrap_or_else(|e| panic!("{e}"));
     let robot = parse::load_robot(&loaded, None, draisine_engine::robot::load_file)
         .unwrap_or_else(|e| panic!("{e}"));
     let limits = Limits::from_section(&robot.limits);
-    let checked = check::check(&loaded, &limits).unwrap_or_else(|e| panic!("{e}"));
-    draisine_engine::runtime::Runtime::new(compile::compile(&checked), registry, toy_limits(), 1e-3)
+    let checked = check::check(&loaded, &limits, registry).unwrap_or_else(|e| panic!("{e}"));
+    draisine_engine::runtime::Runtime::new(checked.automaton, registry, toy_limits(), 1e-3)
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
