@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""What logging costs a dry run, end to end (README, "Logs and review").
+"""What logging costs a dry run, end to end (figures in docs/measurements.md).
 
 Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
 compression and writer asked for), alternating, ROUNDS times, and reads the wall time of

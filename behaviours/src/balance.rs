@@ -20,11 +20,9 @@
 //! `p_dddot` per N·m of `tau_b`) at upright for Table 2.1 and does not cross zero near upright;
 //! a guard keeps it at least 1 % of its upright value from zero.
 //!
-//! Measured on the simulator (tests/standstill.rs, estimator and IMU noise on, 80 N·m
-//! limit): from 1° it settles into 0.2° in 2.6 s with 27 N·m peak, the roll swinging to
-//! −3.2° and the arm to 37° on the way (the reaction swing CONTROL-NOTES expects), region
-//! of attraction 8.4°; the LQR settles in 2.2 s but needs 52 N·m and recovers only from
-//! 1.1° (it saturates).
+//! On the simulator it settles a little slower than the LQR with half its peak torque, with
+//! the reaction swing CONTROL-NOTES expects, and recovers from far larger rolls: the LQR
+//! saturates (`behaviours/tests/standstill.rs`; figures in `docs/measurements.md`).
 //!
 //! **Internal equilibrium angle.** A roll set-point `alpha_ref` (a held lean) is reached at
 //! the static equilibrium `G(alpha_ref, beta_ref) = 0`, i.e.

@@ -6,8 +6,9 @@
 //! recording side, the encoding, compression and writing on the recording thread) and
 //! their 25 hand-overs per simulated second, so on a loaded machine it also measures the
 //! scheduler. The cost that matters, the dry run's wall time with and without `--log`,
-//! is measured end to end (README, "Logs and review"); `valgrind --tool=callgrind
-//! --separate-threads=yes` gives repeatable instruction counts per thread.
+//! is measured end to end (`scripts/log-cost.py`, `docs/measurements.md`);
+//! `valgrind --tool=callgrind --separate-threads=yes` gives repeatable instruction counts
+//! per thread.
 
 use std::hint::black_box;
 use std::io::Cursor;

@@ -3,21 +3,12 @@
 //! Left to the scheduler, a writer (process or thread) often spends part of a run on the
 //! run's own core (likely because the run wakes it at hand-overs, and the kernel tends to
 //! wake a task on its waker's core: the mechanism is not measured here, its cost is). The
-//! two then take turns on one core while the other idles. Held on one core by
-//! `taskset -c 0`, a logged dry run of the standstill takes +133–145 % over one without
-//! the log, against +27–33 % at best on two cores.
+//! two then take turns on one core while the other idles: a logged standstill held on one
+//! core costs several times what it costs on two.
 //!
 //! So the writer keeps to the CPUs the run's thread may use, less the one that thread is on
 //! when the log is created ([`WriterCpus::off_this_one`], applied by the writer itself).
-//! Measured with both builds in the same alternating rounds (`sim standstill --quiet`, the
-//! run's own wall time from `--summary-json`; this 2-core VM), over the run without the
-//! log, this change against the version before it:
-//!
-//! | writer | rounds | fastest | median of the rounds | third quartile, ms |
-//! |---|---|---|---|---|
-//! | process (default), standstill | 150 | +27 % against +31 % | +50 % against +71 % | 10.6 against 13.3 |
-//! | thread, standstill | 100 | +38 % against +80 % | +64 % against +154 % | 12.7 against 16.9 |
-//! | process, disaster-area | 15 | +15 % against +16 % | +15 % against +19 % | 152 against 166 |
+//! The figures, before and after, are in `docs/measurements.md`.
 //!
 //! The run's own affinity is never touched: an operator who pins the control loop
 //! (`taskset`, isolated cores) keeps it where it was put, and the writer keeps off that

@@ -187,10 +187,9 @@ impl<W: Write> McapOut<W> {
     /// Hold records until `bytes` of them are made, or until [`McapOut::flush`], and hand
     /// them to the writer together; 0 (the default) hands each record over as it is made.
     ///
-    /// For a writer that is behind (a dry run's writer process): ext4 took 1.2–2.0 ms of
-    /// CPU to take 4.2 MB (a standstill's LZ4 log) in 26 kB writes, its chunks' size, and
-    /// 0.5–0.8 ms in 260 kB writes (5 rounds each, `write` to a new file, kernel 6.18;
-    /// larger writes get larger page-cache folios).
+    /// For a writer that is behind (a dry run's writer process): ext4 takes a log in
+    /// 260 kB writes at about half the CPU of its 26 kB chunks one by one (larger writes
+    /// get larger page-cache folios; `docs/measurements.md`).
     pub fn hold(&mut self, bytes: usize) {
         self.hold = bytes;
     }
@@ -694,11 +693,9 @@ fn write_channel(b: &mut Vec<u8>, c: &Channel) {
     end(b, at);
 }
 
-/// Acceleration of LZ4's fast mode (1 is LZ4's default). Measured on disaster-area's dry
-/// run (`perf record`, the recording thread's samples; file size): at 1, 69.0 MB and
-/// 247 ms; at 8, 76.1 MB and 201 ms; at 16, 79.1 MB and 180 ms; at 32, 94.2 MB and
-/// 166 ms. 16 buys a tenth of the thread's time for 4 % more bytes; beyond it the file
-/// grows faster than the time shrinks.
+/// Acceleration of LZ4's fast mode (1 is LZ4's default). On disaster-area's dry run 16
+/// buys a tenth of the writer's time for 4 % more bytes than 8; beyond it the file grows
+/// faster than the time shrinks (`docs/measurements.md`).
 const LZ4_ACCELERATION: i32 = 16;
 /// Block size of the LZ4 frames (the frame header says 64 KiB).
 const LZ4_BLOCK: usize = 64 * 1024;
@@ -730,9 +727,8 @@ fn lz4_frame_header() -> Result<Vec<u8>, LogError> {
 /// Compress `block` (at most [`LZ4_BLOCK`] bytes) with liblz4 into `out`'s spare
 /// capacity, which is first made `capacity` bytes; the compressed length (0 when it does
 /// not fit). Straight into the chunk record: the `lz4` crate's `compress_to_buffer` wants
-/// an initialised buffer, and copying out of one was 3.1 M of the writer's 68.6 M
-/// instructions on the standstill (`valgrind --tool=callgrind --separate-threads=yes
-/// draisine sim missions/standstill.ron --log x.mcap --log-writer thread`).
+/// an initialised buffer, and copying out of one was 5 % of the writer's instructions on
+/// the standstill (`docs/measurements.md`).
 fn lz4_compress(block: &[u8], out: &mut Vec<u8>, capacity: usize) -> usize {
     out.reserve(capacity);
     let (Ok(src_len), Ok(cap)) = (i32::try_from(block.len()), i32::try_from(capacity)) else {

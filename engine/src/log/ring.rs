@@ -18,9 +18,8 @@
 //! published: it takes the slot the writer handed back last. While the writer keeps up,
 //! the recorder so cycles through two or three slots whose pages are mapped already,
 //! rather than through all of them: every first touch of a page of shared memory is a page
-//! fault, about 1.4–6 µs each on the CI machine (425 pages touched in a loop took
-//! 0.6–2.6 ms), and a 64-slot ring's first lap cost 425 faults, up to a third of a 10 s
-//! standstill's 6 ms dry run (`perf record -e page-faults`).
+//! fault, and a 64-slot ring's first lap cost up to a third of a 10 s standstill's dry run
+//! (`docs/measurements.md`).
 //!
 //! A slot holds plain `Copy` data only ([`TickCopy`], [`EventCopy`], text bytes): the
 //! record's borrowed fields are left empty (the empty `&'static str` and `&[]`), which the

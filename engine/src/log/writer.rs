@@ -377,9 +377,9 @@ impl McapRecorder<File> {
     /// returned here in every case.
     ///
     /// A log already at `path` is replaced: it is first moved aside (to `.NAME.replaced`
-    /// beside it) and deleted on a helper thread, because freeing its blocks takes about
-    /// 35 ms for an 80 MB log (ext4, measured with `rm` and `truncate`), a quarter of a
-    /// 150 s dry run's time, which truncating it in place would make the run wait for.
+    /// beside it) and deleted on a helper thread, because freeing an 80 MB log's blocks
+    /// takes a quarter of a 150 s dry run's time (`docs/measurements.md`), which
+    /// truncating it in place would make the run wait for.
     pub fn create(path: &Path, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         let io = |source| LogError::Io {
             path: path.display().to_string(),
@@ -442,9 +442,8 @@ fn slot_ticks(info: &RunInfo, options: &LogOptions) -> usize {
 /// [`Sink::drain`] on the shared ring until the log is closed, or until this process is
 /// gone and nothing is left to write, then exits.
 ///
-/// Writing the start in the child takes it off the run's path: it was 0.25–0.35 ms of a
-/// 10 s standstill's 6 ms dry run, and dropping this process's copy of the sink 0.09 ms
-/// more (measured with temporary timestamps around each step). A failure there is
+/// Writing the start in the child takes it off the run's path, where it was a twentieth
+/// of a 10 s standstill's dry run (`docs/measurements.md`). A failure there is
 /// reported through the ring, like any later write error: the recorder sees it at its
 /// next hand-over, [`McapRecorder::finish`] returns it, and on the robot
 /// [`McapRecorder::create`] waits for the start to be written ([`Ring::started`]).
