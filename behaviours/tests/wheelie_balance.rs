@@ -7,28 +7,14 @@ use draisine_behaviours::wheelie::balance::{
 use draisine_behaviours::wheelie::check::{
     TurnEnvelope, check_wheelie_turn, check_wheelie_turn_in, footprint, lift_off_force,
 };
-use draisine_behaviours::wheelie::hold::WheelieHold;
 use draisine_behaviours::wheelie::lqr;
 use draisine_behaviours::wheelie::turn::{SwingLoop, yaw_per_cycle};
-use draisine_engine::{Behaviour, Plant, Reference};
-use draisine_sim::wheelie::model::{join, q};
-use draisine_sim::wheelie::{Contact, WheelieModel, WheeliePlant};
+use draisine_sim::wheelie::{Contact, WheelieModel};
 
-/// The wheelie's design on the nominal plant (balancer mass at the centre, roll axis
-/// 60° up, tyre scrub on).
-fn balance() -> WheelieBalance {
-    WheelieBalance::nominal(WheelieModel::nominal()).expect("design")
-}
-
-/// The robot with the balancer's mass out (Table 2.1's balancer): where the balancer
-/// moves weight, so the geometric phase of a swing is large.
-fn mass_out() -> WheelieModel {
-    let w = draisine_sim::wheelie::WheelieParams {
-        balancer_shift_m: 0.25,
-        ..draisine_sim::wheelie::WheelieParams::default()
-    };
-    WheelieModel::new(&draisine_sim::params::ModelParams::thesis(), &w)
-}
+#[allow(dead_code)]
+#[path = "common/wheelie_hold.rs"]
+mod hold_runs;
+use hold_runs::*;
 
 #[test]
 fn the_yaw_held_design_stabilises_its_linearisation() {
@@ -117,50 +103,6 @@ fn the_speed_scheduled_designs_stabilise_the_rolling_wheelie() {
         let unstable = eig.iter().filter(|e| e.norm() > 1.0 + 1e-7).count();
         assert_eq!(unstable, 0, "{v} m/s: {eig:?}");
     }
-}
-
-/// Run the hold behaviour on the plant from the static wheelie plus a perturbation;
-/// returns the largest pitch error after `settle_s`, the final pitch error and the
-/// largest roll, rad.
-fn hold_from(d_psi: f64, d_alpha: f64, seconds: f64, settle_s: f64) -> (f64, f64, f64) {
-    hold_with(balance(), d_psi, d_alpha, seconds, settle_s)
-}
-
-fn hold_with(
-    b: WheelieBalance,
-    d_psi: f64,
-    d_alpha: f64,
-    seconds: f64,
-    settle_s: f64,
-) -> (f64, f64, f64) {
-    let (mut q0, _) = b.model.static_wheelie(0.0, b.beta2_0).expect("equilibrium");
-    let psi_ref = q0[q::PSI];
-    q0[q::PSI] += d_psi;
-    q0[q::ALPHA] += d_alpha;
-    let mut plant = WheeliePlant::new(b.model, join(&q0, &[0.0; 6]), Contact::RearOnly);
-    let mut hold = WheelieHold::new(b);
-    let dt = 1e-3;
-    let obs = plant.observe();
-    hold.reset(&obs);
-    let reference = Reference::default();
-    let (mut worst, mut roll) = (0.0f64, 0.0f64);
-    let n = (seconds / dt) as usize;
-    for i in 0..n {
-        let obs = plant.observe();
-        if obs.front_contact {
-            // The wheelie was lost: report it as a roll beyond any limit.
-            return (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        }
-        if i as f64 * dt >= settle_s {
-            worst = worst.max((obs.pitch - psi_ref).abs());
-        }
-        roll = roll.max(obs.alpha.abs());
-        let cmd = hold.update(&obs, &reference, dt);
-        plant.actuate(&cmd);
-        plant.advance(dt).expect("advances");
-    }
-    let last = (plant.observe().pitch - psi_ref).abs();
-    (worst, last, roll)
 }
 
 #[test]
@@ -322,41 +264,4 @@ fn the_check_reads_the_robot_file() {
     assert!(err.contains("outside the tested envelope"), "{err}");
     let err = check_wheelie_turn(&robot, &wheelie, 200f64.to_radians(), 1.0).expect_err("no");
     assert!(err.contains("largest tested turn"), "{err}");
-}
-#[test]
-#[ignore = "prints the table of docs/wheelie.md; run with --ignored --nocapture"]
-fn yaw_per_cycle_table() {
-    // Loops about the levelled second axis (arm vertical, roll axis level at the top
-    // of the loop): beta2 from beta2_0 - 2B .. beta2_0, so the axis tilts up to 2B.
-    let m = mass_out();
-    let level = WheelieBalance::levelled_beta2(&m);
-    println!("levelled beta2 = {:.1}°", level.to_degrees());
-    for (a, b) in [(0.1, 0.1), (0.2, 0.2), (0.3, 0.3), (0.4, 0.4), (0.5, 0.4)] {
-        let sw = SwingLoop {
-            beta_amp: a,
-            beta2_amp: b,
-            period_s: 4.0,
-            beta2_0: level - 2.0 * b,
-            sign: 1.0,
-        };
-        let y = yaw_per_cycle(&m, &sw, 400).expect("on the manifold");
-        println!(
-            "A = {a:.1} rad, B = {b:.1} rad: {:.2}° per cycle, {:.0} cycles for 180°",
-            y.to_degrees(),
-            (std::f64::consts::PI / y.abs()).ceil()
-        );
-    }
-}
-
-#[test]
-#[ignore = "measurement (docs/wheelie.md §4): the hold's roll region at rest within the drive"]
-fn the_hold_roll_region() {
-    for r0 in [0.25f64, 0.35, 0.5, 0.6, 0.7, 0.8, 1.0] {
-        let (worst, _, roll) = hold_from(0.0, r0.to_radians(), 6.0, 0.0);
-        println!(
-            "roll0 {r0}°: largest roll {:.3}°, pitch error {:.3}°",
-            roll.to_degrees(),
-            worst.to_degrees()
-        );
-    }
 }

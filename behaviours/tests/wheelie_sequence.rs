@@ -3,8 +3,8 @@
 //! reference, the heading changes by the angle asked ±5°, the front wheel lands, |roll|
 //! stays below 10°, and the ride continues at 1 m/s on the new heading. The plant has
 //! the tyre's scrub with its stick phase (3.2 N·m kinetic) and the balancer drive's
-//! limits; the balancer's mass is at the centre (docs/wheelie.md §3). The turns fail
-//! under those limits (ignored, §4); the sequence without a turn passes.
+//! limits; the balancer's mass is at the centre (docs/wheelie.md §3). The turn's margin
+//! against a perturbed roll is a table of `examples/wheelie_tables.rs` (`turn-margin`).
 
 use draisine_behaviours::wheelie::balance::WheelieBalance;
 use draisine_behaviours::wheelie::check::{TurnEnvelope, footprint};
@@ -217,49 +217,4 @@ fn lift_hold_set_down_land_ride_on() {
     assert!((r.end.v_r - 1.0).abs() < 0.05, "speed {}", r.end.v_r);
     assert!(r.end.theta.abs() < 1e-6 && r.worst_roll < 1e-6);
     assert!(r.segment_done);
-}
-
-#[test]
-#[ignore = "measurement (docs/wheelie.md §4): the turn after a small roll perturbation"]
-fn the_turn_after_a_roll_perturbation() {
-    // From the static wheelie with the roll off by a few hundredths of a degree, hold
-    // 2 s, then turn towards 180° for 60 s: prints the heading reached or where it was
-    // lost. The sequence tests start from exact symmetry; this says how much margin there is.
-    use draisine_sim::wheelie::model::{join, q};
-    let m = WheelieModel::nominal();
-    let balance = WheelieBalance::nominal(m).expect("design");
-    for roll0_deg in [0.02, 0.05, 0.1, 0.2] {
-        let (mut q0, _) = m.static_wheelie(0.0, balance.beta2_0).expect("equilibrium");
-        q0[q::ALPHA] += f64::to_radians(roll0_deg);
-        let settings = SequenceSettings {
-            turn_rad: std::f64::consts::PI,
-            last_phase: Phase::Turn,
-            ..SequenceSettings::default()
-        };
-        let mut seq = WheelieSequence::new(balance, settings).starting_at(Phase::Hold);
-        let mut plant = WheeliePlant::new(
-            m,
-            join(&q0, &[0.0; 6]),
-            draisine_sim::wheelie::Contact::RearOnly,
-        );
-        seq.reset(&plant.observe());
-        let mut lost = None;
-        for _ in 0..60_000 {
-            let obs = plant.observe();
-            if obs.alpha.abs() > 10f64.to_radians() || obs.front_contact {
-                lost = Some(obs.t_s);
-                break;
-            }
-            let c = seq.update(&obs, &Reference::default(), 1e-3);
-            plant.actuate(&c);
-            plant.advance(1e-3).expect("advances");
-        }
-        println!(
-            "roll {roll0_deg}°: heading {:.1}° after {:.1} s, {} pulses, {}",
-            plant.observe().theta.to_degrees(),
-            plant.t_s(),
-            seq.pulses(),
-            lost.map_or("held".to_string(), |t| format!("lost at {t:.1} s"))
-        );
-    }
 }

@@ -49,8 +49,8 @@ pub struct BalanceWeights {
 impl BalanceWeights {
     /// The wheelie's weights: pitch and roll held to a few degrees, heading to 3°, the
     /// roll axis's torque to a quarter of its 80 N·m, the balancer wheel's rate loosely
-    /// (60 rad/s), the rear wheel's speed loosely. Chosen by the search in
-    /// `behaviours/tests/wheelie_balance.rs` (`turn_weight_search`, ignored).
+    /// (60 rad/s), the rear wheel's speed loosely. Chosen by a weight search on the
+    /// wheelie plant (not kept).
     pub const WHEELIE: BalanceWeights = BalanceWeights {
         state: [
             0.1,
@@ -75,10 +75,10 @@ impl BalanceWeights {
     /// rest only the balancer wheel holds the roll, and an observed roll bias (the IMU's
     /// 0.1°) would spin it up to its no-load speed, then lose the roll, unless its rate
     /// is fed back: the law then finds the true balance (a lean of the observed roll by
-    /// the bias, a steady wheel rate whose torque the tyre holds). Chosen by
-    /// `behaviours/tests/wheelie_lift.rs` (`bias_weight_search`, ignored): 0.1°, 0.2°,
-    /// 0.3° of bias held for 30 s with the wheel at 8.0, 13.6, 18.5 rad/s at most (4.2,
-    /// 8.4, 12.5 at the end) by the law alone; the sequence's wheel-speed loop
+    /// the bias, a steady wheel rate whose torque the tyre holds). Chosen by the example
+    /// `wheelie_tables` (`bias-weights`): 0.1°, 0.2°, 0.3° of bias held for 30 s with the
+    /// wheel at 8.0, 13.6, 18.5 rad/s at most (4.2, 8.4, 12.5 at the end) by the law
+    /// alone; the sequence's wheel-speed loop
     /// ([`super::phases::SequenceSettings::roll_offset_time_s`]) then brings it to rest.
     pub const WHEELIE_REST: BalanceWeights = BalanceWeights {
         state: [

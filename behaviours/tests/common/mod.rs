@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use draisine_behaviours::gains::GainTable;
+use draisine_behaviours::model::{BalancerGeometry, DesignParams};
 use draisine_engine::robot::Robot;
 use std::path::PathBuf;
 
@@ -24,4 +25,16 @@ pub fn gains() -> GainTable {
 
 pub fn deg(x: f64) -> f64 {
     x.to_radians()
+}
+
+/// The thesis robot with its design parameters and balancer geometry.
+pub fn design() -> (
+    draisine_engine::robot::Robot,
+    DesignParams,
+    BalancerGeometry,
+) {
+    let r = robot();
+    let p = DesignParams::from_robot(&r);
+    let g = BalancerGeometry::from_robot(&r, &p);
+    (r, p, g)
 }
