@@ -1,5 +1,7 @@
 //! Speed of the plant (issue 2's targets on this machine: case-1 RK4 step ≤ 100 ns, full
-//! model RK4 step ≤ 300 ns, no heap allocation per step). `cargo bench -p draisine-sim`.
+//! model RK4 step ≤ 300 ns, no heap allocation per step) and of `draisine model response`
+//! (issue 17: 2,000,000 case-1 steps in ≤ 0.2 s of CPU, the sampling nearly free beside
+//! the steps). `cargo bench -p draisine-sim`.
 //!
 //! Each benchmark is measured twice: in wall time (criterion's default) and, on Linux, in
 //! the thread's CPU time (`clock_gettime(CLOCK_THREAD_CPUTIME_ID)`, group `cpu/`), because
@@ -16,6 +18,7 @@ use draisine_sim::case1::BalancerOnly;
 use draisine_sim::flywheel::{FlywheelBalancer, ShiftParams};
 use draisine_sim::full::{FullModel, ix};
 use draisine_sim::ode::{OdeSystem, rk4_step};
+use draisine_sim::response::{Integrator, ResponseModel, Setup};
 use draisine_sim::{ModelParams, ObservationSource, SimOptions, SimPlant};
 
 /// The calling thread's CPU time, as a criterion measurement.
@@ -35,6 +38,38 @@ fn bench_all<M: criterion::measurement::Measurement + 'static>(c: &mut Criterion
     c.bench_function(&format!("{prefix}case1 rk4 step"), |b| {
         let mut x = x1;
         b.iter(|| rk4_step(&case1, 0.0, black_box(&mut x), 1e-3))
+    });
+
+    // `draisine model response`'s computation (Fig. 2.10's start, 10 s at 1 ms) beside the
+    // same 10,000 RK4 steps alone: the difference is what sampling (energy, extrema) costs.
+    let setup = Setup {
+        model: ResponseModel::BalancerOnly,
+        init: &[(0, x1[0]), (1, x1[1])],
+        speed: 0.0,
+        duration: 10.0,
+        dt: 1e-3,
+        integrator: Integrator::Rk4,
+    };
+    c.bench_function(
+        &format!("{prefix}case1 response 10 s (10,000 RK4 steps)"),
+        |b| {
+            b.iter(|| {
+                setup
+                    .run(&p, |t, x| {
+                        black_box((t, x));
+                    })
+                    .unwrap()
+            })
+        },
+    );
+    c.bench_function(&format!("{prefix}case1 10,000 RK4 steps alone"), |b| {
+        b.iter(|| {
+            let mut x = x1;
+            for k in 0..10_000 {
+                rk4_step(&case1, k as f64 * 1e-3, &mut x, 1e-3);
+            }
+            black_box(x)
+        })
     });
 
     let mut xf = [0.0; 10];

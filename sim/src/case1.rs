@@ -52,9 +52,19 @@ impl BalancerOnly {
     /// multiplier (0 when unlocked; the constraint torque is `-lambda`).
     #[inline(always)]
     pub fn accelerations(&self, x: &[f64; 4]) -> (f64, f64, f64) {
+        self.accelerations_with(x, sin_cos(x[0]), sin_cos(x[1]))
+    }
+
+    /// [`BalancerOnly::accelerations`] given `(sin, cos)` of `alpha` and of `beta` (shared
+    /// with [`BalancerOnly::energy_with`] where both are evaluated at one state).
+    #[inline(always)]
+    pub(crate) fn accelerations_with(
+        &self,
+        x: &[f64; 4],
+        (sa, ca): (f64, f64),
+        (sb, cb): (f64, f64),
+    ) -> (f64, f64, f64) {
         let p = &self.p;
-        let (sa, ca) = sin_cos(x[0]);
-        let (sb, cb) = sin_cos(x[1]);
         let sab = sa * cb + ca * sb;
         let (ad, bd) = (x[2], x[3]);
         let mbhb = p.m_b * p.h_b;
@@ -98,19 +108,31 @@ impl BalancerOnly {
         }
     }
 
-    /// Total energy `T + V` (MODEL-NOTES.md, case 1), J.
+    /// Total energy `T + V` (MODEL-NOTES.md, case 1), J. With the right-hand side's
+    /// `sin_cos`, as `draisine model response` evaluates it at every output sample.
+    #[inline]
     pub fn energy(&self, x: &[f64; 4]) -> f64 {
+        self.energy_with(x, sin_cos(x[0]), sin_cos(x[1]))
+    }
+
+    /// [`BalancerOnly::energy`] given `(sin, cos)` of `alpha` and of `beta`.
+    #[inline(always)]
+    pub(crate) fn energy_with(
+        &self,
+        x: &[f64; 4],
+        (sa, ca): (f64, f64),
+        (sb, cb): (f64, f64),
+    ) -> f64 {
         let p = &self.p;
-        let (a, b, ad, bd) = (x[0], x[1], x[2], x[3]);
+        let (ad, bd) = (x[2], x[3]);
+        let cab = ca * cb - sa * sb;
         let w = ad + bd;
         let t = 0.5 * p.m * (p.h * ad).powi(2)
             + 0.5
                 * p.m_b
-                * (p.l * p.l * ad * ad
-                    + p.h_b * p.h_b * w * w
-                    + 2.0 * p.l * p.h_b * ad * w * b.cos())
+                * (p.l * p.l * ad * ad + p.h_b * p.h_b * w * w + 2.0 * p.l * p.h_b * ad * w * cb)
             + 0.5 * p.i_b * w * w;
-        let v = p.m * p.g * p.h * a.cos() + p.m_b * p.g * (p.l * a.cos() + p.h_b * (a + b).cos());
+        let v = p.m * p.g * p.h * ca + p.m_b * p.g * (p.l * ca + p.h_b * cab);
         t + v
     }
 }

@@ -1,5 +1,5 @@
 //! Integrators, generic over a state-space system [`OdeSystem`] of fixed dimension `N`:
-//! fixed-step RK4 ([`rk4_step`], [`rk4_substeps`]) for the plant at the control rate, and
+//! fixed-step RK4 ([`rk4_step`], [`rk4_step_from`], [`rk4_substeps`]) for the plant at the control rate, and
 //! an adaptive Dormand–Prince 5(4) ([`Dopri5`]) with dense output and event location for
 //! reference runs and contact events (the wheelie model reuses both).
 //!
@@ -33,6 +33,19 @@ pub fn rk4_step<S: OdeSystem<N> + ?Sized, const N: usize>(
     h: f64,
 ) {
     let k1 = sys.rhs(t, x);
+    rk4_step_from(sys, t, x, h, k1);
+}
+
+/// [`rk4_step`] with its first stage `k1 = f(t, x)` already evaluated (by a caller that
+/// evaluates more than the right-hand side at `x`, as `draisine model response` its energy).
+#[inline]
+pub fn rk4_step_from<S: OdeSystem<N> + ?Sized, const N: usize>(
+    sys: &S,
+    t: f64,
+    x: &mut [f64; N],
+    h: f64,
+    k1: [f64; N],
+) {
     let k2 = sys.rhs(t + 0.5 * h, &axpy(x, 0.5 * h, &k1));
     let k3 = sys.rhs(t + 0.5 * h, &axpy(x, 0.5 * h, &k2));
     let k4 = sys.rhs(t + h, &axpy(x, h, &k3));

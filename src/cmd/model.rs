@@ -8,7 +8,7 @@ use draisine_engine::robot::{Robot, load_file, load_str};
 use draisine_sim::ModelParams;
 use draisine_sim::full::Locks;
 use draisine_sim::linear::{self, About};
-use draisine_sim::response::{self, Integrator, ResponseModel};
+use draisine_sim::response::{self, Integrator, ResponseModel, Setup};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// The thesis robot, built in (the same file as `missions/robots/passol.ron`).
@@ -20,7 +20,8 @@ pub enum ModelCommand {
     /// Linearise the balancer-only model (2.30) about an equilibrium: A, B, eigenvalues;
     /// with --speed also the steering frame model (2.34) and self-stabilisation (2.38).
     Linearize(LinearizeArgs),
-    /// The zero-input response from an initial state (thesis Figs 2.10–2.12).
+    /// The zero-input response from an initial state (thesis Figs 2.10–2.12): the extrema,
+    /// final value and energy drift of the output samples, optionally every sample as CSV.
     Response(ResponseArgs),
 }
 
@@ -90,7 +91,8 @@ pub struct ResponseArgs {
     /// Duration, s.
     #[arg(long)]
     duration: f64,
-    /// Output interval (and RK4 step), s.
+    /// Output interval (and RK4 step), s. The extrema and the energy drift printed are
+    /// taken over these samples (with dopri5, not at its own steps in between).
     #[arg(long)]
     dt: f64,
     /// Integrator.
@@ -277,39 +279,61 @@ fn response(a: ResponseArgs) -> miette::Result<ExitCode> {
         }),
     };
     let init = response::parse_init(&a.init, model.state_names()).map_err(|e| miette!("{e}"))?;
-    let integrator = match a.integrator {
-        IntegratorArg::Rk4 => Integrator::Rk4,
-        IntegratorArg::Dopri5 => Integrator::Dopri5,
+    let setup = Setup {
+        model,
+        init: &init,
+        speed: a.speed,
+        duration: a.duration,
+        dt: a.dt,
+        integrator: match a.integrator {
+            IntegratorArg::Rk4 => Integrator::Rk4,
+            IntegratorArg::Dopri5 => Integrator::Dopri5,
+        },
     };
+    let names = model.state_names();
+    // The samples are kept only to be written as CSV (after the run, so that the time
+    // printed is the integration's alone).
+    let mut rows: Vec<f64> = Vec::new();
+    if a.csv.is_some() {
+        rows.reserve(setup.samples() * (names.len() + 1));
+    }
     let start = Instant::now();
-    let r = response::zero_input(&p, model, &init, a.speed, a.duration, a.dt, integrator).map_err(
-        |e| {
+    let r = setup
+        .run(&p, |t, x| {
+            if a.csv.is_some() {
+                rows.push(t);
+                rows.extend_from_slice(x);
+            }
+        })
+        .map_err(|e| {
             miette!(
                 "the integration failed: {e} (the free steering of (2.26) has neither stop nor \
                  damping, so a leaning bicycle steers without bound: try --lock steering)"
             )
-        },
-    )?;
+        })?;
     let secs = start.elapsed().as_secs_f64();
     if let Some(path) = &a.csv {
+        let mut columns = vec!["t"];
+        columns.extend_from_slice(names);
         let file = std::fs::File::create(path)
             .into_diagnostic()
             .wrap_err_with(|| format!("cannot create {}", path.display()))?;
-        r.write_csv(std::io::BufWriter::new(file))
-            .into_diagnostic()
-            .wrap_err_with(|| format!("cannot write {}", path.display()))?;
+        response::write_csv(
+            std::io::BufWriter::new(file),
+            &columns,
+            rows.chunks_exact(columns.len()),
+        )
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot write {}", path.display()))?;
     }
     let mut out = String::new();
-    let last = r.rows.last().map(|row| row.as_slice()).unwrap_or(&[]);
-    for (name, i) in r.columns.iter().zip(0..).skip(1) {
-        let col: Vec<f64> = r.rows.iter().map(|row| row[i]).collect();
-        let (lo, hi) = col
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    for (i, name) in names.iter().enumerate() {
         outln!(
             out,
-            "{name:>10}: min {lo:12.6} max {hi:12.6} final {:12.6}",
-            last[i]
+            "{name:>10}: min {:12.6} max {:12.6} final {:12.6}",
+            r.min[i],
+            r.max[i],
+            r.last[i]
         );
     }
     let rate = if secs > 0.0 {
@@ -330,7 +354,7 @@ fn response(a: ResponseArgs) -> miette::Result<ExitCode> {
         r.energy_drift
     );
     if let Some(path) = &a.csv {
-        outln!(out, "wrote {} rows to {}", r.rows.len(), path.display());
+        outln!(out, "wrote {} rows to {}", r.samples, path.display());
     }
     emit(&out)
 }
