@@ -28,11 +28,7 @@ pub fn deg(x: f64) -> f64 {
 }
 
 /// The thesis robot with its design parameters and balancer geometry.
-pub fn design() -> (
-    draisine_sim::robot::Robot,
-    DesignParams,
-    BalancerGeometry,
-) {
+pub fn design() -> (draisine_sim::robot::Robot, DesignParams, BalancerGeometry) {
     let r = robot();
     let p = DesignParams::from_robot(&r);
     let g = BalancerGeometry::from_robot(&r, &p);
