@@ -17,7 +17,7 @@ use draisine_engine::automaton::Automaton;
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::Checked;
 use draisine_engine::mission::compile;
-use draisine_engine::record::Recorder;
+use draisine_engine::record::{EventKind, Recorder};
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
@@ -215,7 +215,7 @@ impl DryRun {
     }
 
     /// One run with `seed` and the parameter `overrides`, every tick recorded into
-    /// `recorder`. The summary's `wall_time_s` is 0 (the caller's to fill).
+    /// `recorder`. The summary's `wall_time_s` is empty (the caller's to fill).
     pub fn simulate(
         &self,
         seed: u64,
@@ -280,14 +280,10 @@ impl SweepRunner for DryRun {
 /// Why a run that did not end as declared failed: the first failsafe or invariant that
 /// fired, else what the runner noted (a plant error, the time limit).
 fn cause_of(s: &Summary) -> String {
-    let first = |kind: &str| s.events.iter().find(|e| e.kind == kind);
-    if let Some(e) = s
-        .events
-        .iter()
-        .find(|e| e.kind == "failsafe" || e.kind == "invariant")
-    {
-        return if e.kind == "failsafe" {
-            // The runner writes `name: from -> to`.
+    let first = |kind: EventKind| s.events.iter().find(|e| e.kind == kind);
+    if let Some(e) = s.events.iter().find(|e| e.kind.is_failsafe()) {
+        return if e.kind == EventKind::Failsafe {
+            // The runtime writes `name: from -> to: guard`.
             e.detail.split(':').next().unwrap_or_default().to_string()
         } else {
             e.detail
@@ -297,9 +293,9 @@ fn cause_of(s: &Summary) -> String {
                 .to_string()
         };
     }
-    if first("plant_error").is_some() {
+    if first(EventKind::PlantError).is_some() {
         "plant error".into()
-    } else if first("time_limit").is_some() {
+    } else if first(EventKind::TimeLimit).is_some() {
         "time limit".into()
     } else {
         String::new()

@@ -101,7 +101,7 @@ fn a_heartbeat_loss_from_the_mission_ends_in_its_declared_safe_stop() {
         (Some(c), Some(f)) => {
             assert!(c < f, "{lines:?}");
             assert!((lines[c].t_s - lines[f].t_s).abs() < 1e-6, "{lines:?}");
-            assert_eq!(lines[c].kind, "warning");
+            assert_eq!(lines[c].kind, "drivers");
         }
         _ => panic!("no drivers cause or no failsafe in the log's events: {lines:?}"),
     }

@@ -112,7 +112,7 @@ impl<R: Recorder> Recorder for TroubleRecorder<R> {
             .messages
             .iter()
             .map(|m| Event {
-                kind: EventKind::Warning,
+                kind: EventKind::Drivers,
                 message: m,
             })
             .collect();

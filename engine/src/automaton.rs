@@ -25,17 +25,34 @@ pub enum Outcome {
     Aborted,
     /// The robot fell (roll beyond the robot's fall angle), or the plant failed.
     Fell,
+    /// The log ended before the run did (a killed run's log): only a review says this.
+    Incomplete,
 }
 
 impl Outcome {
-    /// The name used in summaries (`completed`, `failsafe`, `aborted`, `fell`).
+    /// The name used in summaries (`completed`, `failsafe`, `aborted`, `fell`,
+    /// `incomplete`).
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Completed => "completed",
             Outcome::Failsafe => "failsafe",
             Outcome::Aborted => "aborted",
             Outcome::Fell => "fell",
+            Outcome::Incomplete => "incomplete",
         }
+    }
+
+    /// The outcome with this [`Outcome::name`].
+    pub fn from_name(name: &str) -> Option<Outcome> {
+        [
+            Outcome::Completed,
+            Outcome::Failsafe,
+            Outcome::Aborted,
+            Outcome::Fell,
+            Outcome::Incomplete,
+        ]
+        .into_iter()
+        .find(|o| o.name() == name)
     }
 }
 

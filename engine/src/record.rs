@@ -8,48 +8,87 @@
 use crate::behaviour::{BehaviourStatus, Reference};
 use crate::plant::{Command, Observation};
 
-/// What kind of thing an [`Event`] reports.
+/// What kind of thing an [`Event`] reports: the one event vocabulary of a run, shared by
+/// the runtime, the log, the run's summary and the review (each kind's [`EventKind::name`]
+/// is what they all print).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum EventKind {
     /// A mission transition was taken (the new mode is the record's `mode`).
     Transition,
     /// A failsafe fired; the message says its cause.
     Failsafe,
-    /// A path segment or turn finished.
+    /// A mode's invariant failed (a failsafe of that mode alone).
+    Invariant,
+    /// A path segment, stop or turn finished.
     SegmentDone,
-    /// A scenario item (push, wind, fault) began or ended (dry runs only).
-    Scenario,
+    /// The front wheel left the ground.
+    FrontWheelLifted,
+    /// The front wheel came back to the ground.
+    Landed,
+    /// An abort was asked for (the operator, or the runner at the time limit).
+    Abort,
     /// The guards chattered: more transitions were due than one tick allows.
     Chattering,
-    /// Anything else worth a line in the log, informational.
+    /// The robot's limits changed a command (the first tick of a run of clamped ticks).
+    Clamped,
+    /// The run ended (the message names the outcome).
+    Finished,
+    /// The run passed its time limit.
+    TimeLimit,
+    /// The plant failed (the simulation diverged, the bus failed).
+    PlantError,
+    /// The drivers' watchdog saw the bus or a node change (on the robot or its emulator).
+    Drivers,
+    /// A scenario item (push, wind, fault) began or ended (dry runs only).
+    Scenario,
+    /// Anything else worth a line, informational (and the kind of a log's event whose
+    /// name this version does not know).
     Info,
     /// A warning (a limit held for long, a stale sensor that recovered, ...).
     Warning,
-    /// An error that ended the run (plant diverged, bus failure).
+    /// An error that ended the run.
     Error,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 8] = [
+    pub const ALL: [EventKind; 17] = [
         EventKind::Transition,
         EventKind::Failsafe,
+        EventKind::Invariant,
         EventKind::SegmentDone,
-        EventKind::Scenario,
+        EventKind::FrontWheelLifted,
+        EventKind::Landed,
+        EventKind::Abort,
         EventKind::Chattering,
+        EventKind::Clamped,
+        EventKind::Finished,
+        EventKind::TimeLimit,
+        EventKind::PlantError,
+        EventKind::Drivers,
+        EventKind::Scenario,
         EventKind::Info,
         EventKind::Warning,
         EventKind::Error,
     ];
 
-    /// The name used in logs and summaries (`"failsafe"`, ...).
+    /// The name used in logs, summaries and reviews (`"failsafe"`, ...).
     pub const fn name(self) -> &'static str {
         match self {
             EventKind::Transition => "transition",
             EventKind::Failsafe => "failsafe",
+            EventKind::Invariant => "invariant",
             EventKind::SegmentDone => "segment_done",
-            EventKind::Scenario => "scenario",
+            EventKind::FrontWheelLifted => "front_wheel_lifted",
+            EventKind::Landed => "landed",
+            EventKind::Abort => "abort",
             EventKind::Chattering => "chattering",
+            EventKind::Clamped => "clamped",
+            EventKind::Finished => "finished",
+            EventKind::TimeLimit => "time_limit",
+            EventKind::PlantError => "plant_error",
+            EventKind::Drivers => "drivers",
+            EventKind::Scenario => "scenario",
             EventKind::Info => "info",
             EventKind::Warning => "warning",
             EventKind::Error => "error",
@@ -59,6 +98,31 @@ impl EventKind {
     /// The kind with this [`EventKind::name`].
     pub fn from_name(name: &str) -> Option<EventKind> {
         EventKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// A failsafe of the mission or a mode's invariant: what brings the robot to its safe
+    /// stop.
+    pub const fn is_failsafe(self) -> bool {
+        matches!(self, EventKind::Failsafe | EventKind::Invariant)
+    }
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// Compares the kind's [`EventKind::name`] (`kind == "failsafe"`).
+impl PartialEq<&str> for EventKind {
+    fn eq(&self, name: &&str) -> bool {
+        self.name() == *name
+    }
+}
+
+impl serde::Serialize for EventKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
     }
 }
 

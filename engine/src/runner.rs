@@ -7,15 +7,15 @@
 //! for an abort (the robot safe-stops, outcome `aborted`), and gives up
 //! `ABORT_GRACE_S` later.
 //!
-//! The runner never reads a clock: the summary's `wall_time_s` is left at 0 for the
+//! The runner never reads a clock: the summary's `wall_time_s` is left empty for the
 //! caller (the CLI) to fill, so two runs of the same inputs give byte-identical
 //! summaries apart from that one field.
 
 use crate::automaton::Outcome;
 use crate::plant::Observation;
 use crate::plant::{Plant, PlantError};
-use crate::record::Recorder;
-use crate::runtime::{Cause, Event, Runtime};
+use crate::record::{EventKind, Recorder};
+use crate::runtime::{Event, Runtime};
 
 /// Time given to the safe stop after a time-limit abort, s.
 pub const ABORT_GRACE_S: f64 = 30.0;
@@ -33,7 +33,7 @@ impl Default for RunConfig {
     }
 }
 
-/// When a mode was active.
+/// When a mode was active (in a run's summary and in a review of its log).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModeSpan {
     /// Mode name.
@@ -44,15 +44,21 @@ pub struct ModeSpan {
     pub exit_s: f64,
 }
 
-/// One event of a run, for summaries.
+impl ModeSpan {
+    /// How long the mode was active, s.
+    pub fn duration_s(&self) -> f64 {
+        self.exit_s - self.enter_s
+    }
+}
+
+/// One event of a run, in its summary and in a review of its log.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EventEntry {
     /// Time, s.
     pub t_s: f64,
-    /// Kind: `mode_change`, `failsafe`, `invariant`, `segment_done`, `front_wheel_lifted`,
-    /// `landed`, `abort`, `chattering`, `clamped`, `time_limit`, `plant_error`, `finished`.
-    pub kind: String,
-    /// Human detail.
+    /// What kind of event (its name in the JSON: `transition`, `failsafe`, ...).
+    pub kind: EventKind,
+    /// What happened, for a person: the text the log carries.
     pub detail: String,
 }
 
@@ -61,15 +67,16 @@ pub struct EventEntry {
 pub struct Summary {
     /// Mission name.
     pub mission: String,
-    /// `completed`, `failsafe`, `aborted` or `fell`.
+    /// `completed`, `failsafe`, `aborted` or `fell` (`incomplete` for a log cut short).
     pub outcome: Outcome,
     /// The run ended as the mission declares: outcome `failsafe` for a mission with
     /// `expect: SafeStop`, else outcome `completed`.
     pub expected: bool,
     /// Simulated time, s.
     pub sim_time_s: f64,
-    /// Wall time, s (filled by the caller; 0 from the engine).
-    pub wall_time_s: f64,
+    /// Wall time, s (filled by the caller; none from the engine, nor from a log whose
+    /// end record does not carry it).
+    pub wall_time_s: Option<f64>,
     /// Distance travelled by the rear contact, m.
     pub distance_m: f64,
     /// Largest |roll|, degrees.
@@ -87,7 +94,6 @@ pub struct Summary {
 /// Builds a [`Summary`] from the runtime after each tick.
 pub struct SummaryBuilder {
     modes: Vec<String>,
-    failsafes: Vec<String>,
     summary: Summary,
     sq_sum: f64,
     tracked: u64,
@@ -99,13 +105,12 @@ impl SummaryBuilder {
     pub fn new(runtime: &Runtime) -> Self {
         SummaryBuilder {
             modes: runtime.mode_names().to_vec(),
-            failsafes: runtime.failsafe_names().to_vec(),
             summary: Summary {
                 mission: runtime.automaton().name.clone(),
                 outcome: Outcome::Aborted,
                 expected: false,
                 sim_time_s: 0.0,
-                wall_time_s: 0.0,
+                wall_time_s: None,
                 distance_m: 0.0,
                 max_abs_roll_deg: 0.0,
                 path_error_rms_m: 0.0,
@@ -119,12 +124,8 @@ impl SummaryBuilder {
         }
     }
 
-    fn event(&mut self, t_s: f64, kind: &str, detail: String) {
-        self.summary.events.push(EventEntry {
-            t_s,
-            kind: kind.to_string(),
-            detail,
-        });
+    fn event(&mut self, t_s: f64, kind: EventKind, detail: String) {
+        self.summary.events.push(EventEntry { t_s, kind, detail });
     }
 
     fn mode_name(&self, m: u16) -> String {
@@ -135,7 +136,7 @@ impl SummaryBuilder {
     }
 
     /// Note something the runner saw (time limit, plant error).
-    pub fn note(&mut self, t_s: f64, kind: &str, detail: String) {
+    pub fn note(&mut self, t_s: f64, kind: EventKind, detail: String) {
         self.event(t_s, kind, detail);
     }
 
@@ -174,54 +175,19 @@ impl SummaryBuilder {
             }
         }
         for ev in events {
-            match *ev {
-                Event::ModeChange { from, to, via } => {
-                    if let Some(m) = self.summary.modes.last_mut() {
-                        m.exit_s = t;
-                    }
-                    let (to_name, from_name) = (self.mode_name(to), self.mode_name(from));
-                    self.summary.modes.push(ModeSpan {
-                        name: to_name.clone(),
-                        enter_s: t,
-                        exit_s: t,
-                    });
-                    match via {
-                        Cause::Failsafe(i) => {
-                            let f = self.failsafes.get(i as usize).cloned().unwrap_or_default();
-                            self.event(t, "failsafe", format!("{f}: {from_name} -> {to_name}"));
-                        }
-                        Cause::Invariant => self.event(
-                            t,
-                            "invariant",
-                            format!("invariant of {from_name} failed -> {to_name}"),
-                        ),
-                        Cause::Transition(_) => {
-                            self.event(t, "mode_change", format!("{from_name} -> {to_name}"))
-                        }
-                    }
+            if let Event::ModeChange { to, .. } = *ev {
+                if let Some(m) = self.summary.modes.last_mut() {
+                    m.exit_s = t;
                 }
-                Event::SegmentDone { mode } => {
-                    let n = self.mode_name(mode);
-                    self.event(t, "segment_done", n);
-                }
-                Event::FrontWheelLifted => self.event(t, "front_wheel_lifted", String::new()),
-                Event::Landed => self.event(t, "landed", String::new()),
-                Event::AbortRequested => self.event(t, "abort", String::new()),
-                Event::Chattering { mode } => {
-                    let n = self.mode_name(mode);
-                    self.event(
-                        t,
-                        "chattering",
-                        format!("too many transitions in one tick; stayed in {n}"),
-                    );
-                }
-                Event::Clamped => self.event(
-                    t,
-                    "clamped",
-                    "a command was clamped to the robot's limits".into(),
-                ),
-                Event::Finished(o) => self.event(t, "finished", o.name().into()),
+                let name = self.mode_name(to);
+                self.summary.modes.push(ModeSpan {
+                    name,
+                    enter_s: t,
+                    exit_s: t,
+                });
             }
+            let (kind, text) = runtime.describe(ev);
+            self.event(t, kind, text.to_string());
         }
     }
 
@@ -276,7 +242,7 @@ pub fn run<P: Plant + ?Sized>(
             aborted_for_time = true;
             sum.note(
                 obs.t_s,
-                "time_limit",
+                EventKind::TimeLimit,
                 format!("the run passed {} s: aborting", config.max_time_s),
             );
             runtime.request_abort();
@@ -284,7 +250,7 @@ pub fn run<P: Plant + ?Sized>(
         if obs.t_s > config.max_time_s + ABORT_GRACE_S {
             sum.note(
                 obs.t_s,
-                "time_limit",
+                EventKind::TimeLimit,
                 "the safe stop did not finish in time".into(),
             );
             outcome = Outcome::Aborted;
@@ -295,7 +261,7 @@ pub fn run<P: Plant + ?Sized>(
             let t = match &e {
                 PlantError::Diverged { t_s, .. } | PlantError::Io { t_s, .. } => *t_s,
             };
-            sum.note(t, "plant_error", e.to_string());
+            sum.note(t, EventKind::PlantError, e.to_string());
             runtime.end_fell();
             outcome = Outcome::Fell;
             break;
@@ -308,7 +274,7 @@ impl Summary {
     /// The summary as people read it.
     pub fn to_text(&self) -> String {
         let mut s = format!(
-            "mission {}: {}{}\n  simulated {:.3} s in {:.3} s wall\n  distance {:.2} m, max |roll| {:.2} deg\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
+            "mission {}: {}{}\n  simulated {:.3} s{}\n  distance {:.2} m, max |roll| {:.2} deg\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
             self.mission,
             self.outcome.name(),
             if self.expected && self.outcome != Outcome::Completed {
@@ -317,7 +283,9 @@ impl Summary {
                 ""
             },
             self.sim_time_s,
-            self.wall_time_s,
+            self.wall_time_s
+                .map(|w| format!(" in {w:.3} s wall"))
+                .unwrap_or_default(),
             self.distance_m,
             self.max_abs_roll_deg,
             self.path_error_rms_m,
@@ -331,7 +299,7 @@ impl Summary {
         }
         s.push_str("  events:\n");
         for e in &self.events {
-            if e.kind == "segment_done" || e.kind == "mode_change" {
+            if matches!(e.kind, EventKind::SegmentDone | EventKind::Transition) {
                 continue;
             }
             s.push_str(&format!("    {:>9.3} s  {} {}\n", e.t_s, e.kind, e.detail));

@@ -177,10 +177,12 @@ pub struct Runtime {
     messages: Messages,
 }
 
-/// The messages of every event the runtime can report, written at construction.
+/// The text of every event the runtime can report, written once at construction: the log,
+/// the run's summary and the review all show these.
 struct Messages {
     transition: Vec<String>,
-    failsafe: Vec<String>,
+    /// Per failsafe, per mode it can fire from.
+    failsafe: Vec<Vec<String>>,
     invariant: Vec<String>,
     segment_done: Vec<String>,
     chattering: Vec<String>,
@@ -188,10 +190,9 @@ struct Messages {
 }
 
 impl Messages {
-    fn of(&self, e: &Event, names: &[String]) -> (EventKind, &str) {
+    fn of(&self, e: &Event) -> (EventKind, &str) {
         let pick =
             |v: &'_ [String], i: u16| -> usize { (i as usize).min(v.len().saturating_sub(1)) };
-        let _ = names;
         match *e {
             Event::ModeChange {
                 via: Cause::Transition(i),
@@ -201,36 +202,43 @@ impl Messages {
                 &self.transition[pick(&self.transition, i)],
             ),
             Event::ModeChange {
+                from,
                 via: Cause::Failsafe(i),
                 ..
-            } => (EventKind::Failsafe, &self.failsafe[pick(&self.failsafe, i)]),
+            } => (
+                EventKind::Failsafe,
+                self.failsafe
+                    .get(i as usize)
+                    .and_then(|of| of.get(from as usize))
+                    .map_or("failsafe", String::as_str),
+            ),
             Event::ModeChange {
                 from,
                 via: Cause::Invariant,
                 ..
             } => (
-                EventKind::Failsafe,
+                EventKind::Invariant,
                 &self.invariant[pick(&self.invariant, from)],
             ),
             Event::SegmentDone { mode } => (
                 EventKind::SegmentDone,
                 &self.segment_done[pick(&self.segment_done, mode)],
             ),
-            Event::FrontWheelLifted => (EventKind::Info, "front wheel lifted"),
-            Event::Landed => (EventKind::Info, "landed"),
-            Event::AbortRequested => (EventKind::Warning, "abort requested"),
+            Event::FrontWheelLifted => (EventKind::FrontWheelLifted, "front wheel lifted"),
+            Event::Landed => (EventKind::Landed, "landed"),
+            Event::AbortRequested => (EventKind::Abort, "abort requested"),
             Event::Chattering { mode } => (
                 EventKind::Chattering,
                 &self.chattering[pick(&self.chattering, mode)],
             ),
-            Event::Clamped => (EventKind::Warning, "command clamped to the robot's limits"),
+            Event::Clamped => (EventKind::Clamped, "command clamped to the robot's limits"),
             Event::Finished(o) => (
-                EventKind::Info,
+                EventKind::Finished,
                 &self.finished[match o {
                     Outcome::Completed => 0,
                     Outcome::Failsafe => 1,
                     Outcome::Aborted => 2,
-                    Outcome::Fell => 3,
+                    Outcome::Fell | Outcome::Incomplete => 3,
                 }],
             ),
         }
@@ -294,10 +302,15 @@ impl Runtime {
             .failsafes
             .iter()
             .map(|f| {
-                format!(
-                    "failsafe {}: {} -> {}",
-                    f.name, f.guard.guard.text, g[f.target].name
-                )
+                names
+                    .iter()
+                    .map(|from| {
+                        format!(
+                            "{}: {from} -> {}: {}",
+                            f.name, g[f.target].name, f.guard.guard.text
+                        )
+                    })
+                    .collect()
             })
             .collect();
         let invariant = g
@@ -653,11 +666,11 @@ impl Runtime {
         }
 
         let mut logged = [record::Event {
-            kind: EventKind::Info,
+            kind: EventKind::Finished,
             message: "",
         }; MAX_EVENTS_PER_TICK];
         for (slot, e) in logged.iter_mut().zip(&self.events.items[..self.events.len]) {
-            let (kind, message) = self.messages.of(e, &self.names);
+            let (kind, message) = self.messages.of(e);
             *slot = record::Event { kind, message };
         }
         recorder.record(&TickRecord {
@@ -687,5 +700,11 @@ impl Runtime {
     /// This tick's events (valid until the next tick).
     pub fn events(&self) -> &[Event] {
         &self.events.items[..self.events.len]
+    }
+
+    /// The kind and text of `event` (one of [`Runtime::events`]), as the log, the summary
+    /// and the review show it.
+    pub fn describe(&self, event: &Event) -> (EventKind, &str) {
+        self.messages.of(event)
     }
 }

@@ -620,11 +620,22 @@ fn add_foxglove_channel<T: Encode, W: Write>(
 /// The Foxglove log level of an event.
 pub fn event_level(kind: EventKind) -> Level {
     match kind {
-        EventKind::Transition | EventKind::SegmentDone | EventKind::Scenario | EventKind::Info => {
-            Level::Info
-        }
-        EventKind::Failsafe | EventKind::Chattering | EventKind::Warning => Level::Warning,
-        EventKind::Error => Level::Error,
+        EventKind::Transition
+        | EventKind::SegmentDone
+        | EventKind::FrontWheelLifted
+        | EventKind::Landed
+        | EventKind::Finished
+        | EventKind::Scenario
+        | EventKind::Info => Level::Info,
+        EventKind::Failsafe
+        | EventKind::Invariant
+        | EventKind::Abort
+        | EventKind::Chattering
+        | EventKind::Clamped
+        | EventKind::TimeLimit
+        | EventKind::Drivers
+        | EventKind::Warning => Level::Warning,
+        EventKind::PlantError | EventKind::Error => Level::Error,
     }
 }
 

@@ -14,7 +14,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::review::{ModeSpan, mode_spans, planned_path};
+use crate::review::{mode_spans, planned_path};
+use draisine_engine::runner::ModeSpan;
 use draisine_log::reader::{LogReader, SignalTable};
 use draisine_log::signals::{COMMAND, ESTIMATE, REFERENCE, STATE, TRACKING};
 use draisine_log::writer::LogError;
@@ -189,7 +190,7 @@ fn draw_panel<DB: DrawingBackend>(
     chart.draw_series(
         modes
             .iter()
-            .filter(|m| m.duration_s > 0.07 * span)
+            .filter(|m| m.duration_s() > 0.07 * span)
             .map(|m| {
                 Text::new(
                     m.name.clone(),
@@ -939,7 +940,6 @@ mod tests {
             name: name.into(),
             enter_s: 0.0,
             exit_s: 1.0,
-            duration_s: 1.0,
         };
         let c = band_colors(&[span("a"), span("b"), span("a")]);
         assert_eq!(c[0], c[2]);

@@ -1,5 +1,6 @@
-//! The review of a log: [`Summary`] (what `draisine review` prints, and `--json` gives with
-//! the same keys as the sim summary), and the CSV export.
+//! The review of a log: [`Review`] (what `draisine review` prints; `--json` gives the run's
+//! [`Summary`] with the same keys as `draisine sim --summary-json`, then what only a log
+//! tells), and the CSV export.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -7,31 +8,14 @@ use std::path::{Path, PathBuf};
 use foxglove::Decode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
 
+use draisine_engine::automaton::Outcome;
 use draisine_engine::record::EventKind;
+use draisine_engine::runner::{EventEntry, ModeSpan, Summary};
 use draisine_log::reader::{ChannelData, LogReader, SignalTable};
 use draisine_log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, TRACKING};
 use draisine_log::writer::{
     END_METADATA, EVENTS_TOPIC, LogError, PLANNED_PATH_TOPIC, RUN_METADATA, TF_TOPIC,
 };
-
-/// One stay in a mode: the sim summary's [`draisine_engine::runner::ModeSpan`] and its duration.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct ModeSpan {
-    /// The mode's name.
-    pub name: String,
-    /// Entry time, s.
-    pub enter_s: f64,
-    /// Exit time, s (the end of the log for the last mode).
-    pub exit_s: f64,
-    /// `exit_s - enter_s` (not in the JSON, whose modes have the sim summary's keys).
-    #[serde(skip_serializing)]
-    pub duration_s: f64,
-}
-
-/// One event of the log: the sim summary's own event type (`t_s`, `kind`, `detail`), so
-/// `draisine review --json` and `draisine sim --summary-json` agree on its keys. The kind is
-/// the log's [`EventKind`] name (`"failsafe"`, `"transition"`, ...).
-pub type EventLine = draisine_engine::runner::EventEntry;
 
 /// Time each command channel spent clamped by the robot's limits, and its peak.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -85,44 +69,23 @@ pub struct LogHealth {
     pub lost_span_s: Option<[f64; 2]>,
 }
 
-/// The summary of a run, read from its log. Every key of the sim summary
-/// ([`draisine_engine::runner::Summary`]: `mission`, `outcome`, `expected`, `sim_time_s`,
-/// `wall_time_s`, `distance_m`, `max_abs_roll_deg`, `path_error_rms_m`, `path_error_max_m`,
-/// `modes`, `events`, the last two with the same keys per entry) comes first, in its order;
-/// the rest is what only a log tells.
+/// The review of a run, read from its log: the run's [`Summary`] (the same type, and so
+/// the same keys in the same order, as `draisine sim --summary-json`), then what only a
+/// log tells.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Summary {
-    /// The mission's name.
-    pub mission: String,
-    /// How the run ended (`"incomplete"` when the log was cut short before the end).
-    pub outcome: String,
-    /// The mission declared this end as expected (from the log's end record; false for a
-    /// log cut short).
-    pub expected: bool,
-    /// Simulated (or robot) time covered, s.
-    pub sim_time_s: f64,
-    /// Wall-clock time of the run, s, when the log was finished.
-    pub wall_time_s: Option<f64>,
-    /// Distance travelled by the rear contact, m.
-    pub distance_m: f64,
-    /// Largest |roll| (true state when logged, else the estimate), degrees.
-    pub max_abs_roll_deg: f64,
-    /// RMS lateral path error while a path was tracked, m.
-    pub path_error_rms_m: f64,
-    /// Largest |lateral path error|, m.
-    pub path_error_max_m: f64,
-    /// The mode timeline.
-    pub modes: Vec<ModeSpan>,
-    /// Every event.
-    pub events: Vec<EventLine>,
+pub struct Review {
+    /// The run's summary, from the log. Its largest |roll| is the true state's where the
+    /// log has it (a dry run), else the estimate's.
+    #[serde(flatten)]
+    pub run: Summary,
     /// The robot's name.
     pub robot: String,
     /// The run's seed.
     pub seed: Option<u64>,
     /// Why the run ended, when the log says.
     pub reason: String,
-    /// Failsafe events only (with their causes).
-    pub failsafes: Vec<EventLine>,
+    /// Failsafe and invariant events only (with their causes).
+    pub failsafes: Vec<EventEntry>,
     /// Peaks and time at the limits per command channel.
     pub actuators: Vec<ActuatorSummary>,
     /// Sample-rate regularity.
@@ -147,27 +110,26 @@ pub fn mode_spans(modes: &[(f64, String)], end_s: f64) -> Vec<ModeSpan> {
         }
         if let Some(last) = spans.last_mut() {
             last.exit_s = *t;
-            last.duration_s = *t - last.enter_s;
         }
         spans.push(ModeSpan {
             name: name.clone(),
             enter_s: *t,
             exit_s: end_s.max(*t),
-            duration_s: end_s.max(*t) - *t,
         });
     }
     spans
 }
 
-/// The events of the log, decoded.
-pub fn events(log: &LogReader) -> Vec<EventLine> {
+/// The events of the log, decoded (an event whose kind this version does not know is
+/// shown as `info`, with its text).
+pub fn events(log: &LogReader) -> Vec<EventEntry> {
     log.raw(EVENTS_TOPIC)
         .iter()
         .filter_map(|m| {
             let l = <Log as Decode>::decode(&m.data[..]).ok()?;
-            Some(EventLine {
+            Some(EventEntry {
                 t_s: m.log_time as f64 * 1e-9,
-                kind: l.name,
+                kind: EventKind::from_name(&l.name).unwrap_or(EventKind::Info),
                 detail: l.message,
             })
         })
@@ -254,9 +216,9 @@ fn actuators(command: Option<&SignalTable>, limits: Option<&SignalTable>) -> Vec
         .collect()
 }
 
-impl Summary {
-    /// Summarise a log.
-    pub fn of(log: &LogReader) -> Summary {
+impl Review {
+    /// Review a log.
+    pub fn of(log: &LogReader) -> Review {
         let estimate = log.signals(ESTIMATE.topic);
         let state = log.signals(STATE.topic).filter(|s| !s.is_empty());
         let roll_source = state.or(estimate);
@@ -287,15 +249,15 @@ impl Summary {
         let events = events(log);
         let failsafes = events
             .iter()
-            .filter(|e| EventKind::from_name(&e.kind) == Some(EventKind::Failsafe))
+            .filter(|e| e.kind.is_failsafe())
             .cloned()
             .collect();
         let complete = log.recovery.complete && log.recovery.bad_chunks == 0;
         let end = log.metadata.get(END_METADATA);
-        let outcome = match end.and_then(|m| m.get("outcome")) {
-            Some(o) => o.clone(),
-            None => "incomplete".to_string(),
-        };
+        let outcome = end
+            .and_then(|m| m.get("outcome"))
+            .and_then(|o| Outcome::from_name(o))
+            .unwrap_or(Outcome::Incomplete);
         let reason = end
             .and_then(|m| m.get("reason"))
             .cloned()
@@ -306,24 +268,26 @@ impl Summary {
                     "the log was cut short before the run ended".to_string()
                 }
             });
-        Summary {
-            mission: log.meta(RUN_METADATA, "mission").unwrap_or("").to_string(),
-            outcome,
-            expected: end.and_then(|m| m.get("expected")).map(String::as_str) == Some("true"),
-            sim_time_s: end_s,
-            wall_time_s: end
-                .and_then(|m| m.get("wall_time_s"))
-                .and_then(|w| w.parse().ok()),
-            distance_m,
-            max_abs_roll_deg,
-            path_error_rms_m: if n > 0 {
-                (sum_sq / n as f64).sqrt()
-            } else {
-                0.0
+        Review {
+            run: Summary {
+                mission: log.meta(RUN_METADATA, "mission").unwrap_or("").to_string(),
+                outcome,
+                expected: end.and_then(|m| m.get("expected")).map(String::as_str) == Some("true"),
+                sim_time_s: end_s,
+                wall_time_s: end
+                    .and_then(|m| m.get("wall_time_s"))
+                    .and_then(|w| w.parse().ok()),
+                distance_m,
+                max_abs_roll_deg,
+                path_error_rms_m: if n > 0 {
+                    (sum_sq / n as f64).sqrt()
+                } else {
+                    0.0
+                },
+                path_error_max_m: err_max,
+                modes: mode_spans(log.modes(), end_s),
+                events,
             },
-            path_error_max_m: err_max,
-            modes: mode_spans(log.modes(), end_s),
-            events,
             robot: log.meta(RUN_METADATA, "robot").unwrap_or("").to_string(),
             seed: log.meta(RUN_METADATA, "seed").and_then(|s| s.parse().ok()),
             reason,
@@ -355,7 +319,7 @@ impl Summary {
         for w in &self.warnings {
             line(format!("WARNING   {w}"));
         }
-        line(format!("mission   {}", self.mission));
+        line(format!("mission   {}", self.run.mission));
         line(format!("robot     {}", self.robot));
         line(format!(
             "seed      {}",
@@ -368,27 +332,31 @@ impl Summary {
         } else {
             format!(" ({})", self.reason)
         };
-        line(format!("outcome   {}{why}", self.outcome));
+        line(format!("outcome   {}{why}", self.run.outcome.name()));
         let wall = self
+            .run
             .wall_time_s
             .map(|w| format!(", wall {w:.2} s"))
             .unwrap_or_default();
         line(format!(
             "duration  {:.3} s simulated{wall}",
-            self.sim_time_s
+            self.run.sim_time_s
         ));
-        line(format!("distance  {:.2} m", self.distance_m));
-        line(format!("max |roll| {:.2} deg", self.max_abs_roll_deg));
+        line(format!("distance  {:.2} m", self.run.distance_m));
+        line(format!("max |roll| {:.2} deg", self.run.max_abs_roll_deg));
         line(format!(
             "path error rms {:.3} m, max {:.3} m",
-            self.path_error_rms_m, self.path_error_max_m
+            self.run.path_error_rms_m, self.run.path_error_max_m
         ));
         line(format!("log       {}", self.log.description));
         line("modes".to_string());
-        for m in &self.modes {
+        for m in &self.run.modes {
             line(format!(
                 "  {:>9.3} s – {:>9.3} s  {:>8.3} s  {}",
-                m.enter_s, m.exit_s, m.duration_s, m.name
+                m.enter_s,
+                m.exit_s,
+                m.duration_s(),
+                m.name
             ));
         }
         line("actuators (peak applied / requested, time at limit)".to_string());
@@ -419,9 +387,9 @@ impl Summary {
         for g in sm.gaps.iter().take(10) {
             line(format!("  gap {:.3} s – {:.3} s", g.from_s, g.to_s));
         }
-        if !self.events.is_empty() {
+        if !self.run.events.is_empty() {
             line("events".to_string());
-            for e in &self.events {
+            for e in &self.run.events {
                 line(format!("  {:>9.3} s  {:<12} {}", e.t_s, e.kind, e.detail));
             }
         }
@@ -483,7 +451,7 @@ pub fn write_csv(log: &LogReader, dir: &Path) -> Result<Vec<PathBuf>, LogError> 
                     out.push_str(&format!(
                         "{},{},{}\n",
                         e.t_s,
-                        csv_field(&e.kind),
+                        csv_field(e.kind.name()),
                         csv_field(&e.detail)
                     ));
                 }

@@ -3,12 +3,13 @@
 
 use std::io::Cursor;
 
+use draisine_engine::automaton::Outcome;
 use draisine_log::reader::{LogReader, repair_bytes};
 use draisine_log::synthetic::{finish_to_vec, info, synthetic_run, write_log};
 use draisine_log::writer::*;
 use draisine_review::figures;
 use draisine_review::review;
-use draisine_review::review::{Summary, mode_spans};
+use draisine_review::review::{Review, mode_spans};
 
 /// A byte in the middle of the first chunk that starts at or after `from`.
 fn chunk_middle_after(bytes: &[u8], from: usize) -> usize {
@@ -28,22 +29,22 @@ fn chunk_middle_after(bytes: &[u8], from: usize) -> usize {
 fn summary_of_the_synthetic_run() {
     let (bytes, _, _) = write_log(5.0, LogOptions::default());
     let log = LogReader::from_bytes(&bytes).expect("reads");
-    let s = Summary::of(&log);
-    assert_eq!(s.outcome, "failsafe");
+    let s = Review::of(&log);
+    assert_eq!(s.run.outcome, Outcome::Failsafe);
     assert_eq!(s.seed, Some(1234));
     // Roll 0.1 sin(3t) rad: max |roll| 0.1 rad = 5.7296 deg (from the true state).
     assert!(
-        (s.max_abs_roll_deg - 0.1f64.to_degrees()).abs() < 1e-3,
+        (s.run.max_abs_roll_deg - 0.1f64.to_degrees()).abs() < 1e-3,
         "{}",
-        s.max_abs_roll_deg
+        s.run.max_abs_roll_deg
     );
     // Distance 2 m/s for 4.999 s.
-    assert!((s.distance_m - 9.998).abs() < 1e-9);
+    assert!((s.run.distance_m - 9.998).abs() < 1e-9);
     // Lateral error 0.05 sin(t) tracked in [1, 3): max at t = π/2, 0.05 m.
-    assert!((s.path_error_max_m - 0.05).abs() < 1e-6);
-    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    assert!((s.run.path_error_max_m - 0.05).abs() < 1e-6);
+    let names: Vec<&str> = s.run.modes.iter().map(|m| m.name.as_str()).collect();
     assert_eq!(names, ["balance", "track", "stop"]);
-    assert!((s.modes[1].duration_s - 2.0).abs() < 1e-9);
+    assert!((s.run.modes[1].duration_s() - 2.0).abs() < 1e-9);
     assert_eq!(s.failsafes.len(), 1);
     // tau_b requested 8 sin(3t), clamped at 5: at the limit on the ticks where
     // |8 sin(3t)| > 5 (about 1 - (2/π) asin(5/8) = 57 % of a whole number of periods),
@@ -98,8 +99,8 @@ fn a_truncated_log_says_what_was_lost_and_repairs() {
         lost[1] - lost[0] <= LogOptions::default().flush_interval_s + 1e-9,
         "{lost:?}"
     );
-    let s = Summary::of(&log);
-    assert_eq!(s.outcome, "incomplete");
+    let s = Review::of(&log);
+    assert_eq!(s.run.outcome, Outcome::Incomplete);
     assert!(!s.log.complete);
 
     let mut out = Cursor::new(Vec::new());
@@ -174,7 +175,7 @@ fn warnings_of_the_run_are_kept_and_shown_first() {
         McapRecorder::new(Cursor::new(Vec::new()), &warned, LogOptions::default()).expect("starts");
     synthetic_run(&mut recorder, 0.2, 1000.0);
     let log = LogReader::from_bytes(&finish_to_vec(recorder)).expect("reads");
-    let s = Summary::of(&log);
+    let s = Review::of(&log);
     assert_eq!(s.warnings, warned.warnings);
     assert!(
         s.to_text()
@@ -184,7 +185,7 @@ fn warnings_of_the_run_are_kept_and_shown_first() {
     );
     // A run without warnings shows none (and its JSON has an empty list).
     let (bytes, _, _) = write_log(0.2, LogOptions::default());
-    let s = Summary::of(&LogReader::from_bytes(&bytes).expect("reads"));
+    let s = Review::of(&LogReader::from_bytes(&bytes).expect("reads"));
     assert!(s.warnings.is_empty());
     assert!(!s.to_text().contains("WARNING"));
     let json = serde_json::to_value(&s).expect("JSON");

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use draisine_log::{LogReader, repair};
-use draisine_review::Summary;
+use draisine_review::Review;
 use draisine_review::figures;
 use draisine_review::review;
 use miette::{IntoDiagnostic, WrapErr};
@@ -52,7 +52,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             stats.metadata
         );
     }
-    let summary = Summary::of(&log);
+    let summary = Review::of(&log);
     if args.json {
         let text = serde_json::to_string_pretty(&summary).into_diagnostic()?;
         println!("{text}");

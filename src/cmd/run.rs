@@ -19,6 +19,7 @@ use draisine_drivers::transport::candump::Recording;
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
+use draisine_engine::record::EventKind;
 use draisine_engine::runner::{self, EventEntry, RunConfig, Summary};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
@@ -204,7 +205,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         progress.finish();
         summary
     };
-    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
     add_driver_events(&mut summary, &plant);
     plant.disarm();
     for _ in 0..10 {
@@ -257,7 +258,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
             at,
             EventEntry {
                 t_s: c.t_s,
-                kind: "drivers".into(),
+                kind: EventKind::Drivers,
                 detail: c.describe(),
             },
         );
@@ -265,7 +266,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     if plant.trouble_dropped() > 0 {
         summary.events.push(EventEntry {
             t_s: summary.sim_time_s,
-            kind: "drivers".into(),
+            kind: EventKind::Drivers,
             detail: format!(
                 "{} later changes of the bus health not listed",
                 plant.trouble_dropped()
@@ -275,7 +276,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     let failsafe = summary
         .events
         .iter()
-        .find(|e| e.kind == "failsafe")
+        .find(|e| e.kind == EventKind::Failsafe)
         .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
     let last = match failsafe {
         Some((t, name)) => plant.cause_at(t).map(|c| {
@@ -291,7 +292,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     if let Some((t_s, detail)) = last {
         summary.events.push(EventEntry {
             t_s,
-            kind: "drivers".into(),
+            kind: EventKind::Drivers,
             detail,
         });
     }

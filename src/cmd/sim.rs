@@ -117,7 +117,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         // Closed here to be timed; `finish_run` then collects what the writer says.
         log.close(&setup::run_end(&summary));
     }
-    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
     setup::finish_run(
         &summary,
         log.zip(args.log.as_deref()),
