@@ -19,6 +19,7 @@ use draisine_drivers::transport::candump::Recording;
 use draisine_drivers::transport::emulated::EmulatedBus;
 use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
 use draisine_engine::Plant;
+use draisine_engine::record::EventKind;
 use draisine_engine::runner::{self, EventEntry, RunConfig, Summary};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
@@ -210,7 +211,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         progress.finish();
         summary
     };
-    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
     add_driver_events(&mut summary, &plant);
     plant.disarm();
     for _ in 0..10 {
@@ -263,7 +264,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
             at,
             EventEntry {
                 t_s: c.t_s,
-                kind: "drivers".into(),
+                kind: EventKind::Drivers,
                 detail: c.describe(),
             },
         );
@@ -271,7 +272,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     if plant.trouble_dropped() > 0 {
         summary.events.push(EventEntry {
             t_s: summary.sim_time_s,
-            kind: "drivers".into(),
+            kind: EventKind::Drivers,
             detail: format!(
                 "{} later changes of the bus health not listed",
                 plant.trouble_dropped()
@@ -281,7 +282,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     let failsafe = summary
         .events
         .iter()
-        .find(|e| e.kind == "failsafe")
+        .find(|e| e.kind == EventKind::Failsafe)
         .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
     let last = match failsafe {
         Some((t, name)) => plant.cause_at(t).map(|c| {
@@ -297,7 +298,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
     if let Some((t_s, detail)) = last {
         summary.events.push(EventEntry {
             t_s,
-            kind: "drivers".into(),
+            kind: EventKind::Drivers,
             detail,
         });
     }
