@@ -339,7 +339,7 @@ impl Runtime {
             Outcome::Aborted,
             Outcome::Fell,
         ]
-        .map(|o| format!("finished: {}", o.name()));
+        .map(|o| o.name().to_string());
         let messages = Messages {
             transition,
             failsafe,

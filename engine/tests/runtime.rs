@@ -264,7 +264,7 @@ fn events_reach_the_recorder_with_their_messages() {
         "{:?}",
         k.0
     );
-    assert!(k.0.contains(&(EventKind::Info, "finished: completed".to_string())));
+    assert!(k.0.contains(&(EventKind::Finished, "completed".to_string())));
 }
 
 #[test]
