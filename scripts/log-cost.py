@@ -21,12 +21,28 @@ round running both, so that a change is measured apart from the machine's drift:
     git worktree add /tmp/before HEAD~1 && cargo build --release --manifest-path /tmp/before/Cargo.toml
     python3 scripts/log-cost.py --rounds 30 --against /tmp/before/target/release/draisine standstill
 
+`--cpu` reads instead the CPU time (user and system) of the whole command, its children
+included, even those that outlive it (this script is their subreaper and waits for them):
+on a machine shared with other work, far steadier than wall time. It prints, per build
+and writer, the median and the fastest of the logged command's CPU time, and the median
+over the rounds of each round's ratio to the first. The comparison that kept the writer
+process (a writer thread with the `mcap` crate's `Writer`, branch
+house-writer-mcap-thread, against this build's writer process, shared ring and own chunk
+framing; and this build's own writer thread):
+
+    git worktree add /tmp/mcap-thread house-writer-mcap-thread
+    cargo build --release --manifest-path /tmp/mcap-thread/Cargo.toml
+    python3 scripts/log-cost.py --cpu --rounds 8 --writer process,thread \
+        --against /tmp/mcap-thread/target/release/draisine standstill path-tour disaster-area
+
 Python 3 standard library only.
 """
 
 import argparse
+import ctypes
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -46,6 +62,60 @@ def wall_of(args, summary):
         return float(json.load(f)["wall_time_s"]), command
 
 
+def children_cpu():
+    """User and system CPU time, s, of every child waited for so far."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def become_subreaper():
+    """Orphans of the commands run (a writer process that outlives its run) become this
+    process's children, so that their CPU time is counted once waited for."""
+    PR_SET_CHILD_SUBREAPER = 36
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) != 0:
+        sys.exit("prctl(PR_SET_CHILD_SUBREAPER) failed: --cpu needs Linux")
+
+
+def cpu_of(args):
+    """CPU time, s, of the command `args` and of every process it started."""
+    before = children_cpu()
+    out = subprocess.run(args, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"{' '.join(args)} failed:\n{out.stdout}{out.stderr}")
+    while True:
+        try:
+            os.wait()
+        except ChildProcessError:
+            break
+    return children_cpu() - before
+
+
+def cpu_rounds(a, bins, root, tmp):
+    """--cpu: the logged command's CPU time per build and writer (this build's writers;
+    the other build's default), alternating each round."""
+    become_subreaper()
+    writers = a.writer.split(",")
+    kinds = [(bins[0], w) for w in writers] + [(b, "") for b in bins[1:]]
+    for name in a.missions:
+        mission = os.path.join(root, "missions", f"{name}.ron")
+        log = os.path.join(tmp, f"{name}.mcap")
+        cpu = {k: [] for k in kinds}
+        for _ in range(a.rounds):
+            for b, w in kinds:
+                if os.path.exists(log):
+                    os.unlink(log)
+                args = [b, "sim", mission, "--quiet", "--log", log]
+                cpu[(b, w)].append(cpu_of(args + (["--log-writer", w] if w else [])))
+        first = cpu[kinds[0]]
+        for k in kinds:
+            t = cpu[k]
+            ratio = statistics.median([x / y for x, y in zip(t, first)])
+            print(f"{name} [{k[0]} {k[1] or 'default writer'}]: logged command CPU median "
+                  f"{statistics.median(t):.4f} s, fastest {min(t):.4f} s; median ratio to "
+                  f"the first {100.0 * (ratio - 1.0):+.1f} % ({len(t)} rounds)", flush=True)
+
+
 def main():
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -55,6 +125,8 @@ def main():
     p.add_argument("--compression", default="lz4,none", help="comma-separated: lz4, zstd, none")
     p.add_argument("--writer", default="process", help="comma-separated: process, thread")
     p.add_argument("--against", help="another draisine binary, timed in the same rounds")
+    p.add_argument("--cpu", action="store_true",
+                   help="CPU time of the whole logged command instead (see above)")
     a = p.parse_args()
     kinds = [(c, w) for c in a.compression.split(",") for w in a.writer.split(",")]
     bins = [a.bin] + ([a.against] if a.against else [])
@@ -62,6 +134,9 @@ def main():
         if not os.access(b, os.X_OK):
             sys.exit(f"{b}: no such binary (cargo build --release first)")
     with tempfile.TemporaryDirectory(prefix="draisine-log-cost-") as tmp:
+        if a.cpu:
+            cpu_rounds(a, bins, root, tmp)
+            return
         for name in a.missions:
             mission = os.path.join(root, "missions", f"{name}.ron")
             summary = os.path.join(tmp, "summary.json")
