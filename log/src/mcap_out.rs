@@ -5,7 +5,9 @@
 //! compressor a few bytes at a time (a compressor call, a CRC update and a bounds
 //! computation per field), which cost three times the compression itself. Here a chunk's
 //! records are appended to a plain buffer (one `Vec` push per field, nothing else) and the
-//! whole chunk is compressed in one call when it closes. The records and their layout are
+//! whole chunk is compressed in one call when it closes (`scripts/log-cost.py --cpu`: a
+//! writer thread with the `mcap` crate's writer took over twice the logged command's CPU
+//! time, see `log/writer.rs`). The records and their layout are
 //! those of the MCAP specification (<https://mcap.dev/spec>); the `mcap` crate's reader
 //! reads every file this writes (see the tests in `log::tests`), and the summary section
 //! (schemas, channels, statistics, chunk, attachment and metadata indexes, summary offsets)

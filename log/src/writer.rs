@@ -22,6 +22,17 @@
 //! default a writer process forked from the run's when the log is created; for any other
 //! writer ([`McapRecorder::new`]: memory, in tests), or on request, a recording thread.
 //!
+//! Why this writer and not one thread with the `mcap` crate's `Writer` (the simpler one,
+//! branch `house-writer-mcap-thread`): in `scripts/log-cost.py --cpu` that one took 2.2
+//! times the CPU time of the whole logged `draisine sim` command on standstill, path-tour
+//! and disaster-area alike (and 2.2 times the instructions of standstill under callgrind),
+//! far past the 10 % that would have let the simpler writer stay. The `mcap` crate feeds
+//! every field of a record through its LZ4 frame encoder (a checksum update and a
+//! compressor call per write), which the own framing of `log/mcap_out.rs` avoids by
+//! compressing a chunk in one call, and the forked process with its shared ring lets a
+//! dry run hand chunks over without waiting while a killed run still loses at most one
+//! flush interval.
+//!
 //! Crash safety: a chunk is closed and handed over every [`LogOptions::flush_interval_s`]
 //! of simulated time (0.04 s by default), and written whole.
 //! - A writer process shares the ring with the run and outlives it: when the run's process
