@@ -22,7 +22,7 @@ use draisine_engine::record::{NullRecorder, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
 use draisine_log::synthetic::info;
-use draisine_log::{LogOptions, LogWriter, McapRecorder, RunEnd};
+use draisine_log::{LogOptions, McapRecorder, RunEnd};
 use draisine_sim::SimPlant;
 
 /// The thread's CPU time (the machine is shared: wall time counts waiting for a core).
@@ -93,24 +93,15 @@ fn log_path(name: &str) -> PathBuf {
     path
 }
 
-/// A log written as `draisine sim --log` writes it, by `writer`.
-fn recorder(path: &Path, writer: LogWriter) -> McapRecorder {
-    let options = LogOptions {
-        writer,
-        ..LogOptions::default()
-    };
-    McapRecorder::create(path, &info(), options).unwrap_or_else(|e| panic!("{e}"))
+/// A log written as `draisine sim --log` writes it.
+fn recorder(path: &Path) -> McapRecorder {
+    McapRecorder::create(path, &info(), LogOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// A run logged to `path` by `writer`, as `draisine sim --log` makes it: the log created,
-/// the run, the log finished.
-fn run_logged(
-    runtime: &mut Runtime,
-    plant: &mut SimPlant,
-    path: &Path,
-    writer: LogWriter,
-) -> Summary {
-    let mut rec = recorder(path, writer);
+/// A run logged to `path`, as `draisine sim --log` makes it: the log created, the run, the
+/// log finished.
+fn run_logged(runtime: &mut Runtime, plant: &mut SimPlant, path: &Path) -> Summary {
+    let mut rec = recorder(path);
     let summary = run(runtime, plant, &mut rec);
     rec.finish(&RunEnd::default())
         .unwrap_or_else(|e| panic!("{e}"));
@@ -119,11 +110,11 @@ fn run_logged(
 
 /// One logged run, timed from creating the log to finishing it: wall and CPU time, s,
 /// and the log's size, bytes.
-fn logged_run(s: &DryRun, writer: LogWriter) -> (f64, f64, u64) {
+fn logged_run(s: &DryRun) -> (f64, f64, u64) {
     let (mut rt, mut plant) = build(s);
-    let path = log_path(&format!("{writer:?}"));
+    let path = log_path("logged");
     let (t0, c0) = (Instant::now(), cpu_s());
-    run_logged(&mut rt, &mut plant, &path, writer);
+    run_logged(&mut rt, &mut plant, &path);
     let wall = t0.elapsed().as_secs_f64();
     // A writer process is reaped by a helper thread soon after the log is finished; its
     // CPU time counts (RUSAGE_CHILDREN) only then. The pause uses no CPU.
@@ -148,7 +139,7 @@ fn whole_dry_run(mission: &str, log: Option<&Path>) -> f64 {
             black_box(run(&mut rt, &mut plant, &mut NullRecorder));
         }
         Some(path) => {
-            black_box(run_logged(&mut rt, &mut plant, path, LogWriter::Process));
+            black_box(run_logged(&mut rt, &mut plant, path));
         }
     }
     t0.elapsed().as_secs_f64()
@@ -160,22 +151,20 @@ fn bench(c: &mut Criterion) {
     for mission in ["standstill.ron", "path-tour.ron", "disaster-area.ron"] {
         let s = setup(mission);
         // Rounds of runs outside criterion, for the printed figures: a run without the
-        // log, one logged by a writer process (the default) and one by a recording thread,
-        // alternating, so that all kinds meet the same state of this shared machine (its
-        // speed drifts by a fifth between minutes). A logged run is timed from creating
-        // its log file to finishing it. Printed: the fastest of each kind, in wall time and
-        // in CPU time (the writer's counts too), and the median over the rounds of the
-        // logged run's wall time over the bare one's. `DRY_RUN_PAIRS` sets how many rounds
-        // (5 by default).
+        // log and one logged by its writer process, alternating, so that both meet the
+        // same state of this shared machine (its speed drifts by a fifth between
+        // minutes). A logged run is timed from creating its log file to finishing it.
+        // Printed: the fastest of each kind, in wall time and in CPU time (the writer's
+        // counts too), and the median over the rounds of the logged run's wall time over
+        // the bare one's. `DRY_RUN_PAIRS` sets how many rounds (5 by default).
         let rounds: usize = std::env::var("DRY_RUN_PAIRS")
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(5)
             .max(1);
         let (mut bare, mut bare_cpu) = (f64::MAX, f64::MAX);
-        let writers = [LogWriter::Process, LogWriter::Thread];
-        let mut logged = [(f64::MAX, f64::MAX); 2];
-        let mut ratios = [Vec::with_capacity(rounds), Vec::with_capacity(rounds)];
+        let mut logged = (f64::MAX, f64::MAX);
+        let mut ratios = Vec::with_capacity(rounds);
         let mut summary = None;
         let mut bytes = 0;
         // The whole dry run's wall time, without the log and with it (writer process).
@@ -196,13 +185,11 @@ fn bench(c: &mut Criterion) {
             let wall_bare = t0.elapsed().as_secs_f64();
             bare = bare.min(wall_bare);
             bare_cpu = bare_cpu.min(cpu_s() - c0);
-            for (i, writer) in writers.into_iter().enumerate() {
-                let (wall, cpu, b) = logged_run(&s, writer);
-                logged[i].0 = logged[i].0.min(wall);
-                logged[i].1 = logged[i].1.min(cpu);
-                ratios[i].push(wall / wall_bare);
-                bytes = b;
-            }
+            let (wall, cpu, b) = logged_run(&s);
+            logged.0 = logged.0.min(wall);
+            logged.1 = logged.1.min(cpu);
+            ratios.push(wall / wall_bare);
+            bytes = b;
         }
         let summary = summary.unwrap_or_else(|| unreachable!());
         let t = summary.sim_time_s;
@@ -215,21 +202,19 @@ fn bench(c: &mut Criterion) {
             bytes as f64 / 1e6,
             bytes as f64 / 1e6 / (t / 60.0),
         );
-        for (i, writer) in writers.into_iter().enumerate() {
-            let (wall, cpu) = logged[i];
-            ratios[i].sort_by(f64::total_cmp);
-            let median = ratios[i][ratios[i].len() / 2];
-            eprintln!(
-                "  with log, {writer:?} writer: {wall:.3} s wall = {:.0}x, {cpu:.3} s CPU (all \
-                 threads and the writer process) = {:.0}x; logging costs +{:.0} % CPU, +{:.0} % \
-                 wall (fastest of {rounds}), +{:.0} % wall (median of {rounds} rounds)",
-                t / wall,
-                t / cpu,
-                100.0 * (cpu - bare_cpu) / bare_cpu,
-                100.0 * (wall - bare) / bare,
-                100.0 * (median - 1.0),
-            );
-        }
+        let (wall, cpu) = logged;
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        eprintln!(
+            "  with log: {wall:.3} s wall = {:.0}x, {cpu:.3} s CPU (all \
+             threads and the writer process) = {:.0}x; logging costs +{:.0} % CPU, +{:.0} % \
+             wall (fastest of {rounds}), +{:.0} % wall (median of {rounds} rounds)",
+            t / wall,
+            t / cpu,
+            100.0 * (cpu - bare_cpu) / bare_cpu,
+            100.0 * (wall - bare) / bare,
+            100.0 * (median - 1.0),
+        );
         whole_ratios.sort_by(f64::total_cmp);
         eprintln!(
             "  whole dry run (loading, checks, building, the run; the log by a writer \
@@ -255,9 +240,7 @@ fn bench(c: &mut Criterion) {
                     let _ = std::fs::remove_file(&path);
                     build(&s)
                 },
-                |(mut rt, mut plant)| {
-                    black_box(run_logged(&mut rt, &mut plant, &path, LogWriter::Process))
-                },
+                |(mut rt, mut plant)| black_box(run_logged(&mut rt, &mut plant, &path)),
                 BatchSize::LargeInput,
             )
         });

@@ -2,7 +2,7 @@
 """What logging costs a dry run, end to end (README, "Logs and review").
 
 Runs `draisine sim MISSION --quiet` without a log and with `--log` (one run per
-compression and writer asked for), alternating, ROUNDS times, and reads the wall time of
+compression asked for), alternating, ROUNDS times, and reads the wall time of
 each run itself (without loading and checks; with opening and closing its log) from its
 summary, and the whole command's, from its start to its exit (what a user timing
 `draisine sim` sees). Each log is written as a new file (the one before is deleted first,
@@ -28,11 +28,12 @@ and writer, the median and the fastest of the logged command's CPU time, and the
 over the rounds of each round's ratio to the first. The comparison that kept the writer
 process (a writer thread with the `mcap` crate's `Writer`, branch
 house-writer-mcap-thread, against this build's writer process, shared ring and own chunk
-framing; and this build's own writer thread):
+framing; `--writer process,thread` timed too the own writer thread of builds that had
+`--log-writer`, 5879c34 and before):
 
     git worktree add /tmp/mcap-thread house-writer-mcap-thread
     cargo build --release --manifest-path /tmp/mcap-thread/Cargo.toml
-    python3 scripts/log-cost.py --cpu --rounds 8 --writer process,thread \
+    python3 scripts/log-cost.py --cpu --rounds 8 \
         --against /tmp/mcap-thread/target/release/draisine standstill path-tour disaster-area
 
 Python 3 standard library only.
@@ -123,7 +124,8 @@ def main():
     p.add_argument("--rounds", type=int, default=15)
     p.add_argument("--bin", default=os.path.join(root, "target", "release", "draisine"))
     p.add_argument("--compression", default="lz4,none", help="comma-separated: lz4, zstd, none")
-    p.add_argument("--writer", default="process", help="comma-separated: process, thread")
+    p.add_argument("--writer", default="",
+                   help="comma-separated --log-writer values, for builds that have it")
     p.add_argument("--against", help="another draisine binary, timed in the same rounds")
     p.add_argument("--cpu", action="store_true",
                    help="CPU time of the whole logged command instead (see above)")
@@ -153,7 +155,8 @@ def main():
                         if os.path.exists(log):
                             os.unlink(log)
                         time.sleep(0.05)
-                        args = base + ["--log", log, "--log-compression", k[0], "--log-writer", k[1]]
+                        args = base + ["--log", log, "--log-compression", k[0]]
+                        args += ["--log-writer", k[1]] if k[1] else []
                         logged[(b, k)].append(wall_of(args, summary))
             for b in bins:
                 who = "" if len(bins) == 1 else f" [{b}]"
@@ -165,7 +168,7 @@ def main():
                         ratios = [w / r for w, r in zip(runs, alone)]
                         fastest = 100.0 * (min(runs) / min(alone) - 1.0)
                         median = 100.0 * (statistics.median(ratios) - 1.0)
-                        line += f" | {k[0]} {k[1]}: fastest {fastest:+.0f} %, median {median:+.0f} %"
+                        line += f" | {' '.join(filter(None, k))}: fastest {fastest:+.0f} %, median {median:+.0f} %"
                         if what == "run":
                             line += f", {os.path.getsize(log_of(k)) / 1e6:.1f} MB"
                     print(line, flush=True)

@@ -173,12 +173,12 @@ fn trace_time(line: &str) -> Option<f64> {
         .ok()
 }
 
-/// Run disaster-area with its log written by `writer` (`--log-writer`), SIGKILL the run's
+/// Run disaster-area with its log, SIGKILL the run's
 /// process once it has handed over 20 s of simulated time, and check the log loses at
 /// most 0.1 s of what the process had simulated (issue 5). Returns the log's reader, its
 /// path, and the last hand-over the process printed before it was frozen.
-fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64) {
-    let log = dir.join(format!("killed-{writer}.mcap"));
+fn kill_midway(dir: &Path) -> (LogReader, std::path::PathBuf, f64) {
+    let log = dir.join("killed.mcap");
     // disaster-area runs 156.8 s of simulated time: long enough to be stopped at 20 s.
     let mission = Path::new(env!("CARGO_MANIFEST_DIR")).join("missions/disaster-area.ron");
     let mut child = Command::new(env!("CARGO_BIN_EXE_draisine"))
@@ -186,7 +186,7 @@ fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64)
         .arg(&mission)
         .arg("--log")
         .arg(&log)
-        .args(["--log-writer", writer, "--progress-trace", "--quiet"])
+        .args(["--progress-trace", "--quiet"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -241,7 +241,7 @@ fn kill_midway(dir: &Path, writer: &str) -> (LogReader, std::path::PathBuf, f64)
     let flush = LogOptions::default().flush_interval_s;
     let reached_at_most = handed_over + flush;
     eprintln!(
-        "{writer}: killed after handing over {handed_over} s; the log holds {recovered} s; \
+        "killed after handing over {handed_over} s; the log holds {recovered} s; \
          lost at most {:.3} s",
         reached_at_most - recovered
     );
@@ -268,7 +268,7 @@ fn a_sim_killed_midway_leaves_a_whole_log_that_loses_at_most_a_batch() {
     // The default writer, a process of its own, writes everything the run handed over
     // and then the summary section: a whole file, which reads as a run that did not end.
     let dir = temp_dir("kill-process");
-    let (cut, log, handed_over) = kill_midway(&dir, "process");
+    let (cut, log, handed_over) = kill_midway(&dir);
     assert!(cut.recovery.complete, "{}", cut.recovery.describe());
     let recovered = *cut
         .signals("/estimate")
@@ -288,43 +288,6 @@ fn a_sim_killed_midway_leaves_a_whole_log_that_loses_at_most_a_batch() {
         "{}",
         text(&out.stderr)
     );
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn a_sim_killed_midway_with_a_writer_thread_leaves_a_log_that_review_repairs() {
-    // A writer thread dies with the run: the file is cut short after its last whole
-    // chunk, and at most two batches (0.08 s) are lost.
-    let dir = temp_dir("kill-thread");
-    let (cut, log, _) = kill_midway(&dir, "thread");
-    assert!(!cut.recovery.complete);
-    let ticks = cut.signals("/estimate").expect("estimate").len();
-
-    // review reads it and says what was recovered; --repair writes a clean copy.
-    let repaired = dir.join("repaired.mcap");
-    let out = draisine(&[
-        "review",
-        log.to_str().expect("utf-8 path"),
-        "--repair",
-        repaired.to_str().expect("utf-8 path"),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let stderr = text(&out.stderr);
-    assert!(
-        stderr.contains("truncated") && stderr.contains("recovered up to t = "),
-        "{stderr}"
-    );
-    assert!(text(&out.stdout).contains("outcome   incomplete"));
-    let out = draisine(&["review", repaired.to_str().expect("utf-8 path")]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(
-        !text(&out.stderr).contains("truncated") && !text(&out.stderr).contains("warning"),
-        "{}",
-        text(&out.stderr)
-    );
-    let clean = LogReader::open(&repaired).expect("the repaired copy reads");
-    assert!(clean.recovery.complete, "{}", clean.recovery.describe());
-    assert_eq!(clean.signals("/estimate").expect("estimate").len(), ticks);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -19,6 +19,4 @@ mod tests;
 
 pub use reader::{LogReader, Recovery, SignalTable, repair};
 pub use scene::BicycleGeometry;
-pub use writer::{
-    LogCompression, LogError, LogOptions, LogStats, LogWriter, McapRecorder, RunEnd, RunInfo,
-};
+pub use writer::{LogCompression, LogError, LogOptions, LogStats, McapRecorder, RunEnd, RunInfo};

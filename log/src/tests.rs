@@ -651,18 +651,34 @@ fn test_end() -> RunEnd {
     }
 }
 
+/// A log file at `path` written by a writer process ([`McapRecorder::create`]) or, for
+/// `"thread"`, by a recording thread ([`McapRecorder::new`] on the file, as `create` does
+/// where no process can be started).
+fn file_recorder(
+    path: &std::path::Path,
+    info: &RunInfo,
+    writer: &str,
+) -> Result<McapRecorder, LogError> {
+    match writer {
+        "thread" => {
+            let file = std::fs::File::create(path).map_err(|source| LogError::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+            McapRecorder::new(file, info, LogOptions::default())
+        }
+        _ => McapRecorder::create(path, info, LogOptions::default()),
+    }
+}
+
 #[test]
 fn a_writer_process_writes_the_same_file_as_a_writer_thread() {
     // Each slot is one chunk, whoever writes it: the file depends on the ticks only.
     let dir = test_dir("same");
     let mut files = Vec::new();
-    for writer in [LogWriter::Process, LogWriter::Thread] {
-        let path = dir.join(format!("{writer:?}.mcap"));
-        let options = LogOptions {
-            writer,
-            ..LogOptions::default()
-        };
-        let mut recorder = McapRecorder::create(&path, &info(), options).expect("creates");
+    for writer in ["process", "thread"] {
+        let path = dir.join(format!("{writer}.mcap"));
+        let mut recorder = file_recorder(&path, &info(), writer).expect("creates");
         let ticks = synthetic_run(&mut recorder, 5.0, 1000.0);
         let stats = recorder.finish(&test_end()).expect("finishes");
         assert_eq!(stats.ticks, ticks);
@@ -674,7 +690,7 @@ fn a_writer_process_writes_the_same_file_as_a_writer_thread() {
             .collect::<Result<Vec<_>, _>>()
             .expect("every message reads");
         assert!(stats.messages > 0);
-        assert_eq!(linear.len() as u64, stats.messages, "{writer:?}");
+        assert_eq!(linear.len() as u64, stats.messages, "{writer}");
         files.push(bytes);
     }
     let (in_memory, _, _) = write_log(5.0, LogOptions::default());
@@ -787,16 +803,12 @@ fn on_the_robot_a_log_whose_start_cannot_be_written_stops_the_run_before_it_star
     let Some(full) = full_device() else { return };
     let mut robot = info();
     robot.plant = "robot".into();
-    for writer in [LogWriter::Process, LogWriter::Thread] {
-        let options = LogOptions {
-            writer,
-            ..LogOptions::default()
-        };
-        match McapRecorder::create(&full, &robot, options) {
-            Ok(_) => panic!("{writer:?}: the robot's log was created on a full disk"),
+    for writer in ["process", "thread"] {
+        match file_recorder(&full, &robot, writer) {
+            Ok(_) => panic!("{writer}: the robot's log was created on a full disk"),
             Err(e) => {
                 let text = e.to_string();
-                assert!(text.contains("No space left"), "{writer:?}: {text}");
+                assert!(text.contains("No space left"), "{writer}: {text}");
             }
         }
     }

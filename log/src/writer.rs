@@ -18,9 +18,9 @@
 //! file holds depends only on the ticks, never on how the two sides were scheduled: the
 //! same run gives the same file bit for bit, whoever writes it.
 //!
-//! Who writes ([`LogOptions::writer`]): for a log file ([`McapRecorder::create`]), by
-//! default a writer process forked from the run's when the log is created; for any other
-//! writer ([`McapRecorder::new`]: memory, in tests), or on request, a recording thread.
+//! Who writes: for a log file ([`McapRecorder::create`]), a writer process forked from the
+//! run's when the log is created (a recording thread where no process can be started);
+//! for any other writer ([`McapRecorder::new`]: memory, in tests), a recording thread.
 //!
 //! Why this writer and not one thread with the `mcap` crate's `Writer` (the simpler one,
 //! branch `house-writer-mcap-thread`): in `scripts/log-cost.py --cpu` that one took 2.2
@@ -141,18 +141,6 @@ pub enum LogError {
     Writer(String),
 }
 
-/// Who writes a log file ([`McapRecorder::create`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LogWriter {
-    /// A process forked from the run's: it keeps writing what the run handed over after
-    /// the run's process is killed, so the run need not wait for it (the default).
-    #[default]
-    Process,
-    /// A thread of the run's process, which dies with it: the run waits for it after each
-    /// chunk (see the module's doc).
-    Thread,
-}
-
 /// Chunk compression (Foxglove reads both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogCompression {
@@ -181,9 +169,6 @@ pub struct LogOptions {
     pub driven_path_piece_s: f64,
     /// Chunk compression.
     pub compression: LogCompression,
-    /// Who writes a log file (a log written to any other writer, [`McapRecorder::new`],
-    /// is written by a thread). Not recorded: both write the same file bit for bit.
-    pub writer: LogWriter,
 }
 
 impl Default for LogOptions {
@@ -194,7 +179,6 @@ impl Default for LogOptions {
             scene_rate_hz: 50.0,
             driven_path_piece_s: 1.0,
             compression: LogCompression::Lz4,
-            writer: LogWriter::Process,
         }
     }
 }
@@ -371,8 +355,8 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
 }
 
 impl McapRecorder<File> {
-    /// Create the log file at `path` and start its writer ([`LogOptions::writer`]: a
-    /// writer process by default), which first writes the run's metadata, attachments and
+    /// Create the log file at `path` and start its writer process (a thread where no
+    /// process can be started), which first writes the run's metadata, attachments and
     /// static scene. The file is not buffered: the writer hands it whole records (a chunk
     /// with its indexes is one write).
     ///
@@ -394,40 +378,33 @@ impl McapRecorder<File> {
         };
         let cleanup = replace_aside(path);
         let file = File::create(path).map_err(io)?;
-        let mut recorder = match options.writer {
-            LogWriter::Thread => McapRecorder::new(file, info, options)?,
-            LogWriter::Process => {
-                options.check()?;
-                let own = file.try_clone().map_err(io)?;
-                let ring =
-                    Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
-                let writer = match fork_writer(file, info, options, &ring) {
-                    Ok(pid) => Writer::Process {
-                        pid,
-                        out: own,
-                        reaped: false,
-                    },
-                    Err(failed) => {
-                        let (file, e) = *failed;
-                        // Out of processes or memory: the log is still written, with the
-                        // recording thread's crash bound.
-                        tracing::warn!(
-                            "could not start the log's writer process ({e}): a thread writes it"
-                        );
-                        let sink = Sink::new(file, info, options)?;
-                        Writer::Thread(spawn_thread(sink, &ring)?)
-                    }
-                };
-                let mut recorder = McapRecorder::started(options, info, ring, writer);
-                if recorder.drop_when_busy {
-                    // On the robot the run starts only once its log has its header,
-                    // metadata and attachments: a log that cannot be written stops it
-                    // here, before anything moves.
-                    recorder.wait_started()?;
-                }
-                recorder
+        options.check()?;
+        let own = file.try_clone().map_err(io)?;
+        let ring = Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
+        let writer = match fork_writer(file, info, options, &ring) {
+            Ok(pid) => Writer::Process {
+                pid,
+                out: own,
+                reaped: false,
+            },
+            Err(failed) => {
+                let (file, e) = *failed;
+                // Out of processes or memory: the log is still written, with the
+                // recording thread's crash bound.
+                tracing::warn!(
+                    "could not start the log's writer process ({e}): a thread writes it"
+                );
+                let sink = Sink::new(file, info, options)?;
+                Writer::Thread(spawn_thread(sink, &ring)?)
             }
         };
+        let mut recorder = McapRecorder::started(options, info, ring, writer);
+        if recorder.drop_when_busy {
+            // On the robot the run starts only once its log has its header,
+            // metadata and attachments: a log that cannot be written stops it
+            // here, before anything moves.
+            recorder.wait_started()?;
+        }
         recorder.cleanup = cleanup;
         Ok(recorder)
     }

@@ -16,9 +16,7 @@ use draisine_engine::registry::BehaviourSpec;
 use draisine_engine::robot::Robot;
 use draisine_engine::runner::Summary;
 use draisine_engine::runtime::Runtime;
-use draisine_log::{
-    BicycleGeometry, LogCompression, LogOptions, LogWriter, McapRecorder, RunEnd, RunInfo,
-};
+use draisine_log::{BicycleGeometry, LogCompression, LogOptions, McapRecorder, RunEnd, RunInfo};
 use miette::{IntoDiagnostic, WrapErr};
 
 /// A mission ready to run: loaded, checked, compiled, with its runtime.
@@ -98,12 +96,6 @@ pub struct RecordArgs {
     #[arg(long, default_value = "lz4", value_name = "KIND",
           value_parser = clap::builder::PossibleValuesParser::new(["lz4", "zstd", "none"]))]
     pub log_compression: String,
-    /// Who writes the log: a process forked from the run's (it finishes the file when the
-    /// run is killed, so a dry run need not wait for it) or a thread of the run (which dies
-    /// with it: the run waits for it after every chunk). Both write the same file.
-    #[arg(long, default_value = "process", value_name = "KIND",
-          value_parser = clap::builder::PossibleValuesParser::new(["process", "thread"]))]
-    pub log_writer: String,
     /// No progress bar (it is shown only when stderr is a terminal, for runs longer than
     /// a few seconds).
     #[arg(long, short = 'q')]
@@ -124,15 +116,10 @@ impl RecordArgs {
                 self.log_compression
             )
         })?;
-        let writer = match self.log_writer.as_str() {
-            "thread" => LogWriter::Thread,
-            _ => LogWriter::Process,
-        };
         Ok(LogOptions {
             decimation: self.decimation,
             scene_rate_hz: self.scene_rate,
             compression,
-            writer,
             ..LogOptions::default()
         })
     }
