@@ -21,7 +21,7 @@ use draisine_engine::record::{EventKind, Recorder};
 use draisine_engine::runner::{self, RunConfig, Summary};
 use draisine_engine::runtime::Runtime;
 use draisine_engine::scenario::Scenario;
-use draisine_sim::robot::Robot;
+use draisine_sim::robot::{Params, Robot};
 use draisine_sim::wheelie::WheelieParams;
 use draisine_sim::{Configuration, ModelParams, ObservationSource, SimOptions, SimPlant};
 
@@ -29,7 +29,7 @@ use draisine_sim::{Configuration, ModelParams, ObservationSource, SimOptions, Si
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DryRunError {
     /// A parameter override names no model parameter.
-    #[error("`{0}` is not a model parameter (m, h, l, c, b, eta_deg, delta, j_s, m_b, h_b, i_b)")]
+    #[error("`{0}` is not a model parameter ({names})", names = Params::NAMES.join(", "))]
     UnknownParameter(String),
     /// The runtime could not build the mission's behaviours.
     #[error("building the runtime: {0}")]
@@ -42,28 +42,14 @@ pub fn model_params(
     robot: &Robot,
     overrides: &BTreeMap<String, f64>,
 ) -> Result<ModelParams, DryRunError> {
-    let mut p = ModelParams::from_robot(robot);
+    let mut params = robot.params;
     for (name, &v) in overrides {
-        let slot = match name.as_str() {
-            "m" => &mut p.m,
-            "h" => &mut p.h,
-            "l" => &mut p.l,
-            "c" => &mut p.c,
-            "b" => &mut p.b,
-            "eta_deg" => {
-                p.eta = v.to_radians();
-                continue;
-            }
-            "delta" => &mut p.delta,
-            "j_s" => &mut p.j_s,
-            "m_b" => &mut p.m_b,
-            "h_b" => &mut p.h_b,
-            "i_b" => &mut p.i_b,
-            _ => return Err(DryRunError::UnknownParameter(name.clone())),
-        };
-        *slot = v;
+        let p = params
+            .get_mut(name)
+            .ok_or_else(|| DryRunError::UnknownParameter(name.clone()))?;
+        p.value = v;
     }
-    Ok(p)
+    Ok(ModelParams::from_params(&params, robot.g))
 }
 
 /// The simulated robot of a dry run: model parameters `params` (the robot file's limits,

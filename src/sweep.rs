@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use draisine_engine::record::{Recorder, TickRecord};
 use draisine_engine::source::{self, Diagnostic, Diagnostics, SourceFile};
-use draisine_sim::robot::{Param, Params, Range, Robot};
+use draisine_sim::robot::{Params, Range, Robot};
 
 /// One parameter drawn in a sweep, uniformly in `[min, max]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,47 +85,6 @@ impl Variation {
     }
 }
 
-/// The robot-file parameters a sweep can vary (Table 2.1's symbols, as the robot file
-/// spells them), in the order `--vary table` draws them.
-pub const PARAMETER_NAMES: [&str; 11] = [
-    "m", "h", "l", "c", "b", "eta_deg", "delta", "j_s", "m_b", "h_b", "i_b",
-];
-
-/// The robot-file parameter named `name`.
-pub fn robot_param<'a>(params: &'a Params, name: &str) -> Option<&'a Param> {
-    Some(match name {
-        "m" => &params.m,
-        "h" => &params.h,
-        "l" => &params.l,
-        "c" => &params.c,
-        "b" => &params.b,
-        "eta_deg" => &params.eta_deg,
-        "delta" => &params.delta,
-        "j_s" => &params.j_s,
-        "m_b" => &params.m_b,
-        "h_b" => &params.h_b,
-        "i_b" => &params.i_b,
-        _ => return None,
-    })
-}
-
-fn robot_param_mut<'a>(params: &'a mut Params, name: &str) -> Option<&'a mut Param> {
-    Some(match name {
-        "m" => &mut params.m,
-        "h" => &mut params.h,
-        "l" => &mut params.l,
-        "c" => &mut params.c,
-        "b" => &mut params.b,
-        "eta_deg" => &mut params.eta_deg,
-        "delta" => &mut params.delta,
-        "j_s" => &mut params.j_s,
-        "m_b" => &mut params.m_b,
-        "h_b" => &mut params.h_b,
-        "i_b" => &mut params.i_b,
-        _ => return None,
-    })
-}
-
 /// One line of a variation file: a parameter and the interval to draw it from.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -140,10 +99,10 @@ impl Variation {
     /// gives it (`Rel(0.3)` is ±30 % of the value).
     pub fn from_robot(robot: &Robot) -> Variation {
         Variation {
-            parameters: PARAMETER_NAMES
+            parameters: Params::NAMES
                 .iter()
                 .filter_map(|&name| {
-                    let p = robot_param(&robot.params, name)?;
+                    let p = robot.params.get(name)?;
                     let (min, max) = p.bounds();
                     Some(ParameterRange {
                         name: name.to_string(),
@@ -158,7 +117,7 @@ impl Variation {
 
     /// `--vary FILE`: a RON list of `(name: "m", min: 40.0, max: 60.0)`, drawn in the
     /// order written. Every problem is located in the file: a syntax error, an unknown
-    /// field, a name that is not a robot parameter ([`PARAMETER_NAMES`]), a parameter
+    /// field, a name that is not a robot parameter ([`Params::NAMES`]), a parameter
     /// named twice, an empty or reversed interval, or one that leaves the values the
     /// robot file allows (a positive mass, a head angle in (0°, 90°], ...). The interval
     /// need not hold the nominal value (a sweep may study a heavier robot only).
@@ -178,14 +137,14 @@ impl Variation {
             ));
         }
         for (i, e) in entries.iter().enumerate() {
-            let Some(p) = robot_param(&robot.params, &e.name) else {
+            let Some(p) = robot.params.get(&e.name) else {
                 diags.push(Diagnostic::at(
                     file,
                     at(format!("{i}.name")),
                     format!(
                         "`{}` is not a robot parameter (one of: {})",
                         e.name,
-                        PARAMETER_NAMES.join(", ")
+                        Params::NAMES.join(", ")
                     ),
                 ));
                 continue;
@@ -212,7 +171,7 @@ impl Variation {
             // The robot file's own checks say which values are possible: a robot with the
             // interval as its range (and its middle as the value) must pass them.
             let mut probe = robot.clone();
-            if let Some(q) = robot_param_mut(&mut probe.params, &e.name) {
+            if let Some(q) = probe.params.get_mut(&e.name) {
                 q.value = 0.5 * (e.min + e.max);
                 q.range = Range::Abs {
                     min: e.min,
@@ -988,7 +947,7 @@ mod tests {
         let v = Variation::from_robot(&passol());
         assert!(v.check().is_ok());
         let names: Vec<&str> = v.parameters.iter().map(|p| p.name.as_str()).collect();
-        assert_eq!(names, PARAMETER_NAMES);
+        assert_eq!(names, Params::NAMES);
         // Table 2.1: m = 51.2 kg ± 30 %, b = 1.06 m ± 20 %, eta = 65 deg ± 20 %.
         let get = |n: &str| v.parameters.iter().find(|p| p.name == n).expect(n);
         let close = |a: f64, b: f64| (a - b).abs() < 1e-9;

@@ -53,7 +53,12 @@ impl ModelParams {
 
     /// The nominal values of a robot file.
     pub fn from_robot(robot: &Robot) -> Self {
-        let p = &robot.params;
+        Self::from_params(&robot.params, robot.g)
+    }
+
+    /// The nominal values of `p` (the head angle from degrees to radians), with gravity
+    /// `g`, m/s².
+    pub fn from_params(p: &crate::robot::Params, g: f64) -> Self {
         ModelParams {
             m: p.m.value,
             h: p.h.value,
@@ -66,7 +71,7 @@ impl ModelParams {
             m_b: p.m_b.value,
             h_b: p.h_b.value,
             i_b: p.i_b.value,
-            g: robot.g,
+            g,
         }
     }
 

@@ -124,6 +124,64 @@ pub struct Params {
     pub i_b: Param,
 }
 
+impl Params {
+    /// Every parameter's name in the robot file, in Table 2.1's order: the one list that
+    /// sweeps, overrides and variation files use.
+    pub const NAMES: [&'static str; 11] = [
+        "m", "h", "l", "c", "b", "eta_deg", "delta", "j_s", "m_b", "h_b", "i_b",
+    ];
+
+    /// Every parameter with its name, in [`Params::NAMES`]' order.
+    pub fn fields(&self) -> [(&'static str, &Param); 11] {
+        [
+            ("m", &self.m),
+            ("h", &self.h),
+            ("l", &self.l),
+            ("c", &self.c),
+            ("b", &self.b),
+            ("eta_deg", &self.eta_deg),
+            ("delta", &self.delta),
+            ("j_s", &self.j_s),
+            ("m_b", &self.m_b),
+            ("h_b", &self.h_b),
+            ("i_b", &self.i_b),
+        ]
+    }
+
+    /// Every parameter with its name, to change, in [`Params::NAMES`]' order.
+    pub fn fields_mut(&mut self) -> [(&'static str, &mut Param); 11] {
+        [
+            ("m", &mut self.m),
+            ("h", &mut self.h),
+            ("l", &mut self.l),
+            ("c", &mut self.c),
+            ("b", &mut self.b),
+            ("eta_deg", &mut self.eta_deg),
+            ("delta", &mut self.delta),
+            ("j_s", &mut self.j_s),
+            ("m_b", &mut self.m_b),
+            ("h_b", &mut self.h_b),
+            ("i_b", &mut self.i_b),
+        ]
+    }
+
+    /// The parameter named `name` (one of [`Params::NAMES`]).
+    pub fn get(&self, name: &str) -> Option<&Param> {
+        self.fields()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, p)| p)
+    }
+
+    /// The parameter named `name`, to change.
+    pub fn get_mut(&mut self, name: &str) -> Option<&mut Param> {
+        self.fields_mut()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, p)| p)
+    }
+}
+
 /// Sensor specifications.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
