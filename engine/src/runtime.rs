@@ -174,7 +174,6 @@ pub struct Runtime {
     signals: SignalValues,
     events: EventBuf,
     names: Vec<String>,
-    failsafe_names: Vec<String>,
     messages: Messages,
 }
 
@@ -348,7 +347,6 @@ impl Runtime {
             chattering,
             finished,
         };
-        let failsafe_names = automaton.failsafes.iter().map(|f| f.name.clone()).collect();
         let failsafe_targets = automaton
             .failsafes
             .iter()
@@ -382,7 +380,6 @@ impl Runtime {
                 len: 0,
             },
             names,
-            failsafe_names,
             messages,
             automaton,
         })
@@ -396,11 +393,6 @@ impl Runtime {
     /// Mode names by mode number.
     pub fn mode_names(&self) -> &[String] {
         &self.names
-    }
-
-    /// Failsafe names, by index.
-    pub fn failsafe_names(&self) -> &[String] {
-        &self.failsafe_names
     }
 
     /// The active behaviour's status as of its last update.
