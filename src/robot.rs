@@ -10,7 +10,6 @@ use draisine_engine::limits::Limits;
 use draisine_engine::mission::check::{self, Checked};
 use draisine_engine::mission::parse::{self, Loaded};
 use draisine_engine::registry::BehaviourRegistry;
-use draisine_engine::scenario::AnyTarget;
 use draisine_engine::source::Diagnostics;
 use draisine_sim::robot::Robot;
 
@@ -39,16 +38,14 @@ pub fn load_for(loaded: &Loaded, override_path: Option<&Path>) -> Result<RobotFi
 impl RobotFile {
     /// Check `loaded` against `limits` and `registry`'s behaviours, its bus and node
     /// faults against this robot's bus
-    /// (every fault accepted when the file has no `bus` section).
+    /// (every CANopen node and drive when the file has no `bus` section).
     pub fn check(
         &self,
         loaded: &Loaded,
         limits: &Limits,
         registry: &dyn BehaviourRegistry,
     ) -> Result<Checked, Diagnostics> {
-        match &self.bus {
-            Some(b) => check::check_with(loaded, limits, registry, &BusNodes::of(b)),
-            None => check::check_with(loaded, limits, registry, &AnyTarget),
-        }
+        let nodes = self.bus.as_ref().map_or(BusNodes::every(), BusNodes::of);
+        check::check_with(loaded, limits, registry, &nodes)
     }
 }

@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use draisine_engine::robot::{RobotError, load_with};
-use draisine_engine::scenario::{Actuator, FaultTarget};
+use draisine_engine::scenario::{Actuator, FaultTarget, Refusal};
 use draisine_engine::source::SourceFile;
 
 /// The robot's CAN bus layout.
@@ -313,21 +313,40 @@ pub struct BusNodes {
 impl BusNodes {
     /// The nodes of a robot file's bus section.
     pub fn of(bus: &BusSection) -> BusNodes {
+        BusNodes::new(
+            bus.drives
+                .iter()
+                .map(|d| d.node_id)
+                .chain([bus.imu.node_id, bus.wheel_encoder.node_id]),
+            bus.drives.iter().map(|d| d.actuator),
+        )
+    }
+
+    /// The bus of these node ids, with drives for these actuators.
+    pub fn new(
+        ids: impl IntoIterator<Item = u8>,
+        drives: impl IntoIterator<Item = Actuator>,
+    ) -> BusNodes {
         let mut b = BusNodes::default();
-        let ids = bus
-            .drives
-            .iter()
-            .map(|d| d.node_id)
-            .chain([bus.imu.node_id, bus.wheel_encoder.node_id]);
         // Ids outside CANopen's 1..=127 are the drivers' configuration error to report
         // (drivers::config); they name no node here.
-        for id in ids.filter(|&id| id < 128) {
+        for id in ids.into_iter().filter(|&id| id < 128) {
             b.nodes[usize::from(id / 64)] |= 1 << (id % 64);
         }
-        for d in &bus.drives {
-            b.drives |= 1 << (d.actuator as u8);
+        for a in drives {
+            b.drives |= 1 << (a as u8);
         }
         b
+    }
+
+    /// Every CANopen node and every drive: the target of a robot file without a `bus`
+    /// section (its faults are checked against the protocol's rules only; nothing runs
+    /// them without a bus).
+    pub fn every() -> BusNodes {
+        BusNodes {
+            nodes: [!1, u64::MAX],
+            drives: u8::MAX,
+        }
     }
 
     /// Whether node `id` is on the bus.
@@ -346,23 +365,58 @@ impl BusNodes {
     }
 }
 
+/// The EMCY error code a drive fault sends when the mission gives none: 0x1000, generic
+/// error (CiA 301 §7.2.7.1).
+pub const DEFAULT_EMCY_CODE: u16 = 0x1000;
+
 impl FaultTarget for BusNodes {
-    fn check_node(&self, id: u8) -> Result<(), String> {
-        if self.has_node(id) {
-            return Ok(());
+    /// A CANopen node id (1..=127, CiA 301 §7.2.8.2) of a node on the bus.
+    fn node(&self, id: i64) -> Result<u8, Refusal> {
+        let help = "the node ids are in the robot file's `bus` section";
+        match u8::try_from(id) {
+            Ok(id) if (1..=127).contains(&id) => {
+                if self.has_node(id) {
+                    return Ok(id);
+                }
+                let known: Vec<String> = self.node_ids().map(|id| id.to_string()).collect();
+                Err(Refusal::new(
+                    format!(
+                        "node {id} is not on the robot's bus (its nodes: {})",
+                        known.join(", ")
+                    ),
+                    help,
+                ))
+            }
+            _ => Err(Refusal::new(
+                format!("a CANopen node id lies in 1..=127, found {id}"),
+                help,
+            )),
         }
-        let known: Vec<String> = self.node_ids().map(|id| id.to_string()).collect();
-        Err(format!(
-            "node {id} is not on the robot's bus (its nodes: {})",
-            known.join(", ")
-        ))
     }
 
-    fn check_drive(&self, actuator: Actuator) -> Result<(), String> {
+    fn drive(&self, actuator: Actuator) -> Result<(), Refusal> {
         if self.has_drive(actuator) {
             Ok(())
         } else {
-            Err(format!("the robot's bus has no {actuator:?} drive"))
+            Err(Refusal::new(
+                format!("the robot's bus has no {actuator:?} drive"),
+                "a drive fault names an actuator with a drive in the robot file's `bus` section",
+            ))
+        }
+    }
+
+    /// The EMCY error code (CiA 301 §7.2.7.1): non-zero, 16 bits; [`DEFAULT_EMCY_CODE`]
+    /// when none is given.
+    fn drive_fault_code(&self, code: Option<i64>) -> Result<u16, Refusal> {
+        match code {
+            None => Ok(DEFAULT_EMCY_CODE),
+            Some(c) => match u16::try_from(c) {
+                Ok(v) if v != 0 => Ok(v),
+                _ => Err(Refusal::new(
+                    format!("an EMCY error code is a non-zero 16-bit number, found {c}"),
+                    "CiA 301 §7.2.7.1, e.g. `0x2310` (continuous over-current); 0x0000 means \"no error\"",
+                )),
+            },
         }
     }
 }
@@ -386,5 +440,25 @@ mod tests {
         let b = BusNodes::of(&bus);
         assert_eq!(b.node_ids().collect::<Vec<_>>(), [1, 2, 3, 4, 11]);
         assert!(!b.has_node(200) && !b.has_node(72));
+    }
+
+    /// Without a bus section every CANopen id (1..=127, CiA 301 §7.2.8.2) and every drive
+    /// is there to fault; the protocol's ranges still hold, and a drive fault without a
+    /// code sends the generic error 0x1000.
+    #[test]
+    fn every_node_keeps_canopen_rules() {
+        let b = BusNodes::every();
+        assert_eq!(b.node_ids().count(), 127);
+        assert_eq!(b.node(1), Ok(1));
+        assert_eq!(b.node(127), Ok(127));
+        for bad in [0, 128, 200, -1] {
+            let r = b.node(bad).expect_err("outside 1..=127");
+            assert!(r.reason.contains("1..=127"), "{}", r.reason);
+        }
+        assert!(b.drive(Actuator::BalancerPitch).is_ok());
+        assert_eq!(b.drive_fault_code(None), Ok(0x1000));
+        assert_eq!(b.drive_fault_code(Some(0x2310)), Ok(0x2310));
+        assert!(b.drive_fault_code(Some(0)).is_err());
+        assert!(b.drive_fault_code(Some(0x1_0000)).is_err());
     }
 }

@@ -878,7 +878,7 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
             let f = self.faults[k];
             if let NodeFaultKind::DriveFault {
                 actuator,
-                emcy_code,
+                code: emcy_code,
             } = f.kind
                 && t >= f.from_s
                 && t < f.until_s

@@ -1,8 +1,9 @@
 //! The faults the emulated robot can take, shared by the robot plant (which schedules a
 //! mission's bus and node faults), the emulated bus ([`BusFault`]) and the emulated
-//! nodes ([`NodeFault`]): here so that the plant does not import the emulator.
+//! nodes ([`NodeFault`]): here so that the plant does not import the emulator. A node
+//! fault keeps the mission's kind; a bus fault is resolved to the frames it hits.
 
-use draisine_engine::scenario::Actuator;
+pub use draisine_engine::scenario::NodeFaultKind;
 
 /// A fault of an emulated node, active from `from_s` until `until_s`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -11,32 +12,8 @@ pub struct NodeFault {
     pub from_s: f64,
     /// End, s.
     pub until_s: f64,
-    /// What happens.
+    /// What happens (a drive fault's code is the EMCY error code it sends).
     pub kind: NodeFaultKind,
-}
-
-/// What a node fault does.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum NodeFaultKind {
-    /// The drive of this actuator goes to fault (once, at `from_s`), sending an EMCY with
-    /// this error code (e.g. 0x2310, continuous over-current). It stays in fault until
-    /// the computer resets it.
-    DriveFault {
-        /// The actuator.
-        actuator: Actuator,
-        /// The EMCY error code.
-        emcy_code: u16,
-    },
-    /// The node with this id sends nothing (dead node or broken wire).
-    Silent {
-        /// Node id.
-        node: u8,
-    },
-    /// The node with this id stops its heartbeat only.
-    NoHeartbeat {
-        /// Node id.
-        node: u8,
-    },
 }
 
 /// What a scheduled bus fault does.

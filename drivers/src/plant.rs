@@ -64,23 +64,13 @@ pub enum FaultError {
     /// The bus is not the emulated one.
     #[error("this bus takes no injected faults (only the emulated robot, `--emulate`, does)")]
     NotEmulated,
-    /// A node fault names a node the robot file does not have.
-    #[error("scenario item {item}: node {node} is not on the robot's bus (its nodes: {known})")]
-    UnknownNode {
+    /// A fault names a node or a drive the robot file does not have.
+    #[error("scenario item {item}: {reason}")]
+    Refused {
         /// Position of the item in the scenario, from 1.
         item: usize,
-        /// The node id.
-        node: u8,
-        /// The nodes the robot file declares.
-        known: String,
-    },
-    /// A drive fault names an actuator the robot file has no drive for.
-    #[error("scenario item {item}: the robot's bus has no {actuator:?} drive")]
-    NoDrive {
-        /// Position of the item in the scenario, from 1.
-        item: usize,
-        /// The actuator.
-        actuator: Actuator,
+        /// What the bus lacks.
+        reason: String,
     },
     /// More faults than the emulator holds.
     #[error("scenario item {item}: too many bus or node faults (the emulator holds 32 of each)")]
@@ -721,33 +711,27 @@ impl<B: CanBus> RobotPlant<B> {
     /// node fault must name a node of the bus, a drive fault an actuator with a drive.
     /// Returns how many faults were scheduled. Call after [`RobotPlant::start`].
     pub fn inject_scenario(&mut self, scenario: &Scenario) -> Result<usize, FaultError> {
-        use crate::fault::{BusFault, BusFaultKind, NodeFault, NodeFaultKind};
-        use draisine_engine::scenario as sc;
+        use crate::bus::BusNodes;
+        use crate::fault::{BusFault, BusFaultKind, NodeFault};
+        use draisine_engine::scenario::{self as sc, FaultTarget};
         enum Planned {
             Bus(BusFault),
             Node(NodeFault),
         }
         let epoch = self.t0_s;
-        let mut nodes: Vec<u8> = self.config.drives.iter().map(|d| d.node_id).collect();
-        nodes.push(self.config.imu.node_id);
-        nodes.push(self.config.wheel_encoder.node_id);
-        let known = || {
-            nodes
+        let c = &self.config;
+        let bus = BusNodes::new(
+            c.drives
                 .iter()
-                .map(u8::to_string)
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+                .map(|d| d.node_id)
+                .chain([c.imu.node_id, c.wheel_encoder.node_id]),
+            c.drives.iter().map(|d| d.actuator),
+        );
         let check_node = |item: usize, node: u8| {
-            if nodes.contains(&node) {
-                Ok(node)
-            } else {
-                Err(FaultError::UnknownNode {
-                    item,
-                    node,
-                    known: known(),
-                })
-            }
+            bus.node(i64::from(node)).map_err(|r| FaultError::Refused {
+                item,
+                reason: r.reason,
+            })
         };
         let mut plan = Vec::new();
         for (i, it) in scenario.items.iter().enumerate() {
@@ -793,26 +777,18 @@ impl<B: CanBus> RobotPlant<B> {
                     from_s,
                     until_s,
                 } => {
-                    let kind = match kind {
-                        sc::NodeFaultKind::NoHeartbeat { node } => NodeFaultKind::NoHeartbeat {
-                            node: check_node(item, node)?,
-                        },
-                        sc::NodeFaultKind::Silent { node } => NodeFaultKind::Silent {
-                            node: check_node(item, node)?,
-                        },
-                        sc::NodeFaultKind::DriveFault {
-                            actuator,
-                            emcy_code,
-                        } => {
-                            if !self.config.drives.iter().any(|d| d.actuator == actuator) {
-                                return Err(FaultError::NoDrive { item, actuator });
-                            }
-                            NodeFaultKind::DriveFault {
-                                actuator,
-                                emcy_code,
-                            }
+                    match kind {
+                        sc::NodeFaultKind::NoHeartbeat { node }
+                        | sc::NodeFaultKind::Silent { node } => {
+                            check_node(item, node)?;
                         }
-                    };
+                        sc::NodeFaultKind::DriveFault { actuator, .. } => {
+                            bus.drive(actuator).map_err(|r| FaultError::Refused {
+                                item,
+                                reason: r.reason,
+                            })?;
+                        }
+                    }
                     plan.push((
                         item,
                         Planned::Node(NodeFault {

@@ -180,7 +180,7 @@ fn a_drive_fault_ends_in_the_drive_fault_failsafe() {
         until_s: f64::INFINITY,
         kind: NodeFaultKind::DriveFault {
             actuator: Actuator::Balancer,
-            emcy_code: 0x2310,
+            code: 0x2310,
         },
     }));
     // standstill.ron: Failsafe(name: "drive_fault", when: "drive_fault", then: SafeStop).
@@ -202,7 +202,7 @@ fn a_rear_drive_fault_ends_in_the_drive_fault_failsafe_and_its_safe_stop() {
         until_s: f64::INFINITY,
         kind: NodeFaultKind::DriveFault {
             actuator: Actuator::RearWheel,
-            emcy_code: 0x3210,
+            code: 0x3210,
         },
     }));
     // The balancer still holds the robot up: the safe stop finishes.

@@ -227,7 +227,7 @@ fn drive_fault_is_reported_with_its_emcy_and_reset_on_arming() {
         until_s: f64::INFINITY,
         kind: NodeFaultKind::DriveFault {
             actuator: Actuator::Steering,
-            emcy_code: 0x2310,
+            code: 0x2310,
         },
     });
     run(&mut plant, 20);

@@ -7,8 +7,9 @@
 //! `v_r`. Inputs: rear wheel force `F_r`, balancer torque `tau_b`, steering generalised
 //! torque `tau_sigma` (the force conjugate to `sigma`, N·m²·… per (2.26); see sim's docs).
 
-/// State of one CiA 402 drive as the engine sees it (the simulator reports
-/// [`DriveState::OperationEnabled`] unless a fault is injected).
+/// State of one drive as the engine sees it (the drivers map the drive profile's states
+/// onto these; the simulator reports [`DriveState::OperationEnabled`] unless a fault is
+/// injected).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum DriveState {
     /// Not reported yet (before the first status word).

@@ -2,8 +2,11 @@
 //! by the simulator (the robot ignores them; the robot emulator applies bus faults).
 //!
 //! Bus and node faults ([`ScenarioItem::BusFault`], [`ScenarioItem::NodeFault`]) act on
-//! the robot's CAN bus: only the robot emulator (`draisine run --emulate`) applies them;
-//! the simulator, which has no bus, and the real robot ignore them.
+//! the robot's bus: only the robot emulator (`draisine run --emulate`) applies them;
+//! the simulator, which has no bus, and the real robot ignore them. The engine keeps
+//! them as the mission declares them; what a node id or a drive's fault code may be is
+//! the plant side's to say ([`FaultTarget`]), and `draisine-drivers` turns them into
+//! frames.
 //!
 //! These are the *resolved* forms, in SI units, that the mission loader produces from the
 //! mission's `scenario: [...]` list and the simulator consumes. Everything random in them
@@ -74,7 +77,7 @@ pub enum ActuatorFault {
     DriveFault,
 }
 
-/// What a bus fault does to the emulated CAN bus.
+/// What a bus fault does to the emulated bus, as declared.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum BusFaultKind {
     /// Each frame is lost with this probability (0..=1), drawn from the run's seed;
@@ -82,7 +85,8 @@ pub enum BusFaultKind {
     Loss {
         /// Probability of losing a frame.
         probability: f64,
-        /// Only the frames of this node (CANopen node id); `None` for every frame.
+        /// Only the frames of this node (an id [`FaultTarget::node`] accepted); `None`
+        /// for every frame.
         node: Option<u8>,
     },
     /// Every frame to the computer arrives this much later, s.
@@ -95,14 +99,15 @@ pub enum BusFaultKind {
         /// Probability of corrupting a frame.
         probability: f64,
     },
-    /// The computer's CAN controller goes bus-off: it neither sends nor receives.
+    /// The computer's bus controller goes bus-off: it neither sends nor receives.
     BusOff,
 }
 
-/// What a node fault does to one emulated bus node.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// What a node fault does to one emulated bus node, as declared (the node ids and the
+/// fault code as [`FaultTarget`] accepted them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum NodeFaultKind {
-    /// The node stops its heartbeat only (CANopen node id 1..=127).
+    /// The node stops its heartbeat only.
     NoHeartbeat {
         /// Node id.
         node: u8,
@@ -112,13 +117,13 @@ pub enum NodeFaultKind {
         /// Node id.
         node: u8,
     },
-    /// The drive of this actuator goes to fault, sending an EMCY with this error code
-    /// (CiA 301 §7.2.7.1; e.g. 0x2310, continuous over-current).
+    /// The drive of this actuator goes to fault (once, at the fault's start) and reports
+    /// this error code; it stays in fault until the computer resets it.
     DriveFault {
         /// The actuator.
         actuator: Actuator,
-        /// The EMCY error code.
-        emcy_code: u16,
+        /// The error code the drive reports ([`FaultTarget::drive_fault_code`]).
+        code: u16,
     },
 }
 
@@ -181,7 +186,7 @@ pub enum ScenarioItem {
         /// How long, s.
         duration_s: f64,
     },
-    /// A fault of the robot's CAN bus from a start time to an end time (s, mission time;
+    /// A fault of the robot's bus from a start time to an end time (s, mission time;
     /// `f64::INFINITY` for the rest of the run). Applied by the robot emulator only.
     BusFault {
         /// What happens.
@@ -213,27 +218,54 @@ impl ScenarioItem {
     }
 }
 
-/// What the plant side can inject: the mission check asks it whether a bus or node fault
-/// names something the robot has (`draisine_drivers::bus::BusNodes` answers from the robot
-/// file's `bus` section). Each answer is `Err(reason)`, said to the mission's author,
-/// when the robot cannot take the fault.
-pub trait FaultTarget {
-    /// Whether node `id` (a CANopen node id, 1..=127) is there to fault.
-    fn check_node(&self, id: u8) -> Result<(), String>;
-    /// Whether `actuator` has a drive that can be sent to fault.
-    fn check_drive(&self, actuator: Actuator) -> Result<(), String>;
+/// Why the plant side refuses a fault, said to the mission's author at the culprit.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Refusal {
+    /// What is wrong.
+    pub reason: String,
+    /// How to put it right ("" for nothing to add).
+    pub help: String,
 }
 
-/// The target when nothing is known of the robot's bus: every fault is accepted.
+impl Refusal {
+    /// A refusal with its help.
+    pub fn new(reason: impl Into<String>, help: impl Into<String>) -> Refusal {
+        Refusal {
+            reason: reason.into(),
+            help: help.into(),
+        }
+    }
+}
+
+/// What the plant side can inject: the mission check asks it about every bus and node
+/// fault (`draisine_drivers::bus::BusNodes` answers from the robot file's `bus` section
+/// and the bus protocol's rules), so the engine knows no bus protocol.
+pub trait FaultTarget {
+    /// The node a fault names, `id` as written, or why the robot has no such node.
+    fn node(&self, id: i64) -> Result<u8, Refusal>;
+    /// Whether `actuator` has a drive that can be sent to fault.
+    fn drive(&self, actuator: Actuator) -> Result<(), Refusal>;
+    /// The error code a drive fault reports: `code` as written, `None` where the mission
+    /// gives none.
+    fn drive_fault_code(&self, code: Option<i64>) -> Result<u16, Refusal>;
+}
+
+/// The target when nothing is known of the plant (engine-only checks and tests): every
+/// fault whose numbers fit the scenario's types is accepted; a missing code is 0.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct AnyTarget;
 
 impl FaultTarget for AnyTarget {
-    fn check_node(&self, _id: u8) -> Result<(), String> {
+    fn node(&self, id: i64) -> Result<u8, Refusal> {
+        u8::try_from(id).map_err(|_| Refusal::new(format!("a node id is 0..=255, found {id}"), ""))
+    }
+    fn drive(&self, _actuator: Actuator) -> Result<(), Refusal> {
         Ok(())
     }
-    fn check_drive(&self, _actuator: Actuator) -> Result<(), String> {
-        Ok(())
+    fn drive_fault_code(&self, code: Option<i64>) -> Result<u16, Refusal> {
+        let code = code.unwrap_or(0);
+        u16::try_from(code)
+            .map_err(|_| Refusal::new(format!("a fault code is 16 bits, found {code}"), ""))
     }
 }
 

@@ -410,7 +410,7 @@ pub enum BusFaultDecl {
         /// Probability of corrupting a frame.
         probability: Spanned<f64>,
     },
-    /// The computer's CAN controller goes bus-off.
+    /// The computer's bus controller goes bus-off.
     BusOff,
 }
 
@@ -421,19 +421,20 @@ pub enum BusFaultDecl {
 pub enum NodeFaultDecl {
     /// The node stops its heartbeat only.
     NoHeartbeat {
-        /// CANopen node id, 1..=127.
+        /// Node id (the robot's bus says which exist).
         node: Spanned<i64>,
     },
     /// The node sends nothing.
     Silent {
-        /// CANopen node id, 1..=127.
+        /// Node id (the robot's bus says which exist).
         node: Spanned<i64>,
     },
     /// The actuator's drive goes to fault.
     DriveFault {
         /// The actuator.
         actuator: crate::scenario::Actuator,
-        /// The EMCY error code it sends (default 0x1000, generic error).
+        /// The error code the drive reports (the robot's bus says the range and the
+        /// default).
         #[serde(default)]
         emcy: Option<Spanned<i64>>,
     },
@@ -501,7 +502,7 @@ pub enum ScenarioDecl {
         #[serde(default)]
         duration: Option<Text>,
     },
-    /// A fault of the robot's CAN bus (applied by `draisine run --emulate` only).
+    /// A fault of the robot's bus (applied by `draisine run --emulate` only).
     BusFault {
         /// What happens.
         kind: Spanned<BusFaultDecl>,

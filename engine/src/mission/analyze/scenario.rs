@@ -231,31 +231,27 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         node_id(ctx, node).map(|node| scenario::NodeFaultKind::Silent { node })
                     }
                     ast::NodeFaultDecl::DriveFault { actuator, emcy } => {
-                        if let Err(reason) = ctx.faults.check_drive(*actuator) {
+                        if let Err(r) = ctx.faults.drive(*actuator) {
                             ctx.error(
-                                &Loc { file: 0, span: kind.span() },
-                                reason,
-                                "a drive fault names an actuator with a drive in the robot file's `bus` section",
+                                &Loc {
+                                    file: 0,
+                                    span: kind.span(),
+                                },
+                                r.reason,
+                                r.help,
                             );
                         }
-                        let code = match emcy {
-                            None => Some(0x1000),
-                            Some(c) => match u16::try_from(*c.get()) {
-                                Ok(v) if v != 0 => Some(v),
-                                _ => {
-                                    ctx.error(
-                                        &Loc { file: 0, span: c.span() },
-                                        format!("an EMCY error code is a non-zero 16-bit number, found {}", c.get()),
-                                        "CiA 301 §7.2.7.1, e.g. `0x2310` (continuous over-current); 0x0000 means \"no error\"",
-                                    );
-                                    None
-                                }
-                            },
-                        };
-                        code.map(|emcy_code| scenario::NodeFaultKind::DriveFault {
-                            actuator: *actuator,
-                            emcy_code,
-                        })
+                        let span = emcy.as_ref().map_or(kind.span(), |c| c.span());
+                        match ctx.faults.drive_fault_code(emcy.as_ref().map(|c| *c.get())) {
+                            Ok(code) => Some(scenario::NodeFaultKind::DriveFault {
+                                actuator: *actuator,
+                                code,
+                            }),
+                            Err(r) => {
+                                ctx.error(&Loc { file: 0, span }, r.reason, r.help);
+                                None
+                            }
+                        }
                     }
                 };
                 let window = fault_window(ctx, from, until);
@@ -296,31 +292,23 @@ pub(crate) fn probability_in(
     }
 }
 
-/// A CANopen node id, 1..=127 (CiA 301 §7.2.8.2).
+/// The node a fault names, as the plant side accepts it ([`crate::scenario::FaultTarget::node`]).
 pub(crate) fn node_id(ctx: &mut Ctx<'_>, n: &crate::source::Spanned<i64>) -> Option<u8> {
-    match u8::try_from(*n.get()) {
-        Ok(v) if (1..=127).contains(&v) => {
-            if let Err(reason) = ctx.faults.check_node(v) {
-                ctx.error(
-                    &Loc {
-                        file: 0,
-                        span: n.span(),
-                    },
-                    reason,
-                    "the node ids are in the robot file's `bus` section",
-                );
-                return None;
-            }
-            Some(v)
-        }
-        _ => {
+    match ctx.faults.node(*n.get()) {
+        Ok(v) => Some(v),
+        Err(r) => {
+            let help = if r.help.is_empty() {
+                "the node ids are in the robot file's `bus` section".to_string()
+            } else {
+                r.help
+            };
             ctx.error(
                 &Loc {
                     file: 0,
                     span: n.span(),
                 },
-                format!("a CANopen node id lies in 1..=127, found {}", n.get()),
-                "the node ids are in the robot file's `bus` section",
+                r.reason,
+                help,
             );
             None
         }
