@@ -95,7 +95,7 @@ fn a_heartbeat_loss_from_the_mission_ends_in_its_declared_safe_stop() {
     let lines = draisine_review::review::events(&reader);
     let cause_at = lines
         .iter()
-        .position(|e| e.detail == "drivers: heartbeat lost (node 3)");
+        .position(|e| e.detail == "heartbeat lost (node 3)");
     let failsafe_at = lines.iter().position(|e| e.kind == "failsafe");
     match (cause_at, failsafe_at) {
         (Some(c), Some(f)) => {

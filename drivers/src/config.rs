@@ -34,17 +34,6 @@ fn cfg_err(what: impl Into<String>, why: impl Into<String>) -> ConfigError {
     }
 }
 
-/// Position of an actuator in `Health::drives` and in the drivers' arrays.
-pub const fn actuator_slot(a: Actuator) -> usize {
-    match a {
-        Actuator::Balancer => 0,
-        Actuator::Steering => 1,
-        Actuator::RearWheel => 2,
-        Actuator::Shift => 3,
-        Actuator::BalancerPitch => 4,
-    }
-}
-
 /// Scaling of one drive, precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Scale {
@@ -161,7 +150,7 @@ impl Scale {
 pub struct DriveConfig {
     /// The actuator.
     pub actuator: Actuator,
-    /// Slot in the drive arrays ([`actuator_slot`]).
+    /// Slot in the drive arrays ([`Actuator::index`]).
     pub slot: usize,
     /// Node id.
     pub node_id: u8,
@@ -598,7 +587,7 @@ fn compile_drive(d: &DriveBus, what: &str) -> Result<DriveConfig, ConfigError> {
     }
     Ok(DriveConfig {
         actuator: d.actuator,
-        slot: actuator_slot(d.actuator),
+        slot: d.actuator.index(),
         node_id: d.node_id,
         mode: d.mode,
         heartbeat_period_ms: d.heartbeat_period_ms,

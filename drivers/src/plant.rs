@@ -32,8 +32,8 @@ use crate::frame::{BusErrorKind, BusEvent, Frame, Received};
 use crate::geometry::SteeringGeometry;
 use crate::transport::{BusError, CanBus};
 
-/// Number of drive slots ([`Health::DRIVE_NAMES`]).
-pub const DRIVE_SLOTS: usize = 5;
+/// Number of drive slots, one per [`Actuator`] (slot [`Actuator::index`]).
+pub const DRIVE_SLOTS: usize = Actuator::COUNT;
 
 /// Whether the drives may move.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,7 +133,7 @@ pub const TROUBLE_LOG_CAPACITY: usize = 64;
 pub struct Trouble {
     /// Nodes whose heartbeat is lost (bit `n` for node `n`).
     pub heartbeat_lost: u128,
-    /// Drive slots in fault (bit `i` for [`Health::DRIVE_NAMES`]`[i]`).
+    /// Drive slots in fault (bit [`Actuator::index`]).
     pub drive_faults: u8,
     /// The controller is bus-off.
     pub bus_off: bool,
@@ -192,8 +192,9 @@ impl Trouble {
                 parts.push(format!("heartbeat lost (node {node})"));
             }
         }
-        for (i, name) in Health::DRIVE_NAMES.iter().enumerate() {
-            if self.drive_faults & (1 << i) != 0 {
+        for a in Actuator::ALL {
+            let name = a.name();
+            if self.drive_faults & (1 << a.index()) != 0 {
                 let emcy = diag
                     .last_emergency
                     .map(|e| format!(", last EMCY {:#06X} {}", e.code, e.class()))
@@ -266,8 +267,9 @@ impl TroubleChange {
                 parts.push(format!("heartbeat of node {node} back"));
             }
         }
-        for (i, name) in Health::DRIVE_NAMES.iter().enumerate() {
-            if gone.drive_faults & (1 << i) != 0 {
+        for a in Actuator::ALL {
+            let name = a.name();
+            if gone.drive_faults & (1 << a.index()) != 0 {
                 parts.push(format!("{name} drive out of fault"));
             }
         }
@@ -647,7 +649,7 @@ impl<B: CanBus> RobotPlant<B> {
             if d.present && d.feedback_t.is_none() {
                 m.push(format!(
                     "{} drive TPDOs (node {})",
-                    Health::DRIVE_NAMES[i],
+                    Actuator::ALL[i].name(),
                     d.node
                 ));
             }
@@ -1192,10 +1194,7 @@ impl<B: CanBus> RobotPlant<B> {
                 continue;
             }
             let state = rt.state.unwrap_or(State402::NotReadyToSwitchOn);
-            let goal = if brake
-                && slot == crate::config::actuator_slot(Actuator::RearWheel)
-                && rt.goal == Goal::Enabled
-            {
+            let goal = if brake && slot == Actuator::RearWheel.index() && rt.goal == Goal::Enabled {
                 Goal::QuickStop
             } else {
                 rt.goal

@@ -3,7 +3,7 @@
 //! [`watch`] splits one job between a [`Plant`] and a [`Recorder`], which the runner
 //! borrows separately: [`Watched`] runs the [`RobotPlant`] and hands every new
 //! [`TroubleChange`] of its watchdog to [`TroubleRecorder`], which adds each to the next
-//! tick it records as a `warning` event (`"drivers: heartbeat lost (node 3)"`). The
+//! tick it records as a `drivers` event (`heartbeat lost (node 3)`). The
 //! change of a cycle so lands in the tick that observes it: the tick whose failsafe it
 //! causes, before the failsafe's own event.
 //!
@@ -105,7 +105,7 @@ impl<R: Recorder> Recorder for TroubleRecorder<R> {
         }
         self.messages.clear();
         for c in q.drain(..) {
-            self.messages.push(format!("drivers: {}", c.describe()));
+            self.messages.push(c.describe());
         }
         drop(q);
         let mut events: Vec<Event<'_>> = self

@@ -5,9 +5,10 @@
 //! every channel of the [`Command`] from its one owner. Controllers that must share an
 //! actuator (balance and tracking both steer, weighted by γ) are one composite behaviour.
 
-use crate::plant::{Command, Observation};
+use crate::plant::{Actuator, Command, Observation};
 
-/// Actuator channels of a [`Command`], as a bit set.
+/// Actuator channels of a [`Command`], as a bit set: bit [`Actuator::index`] for each
+/// actuator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub struct Channels(pub u8);
 
@@ -15,18 +16,28 @@ impl Channels {
     /// No channel.
     pub const NONE: Channels = Channels(0);
     /// Balancer torque `tau_b`.
-    pub const TAU_B: Channels = Channels(1);
+    pub const TAU_B: Channels = Channels::of(Actuator::Balancer);
     /// Steering torque `tau_sigma`.
-    pub const TAU_SIGMA: Channels = Channels(1 << 1);
+    pub const TAU_SIGMA: Channels = Channels::of(Actuator::Steering);
     /// Rear wheel force `F_r` (and the brake).
-    pub const F_R: Channels = Channels(1 << 2);
-    /// Second balancer axis torque.
-    pub const TAU_B2: Channels = Channels(1 << 3);
+    pub const F_R: Channels = Channels::of(Actuator::RearWheel);
     /// Linear motor target.
-    pub const SHIFT: Channels = Channels(1 << 4);
+    pub const SHIFT: Channels = Channels::of(Actuator::Shift);
+    /// Second balancer axis torque.
+    pub const TAU_B2: Channels = Channels::of(Actuator::BalancerPitch);
     /// Every channel.
-    pub const ALL: Channels = Channels(0b1_1111);
+    pub const ALL: Channels = Channels((1 << Actuator::COUNT) - 1);
 
+    /// The channel of one actuator.
+    pub const fn of(actuator: Actuator) -> Channels {
+        Channels(1 << actuator.index())
+    }
+    /// The actuators in the set, in index order.
+    pub fn actuators(self) -> impl Iterator<Item = Actuator> {
+        Actuator::ALL
+            .into_iter()
+            .filter(move |&a| self.contains(Channels::of(a)))
+    }
     /// Union of two sets.
     pub const fn union(self, other: Channels) -> Channels {
         Channels(self.0 | other.0)

@@ -7,6 +7,53 @@
 //! `v_r`. Inputs: rear wheel force `F_r`, balancer torque `tau_b`, steering generalised
 //! torque `tau_sigma` (the force conjugate to `sigma`, N·m²·… per (2.26); see sim's docs).
 
+/// The robot's actuators: one name for the command channels ([`crate::Channels`]),
+/// the drives of [`Health`], the drivers' drive slots and the scenarios' faults, in
+/// this order ([`Actuator::ALL`], [`Actuator::index`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Actuator {
+    /// The balancer motor (`tau_b`).
+    Balancer,
+    /// The steering motor (`tau_sigma`).
+    Steering,
+    /// The rear wheel motor (`F_r`, and the brake).
+    RearWheel,
+    /// The linear motor of the flywheel balancer (the shift target).
+    Shift,
+    /// The second (sagittal) balancer axis (`tau_b2`).
+    BalancerPitch,
+}
+
+impl Actuator {
+    /// How many there are.
+    pub const COUNT: usize = 5;
+    /// Every actuator, in index order.
+    pub const ALL: [Actuator; Actuator::COUNT] = [
+        Actuator::Balancer,
+        Actuator::Steering,
+        Actuator::RearWheel,
+        Actuator::Shift,
+        Actuator::BalancerPitch,
+    ];
+
+    /// Its index in [`Actuator::ALL`] (and in [`Health::drives`]).
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Its name in logs and messages (`rear_wheel`; the log's `/health` says
+    /// `drive_rear_wheel`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Actuator::Balancer => "balancer",
+            Actuator::Steering => "steering",
+            Actuator::RearWheel => "rear_wheel",
+            Actuator::Shift => "shift",
+            Actuator::BalancerPitch => "balancer_pitch",
+        }
+    }
+}
+
 /// State of one drive as the engine sees it (the drivers map the drive profile's states
 /// onto these; the simulator reports [`DriveState::OperationEnabled`] unless a fault is
 /// injected).
@@ -33,9 +80,8 @@ pub struct Health {
     pub imu_age_s: f64,
     /// Age of the newest wheel/joint encoder sample, s.
     pub encoder_age_s: f64,
-    /// Drive states: balancer, steering, rear wheel, linear motor (shift), second
-    /// balancer axis, in that order ([`Health::DRIVE_NAMES`]).
-    pub drives: [DriveState; 5],
+    /// Drive states, indexed by [`Actuator::index`].
+    pub drives: [DriveState; Actuator::COUNT],
     /// A heartbeat from a bus node was missed (robot only).
     pub heartbeat_lost: bool,
     /// Bus errors (error frames, bus-off) since the start.
@@ -45,14 +91,10 @@ pub struct Health {
 }
 
 impl Health {
-    /// Names of the entries of [`Health::drives`], in order.
-    pub const DRIVE_NAMES: [&'static str; 5] = [
-        "balancer",
-        "steering",
-        "rear_wheel",
-        "shift",
-        "balancer_pitch",
-    ];
+    /// The state of `actuator`'s drive.
+    pub fn drive(&self, actuator: Actuator) -> DriveState {
+        self.drives[actuator.index()]
+    }
 
     /// True when any drive reports [`DriveState::Fault`].
     pub fn any_drive_fault(&self) -> bool {

@@ -14,6 +14,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::plant::Actuator;
+
 /// When a scenario item starts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Trigger {
@@ -34,21 +36,6 @@ pub enum Sensor {
     SteeringEncoder,
     /// The rear wheel encoder.
     WheelEncoder,
-}
-
-/// Which actuator an actuator fault hits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Actuator {
-    /// The balancer motor (`tau_b`).
-    Balancer,
-    /// The steering motor (`tau_sigma`).
-    Steering,
-    /// The rear wheel motor (`F_r`).
-    RearWheel,
-    /// The linear motor of the flywheel balancer.
-    Shift,
-    /// The second (sagittal) balancer axis.
-    BalancerPitch,
 }
 
 /// What a sensor fault does.

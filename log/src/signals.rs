@@ -12,7 +12,7 @@ use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use draisine_engine::plant::{Command, DriveState, Observation};
+use draisine_engine::plant::{Actuator, Command, DriveState, Observation};
 use draisine_engine::record::TickRecord;
 
 /// One group of numeric signals: a channel of the log.
@@ -536,11 +536,11 @@ pub fn group_values(
             out[..n].copy_from_slice(&[
                 h.imu_age_s,
                 h.encoder_age_s,
-                drive_code(h.drives[0]),
-                drive_code(h.drives[1]),
-                drive_code(h.drives[2]),
-                drive_code(h.drives[3]),
-                drive_code(h.drives[4]),
+                drive_code(h.drive(Actuator::Balancer)),
+                drive_code(h.drive(Actuator::Steering)),
+                drive_code(h.drive(Actuator::RearWheel)),
+                drive_code(h.drive(Actuator::Shift)),
+                drive_code(h.drive(Actuator::BalancerPitch)),
                 bool01(h.heartbeat_lost),
                 f64::from(h.bus_errors),
                 f64::from(h.malformed_frames),
@@ -553,6 +553,31 @@ pub fn group_values(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A mission's thesis-symbol signal names (`alpha` for `roll`) are the fields the log
+    /// writes for them.
+    #[test]
+    fn signal_aliases_are_logged_fields() {
+        use draisine_engine::mission::signals::Signal;
+        let aliases: Vec<&str> = Signal::ALL.iter().filter_map(|s| s.alias()).collect();
+        assert!(aliases.len() >= 9, "{aliases:?}");
+        for a in aliases {
+            assert!(OBSERVATION_FIELDS.contains(&a), "{a} is not a logged field");
+        }
+    }
+
+    /// `/health` names each drive `drive_` and the actuator's name, in [`Actuator::ALL`]'s
+    /// order: the log says what the engine, the drivers and the scenarios say.
+    #[test]
+    fn health_fields_name_the_actuators() {
+        let drives: Vec<&str> = HEALTH
+            .fields
+            .iter()
+            .filter_map(|f| f.strip_prefix("drive_"))
+            .collect();
+        let names: Vec<&str> = Actuator::ALL.iter().map(|a| a.name()).collect();
+        assert_eq!(drives, names);
+    }
 
     #[test]
     fn flat_message_round_trips_through_its_own_schema() {

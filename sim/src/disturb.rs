@@ -83,9 +83,8 @@ pub struct Effects {
     /// Faults of IMU, balancer encoder, steering encoder, wheel encoder (the order of
     /// [`sensor_index`]).
     pub sensors: [SensorFaults; 4],
-    /// Faults of balancer, steering, rear wheel, shift, balancer pitch (the order of
-    /// `Health::DRIVE_NAMES`).
-    pub actuators: [ActuatorFaults; 5],
+    /// Faults of each actuator, indexed by [`Actuator::index`].
+    pub actuators: [ActuatorFaults; Actuator::COUNT],
 }
 
 /// Index of a sensor in [`Effects::sensors`].
@@ -95,17 +94,6 @@ pub fn sensor_index(s: Sensor) -> usize {
         Sensor::BalancerEncoder => 1,
         Sensor::SteeringEncoder => 2,
         Sensor::WheelEncoder => 3,
-    }
-}
-
-/// Index of an actuator in [`Effects::actuators`] (the order of `Health::DRIVE_NAMES`).
-pub fn actuator_index(a: Actuator) -> usize {
-    match a {
-        Actuator::Balancer => 0,
-        Actuator::Steering => 1,
-        Actuator::RearWheel => 2,
-        Actuator::Shift => 3,
-        Actuator::BalancerPitch => 4,
     }
 }
 
@@ -250,7 +238,7 @@ impl ScenarioRun {
                     duration_s,
                 } => {
                     if st.active(at, t, s, *duration_s) {
-                        let f = &mut fx.actuators[actuator_index(*actuator)];
+                        let f = &mut fx.actuators[actuator.index()];
                         match *fault {
                             ActuatorFault::Stuck => f.stuck = true,
                             ActuatorFault::Weak(k) => f.scale *= k,

@@ -61,7 +61,7 @@
 //! are left out there).
 
 use crate::robot::{LimitsSection, Robot};
-use draisine_engine::plant::{DriveState, Health};
+use draisine_engine::plant::{Actuator, DriveState, Health};
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{Command, Estimator, Measurement, Observation, Plant, PlantError};
 
@@ -741,7 +741,8 @@ impl SimPlant {
     }
 
     /// The actuator model: limits, then faults, for channel `i` of value `v` (limit `max`).
-    fn actuator(&mut self, i: usize, v: f64, max: f64) -> f64 {
+    fn actuator(&mut self, a: Actuator, v: f64, max: f64) -> f64 {
+        let i = a.index();
         let f = self.effects.actuators[i];
         if f.drive_fault {
             return 0.0;
@@ -776,20 +777,20 @@ impl Plant for SimPlant {
         let c = self.command;
         let lim = self.limits;
         let v = self.x[ix::V_R];
-        let tau_b = self.actuator(0, c.tau_b, lim.tau_b_max);
-        let tau_sigma = self.actuator(1, c.tau_sigma, lim.tau_sigma_max);
+        let tau_b = self.actuator(Actuator::Balancer, c.tau_b, lim.tau_b_max);
+        let tau_sigma = self.actuator(Actuator::Steering, c.tau_sigma, lim.tau_sigma_max);
         let f_r_cmd = if c.brake {
             -lim.f_r_max * (v / 0.05).clamp(-1.0, 1.0)
         } else {
             c.f_r
         };
-        let f_r = self.actuator(2, f_r_cmd, lim.f_r_max);
-        let shift_target =
-            if self.effects.actuators[3].drive_fault || self.effects.actuators[3].stuck {
-                self.shift[0]
-            } else {
-                c.shift_target.clamp(lim.shift_min, lim.shift_max)
-            };
+        let f_r = self.actuator(Actuator::RearWheel, f_r_cmd, lim.f_r_max);
+        let shift = self.effects.actuators[Actuator::Shift.index()];
+        let shift_target = if shift.drive_fault || shift.stuck {
+            self.shift[0]
+        } else {
+            c.shift_target.clamp(lim.shift_min, lim.shift_max)
+        };
         // The wheelie handovers (module docs): in on the first wheelie command, out on
         // the first other one with the front wheel down.
         if c.wheelie && !self.in_wheelie() {
@@ -803,7 +804,11 @@ impl Plant for SimPlant {
         }
         let in_wheelie = self.in_wheelie();
         let tau_b2 = match &self.wheelie {
-            Some(w) if in_wheelie => self.actuator(4, c.tau_b2, w.model.params.tau_b2_max_nm),
+            Some(w) if in_wheelie => self.actuator(
+                Actuator::BalancerPitch,
+                c.tau_b2,
+                w.model.params.tau_b2_max_nm,
+            ),
             _ => 0.0,
         };
         self.applied = Command {

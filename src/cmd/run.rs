@@ -159,11 +159,12 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             .into_diagnostic()?;
     }
     if !plant.all_enabled() {
-        let states: Vec<String> = (0..draisine_drivers::plant::DRIVE_SLOTS)
-            .filter_map(|s| {
+        let states: Vec<String> = draisine_engine::Actuator::ALL
+            .iter()
+            .filter_map(|a| {
                 plant
-                    .drive_state(s)
-                    .map(|st| format!("{}: {st:?}", draisine_engine::Health::DRIVE_NAMES[s]))
+                    .drive_state(a.index())
+                    .map(|st| format!("{}: {st:?}", a.name()))
             })
             .collect();
         plant.disarm();

@@ -18,7 +18,7 @@ pub enum SignalKind {
 }
 
 macro_rules! signals {
-    ($( $variant:ident = $name:literal, $kind:expr, [$lo:expr, $hi:expr], $doc:literal; )*) => {
+    ($( $variant:ident = $name:literal $(| $alias:literal)?, $kind:expr, [$lo:expr, $hi:expr], $doc:literal; )*) => {
         /// A named signal of the guard language.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[repr(u8)]
@@ -35,6 +35,12 @@ macro_rules! signals {
             /// The name a mission writes.
             pub fn name(self) -> &'static str {
                 match self { $(Signal::$variant => $name,)* }
+            }
+
+            /// The thesis symbol the code and the log use for it (`alpha` for `roll`: the
+            /// field of `/estimate` and `/state`), which a mission may write instead.
+            pub fn alias(self) -> Option<&'static str> {
+                match self { $(Signal::$variant => None $(.or(Some($alias)))?,)* }
             }
 
             /// What it carries.
@@ -62,18 +68,18 @@ const PI: f64 = std::f64::consts::PI;
 signals! {
     Time = "time", SignalKind::Number(Dim::TIME), [0.0, INF], "Time since the start of the run, s.";
     TimeInMode = "time_in_mode", SignalKind::Number(Dim::TIME), [0.0, INF], "Time since the active mode was entered, s.";
-    Roll = "roll", SignalKind::Number(Dim::ANGLE), [-PI, PI], "Roll `alpha` of the frame from vertical, positive to the right seen from behind, rad.";
-    RollRate = "roll_rate", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Roll rate `alpha_dot`, rad/s.";
-    Balancer = "balancer", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Balancer angle `beta` relative to the frame, rad (whole turns in flywheel mode).";
-    BalancerRate = "balancer_rate", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Balancer rate `beta_dot`, rad/s.";
-    Steering = "steering", SignalKind::Number(Dim::CURVATURE), [-INF, INF], "Virtual steering `sigma = tan(phi)/b`, the rear contact path's curvature, 1/m.";
-    Speed = "speed", SignalKind::Number(Dim::SPEED), [-INF, INF], "Rear wheel speed `v_r`, m/s.";
-    Yaw = "yaw", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Yaw `theta`, rad.";
+    Roll = "roll" | "alpha", SignalKind::Number(Dim::ANGLE), [-PI, PI], "Roll `alpha` of the frame from vertical, positive to the right seen from behind, rad.";
+    RollRate = "roll_rate" | "alpha_dot", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Roll rate `alpha_dot`, rad/s.";
+    Balancer = "balancer" | "beta", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Balancer angle `beta` relative to the frame, rad (whole turns in flywheel mode).";
+    BalancerRate = "balancer_rate" | "beta_dot", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Balancer rate `beta_dot`, rad/s.";
+    Steering = "steering" | "sigma", SignalKind::Number(Dim::CURVATURE), [-INF, INF], "Virtual steering `sigma = tan(phi)/b`, the rear contact path's curvature, 1/m.";
+    Speed = "speed" | "v_r", SignalKind::Number(Dim::SPEED), [-INF, INF], "Rear wheel speed `v_r`, m/s.";
+    Yaw = "yaw" | "theta", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Yaw `theta`, rad.";
     X = "x", SignalKind::Number(Dim::LENGTH), [-INF, INF], "Rear contact position x, m.";
     Y = "y", SignalKind::Number(Dim::LENGTH), [-INF, INF], "Rear contact position y, m.";
     Pitch = "pitch", SignalKind::Number(Dim::ANGLE), [-PI, PI], "Pitch about the rear contact (wheelie), rad.";
-    PitchRate = "pitch_rate", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Pitch rate, rad/s.";
-    Balancer2 = "balancer2", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Second (sagittal) balancer axis angle, rad.";
+    PitchRate = "pitch_rate" | "pitch_dot", SignalKind::Number(Dim::ANGULAR_RATE), [-INF, INF], "Pitch rate, rad/s.";
+    Balancer2 = "balancer2" | "beta2", SignalKind::Number(Dim::ANGLE), [-INF, INF], "Second (sagittal) balancer axis angle, rad.";
     Shift = "shift", SignalKind::Number(Dim::LENGTH), [-INF, INF], "Balancer mass distance from its joint (linear motor), m.";
     Distance = "distance", SignalKind::Number(Dim::LENGTH), [0.0, INF], "Distance travelled by the rear contact since the start of the run, m.";
     DistanceInMode = "distance_in_mode", SignalKind::Number(Dim::LENGTH), [0.0, INF], "Distance travelled since the active mode was entered, m.";
@@ -92,9 +98,12 @@ signals! {
 }
 
 impl Signal {
-    /// The signal named `name`.
+    /// The signal named `name` (its mission name or its thesis symbol).
     pub fn from_name(name: &str) -> Option<Signal> {
-        Signal::ALL.iter().copied().find(|s| s.name() == name)
+        Signal::ALL
+            .iter()
+            .copied()
+            .find(|s| s.name() == name || s.alias() == Some(name))
     }
 
     /// Index in [`SignalValues`].
@@ -157,5 +166,21 @@ mod tests {
             assert_eq!(Signal::from_name(s.name()), Some(*s));
         }
         assert_eq!(Signal::from_name("rol"), None);
+    }
+
+    /// A thesis symbol names the same signal as the mission's word, and is the field the
+    /// log writes for it (`/estimate`'s `alpha` is `roll`): one name per thing, read either
+    /// way. No alias is another signal's name.
+    #[test]
+    fn thesis_symbols_are_aliases() {
+        assert_eq!(Signal::from_name("alpha"), Some(Signal::Roll));
+        assert_eq!(Signal::from_name("beta_dot"), Some(Signal::BalancerRate));
+        assert_eq!(Signal::from_name("sigma"), Some(Signal::Steering));
+        assert_eq!(Signal::from_name("v_r"), Some(Signal::Speed));
+        for s in Signal::ALL {
+            if let Some(a) = s.alias() {
+                assert!(Signal::ALL.iter().all(|o| o.name() != a), "{a}");
+            }
+        }
     }
 }
