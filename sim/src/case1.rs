@@ -7,7 +7,7 @@
 
 use crate::ode::OdeSystem;
 use crate::params::ModelParams;
-use crate::trig::sin_cos;
+use crate::trig::sin_cos_n;
 
 /// Indices of the case-1 state.
 pub mod ix {
@@ -52,7 +52,8 @@ impl BalancerOnly {
     /// multiplier (0 when unlocked; the constraint torque is `-lambda`).
     #[inline(always)]
     pub fn accelerations(&self, x: &[f64; 4]) -> (f64, f64, f64) {
-        self.accelerations_with(x, sin_cos(x[0]), sin_cos(x[1]))
+        let (ta, tb) = angles(x);
+        self.accelerations_with(x, ta, tb)
     }
 
     /// [`BalancerOnly::accelerations`] given `(sin, cos)` of `alpha` and of `beta` (shared
@@ -109,10 +110,11 @@ impl BalancerOnly {
     }
 
     /// Total energy `T + V` (MODEL-NOTES.md, case 1), J. With the right-hand side's
-    /// `sin_cos`, as `draisine model response` evaluates it at every output sample.
+    /// `sin_cos` pair, as `draisine model response` evaluates it at every output sample.
     #[inline]
     pub fn energy(&self, x: &[f64; 4]) -> f64 {
-        self.energy_with(x, sin_cos(x[0]), sin_cos(x[1]))
+        let (ta, tb) = angles(x);
+        self.energy_with(x, ta, tb)
     }
 
     /// [`BalancerOnly::energy`] given `(sin, cos)` of `alpha` and of `beta`.
@@ -135,6 +137,13 @@ impl BalancerOnly {
         let v = p.m * p.g * p.h * ca + p.m_b * p.g * (p.l * ca + p.h_b * cab);
         t + v
     }
+}
+
+/// `((sin, cos) of alpha, (sin, cos) of beta)`, the pair evaluated at once.
+#[inline(always)]
+pub(crate) fn angles(x: &[f64; 4]) -> ((f64, f64), (f64, f64)) {
+    let ([sa, sb], [ca, cb]) = sin_cos_n([x[0], x[1]]);
+    ((sa, ca), (sb, cb))
 }
 
 impl OdeSystem<4> for BalancerOnly {

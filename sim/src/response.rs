@@ -6,7 +6,6 @@ use crate::case1::{self, BalancerOnly};
 use crate::full::{self, FullModel, Locks};
 use crate::ode::{Dopri5, Dopri5Options, OdeError, OdeSystem, rk4_step_from};
 use crate::params::ModelParams;
-use crate::trig::sin_cos;
 
 /// Which model a response runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,7 +55,7 @@ impl Conservative<4> for BalancerOnly {
 
     #[inline(always)]
     fn rhs_and_energy(&self, _t: f64, x: &[f64; 4]) -> ([f64; 4], f64) {
-        let (ta, tb) = (sin_cos(x[0]), sin_cos(x[1]));
+        let (ta, tb) = case1::angles(x);
         let (add, bdd, _) = self.accelerations_with(x, ta, tb);
         ([x[2], x[3], add, bdd], self.energy_with(x, ta, tb))
     }
