@@ -83,7 +83,6 @@ pub fn clamp_to_limits(robot: &Robot, c: &Command) -> Command {
         tau_b2: c.tau_b2,
         shift_target: c.shift_target.clamp(l.shift_min, l.shift_max),
         brake: c.brake,
-        wheelie: c.wheelie,
     }
 }
 

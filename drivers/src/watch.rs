@@ -14,7 +14,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use draisine_engine::record::{Event, EventKind, Recorder, TickRecord};
-use draisine_engine::{Command, Observation, Plant, PlantError};
+use draisine_engine::{Command, Observation, Plant, PlantConfig, PlantError};
 
 use crate::plant::{RobotPlant, TROUBLE_LOG_CAPACITY, TroubleChange};
 use crate::transport::CanBus;
@@ -66,6 +66,10 @@ impl<B: CanBus> Watched<'_, B> {
 impl<B: CanBus> Plant for Watched<'_, B> {
     fn observe(&mut self) -> Observation {
         self.plant.observe()
+    }
+
+    fn enter_mode(&mut self, config: &PlantConfig) {
+        self.plant.enter_mode(config);
     }
 
     fn actuate(&mut self, command: &Command) {

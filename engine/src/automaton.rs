@@ -1,17 +1,18 @@
 //! The compiled mission: a hybrid automaton in a petgraph graph.
 //!
-//! Nodes are [`Mode`]s (a behaviour spec, an invariant, whether the mode ends the run);
-//! edges are [`Transition`]s (a guard with its dwell, a priority, a reset). Failsafes
-//! hold in every mode, so they are kept beside the graph ([`Automaton::failsafes`]) rather
-//! than as an edge out of every node; [`Automaton::edges_with_failsafes`] gives both for
-//! analyses. Two modes always exist: the mission's end (`done`, outcome `completed`) and
-//! the safe stop (`safe_stop`).
+//! Nodes are [`Mode`]s (a behaviour spec, the plant configuration it needs, an invariant,
+//! whether the mode ends the run); edges are [`Transition`]s (a guard with its dwell, a
+//! priority, a reset). Failsafes hold in every mode, so they are kept beside the graph
+//! ([`Automaton::failsafes`]) rather than as an edge out of every node;
+//! [`Automaton::edges_with_failsafes`] gives both for analyses. Two modes always exist:
+//! the mission's end (`done`, outcome `completed`) and the safe stop (`safe_stop`).
 
 use petgraph::graph::{DiGraph, EdgeIndex, NodeIndex};
 use petgraph::visit::EdgeRef;
 
 use crate::mission::guard::{CompiledGuard, Guard};
 use crate::mission::spec::BehaviourSpec;
+use crate::plant::PlantConfig;
 
 /// How a run ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -101,6 +102,9 @@ pub struct Mode {
     pub name: String,
     /// What its behaviour must do.
     pub spec: BehaviourSpec,
+    /// What the plant must be set up as while the mode runs (the wheelie plant for a
+    /// wheelie's phases), from `spec`; the runner hands it to the plant on entry.
+    pub plant: PlantConfig,
     /// A condition that must hold while in the mode; if it fails, the robot goes to the
     /// safe stop (a failed invariant is a failsafe).
     pub invariant: Option<GuardCode>,

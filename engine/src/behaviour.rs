@@ -99,8 +99,7 @@ pub trait Behaviour: Send {
     }
 }
 
-/// Take each channel of `from` that `channels` names into `into`; `into.wheelie` says
-/// whether `channels` holds the wheelie's own channel, `TAU_B2` ([`Command::wheelie`]).
+/// Take each channel of `from` that `channels` names into `into`.
 pub fn merge_channels(into: &mut Command, from: &Command, channels: Channels) {
     if channels.contains(Channels::TAU_B) {
         into.tau_b = from.tau_b;
@@ -115,7 +114,6 @@ pub fn merge_channels(into: &mut Command, from: &Command, channels: Channels) {
     if channels.contains(Channels::TAU_B2) {
         into.tau_b2 = from.tau_b2;
     }
-    into.wheelie = channels.contains(Channels::TAU_B2);
     if channels.contains(Channels::SHIFT) {
         into.shift_target = from.shift_target;
     }
@@ -135,7 +133,6 @@ mod tests {
             tau_b2: 4.0,
             shift_target: 5.0,
             brake: true,
-            wheelie: true,
         };
         merge_channels(&mut into, &from, Channels::TAU_B | Channels::F_R);
         assert_eq!(into.tau_b, 1.0);
@@ -144,26 +141,6 @@ mod tests {
         assert!(into.brake);
         assert_eq!(into.tau_b2, 0.0);
         assert_eq!(into.shift_target, 0.0);
-        assert!(
-            !into.wheelie,
-            "the flag follows the channel set, not the behaviour"
-        );
-    }
-
-    /// The wheelie flag is the `TAU_B2` channel's: set exactly when the behaviour drives
-    /// the second balancer axis, whatever the behaviour wrote.
-    #[test]
-    fn merge_sets_the_wheelie_flag_from_tau_b2() {
-        let mut into = Command::default();
-        let from = Command::default();
-        merge_channels(
-            &mut into,
-            &from,
-            Channels::TAU_B | Channels::F_R | Channels::TAU_B2,
-        );
-        assert!(into.wheelie);
-        merge_channels(&mut into, &from, Channels::TAU_B | Channels::F_R);
-        assert!(!into.wheelie);
     }
 
     #[test]

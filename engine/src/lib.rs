@@ -31,4 +31,4 @@ pub use behaviour::{Behaviour, BehaviourStatus, Channels, Reference};
 pub use draisine_source as source;
 pub use estimate::{Estimator, Measurement};
 
-pub use plant::{Command, DriveState, Health, Observation, Plant, PlantError};
+pub use plant::{Command, DriveState, Health, Observation, Plant, PlantConfig, PlantError};

@@ -178,7 +178,6 @@ impl Limits {
                 lo
             },
             brake: c.brake,
-            wheelie: c.wheelie,
         };
         if bad {
             out.brake = true;
@@ -201,7 +200,6 @@ mod tests {
             tau_b2: 1.0,
             shift_target: 9.0,
             brake: false,
-            wheelie: true,
         });
         assert!(changed);
         assert_eq!(c.tau_b, l.max_tau_b_nm);
@@ -210,7 +208,6 @@ mod tests {
         assert!(c.brake, "a non-finite command brakes");
         assert_eq!(c.tau_b2, 1.0);
         assert_eq!(c.shift_target, l.shift_range_m.1);
-        assert!(c.wheelie, "the wheelie flag passes through");
         let ok = Command {
             tau_b: 1.0,
             ..Command::default()

@@ -1,4 +1,5 @@
-//! The [`Plant`] trait and the data that crosses it: [`Observation`] in, [`Command`] out.
+//! The [`Plant`] trait and the data that crosses it: [`Observation`] in, [`Command`] out,
+//! and the [`PlantConfig`] of each mode as it is entered.
 //!
 //! Symbols follow the thesis (Keo 2010, chapter 2): roll `alpha` (frame from vertical,
 //! positive to the right seen from behind, as in Fig. 2.7), balancer angle `beta` relative
@@ -119,11 +120,19 @@ pub struct Command {
     pub shift_target: f64,
     /// Brake the rear wheel (safe stop).
     pub brake: bool,
-    /// The active behaviour runs the wheelie: it drives the second balancer axis
-    /// (`Channels::TAU_B2`), which only the wheelie has. Set by
-    /// [`crate::behaviour::merge_channels`] from the behaviour's channel set, so no
-    /// behaviour sets it by hand. The simulator integrates its wheelie plant while it is
-    /// set (and until the front wheel is down again); the robot ignores it.
+}
+
+/// What a mode needs the plant to be set up as, beyond the commands of its ticks: a part
+/// of the mode ([`crate::automaton::Mode::plant`]), fixed when the mission is lowered
+/// from the mode's behaviour spec, and handed to the plant when the mode is entered
+/// ([`Plant::enter_mode`]). It is the mode's, not a command's: a command holds for one
+/// tick, this for the whole mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PlantConfig {
+    /// The mode is a phase of a wheelie turn (`BehaviourSpec::Wheelie`): the front wheel
+    /// may lift and the second balancer axis is driven. The simulator runs its wheelie
+    /// plant from the first tick of such a mode until a mode without it has been entered
+    /// and the front wheel is down; the robot needs nothing for it.
     pub wheelie: bool,
 }
 
@@ -151,12 +160,19 @@ pub enum PlantError {
 
 /// The thing the engine drives: the simulator or the robot.
 ///
-/// One tick of the runtime calls `observe`, then `actuate` with the clamped command, then
-/// `advance` by the tick period. The simulator integrates its physics in `advance`; the
-/// robot waits for its next bus cycle there.
+/// One tick of the runtime calls `observe`, then — at the tick a mode is entered —
+/// `enter_mode` with that mode's configuration, then `actuate` with the clamped command,
+/// then `advance` by the tick period. The simulator integrates its physics in `advance`;
+/// the robot waits for its next bus cycle there.
 pub trait Plant {
     /// The current observation (estimated state and health) at the plant's current time.
     fn observe(&mut self) -> Observation;
+    /// A mode was entered (the initial mode at the first tick, then every transition and
+    /// failsafe): set the plant up as `config` says from the next `advance` on. The
+    /// default does nothing (the robot needs no set-up per mode).
+    fn enter_mode(&mut self, config: &PlantConfig) {
+        let _ = config;
+    }
     /// Apply a command; it holds until the next `actuate`.
     fn actuate(&mut self, command: &Command);
     /// Advance by `dt` seconds.

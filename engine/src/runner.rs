@@ -1,11 +1,11 @@
 //! The closed loop: a [`Plant`] (simulator or robot), the [`Runtime`], a [`Recorder`],
 //! and the [`Summary`] of a run.
 //!
-//! Each step of the loop observes the plant, ticks the runtime (which records), applies
-//! the clamped command and advances the plant by the tick period. A run ends when the
-//! runtime says so; a plant failure ends it as `fell`. Past `max_time_s` the runner asks
-//! for an abort (the robot safe-stops, outcome `aborted`), and gives up
-//! `ABORT_GRACE_S` later.
+//! Each step of the loop observes the plant, ticks the runtime (which records), tells the
+//! plant the configuration of a mode the tick entered, applies the clamped command and
+//! advances the plant by the tick period. A run ends when the runtime says so; a plant
+//! failure ends it as `fell`. Past `max_time_s` the runner asks for an abort (the robot
+//! safe-stops, outcome `aborted`), and gives up `ABORT_GRACE_S` later.
 //!
 //! The runner never reads a clock: the summary's `wall_time_s` is left empty for the
 //! caller (the CLI) to fill, so two runs of the same inputs give byte-identical
@@ -255,6 +255,11 @@ pub fn run<P: Plant + ?Sized>(
             );
             outcome = Outcome::Aborted;
             break;
+        }
+        // The one place the plant is told the mode: the initial one, every transition and
+        // failsafe.
+        if let Some(config) = &out.entered {
+            plant.enter_mode(config);
         }
         plant.actuate(&out.command);
         if let Err(e) = plant.advance(dt) {

@@ -25,7 +25,10 @@
 //!    *chattering*: it is reported ([`Event::Chattering`]) and the runtime stays in the
 //!    mode it reached.
 //! 6. **Bumpless transfer.** On entry the new mode's behaviour is reset from the current
-//!    observation ([`Behaviour::reset`]) unless the transition says `Resume`.
+//!    observation ([`Behaviour::reset`]) unless the transition says `Resume`. The tick
+//!    that enters a mode (the initial mode at the first tick) also returns the mode's
+//!    plant configuration ([`TickOutput::entered`]), for the plant before the tick's
+//!    command ([`crate::plant::Plant::enter_mode`]).
 //! 7. **One clamp.** The command of the active behaviour (only the channels it drives)
 //!    goes through [`Limits::clamp`] — the single place where commands meet the robot's
 //!    limits; a mission cannot bypass it.
@@ -43,7 +46,7 @@ use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
 use crate::limits::Limits;
 use crate::mission::signals::{Signal, SignalValues};
 use crate::mission::spec::BehaviourSpec;
-use crate::plant::{Command, Observation};
+use crate::plant::{Command, Observation, PlantConfig};
 use crate::record::{self, EventKind, Recorder, TickRecord};
 use crate::registry::{BehaviourRegistry, BuildContext};
 
@@ -106,6 +109,10 @@ pub struct TickOutput {
     pub command: Command,
     /// The active mode.
     pub mode: u16,
+    /// Set at the tick a mode was entered (the initial mode at the first tick, then every
+    /// tick that took a transition, a failsafe or a failed invariant): the plant
+    /// configuration of the mode the tick ends in, for [`crate::plant::Plant::enter_mode`].
+    pub entered: Option<PlantConfig>,
     /// Set when the run has ended.
     pub finished: Option<Outcome>,
 }
@@ -167,6 +174,8 @@ pub struct Runtime {
     abort_reported: bool,
     end_cause: Outcome,
     needs_reset: bool,
+    /// This tick entered a mode (see [`TickOutput::entered`]).
+    entered: bool,
     was_clamped: bool,
     started: bool,
     finished: Option<Outcome>,
@@ -370,6 +379,7 @@ impl Runtime {
             abort_reported: false,
             end_cause: Outcome::Failsafe,
             needs_reset: true,
+            entered: false,
             was_clamped: false,
             started: false,
             finished: None,
@@ -503,6 +513,7 @@ impl Runtime {
         self.distance_at_entry = self.distance;
         self.segment_done = false;
         self.needs_reset = reset == Reset::Restart;
+        self.entered = true;
         if reset == Reset::Restart {
             self.status = BehaviourStatus::default();
         }
@@ -577,6 +588,8 @@ impl Runtime {
         recorder: &mut dyn Recorder,
     ) -> TickOutput {
         self.events.len = 0;
+        // The initial mode is entered at the first tick.
+        self.entered = !self.started;
         if !self.started {
             self.started = true;
             self.entered_t = o.t_s;
@@ -681,6 +694,7 @@ impl Runtime {
         TickOutput {
             command,
             mode: self.mode,
+            entered: self.entered.then_some(self.automaton.graph[node].plant),
             finished: self.finished,
         }
     }

@@ -148,6 +148,41 @@ fn entry_resets_the_behaviour_unless_resumed() {
     assert_eq!(counter.load(Ordering::Relaxed), 3);
 }
 
+#[test]
+fn the_plant_is_told_each_mode_entered() {
+    // a → the wheelie's lift and turn → (the `late` failsafe, in the turn) safe stop: the
+    // plant hears of each mode at the tick it is entered, the initial one at the first,
+    // and needs the wheelie plant exactly in the wheelie's modes.
+    let text = mission(
+        r#"Balance(name: "a", duration: "1 s"),
+           WheelieTurn(name: "w", angle: "90 deg", direction: Left, speed: "0.2 m/s")"#,
+        "",
+    )
+    .replace(
+        r#"failsafes: ["#,
+        r#"failsafes: [Failsafe(name: "late", when: "time > 1.5 s", then: SafeStop), "#,
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut plant = ToyPlant::new();
+    let s = run(&mut rt, &mut plant);
+    assert_eq!(s.outcome, Outcome::Failsafe, "{}", s.to_text());
+    let names: Vec<&str> = s.modes.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["a", "w.lift", "w.turn", "safe_stop"],
+        "{}",
+        s.to_text()
+    );
+    let told: Vec<(f64, bool)> = plant.entered.iter().map(|(t, c)| (*t, c.wheelie)).collect();
+    let modes: Vec<(f64, bool)> = s
+        .modes
+        .iter()
+        .map(|m| (m.enter_s, m.name.starts_with("w.")))
+        .collect();
+    assert_eq!(told, modes);
+    assert_eq!(told[0], (0.0, false));
+}
+
 struct MaxTorque {
     requested: f64,
     applied: f64,

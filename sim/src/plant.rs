@@ -24,12 +24,13 @@
 //! [`SimPlant::with_wheelie`] also carries the wheelie plant of [`crate::wheelie`] (built
 //! from the run's model parameters and the robot's wheelie section) and integrates it
 //! instead of the full model while a wheelie runs:
-//! - **Trigger**: [`Command::wheelie`], which the engine sets when the active behaviour
-//!   drives the wheelie's own channel (the second balancer axis, `TAU_B2`). The first
-//!   tick with it set hands the state over to the wheelie plant (both wheels down); the
-//!   first tick without it *and* with the front wheel down hands it back (a mode that
-//!   leaves the wheelie with the front wheel up, a failsafe's safe stop, keeps the
-//!   wheelie plant until the front wheel lands).
+//! - **Trigger**: the [`PlantConfig`] of the mode entered ([`Plant::enter_mode`], which
+//!   the engine's runner calls on entry to each mode, before the tick's command): the
+//!   first `advance` after a wheelie mode was entered hands the state over to the
+//!   wheelie plant (both wheels down); every `advance` after another mode was entered
+//!   hands it back once the front wheel is down (a mode that leaves the wheelie with the
+//!   front wheel up, a failsafe's safe stop, keeps the wheelie plant until the front
+//!   wheel lands).
 //! - **In** (`[x, y, theta, alpha, beta, alpha', beta', v_r]` carried over): the wheel's
 //!   spin rate `v_r / r`, pitch, `beta2` and their rates 0, the yaw rate 0 (the steering
 //!   is locked straight in the wheelie plant, so `sigma`, `sigma'` are taken as 0: the
@@ -63,7 +64,9 @@
 use crate::robot::{LimitsSection, Robot};
 use draisine_engine::plant::{DriveState, Health};
 use draisine_engine::scenario::Scenario;
-use draisine_engine::{Command, Estimator, Measurement, Observation, Plant, PlantError};
+use draisine_engine::{
+    Command, Estimator, Measurement, Observation, Plant, PlantConfig, PlantError,
+};
 
 use crate::case1::BalancerOnly;
 use crate::disturb::{Effects, ScenarioRun};
@@ -174,6 +177,8 @@ pub struct SimPlant {
     measurement: Measurement,
     observation: Observation,
     wheelie: Option<Wheelie>,
+    /// The configuration of the mode last entered ([`Plant::enter_mode`]).
+    mode_config: PlantConfig,
 }
 
 /// The wheelie plant of a [`SimPlant`]: its model, and the plant while a wheelie runs.
@@ -258,6 +263,7 @@ impl SimPlant {
             measurement: Measurement::default(),
             observation: Observation::default(),
             wheelie: None,
+            mode_config: PlantConfig::default(),
         };
         plant.set_configuration(options.configuration);
         plant.restart();
@@ -761,6 +767,10 @@ impl Plant for SimPlant {
         self.observation
     }
 
+    fn enter_mode(&mut self, config: &PlantConfig) {
+        self.mode_config = *config;
+    }
+
     fn actuate(&mut self, command: &Command) {
         self.command = *command;
     }
@@ -790,11 +800,12 @@ impl Plant for SimPlant {
             } else {
                 c.shift_target.clamp(lim.shift_min, lim.shift_max)
             };
-        // The wheelie handovers (module docs): in on the first wheelie command, out on
-        // the first other one with the front wheel down.
-        if c.wheelie && !self.in_wheelie() {
+        // The wheelie handovers (module docs): in on the first tick of a wheelie mode,
+        // out on the first tick with the front wheel down once another mode was entered.
+        let wheelie = self.mode_config.wheelie;
+        if wheelie && !self.in_wheelie() {
             self.enter_wheelie()?;
-        } else if !c.wheelie
+        } else if !wheelie
             && self
                 .wheelie_plant()
                 .is_some_and(|wp| wp.contact() == Contact::BothWheels)
@@ -813,7 +824,6 @@ impl Plant for SimPlant {
             tau_b2,
             shift_target,
             brake: c.brake,
-            wheelie: in_wheelie,
         };
         let n = (dt / self.options.max_substep_s).ceil().max(1.0) as usize;
         let v0 = self.x[ix::V_R];

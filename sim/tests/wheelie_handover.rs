@@ -1,13 +1,14 @@
 //! The wheelie handover of `SimPlant` (sim/src/plant.rs, "The wheelie handover"): the
-//! state goes to the wheelie plant on the first wheelie command and comes back on the
-//! first other one with the front wheel down. Open-loop inputs only (the controllers are
+//! state goes to the wheelie plant on the first tick after a wheelie mode is entered
+//! (`Plant::enter_mode`, as the engine's runner calls it) and comes back on the first
+//! tick with the front wheel down after another mode is entered. Open-loop inputs only (the controllers are
 //! in draisine-behaviours; the closed loop through the engine is `tests/wheelie_sim.rs`
 //! of the draisine crate). Numbers: the robot file (`missions/robots/passol.ron`), its
 //! wheelie section (`passol-wheelie.ron` = `WheelieParams::default()`) and the
 //! derivations stated in each test.
 
 use draisine_engine::scenario::{Scenario, ScenarioItem, Trigger};
-use draisine_engine::{Command, Measurement, Observation, Plant};
+use draisine_engine::{Command, Measurement, Observation, Plant, PlantConfig};
 use draisine_sim::full::{FullModel, ix};
 use draisine_sim::robot::{Robot, load_str};
 use draisine_sim::wheelie::model::split;
@@ -63,10 +64,15 @@ fn riding_in(v: f64, seed: u64, wheelie: bool, items: Vec<ScenarioItem>) -> SimP
     p
 }
 
+/// The plant configuration of a wheelie mode.
+const WHEELIE: PlantConfig = PlantConfig { wheelie: true };
+/// The plant configuration of every other mode.
+const RIDING: PlantConfig = PlantConfig { wheelie: false };
+
+/// The command of a wheelie mode's tick: the rear wheel force `f_r`, nothing else.
 fn wheelie_command(f_r: f64) -> Command {
     Command {
         f_r,
-        wheelie: true,
         ..Command::default()
     }
 }
@@ -111,6 +117,7 @@ fn riding_in_and_out_is_continuous_and_only_the_wheel_spin_energy_changes() {
     // (2.26) with the steering straight and everything upright at rest: ½ (m + m_b) v².
     let m_tot = 51.2 + 10.39;
     assert!((t_full - 0.5 * m_tot * v * v).abs() < 1e-9, "{t_full}");
+    p.enter_mode(&WHEELIE);
     tick(&mut p, &wheelie_command(0.0));
     assert!(p.in_wheelie());
     let after = p.truth();
@@ -130,6 +137,7 @@ fn riding_in_and_out_is_continuous_and_only_the_wheel_spin_energy_changes() {
     // Dormand–Prince at rtol 1e-8 over 1 s.
     assert!(((t_1 + v_1) - (t_w + v_w)).abs() < 1e-6 * (t_w + v_w));
     let before = p.truth();
+    p.enter_mode(&RIDING);
     tick(&mut p, &Command::default());
     assert!(!p.in_wheelie());
     let after = p.truth();
@@ -165,9 +173,9 @@ struct Hop {
     t_entry: f64,
 }
 
-/// At 1 m/s: 1 s of riding, then a wheelie command with the rear wheel force at its
-/// limit (480 N, above the 456 N the lift-off needs: docs/wheelie.md) for 0.25 s, then
-/// none until the front wheel is down, then 1 s of riding again.
+/// At 1 m/s: 1 s of riding, then a wheelie mode with the rear wheel force at its limit
+/// (480 N, above the 456 N the lift-off needs: docs/wheelie.md) for 0.25 s, then none
+/// until the front wheel is down, then 1 s of riding again.
 fn hop(seed: u64) -> Hop {
     let mut p = riding(1.0, seed, true);
     let mut h = Hop {
@@ -185,6 +193,7 @@ fn hop(seed: u64) -> Hop {
         record(&mut p, &mut h);
     }
     h.t_entry = p.time();
+    p.enter_mode(&WHEELIE);
     for _ in 0..250 {
         tick(&mut p, &wheelie_command(480.0));
         record(&mut p, &mut h);
@@ -196,6 +205,7 @@ fn hop(seed: u64) -> Hop {
             break;
         }
     }
+    p.enter_mode(&RIDING);
     for _ in 0..1000 {
         tick(&mut p, &Command::default());
         record(&mut p, &mut h);
@@ -297,6 +307,7 @@ fn the_handover_is_refused_with_the_reason() {
         ObservationSource::PerfectState,
     )
     .with_wheelie(&WheelieParams::default());
+    out.enter_mode(&WHEELIE);
     out.actuate(&wheelie_command(0.0));
     let e = out.advance(DT).expect_err("mass out").to_string();
     assert!(
@@ -304,11 +315,13 @@ fn the_handover_is_refused_with_the_reason() {
         "{e}"
     );
     let mut none = riding(1.0, 0, false);
+    none.enter_mode(&WHEELIE);
     none.actuate(&wheelie_command(0.0));
     let e = none.advance(DT).expect_err("no section").to_string();
     assert!(e.contains("no wheelie section"), "{e}");
     let mut standing = riding(0.0, 0, true);
     standing.set_configuration(Configuration::BalancerOnly);
+    standing.enter_mode(&WHEELIE);
     standing.actuate(&wheelie_command(0.0));
     let e = standing.advance(DT).expect_err("standing").to_string();
     assert!(e.contains("BalancerOnly"), "{e}");
@@ -321,13 +334,18 @@ fn wheelie_ticks_do_not_allocate() {
     let mut p = riding(1.0, 2, true);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     ARMED.with(|a| a.set(true));
+    let mut mode = RIDING;
     for k in 0..3000 {
-        let c = match k {
-            0..250 => wheelie_command(480.0),
-            _ if p.in_wheelie() && !p.observe().front_contact => wheelie_command(0.0),
-            _ if k < 2000 => wheelie_command(0.0),
-            _ => Command::default(),
+        let (config, c) = match k {
+            0..250 => (WHEELIE, wheelie_command(480.0)),
+            _ if p.in_wheelie() && !p.observe().front_contact => (WHEELIE, wheelie_command(0.0)),
+            _ if k < 2000 => (WHEELIE, wheelie_command(0.0)),
+            _ => (RIDING, Command::default()),
         };
+        if config != mode {
+            mode = config;
+            p.enter_mode(&mode);
+        }
         tick(&mut p, &c);
     }
     ARMED.with(|a| a.set(false));
@@ -358,6 +376,7 @@ fn a_push_in_the_wheelie_changes_the_roll_momentum_by_its_impulse() {
         height_m: 0.8,
     }];
     let mut p = riding_in(0.0, 1, true, items);
+    p.enter_mode(&WHEELIE);
     for _ in 0..10 {
         tick(&mut p, &wheelie_command(0.0));
     }
@@ -392,6 +411,7 @@ fn wind_in_the_wheelie_adds_its_torque_to_the_roll_momentum() {
         until_s: f64::INFINITY,
     }];
     let mut p = riding_in(0.0, 1, true, items);
+    p.enter_mode(&WHEELIE);
     tick(&mut p, &wheelie_command(0.0));
     let (a0, _) = momenta(&p);
     for _ in 0..20 {

@@ -9,6 +9,8 @@ use petgraph::graph::{DiGraph, NodeIndex};
 use crate::automaton::{Automaton, Failsafe, Mode, Origin, Transition};
 use crate::mission::analyze::Plan;
 use crate::mission::ctx::Loc;
+use crate::mission::spec::BehaviourSpec;
+use crate::plant::PlantConfig;
 use crate::source::SourceFile;
 
 /// Build the automaton of a plan; `files` are the loaded files its places point into.
@@ -28,6 +30,7 @@ pub fn lower(plan: &Plan, files: &[SourceFile]) -> Automaton {
             graph.add_node(Mode {
                 name: m.name.clone(),
                 spec: m.spec.clone(),
+                plant: plant_config(&m.spec),
                 invariant: m.invariant.clone(),
                 terminal: m.terminal,
                 hold_s: m.hold_s,
@@ -69,5 +72,13 @@ pub fn lower(plan: &Plan, files: &[SourceFile]) -> Automaton {
         safe_stop: nodes[plan.safe_stop],
         failsafes,
         expect_safe_stop: plan.expect_safe_stop,
+    }
+}
+
+/// The plant configuration a mode of this spec needs: a wheelie's phases run on the
+/// wheelie plant, every other mode on both wheels.
+fn plant_config(spec: &BehaviourSpec) -> PlantConfig {
+    PlantConfig {
+        wheelie: matches!(spec, BehaviourSpec::Wheelie { .. }),
     }
 }

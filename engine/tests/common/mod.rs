@@ -14,7 +14,7 @@ use draisine_engine::behaviour::{Behaviour, BehaviourStatus, Channels, Reference
 use draisine_engine::limits::Limits;
 use draisine_engine::mission::path::Path;
 use draisine_engine::mission::spec::{BehaviourSpec, WheeliePhase};
-use draisine_engine::plant::{Command, Observation, Plant, PlantError};
+use draisine_engine::plant::{Command, Observation, Plant, PlantConfig, PlantError};
 use draisine_engine::registry::{BehaviourRegistry, BuildContext};
 
 /// Pendulum height, m, and mass, kg (Keo-sized: m h ≈ 51.2 kg × 0.42 m of Table 2.1).
@@ -38,6 +38,8 @@ pub struct ToyPlant {
     pub kicks: Vec<(f64, f64)>,
     /// Sensor age to report from this time on.
     pub stale_from: Option<f64>,
+    /// The plant configurations the plant was told ([`Plant::enter_mode`]), with the time.
+    pub entered: Vec<(f64, PlantConfig)>,
 }
 
 impl ToyPlant {
@@ -58,6 +60,9 @@ impl Plant for ToyPlant {
             o.health.imu_age_s = o.t_s - t0;
         }
         o
+    }
+    fn enter_mode(&mut self, config: &PlantConfig) {
+        self.entered.push((self.o.t_s, *config));
     }
     fn actuate(&mut self, c: &Command) {
         self.cmd = *c;
