@@ -79,7 +79,7 @@ pub enum DriveState {
 pub struct Health {
     /// Age of the newest IMU sample at the observation time, s.
     pub imu_age_s: f64,
-    /// Age of the newest wheel/joint encoder sample, s.
+    /// Age of the oldest encoder stream (balancer, steering, wheel) at the observation time, s.
     pub encoder_age_s: f64,
     /// Drive states, indexed by [`Actuator::index`].
     pub drives: [DriveState; Actuator::COUNT],

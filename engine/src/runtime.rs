@@ -478,6 +478,8 @@ impl Runtime {
             },
         );
         v.set(Signal::SensorAge, h.imu_age_s.max(h.encoder_age_s));
+        v.set(Signal::ImuAge, h.imu_age_s);
+        v.set(Signal::EncoderAge, h.encoder_age_s);
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
         v.set(Signal::BusErrors, f64::from(h.bus_errors));

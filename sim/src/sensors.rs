@@ -64,7 +64,8 @@ pub struct SensorModel {
     next_imu_s: f64,
     next_enc_s: f64,
     imu_stamp_s: f64,
-    enc_stamp_s: f64,
+    /// Newest sample of each encoder stream: balancer, steering, wheel.
+    enc_stamp_s: [f64; 3],
     last_due_s: f64,
     last: Measurement,
     prev_q: [f64; 4],
@@ -88,7 +89,7 @@ impl SensorModel {
             next_imu_s: f64::NEG_INFINITY,
             next_enc_s: f64::NEG_INFINITY,
             imu_stamp_s: f64::NEG_INFINITY,
-            enc_stamp_s: f64::NEG_INFINITY,
+            enc_stamp_s: [f64::NEG_INFINITY; 3],
             last_due_s: f64::NEG_INFINITY,
             last: Measurement::default(),
             prev_q: [f64::NAN; 4],
@@ -121,7 +122,8 @@ impl SensorModel {
     /// Record the truth at `truth.t_s` and produce the measurement the sensors give then.
     /// `faults` are the scenario's sensor faults (IMU, balancer, steering, wheel);
     /// `health` carries the drive states. Sensors that are due produce a new sample
-    /// (a dropped-out sensor does not: its age grows); the others repeat their last one.
+    /// (a dropped-out or frozen one does not: its age grows); the others repeat their last
+    /// one. The encoder age is the oldest encoder stream's.
     pub fn sample(
         &mut self,
         truth: Truth,
@@ -134,34 +136,31 @@ impl SensorModel {
         if t + 1e-12 >= self.next_imu_s {
             self.next_imu_s = next_due(self.next_imu_s, t, imu.rate_hz);
             let f = faults[0];
-            if !f.dropout {
+            // A frozen stream repeats its last frame, sample counter included: the
+            // computer sees no new sample, as in a dropout (the values are held either way).
+            if !f.dropout && !f.freeze {
                 self.imu_stamp_s = t;
-                if f.freeze {
-                    // Samples keep coming (the age stays small) with the held values.
-                } else {
-                    let late = self.at(t - imu.latency_s);
-                    let range = imu.gyro_range_deg_s.to_radians();
-                    let angle_sd = imu.angle_noise_deg.to_radians().hypot(f.noise);
-                    let gyro_sd = imu.gyro_noise_deg_s.to_radians().hypot(f.noise);
-                    let angle_bias = imu.angle_bias_deg.to_radians() + f.bias;
-                    let gyro_bias = imu.gyro_bias_deg_s.to_radians() + f.bias;
-                    let n = [
-                        self.gauss(),
-                        self.gauss(),
-                        self.gauss(),
-                        self.gauss(),
-                        self.gauss(),
-                    ];
-                    let m = &mut self.last;
-                    m.imu_roll = late.alpha + angle_bias + angle_sd * n[0];
-                    m.imu_roll_rate =
-                        (late.alpha_dot + gyro_bias + gyro_sd * n[1]).clamp(-range, range);
-                    m.imu_yaw_rate =
-                        (late.yaw_rate + gyro_bias + gyro_sd * n[2]).clamp(-range, range);
-                    m.imu_pitch = late.pitch + angle_bias + angle_sd * n[3];
-                    m.imu_pitch_rate =
-                        (late.pitch_rate + gyro_bias + gyro_sd * n[4]).clamp(-range, range);
-                }
+                let late = self.at(t - imu.latency_s);
+                let range = imu.gyro_range_deg_s.to_radians();
+                let angle_sd = imu.angle_noise_deg.to_radians().hypot(f.noise);
+                let gyro_sd = imu.gyro_noise_deg_s.to_radians().hypot(f.noise);
+                let angle_bias = imu.angle_bias_deg.to_radians() + f.bias;
+                let gyro_bias = imu.gyro_bias_deg_s.to_radians() + f.bias;
+                let n = [
+                    self.gauss(),
+                    self.gauss(),
+                    self.gauss(),
+                    self.gauss(),
+                    self.gauss(),
+                ];
+                let m = &mut self.last;
+                m.imu_roll = late.alpha + angle_bias + angle_sd * n[0];
+                m.imu_roll_rate =
+                    (late.alpha_dot + gyro_bias + gyro_sd * n[1]).clamp(-range, range);
+                m.imu_yaw_rate = (late.yaw_rate + gyro_bias + gyro_sd * n[2]).clamp(-range, range);
+                m.imu_pitch = late.pitch + angle_bias + angle_sd * n[3];
+                m.imu_pitch_rate =
+                    (late.pitch_rate + gyro_bias + gyro_sd * n[4]).clamp(-range, range);
             }
         }
         let enc = self.spec.encoders;
@@ -174,7 +173,6 @@ impl SensorModel {
                 tau * enc.wheel_radius_m / enc.wheel_counts_per_rev,
             ];
             let raw = [truth.beta, truth.phi, truth.wheel_distance];
-            let mut any = false;
             for k in 0..3 {
                 let f = faults[k + 1];
                 let pos = quantise(raw[k], steps[k]);
@@ -185,13 +183,11 @@ impl SensorModel {
                     0.0
                 };
                 self.prev_q[k] = pos;
-                if f.dropout {
+                // Dropped or frozen (its counter repeats): no new sample, the stream ages.
+                if f.dropout || f.freeze {
                     continue;
                 }
-                any = true;
-                if f.freeze {
-                    continue;
-                }
+                self.enc_stamp_s[k] = t;
                 let noise = if f.noise > 0.0 {
                     f.noise * self.gauss()
                 } else {
@@ -220,15 +216,17 @@ impl SensorModel {
             }
             self.last.shift = quantise(truth.shift, enc.shift_resolution_m);
             self.last_due_s = t;
-            if any {
-                self.enc_stamp_s = t;
-            }
         }
         let mut m = self.last;
         m.t_s = t;
         m.health = health;
         m.health.imu_age_s = t - self.imu_stamp_s + imu.latency_s;
-        m.health.encoder_age_s = t - self.enc_stamp_s;
+        // The oldest encoder stream: one encoder gone is a stale encoder.
+        let oldest = self
+            .enc_stamp_s
+            .iter()
+            .fold(f64::INFINITY, |a, &b| a.min(b));
+        m.health.encoder_age_s = t - oldest;
         m.front_contact = truth.front_contact;
         m
     }
@@ -239,7 +237,7 @@ impl SensorModel {
         self.next_imu_s = f64::NEG_INFINITY;
         self.next_enc_s = f64::NEG_INFINITY;
         self.imu_stamp_s = f64::NEG_INFINITY;
-        self.enc_stamp_s = f64::NEG_INFINITY;
+        self.enc_stamp_s = [f64::NEG_INFINITY; 3];
         self.last_due_s = f64::NEG_INFINITY;
         self.last = Measurement::default();
         self.prev_q = [f64::NAN; 4];

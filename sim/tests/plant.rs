@@ -356,6 +356,47 @@ fn imu_dropout_ages_and_freeze_holds() {
     assert!(worst_age > 0.045, "{worst_age}");
 }
 
+/// Issue 18: a frozen stream repeats its sample counter, so the computer sees it age as a
+/// dropped one (before, a frozen IMU kept `imu_age_s` at its 2 ms latency and the robot
+/// balanced on a stale roll); one encoder gone ages `encoder_age_s` although the others
+/// still sample (before, any fresh encoder kept the age small).
+#[test]
+fn frozen_imu_and_one_dropped_encoder_age() {
+    for (sensor, fault) in [
+        (Sensor::Imu, SensorFault::Freeze),
+        (Sensor::WheelEncoder, SensorFault::Dropout),
+        (Sensor::SteeringEncoder, SensorFault::Freeze),
+    ] {
+        let items = vec![ScenarioItem::Sensor {
+            sensor,
+            fault,
+            at: Trigger::AtTime(0.05),
+            duration_s: 0.05,
+        }];
+        let mut p = plant(Configuration::BalancerOnly, items, 0);
+        hanging(&mut p);
+        let mut worst: f64 = 0.0;
+        for k in 1..=150 {
+            p.advance(1e-3).unwrap();
+            let h = p.measurement().health;
+            let age = if sensor == Sensor::Imu {
+                h.imu_age_s
+            } else {
+                h.encoder_age_s
+            };
+            let t = k as f64 * 1e-3;
+            if (0.052..0.1).contains(&t) {
+                worst = worst.max(age);
+            }
+            if t > 0.104 {
+                assert!(age < 0.005, "{sensor:?} {fault:?} recovered at {t}: {age}");
+            }
+        }
+        // 50 ms without a new sample (less one sample period of 2 ms at 500 Hz).
+        assert!(worst > 0.045, "{sensor:?} {fault:?}: worst age {worst}");
+    }
+}
+
 #[test]
 fn actuator_faults() {
     let fault = |f| {

@@ -86,6 +86,8 @@ signals! {
     Progress = "progress", SignalKind::Number(Dim::LENGTH), [-INF, INF], "Progress along the active mode's path segment, m.";
     PathError = "path_error", SignalKind::Number(Dim::LENGTH), [0.0, INF], "Distance of the rear contact from the active path, m (0 without a path).";
     SensorAge = "sensor_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the oldest sensor stream (IMU, encoders), s.";
+    ImuAge = "imu_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest IMU sample (a frozen stream, whose sample counter repeats, ages as a dropped one), s.";
+    EncoderAge = "encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the oldest encoder stream (balancer, steering, wheel), s.";
     DriveFault = "drive_fault", SignalKind::Flag, [0.0, 1.0], "Some drive reports a fault.";
     HeartbeatLost = "heartbeat_lost", SignalKind::Flag, [0.0, 1.0], "A bus node missed its heartbeat (robot only).";
     FrontContact = "front_contact", SignalKind::Flag, [0.0, 1.0], "The front wheel touches the ground.";
