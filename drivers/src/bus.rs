@@ -246,6 +246,20 @@ pub enum SensorSignal {
     FrontContact,
 }
 
+impl SensorSignal {
+    /// Whether the IMU measures it.
+    pub fn is_imu(self) -> bool {
+        matches!(
+            self,
+            SensorSignal::ImuRoll
+                | SensorSignal::ImuRollRate
+                | SensorSignal::ImuYawRate
+                | SensorSignal::ImuPitch
+                | SensorSignal::ImuPitchRate
+        )
+    }
+}
+
 /// Raw field types, little-endian.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FieldKind {

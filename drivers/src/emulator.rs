@@ -50,6 +50,13 @@ pub const NODE_LATENCY_S: f64 = 50e-6;
 /// SYNC periods without a SYNC after which an enabled emulated drive faults
 /// (EMCY 0x8100, communication), as drives with SYNC monitoring do.
 pub const SYNC_LOSS_PERIODS: f64 = 10.0;
+
+/// An emulated IMU sends a frame only for a sample its sensor model took: when the
+/// simulated IMU's newest sample is older than this many SYNC periods (a dropout or a
+/// freeze in the scenario), its frames stop, as a real IMU's do. A healthy IMU's age is
+/// its latency plus at most one sample period (2 + 2 ms for passol.ron's 500 Hz IMU
+/// against a 2 ms SYNC), so 5 periods never withholds a sample that was taken.
+pub const IMU_STALE_PERIODS: f64 = 5.0;
 /// Braking gain of the rear drive's quick stop, N·m per rad/s of wheel speed (up to
 /// its torque limit): a quick stop that stops a 60 kg robot from 3 m/s in about 1 s.
 pub const QUICK_STOP_GAIN_NM_PER_RAD_S: f64 = 30.0;
@@ -848,12 +855,17 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
                 d.send_tpdos(t, out);
             }
         }
+        let imu_stale = truth.health.imu_age_s > IMU_STALE_PERIODS * self.sync_period_s;
         for i in 0..self.sensors.len() {
             let node = self.sensors[i].common.node;
             if self.sensors[i].common.nmt != NmtState::Operational || self.silent(node, t) {
                 continue;
             }
             for f in &self.sensors[i].layout.frames {
+                let imu_frame = f.fields.iter().any(|x| x.signal.is_imu());
+                if imu_frame && imu_stale {
+                    continue;
+                }
                 let mut data = [0u8; 8];
                 for x in &f.fields {
                     let v = match x.signal {

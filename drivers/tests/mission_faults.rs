@@ -343,3 +343,18 @@ fn a_bus_error_failsafe_fires_on_bus_off_before_the_samples_go_stale() {
     let r = run_mission_file(&path, vec![bus(BusFaultKind::BusOff)], 1);
     assert_failsafe(&r, "bus", "CAN controller bus-off");
 }
+
+/// Issue 18: the emulator's IMU sends a frame only for a sample its sensor model took, so
+/// sensor-fault.ron's `SensorFault(sensor: Imu, fault: Dropout, at: "6 s")` stops the IMU's
+/// frames and the drivers see the stream age (before, the emulated IMU kept sending frozen
+/// values, no failsafe fired and the run "completed"). `sensor_stale` is
+/// `sensor_age > 50 ms`; the emulator withholds frames once the sample is 5 SYNC periods
+/// (10 ms) old, so the failsafe fires within 6 s + 60 ms and a cycle.
+#[test]
+fn an_imu_dropout_on_the_emulated_robot_ends_in_sensor_stale() {
+    let r = run_mission("sensor-fault.ron", vec![], 1);
+    assert_eq!(r.failsafe_name(), "sensor_stale", "{}", r.text());
+    assert!(r.cause().contains("IMU stale"), "{}", r.text());
+    let (t, _) = r.failsafe.clone().unwrap_or_default();
+    assert!(t > 6.0 && t <= 6.0 + 0.060 + 0.002, "{}", r.text());
+}
