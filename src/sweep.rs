@@ -285,7 +285,7 @@ pub struct SegmentResult {
     pub duration_s: f64,
     /// RMS lateral path error in it, m.
     pub path_error_rms_m: f64,
-    /// Largest |roll| in it, degrees.
+    /// Largest |roll| in it, degrees (the true roll where the plant knows it).
     pub max_abs_roll_deg: f64,
 }
 
@@ -305,8 +305,11 @@ pub struct RunResult {
     pub sim_time_s: f64,
     /// Distance travelled, m.
     pub distance_m: f64,
-    /// Largest |roll|, degrees.
+    /// Largest true |roll|, degrees (the run's summary's `max_abs_roll_deg`).
     pub max_abs_roll_deg: f64,
+    /// Largest |roll| of the estimate, degrees (absent from records written before it).
+    #[serde(default)]
+    pub max_abs_roll_est_deg: f64,
     /// RMS lateral path error, m.
     pub path_error_rms_m: f64,
     /// Largest lateral path error, m.
@@ -394,7 +397,9 @@ impl Recorder for SegmentRecorder {
         }
         let a = &mut self.acc[self.current];
         a.ticks += 1;
-        a.max_abs_roll = a.max_abs_roll.max(tick.observation.alpha.abs());
+        // The true roll where the plant knows it, as the run's summary.
+        let alpha = tick.truth.as_ref().unwrap_or(&tick.observation).alpha;
+        a.max_abs_roll = a.max_abs_roll.max(alpha.abs());
         if tick.status.tracks_path {
             a.tracked += 1;
             a.sq_sum += tick.status.lateral_error_m * tick.status.lateral_error_m;
@@ -792,6 +797,7 @@ mod tests {
                 sim_time_s: 10.0,
                 distance_m: 20.0 * b,
                 max_abs_roll_deg: m / 10.0,
+                max_abs_roll_est_deg: m / 12.0,
                 path_error_rms_m: err,
                 path_error_max_m: 2.0 * err,
                 segments: vec![

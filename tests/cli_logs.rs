@@ -372,6 +372,44 @@ fn review_json_has_every_key_of_the_sim_summary() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `review --json` and `--summary-json` give the same value for every key they share, from
+/// the same source (the true state where the log has it): a run whose safe stop holds, and
+/// one that falls in its safe stop while its estimate stays upright (issue 18). Only the
+/// wall time differs (the log keeps none).
+#[test]
+fn review_and_summary_give_the_same_value_for_every_shared_key() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (mission, outcome) in [
+        ("missions/sensor-fault.ron", "failsafe"),
+        ("tests/missions/imu-dropout.ron", "fell"),
+    ] {
+        let dir = temp_dir("same-values");
+        let log = dir.join("run.mcap");
+        let summary = dir.join("summary.json");
+        let out = Command::new(env!("CARGO_BIN_EXE_draisine"))
+            .arg("sim")
+            .arg(root.join(mission))
+            .args(["--seed", "1", "-q", "--log"])
+            .arg(&log)
+            .arg("--summary-json")
+            .arg(&summary)
+            .output()
+            .expect("the sim runs");
+        let mut sim: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary"))
+                .expect("JSON");
+        assert_eq!(sim["outcome"], outcome, "{mission}: {}", text(&out.stdout));
+        let out = draisine(&["review", log.to_str().expect("utf-8 path"), "--json"]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let review: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        sim["wall_time_s"] = serde_json::Value::Null;
+        for k in keys(&sim) {
+            assert_eq!(sim[&k], review[&k], "{mission}: {k}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
 /// A log written over an earlier one replaces it whole: the earlier file is moved aside
 /// and deleted (McapRecorder::create), nothing of it is left beside the new one, and the
 /// new log reads back complete.

@@ -37,6 +37,7 @@ fn every_example_mission_ends_as_it_declares() {
             "wall_time_s",
             "distance_m",
             "max_abs_roll_deg",
+            "max_abs_roll_est_deg",
             "path_error_rms_m",
             "path_error_max_m",
         ] {
@@ -44,6 +45,49 @@ fn every_example_mission_ends_as_it_declares() {
         }
         assert!(s["modes"].as_array().is_some_and(|m| !m.is_empty()));
         assert!(s["events"].is_array());
+    }
+}
+
+#[test]
+fn a_fall_the_estimate_does_not_see_ends_fell() {
+    // Issue 18: after an IMU freeze (nothing the robot checks sees it) or a dropout (the
+    // safe stop then balances blind) the frame falls while the estimate stays upright.
+    // The simulator knows the true roll: the run ends `fell`, exit 1, the summary's
+    // max |roll| is the true one and the estimate's stands beside it. Before, the freeze
+    // printed `completed` (max |roll| 1.38°) and the dropout its declared safe stop.
+    for (mission, failsafe) in [
+        ("imu-freeze", None),
+        (
+            "imu-dropout",
+            Some("after failsafe sensor_stale: sensor_age > 50 ms"),
+        ),
+    ] {
+        let json = scratch(&format!("{mission}.json"));
+        let (code, out, err) = draisine(&[
+            "sim",
+            &format!("tests/missions/{mission}.ron"),
+            "--seed",
+            "1",
+            "-q",
+            "--summary-json",
+            json.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 1, "{mission}: {out}{err}");
+        let s = summary(&json);
+        assert_eq!(s["outcome"], "fell", "{mission}: {out}");
+        assert_eq!(s["expected"], false, "{mission}: {out}");
+        let roll = s["max_abs_roll_deg"].as_f64().unwrap();
+        let est = s["max_abs_roll_est_deg"].as_f64().unwrap();
+        assert!(roll > 30.0, "{mission}: {out}");
+        assert!(est < 5.0, "{mission}: {out}");
+        let end = s["events"].as_array().unwrap().last().unwrap()["detail"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert!(end.starts_with("fell: the true |roll|"), "{mission}: {end}");
+        if let Some(f) = failsafe {
+            assert!(end.contains(f), "{mission}: {end}");
+        }
     }
 }
 

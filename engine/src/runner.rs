@@ -20,6 +20,17 @@ use crate::runtime::{Event, Runtime};
 /// Time given to the safe stop after a time-limit abort, s.
 pub const ABORT_GRACE_S: f64 = 30.0;
 
+/// `t_s` at the resolution of a log's timestamps (MCAP nanoseconds, as `draisine-log`
+/// writes and reads them: `round(t 1e9)` ns, read back as `ns 1e-9` s). The summary's times
+/// are given so, and a review of the run's log gives the same numbers.
+pub fn log_time(t_s: f64) -> f64 {
+    if t_s.is_finite() && t_s > 0.0 {
+        ((t_s * 1e9).round() as u64) as f64 * 1e-9
+    } else {
+        0.0
+    }
+}
+
 /// Settings of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunConfig {
@@ -79,8 +90,11 @@ pub struct Summary {
     pub wall_time_s: Option<f64>,
     /// Distance travelled by the rear contact, m.
     pub distance_m: f64,
-    /// Largest |roll|, degrees.
+    /// Largest |roll|, degrees: the true roll where the plant knows it (the simulator, the
+    /// emulated robot), else the estimate's.
     pub max_abs_roll_deg: f64,
+    /// Largest |roll| of the estimate the behaviours used, degrees.
+    pub max_abs_roll_est_deg: f64,
     /// RMS of the path error over ticks that track a path, m.
     pub path_error_rms_m: f64,
     /// Largest path error, m.
@@ -113,6 +127,7 @@ impl SummaryBuilder {
                 wall_time_s: None,
                 distance_m: 0.0,
                 max_abs_roll_deg: 0.0,
+                max_abs_roll_est_deg: 0.0,
                 path_error_rms_m: 0.0,
                 path_error_max_m: 0.0,
                 modes: Vec::with_capacity(64),
@@ -125,6 +140,7 @@ impl SummaryBuilder {
     }
 
     fn event(&mut self, t_s: f64, kind: EventKind, detail: String) {
+        let t_s = log_time(t_s);
         self.summary.events.push(EventEntry { t_s, kind, detail });
     }
 
@@ -140,9 +156,10 @@ impl SummaryBuilder {
         self.event(t_s, kind, detail);
     }
 
-    /// Fold in the tick the runtime just did on `obs`.
-    pub fn update(&mut self, obs: &Observation, runtime: &Runtime) {
-        let t = obs.t_s;
+    /// Fold in the tick the runtime just did on `obs` (`truth`: the plant's true state,
+    /// when it knows it).
+    pub fn update(&mut self, obs: &Observation, truth: Option<&Observation>, runtime: &Runtime) {
+        let t = log_time(obs.t_s);
         self.last_t = t;
         let events = runtime.events();
         if self.summary.modes.is_empty() {
@@ -161,9 +178,14 @@ impl SummaryBuilder {
                 exit_s: t,
             });
         }
-        let roll = obs.alpha.abs().to_degrees();
-        if roll > self.summary.max_abs_roll_deg {
-            self.summary.max_abs_roll_deg = roll;
+        let est = obs.alpha.abs().to_degrees();
+        let roll = truth.map_or(est, |t| t.alpha.abs().to_degrees());
+        let s = &mut self.summary;
+        if roll > s.max_abs_roll_deg {
+            s.max_abs_roll_deg = roll;
+        }
+        if est > s.max_abs_roll_est_deg {
+            s.max_abs_roll_est_deg = est;
         }
         let status = runtime.status();
         if status.tracks_path {
@@ -217,7 +239,8 @@ impl SummaryBuilder {
 }
 
 /// Run the mission to its end on `plant`, recording every tick into `recorder`.
-/// `truth` gives the plant's true state for the log when the plant knows it.
+/// `truth` gives the plant's true state when the plant knows it: for the log, the fall
+/// check and the summary's figures (the estimate's stand beside them: `..._est_...`).
 pub fn run<P: Plant + ?Sized>(
     runtime: &mut Runtime,
     plant: &mut P,
@@ -232,8 +255,9 @@ pub fn run<P: Plant + ?Sized>(
     let outcome;
     loop {
         let obs = plant.observe();
-        let out = runtime.tick(&obs, truth(plant), recorder);
-        sum.update(&obs, runtime);
+        let true_state = truth(plant);
+        let out = runtime.tick(&obs, true_state, recorder);
+        sum.update(&obs, true_state.as_ref(), runtime);
         if let Some(o) = out.finished {
             outcome = o;
             break;
@@ -279,7 +303,7 @@ impl Summary {
     /// The summary as people read it.
     pub fn to_text(&self) -> String {
         let mut s = format!(
-            "mission {}: {}{}\n  simulated {:.3} s{}\n  distance {:.2} m, max |roll| {:.2} deg\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
+            "mission {}: {}{}\n  simulated {:.3} s{}\n  distance {:.2} m, max |roll| {:.2} deg (estimate {:.2} deg)\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
             self.mission,
             self.outcome.name(),
             if self.expected && self.outcome != Outcome::Completed {
@@ -293,6 +317,7 @@ impl Summary {
                 .unwrap_or_default(),
             self.distance_m,
             self.max_abs_roll_deg,
+            self.max_abs_roll_est_deg,
             self.path_error_rms_m,
             self.path_error_max_m
         );

@@ -37,7 +37,12 @@
 //! 9. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
 //!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
 //!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
-//!    robot's fall angle ends it `fell`.
+//!    robot's fall angle ends it `fell`, in any mode, the safe stop too
+//!    ([`Event::Fell`] names the failsafe or invariant whose mode was active). The roll
+//!    judged is the **true** one where the plant knows it (the `truth` of
+//!    [`Runtime::tick`]: the simulator, the emulated robot), so a run whose estimate
+//!    stays upright while the frame falls (a frozen IMU) ends `fell`; on the robot,
+//!    which knows only its estimate, the estimate's.
 
 use petgraph::graph::NodeIndex;
 
@@ -89,6 +94,17 @@ pub enum Event {
     Clamped,
     /// The run ended.
     Finished(Outcome),
+    /// The run ended `fell`: |roll| passed the fall angle (the true roll where the plant
+    /// knows it, `truth`; else the estimate's).
+    Fell {
+        /// The true state judged the fall (else the estimate).
+        truth: bool,
+        /// The failsafe or invariant whose mode was active (`None`: no failsafe had fired,
+        /// or a mission transition left its mode).
+        during: Option<Cause>,
+        /// The mode that failsafe or invariant fired from.
+        from: u16,
+    },
 }
 
 /// Why a mode was entered.
@@ -173,6 +189,8 @@ pub struct Runtime {
     abort: bool,
     abort_reported: bool,
     end_cause: Outcome,
+    /// The failsafe or invariant whose mode is active, and the mode it fired from.
+    stop_cause: Option<(Cause, u16)>,
     needs_reset: bool,
     /// This tick entered a mode (see [`TickOutput::entered`]).
     entered: bool,
@@ -196,9 +214,22 @@ struct Messages {
     segment_done: Vec<String>,
     chattering: Vec<String>,
     finished: [String; 4],
+    /// `fell` texts: by judge (estimate, truth), then none / per failsafe / per invariant
+    /// (mode) (see [`Messages::fell_index`]).
+    fell: [Vec<String>; 2],
+    failsafes: usize,
 }
 
 impl Messages {
+    /// Where the `fell` text of a fall `during` a failsafe's or invariant's mode is.
+    fn fell_index(&self, during: Option<Cause>, from: u16) -> usize {
+        match during {
+            Some(Cause::Failsafe(i)) => 1 + i as usize,
+            Some(Cause::Invariant) => 1 + self.failsafes + from as usize,
+            _ => 0,
+        }
+    }
+
     fn of(&self, e: &Event) -> (EventKind, &str) {
         let pick =
             |v: &'_ [String], i: u16| -> usize { (i as usize).min(v.len().saturating_sub(1)) };
@@ -241,6 +272,17 @@ impl Messages {
                 &self.chattering[pick(&self.chattering, mode)],
             ),
             Event::Clamped => (EventKind::Clamped, "command clamped to the robot's limits"),
+            Event::Fell {
+                truth,
+                during,
+                from,
+            } => {
+                let v = &self.fell[usize::from(truth)];
+                (
+                    EventKind::Finished,
+                    &v[self.fell_index(during, from).min(v.len() - 1)],
+                )
+            }
             Event::Finished(o) => (
                 EventKind::Finished,
                 &self.finished[match o {
@@ -348,6 +390,27 @@ impl Runtime {
             Outcome::Fell,
         ]
         .map(|o| o.name().to_string());
+        let fall_deg = limits.fall_roll_rad.to_degrees();
+        let fell = [false, true].map(|truth| {
+            let judge = if truth { "true" } else { "estimated" };
+            let head =
+                format!("fell: the {judge} |roll| passed the fall angle ({fall_deg:.0} deg)");
+            let mut v = Vec::with_capacity(1 + automaton.failsafes.len() + names.len());
+            v.push(head.clone());
+            for f in &automaton.failsafes {
+                v.push(format!(
+                    "{head} in {} after failsafe {}: {}",
+                    g[f.target].name, f.name, f.guard.guard.text
+                ));
+            }
+            for n in &names {
+                v.push(format!(
+                    "{head} in {} after the invariant of {n} failed",
+                    g[automaton.safe_stop].name
+                ));
+            }
+            v
+        });
         let messages = Messages {
             transition,
             failsafe,
@@ -355,6 +418,8 @@ impl Runtime {
             segment_done,
             chattering,
             finished,
+            fell,
+            failsafes: automaton.failsafes.len(),
         };
         let failsafe_targets = automaton
             .failsafes
@@ -378,6 +443,7 @@ impl Runtime {
             abort: false,
             abort_reported: false,
             end_cause: Outcome::Failsafe,
+            stop_cause: None,
             needs_reset: true,
             entered: false,
             was_clamped: false,
@@ -509,6 +575,10 @@ impl Runtime {
             self.since_transition[e as usize] = f64::NAN;
         }
         self.mode = to;
+        self.stop_cause = match via {
+            Cause::Failsafe(_) | Cause::Invariant => Some((via, from)),
+            Cause::Transition(_) => None,
+        };
         self.entered_t = o.t_s;
         self.distance_at_entry = self.distance;
         self.segment_done = false;
@@ -580,7 +650,8 @@ impl Runtime {
     /// One tick: signals, failsafes, invariant, transitions, the behaviour, the clamp, the
     /// recorder. Does not allocate, block or read a clock.
     ///
-    /// `truth` is the plant's true state when it knows it (the simulator), for the log.
+    /// `truth` is the plant's true state when it knows it (the simulator), for the log and
+    /// the fall check (module docs, rule 9).
     pub fn tick(
         &mut self,
         o: &Observation,
@@ -655,8 +726,15 @@ impl Runtime {
 
         if self.finished.is_none() {
             let m = &self.automaton.graph[node];
-            if o.alpha.abs() > self.limits.fall_roll_rad || !o.alpha.is_finite() {
+            let alpha = truth.as_ref().map_or(o.alpha, |t| t.alpha);
+            if alpha.abs() > self.limits.fall_roll_rad || !alpha.is_finite() {
                 self.finished = Some(Outcome::Fell);
+                let (during, from) = self.stop_cause.map_or((None, 0), |(c, f)| (Some(c), f));
+                self.events.push(Event::Fell {
+                    truth: truth.is_some(),
+                    during,
+                    from,
+                });
             } else {
                 match m.terminal {
                     Terminal::Done => self.finished = Some(Outcome::Completed),
@@ -666,8 +744,9 @@ impl Runtime {
                     _ => {}
                 }
             }
-            if let Some(outcome) = self.finished {
-                self.events.push(Event::Finished(outcome));
+            match self.finished {
+                Some(Outcome::Fell) | None => {}
+                Some(outcome) => self.events.push(Event::Finished(outcome)),
             }
         }
 

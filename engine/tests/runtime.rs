@@ -343,3 +343,109 @@ fn the_registry_can_refuse_a_spec() {
         .expect("refused");
     assert!(err.to_string().contains("mode `straight-1`"), "{err}");
 }
+
+/// The toy plant behind a frozen roll sensor: from `from_s` on, the estimate's roll and
+/// roll rate stay at their values then, while the true state moves on.
+struct FrozenRoll {
+    plant: ToyPlant,
+    from_s: f64,
+    held: Option<(f64, f64)>,
+}
+
+impl Plant for FrozenRoll {
+    fn observe(&mut self) -> draisine_engine::plant::Observation {
+        let mut o = self.plant.observe();
+        if o.t_s >= self.from_s {
+            let (a, r) = *self.held.get_or_insert((o.alpha, o.alpha_dot));
+            o.alpha = a;
+            o.alpha_dot = r;
+        }
+        o
+    }
+    fn enter_mode(&mut self, config: &draisine_engine::plant::PlantConfig) {
+        self.plant.enter_mode(config);
+    }
+    fn actuate(&mut self, c: &draisine_engine::plant::Command) {
+        self.plant.actuate(c);
+    }
+    fn advance(&mut self, dt: f64) -> Result<(), draisine_engine::plant::PlantError> {
+        self.plant.advance(dt)
+    }
+}
+
+fn frozen_run(extra_failsafe: bool, with_truth: bool) -> Summary {
+    let mut text = mission(
+        r#"Balance(name: "stand", duration: "6 s")"#,
+        r#"safe_stop: SafeStop(hold: "5 s"),"#,
+    );
+    if extra_failsafe {
+        text = text.replace(
+            "failsafes: [",
+            r#"failsafes: [Failsafe(name: "sensor_stale", when: "sensor_age > 50 ms", then: SafeStop), "#,
+        );
+    }
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut toy = ToyPlant::new();
+    toy.o.alpha = 0.02;
+    toy.kicks.push((1.5, 0.3));
+    if extra_failsafe {
+        toy.stale_from = Some(1.0);
+    }
+    let mut plant = FrozenRoll {
+        plant: toy,
+        from_s: 1.0,
+        held: None,
+    };
+    let truth = |p: &FrozenRoll| Some(p.plant.o);
+    let none = |_: &FrozenRoll| None;
+    let truth: &dyn Fn(&FrozenRoll) -> Option<draisine_engine::plant::Observation> =
+        if with_truth { &truth } else { &none };
+    runner::run(
+        &mut rt,
+        &mut plant,
+        truth,
+        &mut NullRecorder,
+        &RunConfig { max_time_s: 60.0 },
+    )
+}
+
+#[test]
+fn the_true_roll_judges_a_fall_where_the_plant_knows_it() {
+    // The roll sensor freezes at 1 s; a kick at 1.5 s tips the frame, which the balance
+    // law, blind, does not catch.
+    let s = frozen_run(false, true);
+    assert_eq!(s.outcome, Outcome::Fell, "{}", s.to_text());
+    assert!(!s.expected);
+    assert!(s.max_abs_roll_deg > 30.0, "{}", s.to_text());
+    assert!(s.max_abs_roll_est_deg < 5.0, "{}", s.to_text());
+    let end = s.events.last().expect("events");
+    assert_eq!(end.kind, EventKind::Finished);
+    assert!(
+        end.detail.starts_with("fell: the true |roll|"),
+        "{}",
+        end.detail
+    );
+    // The robot, which knows only its estimate, cannot tell: the run "completes", and the
+    // summary's figures are the estimate's.
+    let s = frozen_run(false, false);
+    assert_eq!(s.outcome, Outcome::Completed, "{}", s.to_text());
+    assert_eq!(s.max_abs_roll_deg, s.max_abs_roll_est_deg);
+}
+
+#[test]
+fn a_fall_in_the_safe_stop_names_the_failsafe_that_led_there() {
+    let s = frozen_run(true, true);
+    assert_eq!(s.outcome, Outcome::Fell, "{}", s.to_text());
+    assert!(
+        s.modes.iter().any(|m| m.name == "safe_stop"),
+        "{}",
+        s.to_text()
+    );
+    let end = s.events.last().expect("events");
+    assert!(
+        end.detail
+            .contains("after failsafe sensor_stale: sensor_age > 50 ms"),
+        "{}",
+        end.detail
+    );
+}

@@ -225,10 +225,15 @@ impl Review {
         let tracking = log.signals(TRACKING.topic);
         let end_s = log.recovery.last_message_s;
 
-        let max_abs_roll_deg = roll_source
-            .and_then(|s| s.column("alpha"))
-            .map(|a| max_abs(a).to_degrees())
-            .unwrap_or(0.0);
+        // As the run's summary: the true roll where the log has the true state, and the
+        // estimate's beside it.
+        let roll_of = |s: Option<&SignalTable>| {
+            s.and_then(|s| s.column("alpha"))
+                .map(|a| max_abs(a).to_degrees())
+                .unwrap_or(0.0)
+        };
+        let max_abs_roll_deg = roll_of(roll_source);
+        let max_abs_roll_est_deg = roll_of(estimate);
         let (mut sum_sq, mut n, mut err_max) = (0.0, 0usize, 0.0f64);
         let mut distance_m = 0.0;
         if let Some(t) = tracking {
@@ -279,6 +284,7 @@ impl Review {
                     .and_then(|w| w.parse().ok()),
                 distance_m,
                 max_abs_roll_deg,
+                max_abs_roll_est_deg,
                 path_error_rms_m: if n > 0 {
                     (sum_sq / n as f64).sqrt()
                 } else {
@@ -343,7 +349,10 @@ impl Review {
             self.run.sim_time_s
         ));
         line(format!("distance  {:.2} m", self.run.distance_m));
-        line(format!("max |roll| {:.2} deg", self.run.max_abs_roll_deg));
+        line(format!(
+            "max |roll| {:.2} deg (estimate {:.2} deg)",
+            self.run.max_abs_roll_deg, self.run.max_abs_roll_est_deg
+        ));
         line(format!(
             "path error rms {:.3} m, max {:.3} m",
             self.run.path_error_rms_m, self.run.path_error_max_m
