@@ -402,6 +402,12 @@ fn review_and_summary_give_the_same_value_for_every_shared_key() {
         let out = draisine(&["review", log.to_str().expect("utf-8 path"), "--json"]);
         assert!(out.status.success(), "{}", text(&out.stderr));
         let review: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        // A fall ends the run as any end does: the last tick recorded, the log closed.
+        assert_eq!(
+            review["log"]["complete"], true,
+            "{mission}: {}",
+            review["log"]
+        );
         sim["wall_time_s"] = serde_json::Value::Null;
         for k in keys(&sim) {
             assert_eq!(sim[&k], review[&k], "{mission}: {k}");

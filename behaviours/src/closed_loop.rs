@@ -107,6 +107,7 @@ pub fn run(
         seed: setup.seed,
         max_substep_s: 1e-3,
         configuration: setup.configuration,
+        ..SimOptions::default()
     };
     let mut plant = SimPlant::new(plant_robot, &setup.scenario, options, source);
     plant.set_state(setup.x0, setup.shift0);

@@ -109,6 +109,8 @@ fn bench_all<M: criterion::measurement::Measurement + 'static>(c: &mut Criterion
     );
     let mut x0 = [0.0; 10];
     x0[ix::ALPHA] = std::f64::consts::PI;
+    // The hanging bicycle: no ground under it.
+    plant.set_ground(false);
     plant.set_state(x0, 0.25);
     let mut ticks = 0u64;
     c.bench_function(

@@ -36,4 +36,4 @@ pub mod wheelie;
 
 pub use ode::{Dopri5, Dopri5Options, OdeSystem};
 pub use params::ModelParams;
-pub use plant::{Configuration, ObservationSource, SimOptions, SimPlant};
+pub use plant::{Configuration, GROUND_CONTACT_RAD, ObservationSource, SimOptions, SimPlant};

@@ -13,7 +13,9 @@
 //! 3. pushes as velocity jumps through the model's mass matrix (see [`crate::disturb`]);
 //! 4. RK4 substeps of at most [`SimOptions::max_substep_s`] of the model of the current
 //!    [`Configuration`], inputs and disturbance torques held over the tick;
-//! 5. the sensors sample the new state ([`crate::sensors`]) and the observation is made:
+//! 5. the ground ([`GROUND_CONTACT_RAD`]): the frame's roll stops where it lies on the
+//!    ground (not in the wheelie plant, whose roll the fall check ends long before);
+//! 6. the sensors sample the new state ([`crate::sensors`]) and the observation is made:
 //!    from an [`Estimator`] or, for tests, the true state ([`ObservationSource::PerfectState`]).
 //!
 //! Nothing in `observe`, `actuate` or `advance` allocates (except the error message of a
@@ -103,6 +105,20 @@ pub const STOP_CLEAR_FRACTION: f64 = 0.5;
 /// for RK4 at 1 ms (`omega h = 0.1`). A reasoned choice: the thesis gives no stops.
 pub const STOP_OMEGA: f64 = 100.0;
 
+/// Roll at which the frame lies on the ground, rad: 90°.
+///
+/// Derivation, for the model the simulator integrates ((2.26), Table 2.1): every body of
+/// the frame lies in the frame's plane through the wheels' contact line, a point at height
+/// `d` above the line at `d cos(alpha)`; the model gives the frame no lateral width (Table
+/// 2.1 has heights, `h` and `l`, and no handlebar or wheel width), so its first point to
+/// reach the ground does so at `|alpha| = 90°`, the plane lying flat. The balancer's
+/// pendulum (at `l cos(alpha) + h_b cos(alpha + beta)`) is not a contact of the model.
+/// The engine's fall angle (30°, `Limits::fall_roll_rad`) is well below it: a dry run,
+/// which judges the fall by the true roll, ends `fell` before the frame lands; the ground
+/// keeps the state physical for what goes on observing the plant (the emulated robot,
+/// whose run judges by its estimate).
+pub const GROUND_CONTACT_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
 /// Which model the plant integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Configuration {
@@ -143,6 +159,10 @@ pub struct SimOptions {
     pub max_substep_s: f64,
     /// The model to integrate.
     pub configuration: Configuration,
+    /// The ground stops the frame's roll at [`GROUND_CONTACT_RAD`] (inelastic: the frame
+    /// stays where it lands). Off only for a bicycle hanging in a test rig (the thesis'
+    /// Figs 2.10–2.12 start from `alpha = 170°`).
+    pub ground: bool,
 }
 
 impl Default for SimOptions {
@@ -151,6 +171,7 @@ impl Default for SimOptions {
             seed: 0,
             max_substep_s: 1e-3,
             configuration: Configuration::Full(Locks::default()),
+            ground: true,
         }
     }
 }
@@ -347,6 +368,27 @@ impl SimPlant {
             }
         }
         self.options.configuration = c;
+    }
+
+    /// Put the ground under the frame, or take it away (a test rig that hangs the
+    /// bicycle): [`SimOptions::ground`].
+    pub fn set_ground(&mut self, on: bool) {
+        self.options.ground = on;
+    }
+
+    /// The frame on the ground ([`GROUND_CONTACT_RAD`]) stays there: its roll is held at
+    /// the contact angle and a roll rate into the ground is taken away (an inelastic
+    /// contact, no bounce); a rate away from it lifts the frame off.
+    fn ground(&mut self) {
+        let a = self.x[ix::ALPHA];
+        if !self.options.ground || a.abs() < GROUND_CONTACT_RAD {
+            return;
+        }
+        let side = a.signum();
+        self.x[ix::ALPHA] = side * GROUND_CONTACT_RAD;
+        if self.x[ix::ALPHA_DOT] * side > 0.0 {
+            self.x[ix::ALPHA_DOT] = 0.0;
+        }
     }
 
     /// The current configuration.
@@ -901,6 +943,7 @@ impl Plant for SimPlant {
                 self.shift = [y[4], y[5]];
             }
         }
+        self.ground();
         if !matches!(self.options.configuration, Configuration::Flywheel) {
             let servo = Servo {
                 p: &self.shift_p,

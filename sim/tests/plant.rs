@@ -61,6 +61,8 @@ fn hanging(p: &mut SimPlant) {
     let mut x = [0.0; 10];
     x[ix::ALPHA] = 170.0 * DEG;
     x[ix::BETA] = -10.0 * DEG;
+    // A bicycle hanging in a rig: no ground under it.
+    p.set_ground(false);
     p.set_state(x, 0.25);
 }
 
@@ -233,6 +235,7 @@ fn steady_wind_tilts_the_locked_bicycle_like_gravity_would() {
     );
     let mut x = [0.0; 10];
     x[ix::ALPHA] = std::f64::consts::PI;
+    p.set_ground(false);
     p.set_state(x, 0.25);
     let mut sum = 0.0;
     let n = 20_000;
@@ -265,6 +268,8 @@ fn rough_ground_disturbs_only_when_moving() {
     let mut moving = plant(Configuration::Full(locks), items(), 3);
     let mut x = [0.0; 10];
     x[ix::ALPHA] = std::f64::consts::PI;
+    still.set_ground(false);
+    moving.set_ground(false);
     still.set_state(x, 0.25);
     x[ix::V_R] = 3.0;
     moving.set_state(x, 0.25);
@@ -502,6 +507,7 @@ fn the_balancer_stops_at_its_travel_and_the_steering_at_its_stop() {
     );
     let mut x = [0.0; 10];
     x[ix::ALPHA] = std::f64::consts::PI - 0.2;
+    s.set_ground(false);
     s.set_state(x, 0.25);
     let mut phi_max: f64 = 0.0;
     for _ in 0..3000 {
@@ -546,4 +552,41 @@ fn sampled_flywheels_stay_physical() {
         assert!(sh.j0 > 0.0);
         assert!(sh.moments(sh.r_centre).0.abs() < 1e-9);
     }
+}
+
+#[test]
+fn the_frame_cannot_roll_through_the_ground() {
+    // Issue 18: with no ground an unbalanced frame turned on to 1436°. Let go at 20° with
+    // no torque, it falls and lies on the ground at 90° (draisine_sim::GROUND_CONTACT_RAD),
+    // its roll rate taken away; without the ground (a hanging rig) it swings through.
+    let fall = |ground: bool| {
+        let mut p = SimPlant::new(
+            &passol(),
+            &Scenario::default(),
+            SimOptions {
+                ground,
+                ..SimOptions::default()
+            },
+            ObservationSource::PerfectState,
+        );
+        let mut x = [0.0; 10];
+        x[ix::ALPHA] = 20.0 * DEG;
+        p.set_state(x, 0.25);
+        let mut max: f64 = 0.0;
+        for _ in 0..3000 {
+            p.actuate(&Command {
+                shift_target: 0.25,
+                ..Command::default()
+            });
+            p.advance(1e-3).unwrap();
+            max = max.max(p.truth().alpha.abs());
+        }
+        (max, p.truth())
+    };
+    let (max, end) = fall(true);
+    assert!(max <= draisine_sim::GROUND_CONTACT_RAD, "{}", max / DEG);
+    assert_eq!(end.alpha, draisine_sim::GROUND_CONTACT_RAD);
+    assert_eq!(end.alpha_dot, 0.0);
+    let (max, _) = fall(false);
+    assert!(max > 100.0 * DEG, "{}", max / DEG);
 }
