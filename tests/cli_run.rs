@@ -190,3 +190,27 @@ fn emulated_runs_end_like_the_direct_simulation() {
         );
     }
 }
+
+#[test]
+fn the_emulated_robot_is_judged_by_its_true_state() {
+    // Issue 18: the emulator's physics knows the true state; after an IMU freeze the
+    // frame falls while the estimate stays upright. Before, `run --emulate` judged by the
+    // estimate and printed `completed`.
+    let json = scratch("emulated-freeze.json");
+    let (code, out, err) = draisine(&[
+        "run",
+        "tests/missions/imu-freeze.ron",
+        "--emulate",
+        "--arm",
+        "--seed",
+        "1",
+        "-q",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{out}{err}");
+    let s = summary(&json);
+    assert_eq!(s["outcome"], "fell", "{out}");
+    assert!(s["max_abs_roll_deg"].as_f64().unwrap() > 30.0, "{out}");
+    assert!(s["max_abs_roll_est_deg"].as_f64().unwrap() < 5.0, "{out}");
+}

@@ -42,6 +42,10 @@ pub trait EmulatedPhysics {
     fn step(&mut self, actuation: &Command, dt: f64) -> Result<Measurement, PlantError>;
     /// What the sensors read now, before any step.
     fn measure(&self) -> Measurement;
+    /// The true state, where the physics is a model that knows it (`None` by default).
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        None
+    }
 }
 
 /// Time a node takes to answer a SYNC or an SDO request, s (a typical drive's
@@ -917,6 +921,10 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
 impl<P: EmulatedPhysics> EmulatedNodes for RobotEmulator<P> {
     fn inject_fault(&mut self, fault: NodeFault) -> bool {
         self.inject(fault)
+    }
+
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        self.physics.truth()
     }
 
     fn on_frame(&mut self, t_s: f64, frame: &Frame, out: &mut Outbox) {

@@ -47,4 +47,8 @@ impl EmulatedPhysics for SimPhysics {
     fn measure(&self) -> Measurement {
         *self.plant.measurement()
     }
+
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        Some(self.plant.truth())
+    }
 }

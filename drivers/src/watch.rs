@@ -57,6 +57,11 @@ pub fn watch<B: CanBus, R: Recorder>(
 }
 
 impl<B: CanBus> Watched<'_, B> {
+    /// The true state of the robot where the bus emulates it ([`CanBus::truth`]).
+    pub fn truth(&self) -> Option<draisine_engine::Observation> {
+        self.plant.bus().truth()
+    }
+
     /// The robot plant.
     pub fn plant(&self) -> &RobotPlant<B> {
         self.plant

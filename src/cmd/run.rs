@@ -201,10 +201,12 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         let summary = {
             let (mut watched, mut recorder) =
                 draisine_drivers::watch::watch(&mut plant, &mut progress);
+            // The emulated robot's physics knows the true state: the verdict, the summary
+            // and the log's /state come from it, as in `sim`; a real bus has none.
             runner::run(
                 &mut runtime,
                 &mut watched,
-                &|_| None,
+                &|w| w.truth(),
                 &mut recorder,
                 &config,
             )

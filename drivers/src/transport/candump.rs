@@ -431,6 +431,10 @@ impl<B: CanBus, W: Write> CanBus for Recording<B, W> {
         self.bus.fault_injection()
     }
 
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        self.bus.truth()
+    }
+
     fn now_s(&self) -> f64 {
         self.bus.now_s()
     }

@@ -63,6 +63,10 @@ pub trait EmulatedNodes {
     fn inject_fault(&mut self, _fault: NodeFault) -> bool {
         false
     }
+    /// The true state of the robot these nodes emulate, where they know it.
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        None
+    }
 }
 
 /// Counters of what the emulated bus did (for tests and diagnostics).
@@ -382,6 +386,10 @@ impl<N: EmulatedNodes> CanBus for EmulatedBus<N> {
 
     fn fault_injection(&mut self) -> Option<&mut dyn super::FaultInjection> {
         Some(self)
+    }
+
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        self.nodes.truth()
     }
 
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {

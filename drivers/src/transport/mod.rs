@@ -56,6 +56,12 @@ pub trait CanBus {
     fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
         None
     }
+    /// The true state of the robot behind the bus where the bus emulates it (the
+    /// emulator's simulated physics, for the verdict and the log of `draisine run
+    /// --emulate`); `None` (the default) for a real bus or a replay.
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        None
+    }
 }
 
 /// A bus that takes injected faults ([`emulated::EmulatedBus`]). Times are the bus
@@ -70,6 +76,9 @@ pub trait FaultInjection {
 impl<B: CanBus + ?Sized> CanBus for Box<B> {
     fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
         (**self).fault_injection()
+    }
+    fn truth(&self) -> Option<draisine_engine::Observation> {
+        (**self).truth()
     }
     fn now_s(&self) -> f64 {
         (**self).now_s()
