@@ -173,7 +173,12 @@ fn the_plant_is_told_each_mode_entered() {
         "{}",
         s.to_text()
     );
-    let told: Vec<(f64, bool)> = plant.entered.iter().map(|(t, c)| (*t, c.wheelie)).collect();
+    // The summary gives times at the log's resolution (runner::log_time).
+    let told: Vec<(f64, bool)> = plant
+        .entered
+        .iter()
+        .map(|(t, c)| (runner::log_time(*t), c.wheelie))
+        .collect();
     let modes: Vec<(f64, bool)> = s
         .modes
         .iter()
