@@ -39,6 +39,45 @@ pub fn prepare(
 /// about 9-14 minutes), so 1800 s; a run that passes it is aborted.
 pub const DEFAULT_MAX_TIME_S: f64 = 1800.0;
 
+/// `--max-time`: a finite simulated time above 0 s. A NaN bound never ends a run (no time
+/// compares above it), an infinite one only at the fall or the mission's end, and 0 or
+/// less aborts it at its first tick.
+pub fn parse_max_time(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err("expected a finite time above 0 s".to_string())
+    }
+}
+
+/// Most worker threads per core `--jobs` accepts: a dry run is CPU-bound, so more threads
+/// than cores gain nothing, and 4 per core leaves room for a machine shared with others;
+/// far more (100000) only spend minutes starting threads.
+pub const MAX_JOBS_PER_CORE: usize = 4;
+
+/// `--jobs`: 0 (one per core) up to [`MAX_JOBS_PER_CORE`] times this machine's
+/// parallelism.
+pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    let v: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number of threads"))?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = cores * MAX_JOBS_PER_CORE;
+    if v <= max {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} threads: at most {max} ({MAX_JOBS_PER_CORE} per core on this machine's \
+             {cores}; 0 gives one per core)"
+        ))
+    }
+}
+
 /// How `sim` and `run` record a run in their log and show its progress.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordArgs {

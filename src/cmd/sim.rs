@@ -42,7 +42,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub summary_json: Option<PathBuf>,
     /// Abort the run after this much simulated time, s.
-    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S")]
+    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S",
+          value_parser = super::setup::parse_max_time)]
     pub max_time: f64,
     /// Accept wheelie turns the tested envelope leaves out (angles between the hop and the
     /// U-turn), up to what passes on the bare wheelie plant (180°), to work on the turn

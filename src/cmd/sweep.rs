@@ -45,8 +45,8 @@ pub struct Args {
     /// Master seed: run `i` draws its seed and parameters from (seed, i).
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
-    /// Worker threads (0: one per core).
-    #[arg(long, default_value_t = 0, value_name = "J")]
+    /// Worker threads (0: one per core; at most 4 per core).
+    #[arg(long, default_value_t = 0, value_name = "J", value_parser = super::setup::parse_jobs)]
     pub jobs: usize,
     /// Run only this shard of the sweep: the runs with `index % n == i`.
     #[arg(long, value_name = "i/n", conflicts_with = "only")]
@@ -81,7 +81,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
     /// Abort each run after this much simulated time, s.
-    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S")]
+    #[arg(long, default_value_t = super::setup::DEFAULT_MAX_TIME_S, value_name = "S",
+          value_parser = super::setup::parse_max_time)]
     pub max_time: f64,
 }
 

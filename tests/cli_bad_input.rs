@@ -1,0 +1,101 @@
+//! Bad input and lost data (issue 18, item 6) through the command line: each bad option
+//! or file is a clear error naming it, with a non-zero exit, before anything is created,
+//! truncated or replaced; a log is written whole or not at all at its name.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+mod common;
+
+use common::{root, temp_dir};
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn standstill() -> PathBuf {
+    root().join("missions/standstill.ron")
+}
+
+/// Run `draisine ARGS` from the repository root; a run still going after `limit` is
+/// killed and fails the test (a bad option must not run forever).
+fn draisine_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .current_dir(root())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the draisine binary runs");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("draisine {args:?} still ran after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// `out` failed, and its stderr names `what`.
+fn refused(out: &Output, what: &str) {
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "exit 0; stderr: {err}");
+    assert!(err.contains(what), "stderr does not name {what}: {err}");
+}
+
+#[test]
+fn max_time_must_be_finite_and_positive() {
+    let mission = standstill();
+    for bad in ["nan", "NaN", "inf", "-inf", "0", "-1", "ten"] {
+        // `--max-time=-1`: a value that starts with `-` is taken as an option otherwise.
+        let arg = format!("--max-time={bad}");
+        for cmd in [
+            vec!["sim", s(&mission), &arg],
+            vec!["sweep", s(&mission), "--runs", "1", &arg],
+        ] {
+            let out = draisine_within(&cmd, Duration::from_secs(20));
+            refused(&out, "--max-time");
+        }
+    }
+}
+
+#[test]
+fn jobs_are_bounded_by_the_machine() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mission = standstill();
+    let too_many = (cores * 4 + 1).to_string();
+    for bad in ["100000", too_many.as_str()] {
+        let out = draisine_within(
+            &["sweep", s(&mission), "--runs", "1", "--jobs", bad],
+            Duration::from_secs(20),
+        );
+        refused(&out, "--jobs");
+    }
+    let dir = temp_dir("jobs");
+    let ok = (cores * 4).to_string();
+    let out = draisine_within(
+        &[
+            "sweep",
+            s(&mission),
+            "--runs",
+            "1",
+            "--jobs",
+            &ok,
+            "--out",
+            s(&dir.join("r.json")),
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
