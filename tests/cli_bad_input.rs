@@ -99,3 +99,64 @@ fn jobs_are_bounded_by_the_machine() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An earlier log and bus log at `dir/run.mcap`, `dir/run.candump`.
+fn earlier_logs(dir: &Path) -> (PathBuf, PathBuf) {
+    let log = dir.join("run.mcap");
+    let candump = dir.join("run.candump");
+    std::fs::write(&log, b"an earlier log").expect("write");
+    std::fs::write(&candump, b"an earlier bus log").expect("write");
+    (log, candump)
+}
+
+/// The files of `dir`, sorted.
+fn files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// `dir` holds only the earlier logs, unchanged.
+fn left_as_they_were(dir: &Path, log: &Path, candump: &Path) {
+    assert_eq!(files(dir), ["run.candump", "run.mcap"]);
+    assert_eq!(std::fs::read(log).expect("log"), b"an earlier log");
+    assert_eq!(
+        std::fs::read(candump).expect("candump"),
+        b"an earlier bus log"
+    );
+}
+
+#[test]
+fn bad_log_options_are_refused_before_a_file_is_opened() {
+    let dir = temp_dir("log-options");
+    let (log, candump) = earlier_logs(&dir);
+    let mission = standstill();
+    for (option, value) in [
+        ("--decimation", "0"),
+        ("--scene-rate", "0"),
+        ("--scene-rate", "nan"),
+        ("--log-compression", "gzip"),
+    ] {
+        let arg = format!("{option}={value}");
+        for cmd in [
+            vec!["sim", s(&mission), "--log", s(&log), &arg],
+            vec![
+                "run",
+                s(&mission),
+                "--emulate",
+                "--arm",
+                "--log",
+                s(&log),
+                &arg,
+            ],
+        ] {
+            let out = draisine_within(&cmd, Duration::from_secs(60));
+            refused(&out, option);
+            left_as_they_were(&dir, &log, &candump);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

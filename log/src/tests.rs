@@ -299,6 +299,30 @@ fn bad_options_are_refused() {
     assert!(McapRecorder::new(Cursor::new(Vec::new()), &info(), options).is_err());
 }
 
+/// Bad options are refused before the file is touched: an earlier log at the path stays
+/// as it was (`--decimation 0` emptied it).
+#[test]
+fn bad_options_leave_an_earlier_log_as_it_was() {
+    let dir = test_dir("bad-options");
+    let path = dir.join("run.mcap");
+    std::fs::write(&path, b"an earlier log").expect("write");
+    let options = LogOptions {
+        decimation: 0,
+        ..LogOptions::default()
+    };
+    assert!(McapRecorder::create(&path, &info(), options).is_err());
+    assert_eq!(
+        std::fs::read(&path).expect("still there"),
+        b"an earlier log"
+    );
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(names, ["run.mcap"], "nothing created beside it");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn the_foxglove_layout_names_only_what_the_recorder_writes() {
     let layout: serde_json::Value =

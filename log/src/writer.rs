@@ -185,7 +185,9 @@ impl Default for LogOptions {
 }
 
 impl LogOptions {
-    fn check(&self) -> Result<(), LogError> {
+    /// Each option in its range ([`McapRecorder::create`] checks them before it touches
+    /// the file).
+    pub fn check(&self) -> Result<(), LogError> {
         if self.decimation == 0 {
             return Err(LogError::Option("decimation must be at least 1".into()));
         }
@@ -377,9 +379,10 @@ impl McapRecorder<File> {
             path: path.display().to_string(),
             source,
         };
+        // Before anything is done to the file: bad options leave an earlier log whole.
+        options.check()?;
         let cleanup = replace_aside(path);
         let file = File::create(path).map_err(io)?;
-        options.check()?;
         let own = file.try_clone().map_err(io)?;
         let ring = Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
         let writer = match fork_writer(file, info, options, &ring) {

@@ -63,6 +63,9 @@ const ENABLE_CYCLES: usize = 200;
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
+    // Every option is checked before a file is opened (the bus log is opened before the
+    // bus is brought up, the run's log once the drives are enabled).
+    args.record.log_options()?;
     let prepared = match super::setup::prepare(
         &args.mission,
         &draisine::inputs::Overrides {

@@ -82,11 +82,12 @@ pub fn parse_jobs(s: &str) -> Result<usize, String> {
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordArgs {
     /// Write every N-th tick's numeric channels to the log (1: the full control rate).
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..))]
     pub decimation: u32,
     /// Rate of the frame transforms that move the 3D view's bicycle in the log, Hz (a
     /// display needs 30 to 50; the numeric channels keep the full rate).
-    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    #[arg(long, default_value_t = 50.0, value_name = "HZ", value_parser = parse_rate)]
     pub scene_rate: f64,
     /// Chunk compression of the log: lz4 (fast), zstd (about 15 % smaller, slower) or none.
     #[arg(long, default_value = "lz4", value_name = "KIND",
@@ -103,8 +104,18 @@ pub struct RecordArgs {
     pub progress_trace: bool,
 }
 
+/// `--scene-rate`: a finite rate above 0 Hz.
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err("expected a finite rate above 0 Hz".to_string()),
+        Err(_) => Err(format!("`{s}` is not a number of Hz")),
+    }
+}
+
 impl RecordArgs {
-    /// The log options these arguments ask for.
+    /// The log options these arguments ask for, checked: a command calls this before it
+    /// opens any file, so that a bad option leaves an earlier log as it was.
     pub fn log_options(&self) -> miette::Result<LogOptions> {
         let compression = LogCompression::from_name(&self.log_compression).ok_or_else(|| {
             miette::miette!(
@@ -112,12 +123,14 @@ impl RecordArgs {
                 self.log_compression
             )
         })?;
-        Ok(LogOptions {
+        let options = LogOptions {
             decimation: self.decimation,
             scene_rate_hz: self.scene_rate,
             compression,
             ..LogOptions::default()
-        })
+        };
+        options.check().into_diagnostic()?;
+        Ok(options)
     }
 }
 

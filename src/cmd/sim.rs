@@ -55,6 +55,8 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
+    // Every option is checked before a file is opened.
+    args.record.log_options()?;
     let overrides = Overrides {
         robot: args.robot.clone(),
         gains: args.gains.clone(),
