@@ -160,3 +160,80 @@ fn bad_log_options_are_refused_before_a_file_is_opened() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// While a run writes its log, an earlier log stays whole at the name; four runs at once
+/// on one path leave one whole log there and nothing beside it.
+#[test]
+fn a_log_takes_its_name_only_when_whole() {
+    use std::io::{BufRead, BufReader};
+    let dir = temp_dir("whole");
+    let (log, _) = earlier_logs(&dir);
+    std::fs::remove_file(dir.join("run.candump")).expect("rm");
+    let mission = root().join("missions/disaster-area.ron");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_draisine"))
+        .current_dir(root())
+        .args([
+            "sim",
+            s(&mission),
+            "--log",
+            s(&log),
+            "--progress-trace",
+            "-q",
+        ])
+        .args(["--max-time", "20"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the sim starts");
+    let mut lines = BufReader::new(child.stderr.take().expect("stderr")).lines();
+    let first = lines.next().expect("a progress line").expect("text");
+    assert!(first.starts_with("progress:"), "{first}");
+    assert_eq!(
+        std::fs::read(&log).expect("the earlier log"),
+        b"an earlier log",
+        "the earlier log is left whole while the run writes its own"
+    );
+    for _ in lines.by_ref() {}
+    child.wait().expect("the sim ends");
+    let read = draisine_log::LogReader::open(&log).expect("the new log reads");
+    assert!(read.recovery.complete, "{}", read.recovery.describe());
+    assert_eq!(files(&dir), ["run.mcap"]);
+
+    let runs: Vec<_> = (0..4)
+        .map(|seed| {
+            Command::new(env!("CARGO_BIN_EXE_draisine"))
+                .current_dir(root())
+                .args(["sim", s(&standstill()), "--log", s(&log), "-q"])
+                .args(["--seed", &seed.to_string()])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("the sim starts")
+        })
+        .collect();
+    for run in runs {
+        let out = run.wait_with_output().expect("ends");
+        assert!(out.status.success(), "{}", text(&out.stderr));
+    }
+    let read = draisine_log::LogReader::open(&log).expect("the log reads");
+    assert!(read.recovery.complete, "{}", read.recovery.describe());
+    assert_eq!(
+        read.meta(draisine_log::writer::END_METADATA, "outcome"),
+        Some("completed")
+    );
+    assert_eq!(files(&dir), ["run.mcap"], "nothing left beside the log");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_unarmed_run_leaves_an_earlier_bus_log() {
+    let dir = temp_dir("unarmed");
+    let (log, candump) = earlier_logs(&dir);
+    let out = draisine_within(
+        &["run", s(&standstill()), "--emulate", "--log", s(&log)],
+        Duration::from_secs(60),
+    );
+    refused(&out, "not armed");
+    left_as_they_were(&dir, &log, &candump);
+    let _ = std::fs::remove_dir_all(&dir);
+}

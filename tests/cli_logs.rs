@@ -372,8 +372,9 @@ fn review_json_has_every_key_of_the_sim_summary() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A log written over an earlier one replaces it whole: the earlier file is moved aside
-/// and deleted (McapRecorder::create), nothing of it is left beside the new one, and the
+/// A log written over an earlier one replaces it whole: it is written beside it and
+/// renamed over it (McapRecorder::create, `draisine_log::partial`), nothing of either is
+/// left beside the new one once its writer is done (the reader waits for that), and the
 /// new log reads back complete.
 #[test]
 fn a_log_replaces_an_earlier_one_at_its_path() {
@@ -381,12 +382,12 @@ fn a_log_replaces_an_earlier_one_at_its_path() {
     let path = dir.join("run.mcap");
     std::fs::write(&path, vec![0xAB; 1 << 20]).unwrap();
     write_log(&path);
+    let log = LogReader::open(&path).expect("reads");
     let entries: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert_eq!(entries, ["run.mcap"], "nothing left beside the new log");
-    let log = LogReader::open(&path).expect("reads");
     assert_eq!(log.recovery.describe(), "complete");
     assert_eq!(log.meta("draisine.end", "outcome"), Some("failsafe"));
 }

@@ -7,6 +7,7 @@
 
 mod cpus;
 pub mod mcap_out;
+pub mod partial;
 pub mod reader;
 mod ring;
 pub mod scene;

@@ -372,8 +372,11 @@ const WRITER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
 fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
     use std::os::unix::io::AsRawFd;
-    let mut file = std::fs::File::open(path)?;
     let start = std::time::Instant::now();
+    let mut file = match std::fs::File::open(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => open_when_written(path, start)?,
+        other => other?,
+    };
     // SAFETY: flock on a descriptor we own; a shared lock, taken only to wait for the
     // writer's exclusive one, and released when `file` closes.
     while unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0 {
@@ -387,6 +390,48 @@ fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
     let mut bytes = Vec::new();
     file.read_to_end(&mut bytes)?;
     Ok(bytes)
+}
+
+/// A log missing at `path` may still be being written as `NAME.partial-PID`
+/// ([`crate::partial`]: a killed run's writer process finishes it, then renames it): wait
+/// for each such file's writer (its lock, up to [`WRITER_WAIT`]) and open `path` again.
+/// Still missing: an error that names the partial files left (a run whose writer was
+/// killed too, or stopped at an error), which `draisine review` reads as logs cut short.
+fn open_when_written(path: &Path, start: std::time::Instant) -> std::io::Result<std::fs::File> {
+    use std::os::unix::io::AsRawFd;
+    let partials = crate::partial::partials_of(path);
+    for p in &partials {
+        let Ok(f) = std::fs::File::open(p) else {
+            continue;
+        };
+        // SAFETY: flock on a descriptor we own, released when `f` closes.
+        while unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0
+            && std::io::Error::last_os_error().kind() == std::io::ErrorKind::WouldBlock
+            && start.elapsed() <= WRITER_WAIT
+        {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+    match std::fs::File::open(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let left: Vec<String> = crate::partial::partials_of(path)
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            if left.is_empty() {
+                Err(e)
+            } else {
+                Err(std::io::Error::new(
+                    e.kind(),
+                    format!(
+                        "no such file; a log whose writer did not finish it is left as {}",
+                        left.join(", ")
+                    ),
+                ))
+            }
+        }
+        other => other,
+    }
 }
 
 impl LogReader {

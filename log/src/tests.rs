@@ -323,6 +323,18 @@ fn bad_options_leave_an_earlier_log_as_it_was() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A log missing at its name while a partial file of it is left (its writer was killed
+/// too): the error names the partial file.
+#[test]
+fn a_missing_log_names_its_partial_file() {
+    let dir = test_dir("partial-left");
+    let path = dir.join("run.mcap");
+    std::fs::write(dir.join("run.mcap.partial-7"), b"half").expect("write");
+    let e = LogReader::open(&path).expect_err("no log at the name");
+    assert!(e.to_string().contains("run.mcap.partial-7"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn the_foxglove_layout_names_only_what_the_recorder_writes() {
     let layout: serde_json::Value =

@@ -76,6 +76,7 @@ use std::thread::JoinHandle;
 
 use crate::cpus::WriterCpus;
 use crate::mcap_out::McapOut;
+use crate::partial::{self, Partial};
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate, log::Level};
 
@@ -353,8 +354,6 @@ pub struct McapRecorder<W: Write + Send + 'static = File> {
     next_flush_ns: u64,
     stats: LogStats,
     closed: bool,
-    /// Deleting the log this one replaces ([`McapRecorder::create`]), joined at the end.
-    cleanup: Option<JoinHandle<()>>,
 }
 
 impl McapRecorder<File> {
@@ -370,10 +369,14 @@ impl McapRecorder<File> {
     /// be written does not start. Errors in the options and in creating the file are
     /// returned here in every case.
     ///
-    /// A log already at `path` is replaced: it is first moved aside (to `.NAME.replaced`
-    /// beside it) and deleted on a helper thread, because freeing an 80 MB log's blocks
-    /// takes a quarter of a 150 s dry run's time (`docs/measurements.md`), which
-    /// truncating it in place would make the run wait for.
+    /// The log is written as `NAME.partial-PID` beside `path` and renamed to `path` once
+    /// it is whole, closed or abandoned ([`crate::partial`]): a log already at `path`
+    /// stays there until then, and a run that fails, or another writing the same path at
+    /// the same time, never leaves a half or mixed file at it. The writer process of a
+    /// killed run makes its file whole and renames it too; a `.partial-PID` file is left
+    /// only when the writer itself was killed or stopped at an error (which names it).
+    /// The replaced log is deleted after the rename, off the run's path (freeing an 80 MB
+    /// log's blocks takes a quarter of a 150 s dry run's time, `docs/measurements.md`).
     pub fn create(path: &Path, info: &RunInfo, options: LogOptions) -> Result<Self, LogError> {
         let io = |source| LogError::Io {
             path: path.display().to_string(),
@@ -381,11 +384,20 @@ impl McapRecorder<File> {
         };
         // Before anything is done to the file: bad options leave an earlier log whole.
         options.check()?;
-        let cleanup = replace_aside(path);
-        let file = File::create(path).map_err(io)?;
-        let own = file.try_clone().map_err(io)?;
-        let ring = Arc::new(Ring::new(PROCESS_SLOTS, slot_ticks(info, &options)).map_err(io)?);
-        let writer = match fork_writer(file, info, options, &ring) {
+        let (file, place) = partial::create(path).map_err(io)?;
+        let discard = |e: LogError| {
+            if let Some(p) = &place {
+                p.discard();
+            }
+            e
+        };
+        let own = file.try_clone().map_err(io).map_err(discard)?;
+        let ring = Arc::new(
+            Ring::new(PROCESS_SLOTS, slot_ticks(info, &options))
+                .map_err(io)
+                .map_err(discard)?,
+        );
+        let writer = match fork_writer(file, info, options, &ring, place.clone()) {
             Ok(pid) => Writer::Process {
                 pid,
                 out: own,
@@ -398,8 +410,9 @@ impl McapRecorder<File> {
                 tracing::warn!(
                     "could not start the log's writer process ({e}): a thread writes it"
                 );
-                let sink = Sink::new(file, info, options)?;
-                Writer::Thread(spawn_thread(sink, &ring)?)
+                let mut sink = Sink::new(file, info, options).map_err(discard)?;
+                sink.place = place.clone();
+                Writer::Thread(spawn_thread(sink, &ring).map_err(discard)?)
             }
         };
         let mut recorder = McapRecorder::started(options, info, ring, writer);
@@ -409,7 +422,6 @@ impl McapRecorder<File> {
             // here, before anything moves.
             recorder.wait_started()?;
         }
-        recorder.cleanup = cleanup;
         Ok(recorder)
     }
 }
@@ -451,6 +463,7 @@ fn fork_writer(
     info: &RunInfo,
     options: LogOptions,
     ring: &Arc<Ring>,
+    place: Option<Partial>,
 ) -> Result<libc::pid_t, Box<(File, std::io::Error)>> {
     use std::os::unix::io::AsRawFd;
     let log_fd = file.as_raw_fd();
@@ -485,11 +498,16 @@ fn fork_writer(
         let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             match Sink::new(file, info, options) {
                 Ok(mut sink) => {
+                    sink.place = place;
                     sink.writer.hold(PROCESS_HOLD);
                     ring.set_started();
                     sink.drain(ring, Some(parent))
                 }
                 Err(e) => {
+                    // Nothing worth keeping was written.
+                    if let Some(p) = &place {
+                        p.discard();
+                    }
                     ring.set_ended(0, Some(&e.to_string()));
                     Err(e)
                 }
@@ -568,24 +586,6 @@ unsafe fn close_other_descriptors(keep: libc::c_int) {
             }
         }
     }
-}
-
-/// Move an existing regular file at `path` aside and delete it on a helper thread
-/// ([`McapRecorder::create`]). `None` when there is nothing to replace, or when it cannot
-/// be moved (then `File::create` truncates it in place, as before).
-fn replace_aside(path: &Path) -> Option<JoinHandle<()>> {
-    if !std::fs::symlink_metadata(path).ok()?.is_file() {
-        return None;
-    }
-    let name = path.file_name()?.to_string_lossy();
-    let aside = path.with_file_name(format!(".{name}.replaced"));
-    std::fs::rename(path, &aside).ok()?;
-    std::thread::Builder::new()
-        .name("log-cleanup".into())
-        .spawn(move || {
-            let _ = std::fs::remove_file(&aside);
-        })
-        .ok()
 }
 
 fn encode<T: Encode>(what: &'static str, message: &T, buf: &mut Vec<u8>) -> Result<(), LogError> {
@@ -748,7 +748,6 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             mode: String::with_capacity(64),
             next_flush_ns: seconds_to_ns(options.flush_interval_s),
             stats: LogStats::default(),
-            cleanup: None,
             closed: false,
         }
     }
@@ -856,10 +855,6 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
                 self.stats.messages = *messages;
             }
             self.ended = Some(ended);
-        }
-        if let Some(cleanup) = self.cleanup.take() {
-            // Deleting the replaced log is best effort: a failure leaves `.NAME.replaced`.
-            let _ = cleanup.join();
         }
     }
 
@@ -1068,6 +1063,9 @@ struct Sink<W: Write> {
     driven_piece_start_s: f64,
     last_t_s: f64,
     ticks: u64,
+    /// Where the file is written until it is whole ([`crate::partial`]): renamed to its
+    /// name once the log is closed or abandoned and whole.
+    place: Option<Partial>,
 }
 
 impl<W: Write> Sink<W> {
@@ -1152,6 +1150,7 @@ impl<W: Write> Sink<W> {
             driven_piece_start_s: 0.0,
             last_t_s: 0.0,
             ticks: 0,
+            place: None,
         };
         let mut buf = Vec::new();
         encode(
@@ -1211,25 +1210,65 @@ impl<W: Write> Sink<W> {
                     })
                     .map(|()| kind)
             };
-            match result {
+            // A whole file (closed, or abandoned with its summary section) takes its name.
+            let (result, aside) = match result {
+                Ok(kind @ (SlotKind::Close | SlotKind::Abandon)) => match self.commit() {
+                    Ok(aside) => (Ok(kind), aside),
+                    Err(e) => (Err(e), None),
+                },
+                other => (other.map_err(|e| self.kept(e)), None),
+            };
+            let ended = match result {
                 Err(e) => {
                     ring.set_ended(self.messages, Some(&e.to_string()));
                     ring.consume(seq);
-                    return Err(e);
+                    Err(e)
                 }
-                Ok(SlotKind::Chunk) => ring.consume(seq),
+                Ok(SlotKind::Chunk) => {
+                    ring.consume(seq);
+                    seq += 1;
+                    continue;
+                }
                 Ok(SlotKind::Close) => {
                     ring.set_ended(self.messages, None);
                     ring.consume(seq);
-                    return Ok((self.messages, self.writer.into_inner()));
+                    Ok((self.messages, self.writer.into_inner()))
                 }
                 Ok(SlotKind::Abandon) => {
                     ring.set_ended(self.messages, None);
                     ring.consume(seq);
-                    return Err(LogError::Option("the log was not closed".into()));
+                    Err(LogError::Option("the log was not closed".into()))
                 }
+            };
+            // The replaced log's blocks are freed once the run no longer waits.
+            if let Some(aside) = aside {
+                let _ = std::fs::remove_file(aside);
             }
-            seq += 1;
+            return ended;
+        }
+    }
+
+    /// Give the whole file its name ([`Partial::commit`]); the replaced file's other
+    /// name, to delete.
+    fn commit(&mut self) -> Result<Option<std::path::PathBuf>, LogError> {
+        let Some(place) = self.place.take() else {
+            return Ok(None);
+        };
+        place.commit().map_err(|source| LogError::Io {
+            path: place.target.display().to_string(),
+            source,
+        })
+    }
+
+    /// A write error, with where what was written is kept: the partial file is left for
+    /// a review (`--repair`), and nothing is at the log's name.
+    fn kept(&mut self, e: LogError) -> LogError {
+        match self.place.take() {
+            Some(place) => LogError::Writer(format!(
+                "{e}; the log was not completed: what was written is kept in {}",
+                place.temp.display()
+            )),
+            None => e,
         }
     }
 

@@ -6,7 +6,6 @@
 //! `draisine-drivers`, and the engine's runner runs the loop. Unarmed, the command brings
 //! the bus up, reports it, and refuses to move.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -113,12 +112,18 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         }
     };
     let candump_path = args.log.as_ref().map(|p| p.with_extension("candump"));
+    // Written beside its name and renamed over it once whole, after an armed run
+    // (`draisine_log::partial`): an unarmed check or a failure leaves an earlier run's bus
+    // log as it was.
+    let mut bus_log = BusLog::default();
     let writer: Box<dyn Write> = match &candump_path {
-        Some(p) => Box::new(BufWriter::new(
-            File::create(p)
+        Some(p) => {
+            let (file, partial) = draisine_log::partial::create(p)
                 .into_diagnostic()
-                .wrap_err_with(|| format!("creating the bus log {}", p.display()))?,
-        )),
+                .wrap_err_with(|| format!("creating the bus log {}", p.display()))?;
+            bus_log.0 = partial;
+            Box::new(BufWriter::new(file))
+        }
         None => Box::new(std::io::sink()),
     };
     // A robot's bus log carries wall-clock times; an emulated one starts at 0 so the same
@@ -146,6 +151,8 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     apply_bus_faults(&mut plant, &prepared.inputs.checked.scenario, args.emulate)?;
     if !args.arm {
         finish_bus(plant, candump_path.as_deref())?;
+        // Nothing moved: an earlier run's bus log stays.
+        bus_log.discard();
         return Err(miette!(
             "not armed: the drives were left disabled and nothing moved. Pass --arm to run \
              the mission (on the robot: with the robot secured and the stop switch at hand)"
@@ -172,6 +179,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             .collect();
         plant.disarm();
         finish_bus(plant, candump_path.as_deref())?;
+        bus_log.commit(candump_path.as_deref())?;
         return Err(miette!(
             "the drives did not all reach \"operation enabled\" after arming ({})",
             states.join(", ")
@@ -224,6 +232,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         let _ = plant.advance(plant.config().sync_period_s);
     }
     finish_bus(plant, candump_path.as_deref())?;
+    bus_log.commit(candump_path.as_deref())?;
     super::setup::finish_run(
         &summary,
         log.zip(args.log.as_deref()),
@@ -305,6 +314,50 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
             kind: EventKind::Drivers,
             detail,
         });
+    }
+}
+
+/// The bus log's partial file ([`draisine_log::partial`]), discarded when dropped before
+/// it is committed: a run stopped by an error before it was armed leaves no bus log.
+#[derive(Default)]
+struct BusLog(Option<draisine_log::partial::Partial>);
+
+impl BusLog {
+    /// Give the whole bus log its name.
+    fn commit(&mut self, path: Option<&Path>) -> miette::Result<()> {
+        match self.0.take() {
+            Some(p) => p
+                .commit()
+                .map(|replaced| {
+                    if let Some(replaced) = replaced {
+                        let _ = std::fs::remove_file(replaced);
+                    }
+                })
+                .into_diagnostic()
+                .wrap_err_with(|| {
+                    format!(
+                        "renaming the bus log {} to {}",
+                        p.temp.display(),
+                        path.map_or_else(
+                            || p.target.display().to_string(),
+                            |t| t.display().to_string()
+                        )
+                    )
+                }),
+            None => Ok(()),
+        }
+    }
+
+    fn discard(&mut self) {
+        if let Some(p) = self.0.take() {
+            p.discard();
+        }
+    }
+}
+
+impl Drop for BusLog {
+    fn drop(&mut self) {
+        self.discard();
     }
 }
 
