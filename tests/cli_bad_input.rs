@@ -237,3 +237,35 @@ fn an_unarmed_run_leaves_an_earlier_bus_log() {
     left_as_they_were(&dir, &log, &candump);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A guard nested 5,000 deep crashed `validate` with a stack overflow: it is now an error
+/// at the file, line and column of the `(` that goes too deep.
+#[test]
+fn a_deeply_nested_guard_is_a_located_error() {
+    let dir = temp_dir("deep-guard");
+    let mission = dir.join("deep.ron");
+    let deep = format!("{}roll > 12 deg{}", "(".repeat(5000), ")".repeat(5000));
+    let text = common::example_mission_text("standstill.ron")
+        .replace("abs(roll) > 12 deg for 50 ms", &deep);
+    assert!(text.contains(&deep));
+    std::fs::write(&mission, text).expect("write");
+    let shallow = "(".repeat(100) + "roll > 12 deg" + &")".repeat(100);
+    let shallow_mission = dir.join("shallow.ron");
+    let text = common::example_mission_text("standstill.ron")
+        .replace("abs(roll) > 12 deg for 50 ms", &shallow);
+    std::fs::write(&shallow_mission, text).expect("write");
+    for (path, what) in [
+        (&mission, "longer than"),
+        (&shallow_mission, "nests deeper"),
+    ] {
+        for cmd in ["validate", "sim"] {
+            let out = draisine_within(&[cmd, s(path)], Duration::from_secs(60));
+            assert!(out.status.code().is_some(), "killed by a signal: {out:?}");
+            refused(&out, what);
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            // The column of the `(` that goes one level too deep: line 7 of the example.
+            refused(&out, &format!("{name}:7:"));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -245,13 +245,41 @@ enum Ty {
     Num(Dim, bool),
 }
 
+/// How deep a guard may nest parentheses, `abs(...)`, `not` and unary `-`: the
+/// evaluation stack's depth ([`STACK`]), which a deeper guard could not be compiled for
+/// anyway. The parser recurses once per level, so without a bound 5,000 `(` overflowed
+/// the thread's stack.
+pub const MAX_NESTING: usize = STACK;
+
+/// How many tokens a guard may have: a chain of `and`/`or`/`+` builds a tree as deep as
+/// it is long, which every later pass walks recursively. A condition a person writes has
+/// a few tens.
+pub const MAX_TOKENS: usize = 1024;
+
 struct Parser<'a> {
     toks: Vec<(Tok, Span)>,
     pos: usize,
     text: &'a str,
+    /// Levels of nesting entered ([`MAX_NESTING`]).
+    depth: usize,
 }
 
 impl Parser<'_> {
+    /// Enter one level of nesting at `span` (refused past [`MAX_NESTING`]); the caller
+    /// leaves it with `self.depth -= 1`.
+    fn enter(&mut self, span: Span) -> Result<(), GuardError> {
+        if self.depth >= MAX_NESTING {
+            return err(
+                format!(
+                    "the guard nests deeper than {MAX_NESTING} levels here (parentheses, \
+                     `abs`, `not` and `-` inside one another)"
+                ),
+                span,
+            );
+        }
+        self.depth += 1;
+        Ok(())
+    }
     fn peek(&self) -> &Tok {
         &self.toks[self.pos].0
     }
@@ -323,8 +351,11 @@ impl Parser<'_> {
     }
     fn not(&mut self) -> Result<(Expr, Ty, Span), GuardError> {
         if self.is_word("not") {
-            let start = self.bump().1.start;
+            let (_, at) = self.bump();
+            let start = at.start;
+            self.enter(at)?;
             let (e, ty, s) = self.not()?;
+            self.depth -= 1;
             if ty != Ty::Bool {
                 return err(
                     format!(
@@ -445,8 +476,11 @@ impl Parser<'_> {
     }
     fn unary(&mut self) -> Result<(Expr, Ty, Span), GuardError> {
         if matches!(self.peek(), Tok::Op("-")) {
-            let start = self.bump().1.start;
+            let (_, at) = self.bump();
+            let start = at.start;
+            self.enter(at)?;
             let (e, ty, s) = self.unary()?;
+            self.depth -= 1;
             let (d, z) = self.number(&(e.clone(), ty, s.clone()), "-")?;
             let e = match e {
                 Expr::Num(v, d) => Expr::Num(-v, d),
@@ -464,7 +498,9 @@ impl Parser<'_> {
                 Ok((Expr::Num(si, dim), Ty::Num(dim, zero), span))
             }
             Tok::LParen => {
+                self.enter(span.clone())?;
                 let (e, ty, _) = self.expr()?;
+                self.depth -= 1;
                 self.close(span.start)?;
                 let end = self.toks[self.pos - 1].1.end;
                 Ok((e, ty, span.start..end))
@@ -479,8 +515,11 @@ impl Parser<'_> {
                             self.span(),
                         );
                     }
-                    let open = self.bump().1.start;
+                    let (_, at) = self.bump();
+                    let open = at.start;
+                    self.enter(at)?;
                     let inner = self.expr()?;
+                    self.depth -= 1;
                     let (d, z) = self.number(&inner, "abs")?;
                     self.close(open)?;
                     let end = self.toks[self.pos - 1].1.end;
@@ -588,7 +627,19 @@ impl Guard {
     /// Parse and type-check a guard.
     pub fn parse(text: &str) -> Result<Guard, GuardError> {
         let toks = lex(text)?;
-        let mut p = Parser { toks, pos: 0, text };
+        // The last token is the end.
+        if let Some((_, at)) = toks.get(MAX_TOKENS) {
+            return err(
+                format!("the guard is longer than {MAX_TOKENS} words, numbers and symbols"),
+                at.clone(),
+            );
+        }
+        let mut p = Parser {
+            toks,
+            pos: 0,
+            text,
+            depth: 0,
+        };
         if matches!(p.peek(), Tok::End) {
             return err(
                 "empty guard; expected a condition such as `distance > 12 m` or `segment_done`",
@@ -1090,6 +1141,45 @@ mod tests {
 
     fn ranges(s: Signal) -> (f64, f64) {
         s.range()
+    }
+
+    /// 5,000 `(` overflowed the stack; nesting past [`MAX_NESTING`] is an error at the
+    /// `(` (or `not`, `-`, `abs`) that goes one level too deep, and so is a guard longer
+    /// than [`MAX_TOKENS`].
+    #[test]
+    fn deep_or_long_guards_are_located_errors() {
+        for n in [5000, 100_000] {
+            let deep = format!("{}roll > 1 deg{}", "(".repeat(n), ")".repeat(n));
+            assert!(Guard::parse(&deep).is_err());
+        }
+        let deep = format!("{}roll > 1 deg{}", "(".repeat(100), ")".repeat(100));
+        let e = Guard::parse(&deep).expect_err("too deep");
+        assert_eq!(e.span, MAX_NESTING..MAX_NESTING + 1, "{e}");
+        assert!(e.message.contains("nests deeper"), "{e}");
+        let ok = format!(
+            "{}roll > 1 deg{}",
+            "(".repeat(MAX_NESTING),
+            ")".repeat(MAX_NESTING)
+        );
+        Guard::parse(&ok).expect("at the limit");
+        for (prefix, width) in [("not ", 3), ("-", 1)] {
+            let deep = format!("{}roll > 1 deg", prefix.repeat(100));
+            let deep = if prefix == "-" {
+                format!("abs({}roll) > 1 deg", prefix.repeat(100))
+            } else {
+                deep
+            };
+            let e = Guard::parse(&deep).expect_err("too deep");
+            assert!(e.message.contains("nests deeper"), "{prefix}: {e}");
+            assert_eq!(e.span.len(), width, "{prefix}: {e}");
+        }
+        let deep = format!("{}roll{} > 1 deg", "abs(".repeat(100), ")".repeat(100));
+        let e = Guard::parse(&deep).expect_err("too deep");
+        assert_eq!(e.span, 4 * MAX_NESTING + 3..4 * MAX_NESTING + 4, "{e}");
+        let long = vec!["roll > 1 deg"; 2000].join(" and ");
+        let e = Guard::parse(&long).expect_err("too long");
+        assert!(e.message.contains("longer than"), "{e}");
+        assert!(e.span.start > 0 && e.span.end <= long.len());
     }
 
     #[test]
