@@ -269,3 +269,59 @@ fn a_deeply_nested_guard_is_a_located_error() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A 1e308 kg robot validated: the robot file's values are bounded to what a robot of
+/// this class can be, where the robot file is loaded (validate, sim, sweep, run).
+#[test]
+fn a_robot_file_out_of_physical_ranges_is_refused() {
+    let dir = temp_dir("insane-robot");
+    let robots = root().join("missions/robots");
+    for e in std::fs::read_dir(&robots).expect("robots") {
+        let e = e.expect("entry");
+        std::fs::copy(e.path(), dir.join(e.file_name())).expect("copy");
+    }
+    let original = std::fs::read_to_string(robots.join("passol.ron")).expect("robot");
+    let robot = dir.join("passol.ron");
+    for (from, to, field) in [
+        ("m: (value: 51.2,", "m: (value: 1e308,", "params.m.value"),
+        ("m: (value: 51.2,", "m: (value: 0.01,", "params.m.value"),
+        ("b: (value: 1.06,", "b: (value: 1000.0,", "params.b.value"),
+        (
+            "i_b: (value: 0.18,",
+            "i_b: (value: 1e9,",
+            "params.i_b.value",
+        ),
+        (
+            "m: (value: 51.2, range: Rel(0.30))",
+            "m: (value: 51.2, range: Abs(min: 40.0, max: 5000.0))",
+            "params.m.range",
+        ),
+    ] {
+        assert!(original.contains(from), "{from}");
+        std::fs::write(&robot, original.replacen(from, to, 1)).expect("write");
+        for cmd in [
+            vec!["validate", s(&standstill()), "--robot", s(&robot)],
+            vec!["sim", s(&standstill()), "--robot", s(&robot)],
+            vec![
+                "sweep",
+                s(&standstill()),
+                "--runs",
+                "1",
+                "--robot",
+                s(&robot),
+            ],
+        ] {
+            let out = draisine_within(&cmd, Duration::from_secs(60));
+            refused(&out, field);
+            refused(&out, "passol.ron:");
+        }
+    }
+    // The robot file as shipped is inside every bound.
+    std::fs::write(&robot, &original).expect("write");
+    let out = draisine_within(
+        &["validate", s(&standstill()), "--robot", s(&robot)],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}

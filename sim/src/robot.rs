@@ -260,7 +260,14 @@ fn param(c: &mut Check<'_>, name: &str, p: &Param, lo: f64, hi: f64, what: &str)
         return;
     }
     if !(p.value > lo && p.value <= hi) {
-        c.fail(&vpath, format!("{what}, got {}", p.value));
+        // 1e308 reads as itself, not as 309 digits.
+        let v = p.value;
+        let shown = if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+            format!("{v:e}")
+        } else {
+            v.to_string()
+        };
+        c.fail(&vpath, format!("{what}, got {shown}"));
         return;
     }
     match p.range {
@@ -316,18 +323,60 @@ impl Robot {
             problems: &mut problems,
         };
         let p = &self.params;
-        let inf = f64::INFINITY;
-        param(&mut c, "m", &p.m, 0.0, inf, "a mass must be positive");
-        param(&mut c, "h", &p.h, 0.0, inf, "a height must be positive");
-        param(&mut c, "l", &p.l, 0.0, inf, "a height must be positive");
-        param(&mut c, "c", &p.c, 0.0, inf, "a distance must be positive");
+        // Physically sane for a robot of this class, a bicycle with a balancer (Table 2.1:
+        // 51.2 kg, a 1.06 m wheelbase, a centre of mass at 0.42 m): generous bounds that
+        // any two-wheeler meets (a motorcycle is 150-300 kg on a 1.5 m wheelbase, its
+        // trail about 0.1 m) and that keep a typo (a 1e308 kg robot validated) out of the
+        // model, whose matrices would overflow. Each value and its whole range must lie
+        // in them.
+        const MASS: (f64, f64) = (1.0, 1000.0);
+        const LENGTH: (f64, f64) = (0.0, 3.0);
+        const INERTIA: (f64, f64) = (0.0, 100.0);
+        let sane = |what: &str, (lo, hi): (f64, f64), unit: &str| {
+            format!(
+                "{what} must lie in ({lo}, {hi}] {unit} for a bicycle-class robot \
+                 (Table 2.1's robot is well inside)"
+            )
+        };
+        param(
+            &mut c,
+            "m",
+            &p.m,
+            MASS.0,
+            MASS.1,
+            &sane("the mass", MASS, "kg"),
+        );
+        param(
+            &mut c,
+            "h",
+            &p.h,
+            LENGTH.0,
+            LENGTH.1,
+            &sane("a height", LENGTH, "m"),
+        );
+        param(
+            &mut c,
+            "l",
+            &p.l,
+            LENGTH.0,
+            LENGTH.1,
+            &sane("a height", LENGTH, "m"),
+        );
+        param(
+            &mut c,
+            "c",
+            &p.c,
+            LENGTH.0,
+            LENGTH.1,
+            &sane("a distance", LENGTH, "m"),
+        );
         param(
             &mut c,
             "b",
             &p.b,
-            0.0,
-            inf,
-            "the wheelbase must be positive",
+            LENGTH.0,
+            5.0,
+            &sane("the wheelbase", (LENGTH.0, 5.0), "m"),
         );
         param(
             &mut c,
@@ -342,26 +391,40 @@ impl Robot {
             "delta",
             &p.delta,
             0.0,
-            inf,
-            "the trail must be positive",
+            1.0,
+            &sane("the trail", (0.0, 1.0), "m"),
         );
         param(
             &mut c,
             "j_s",
             &p.j_s,
-            0.0,
-            inf,
-            "an inertia must be positive",
+            INERTIA.0,
+            INERTIA.1,
+            &sane("an inertia", INERTIA, "kg·m²"),
         );
-        param(&mut c, "m_b", &p.m_b, 0.0, inf, "a mass must be positive");
-        param(&mut c, "h_b", &p.h_b, 0.0, inf, "a length must be positive");
+        param(
+            &mut c,
+            "m_b",
+            &p.m_b,
+            0.0,
+            MASS.1,
+            &sane("the balancer mass", (0.0, MASS.1), "kg"),
+        );
+        param(
+            &mut c,
+            "h_b",
+            &p.h_b,
+            LENGTH.0,
+            LENGTH.1,
+            &sane("a length", LENGTH, "m"),
+        );
         param(
             &mut c,
             "i_b",
             &p.i_b,
-            0.0,
-            inf,
-            "an inertia must be positive",
+            INERTIA.0,
+            INERTIA.1,
+            &sane("an inertia", INERTIA, "kg·m²"),
         );
         if c.finite("g", self.g) && !(self.g > 0.0 && self.g < 100.0) {
             c.fail("g", format!("must be in (0, 100) m/s², got {}", self.g));
@@ -391,6 +454,12 @@ impl Robot {
             e.wheel_counts_per_rev,
         );
         c.positive("sensors.encoders.wheel_radius_m", e.wheel_radius_m);
+        if e.wheel_radius_m.is_finite() && e.wheel_radius_m > LENGTH.1 / 2.0 {
+            c.fail(
+                "sensors.encoders.wheel_radius_m",
+                sane("the wheel radius", (0.0, LENGTH.1 / 2.0), "m"),
+            );
+        }
         c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
         let f = &self.flywheel;
         c.positive("flywheel.moving_mass_kg", f.moving_mass_kg);
