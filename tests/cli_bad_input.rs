@@ -325,3 +325,84 @@ fn a_robot_file_out_of_physical_ranges_is_refused() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A log that cannot be started (`/dev/full` fails every write) stops `sim` before its
+/// first tick: an error naming the log, a non-zero exit, no summary of a run that did
+/// not happen.
+#[test]
+fn a_log_that_cannot_be_started_stops_the_run() {
+    let out = draisine_within(
+        &["sim", s(&standstill()), "--log", "/dev/full", "-q"],
+        Duration::from_secs(60),
+    );
+    refused(&out, "/dev/full");
+    refused(&out, "did not start");
+    assert!(
+        !text(&out.stdout).contains("mission standstill"),
+        "{}",
+        text(&out.stdout)
+    );
+}
+
+/// Run `draisine ARGS` with files limited to `bytes` (RLIMIT_FSIZE, SIGXFSZ ignored: a
+/// write past it fails with EFBIG, as on a full disk), from the repository root.
+fn draisine_on_a_small_disk(args: &[&str], bytes: u64) -> Output {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_draisine"));
+    cmd.current_dir(root()).args(args);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            let lim = libc::rlimit {
+                rlim_cur: bytes as libc::rlim_t,
+                rlim_max: bytes as libc::rlim_t,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    cmd.output().expect("the draisine binary runs")
+}
+
+/// On a full disk (writes fail part-way through the run) the summary still reaches
+/// stdout, the exit is non-zero, the error names the log and where what was written is
+/// kept, and the earlier log at the name is left as it was.
+#[test]
+fn on_a_full_disk_the_summary_is_printed_and_the_exit_is_non_zero() {
+    let dir = temp_dir("full-disk");
+    let (log, candump) = earlier_logs(&dir);
+    for cmd in [
+        vec!["sim", s(&standstill()), "--log", s(&log), "-q"],
+        vec![
+            "run",
+            s(&standstill()),
+            "--emulate",
+            "--arm",
+            "--log",
+            s(&log),
+            "-q",
+        ],
+    ] {
+        let out = draisine_on_a_small_disk(&cmd, 256 * 1024);
+        refused(&out, "run.mcap");
+        assert!(
+            text(&out.stdout).contains("mission standstill"),
+            "{cmd:?}: no summary on stdout: {}",
+            text(&out.stderr)
+        );
+        assert_eq!(std::fs::read(&log).expect("log"), b"an earlier log");
+        assert_eq!(
+            std::fs::read(&candump).expect("candump"),
+            b"an earlier bus log"
+        );
+        for f in files(&dir) {
+            if f.starts_with("run.mcap.partial-") {
+                std::fs::remove_file(dir.join(f)).expect("rm");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

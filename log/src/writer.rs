@@ -134,6 +134,15 @@ pub enum LogError {
         /// What was wrong.
         reason: String,
     },
+    /// Writing stopped at an error; what was written is kept in the partial file
+    /// ([`crate::partial`]), and nothing is at the log's name.
+    #[error("{error}; the log was not completed: what was written is kept in {partial}")]
+    Kept {
+        /// The error.
+        error: String,
+        /// The partial file.
+        partial: String,
+    },
     /// An option was out of its range.
     #[error("invalid log option: {0}")]
     Option(String),
@@ -797,8 +806,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         }
     }
 
-    /// Wait until the writer has written the log's start, or has stopped: its error then.
-    pub(crate) fn wait_started(&mut self) -> Result<(), LogError> {
+    /// Wait until the writer has written the log's start, or has stopped: its error then
+    /// (a log that cannot be written, `/dev/full`, a full disk). `create` does this on
+    /// the robot; a command that must not start a run whose log cannot be written calls
+    /// it before the first tick.
+    pub fn wait_started(&mut self) -> Result<(), LogError> {
         let mut waiting = Waiting::new();
         while !self.ring.started() && self.ring.state() == RUNNING {
             if waiting.pause() && self.writer_stopped() {
@@ -1264,10 +1276,10 @@ impl<W: Write> Sink<W> {
     /// a review (`--repair`), and nothing is at the log's name.
     fn kept(&mut self, e: LogError) -> LogError {
         match self.place.take() {
-            Some(place) => LogError::Writer(format!(
-                "{e}; the log was not completed: what was written is kept in {}",
-                place.temp.display()
-            )),
+            Some(place) => LogError::Kept {
+                error: e.to_string(),
+                partial: place.temp.display().to_string(),
+            },
             None => e,
         }
     }

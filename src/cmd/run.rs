@@ -192,7 +192,17 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     let mut log = match &args.log {
         Some(path) => {
-            Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, &args.record)?)
+            match prepared.open_log(path, &args.mission, args.seed, plant_kind, &args.record) {
+                Ok(log) => Some(log),
+                Err(e) => {
+                    // A log that cannot be written stops the run before its first tick,
+                    // with the drives disabled again.
+                    stand_down(&mut plant);
+                    finish_bus(plant, candump_path.as_deref())?;
+                    bus_log.commit(candump_path.as_deref())?;
+                    return Err(e);
+                }
+            }
         }
         None => None,
     };
@@ -225,19 +235,27 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
     add_driver_events(&mut summary, &plant);
-    plant.disarm();
-    for _ in 0..10 {
-        plant.actuate(&draisine_engine::Command::default());
-        // Disarming cycles: the drives are told "shutdown"; a failure here changes nothing.
-        let _ = plant.advance(plant.config().sync_period_s);
-    }
-    finish_bus(plant, candump_path.as_deref())?;
-    bus_log.commit(candump_path.as_deref())?;
-    super::setup::finish_run(
+    stand_down(&mut plant);
+    // A bus log that could not be written (a full disk) does not hide the summary.
+    let bus = finish_bus(plant, candump_path.as_deref())
+        .and_then(|()| bus_log.commit(candump_path.as_deref()));
+    let code = super::setup::finish_run(
         &summary,
         log.zip(args.log.as_deref()),
         args.summary_json.as_deref(),
-    )
+    )?;
+    bus?;
+    Ok(code)
+}
+
+/// Disarm the drives and run the disarming cycles (the drives are told "shutdown"; a
+/// failure here changes nothing).
+fn stand_down<B: CanBus>(plant: &mut RobotPlant<B>) {
+    plant.disarm();
+    for _ in 0..10 {
+        plant.actuate(&draisine_engine::Command::default());
+        let _ = plant.advance(plant.config().sync_period_s);
+    }
 }
 
 /// Apply the mission's bus and node faults on the emulated robot; on the robot, say they

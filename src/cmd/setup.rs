@@ -197,7 +197,9 @@ impl Prepared {
         })
     }
 
-    /// Open the MCAP log at `path` for this run.
+    /// Open the MCAP log at `path` for this run, and wait until its start (metadata,
+    /// attachments) is written: a log that cannot be written stops the run before its
+    /// first tick.
     pub fn open_log(
         &self,
         path: &Path,
@@ -207,9 +209,13 @@ impl Prepared {
         record: &RecordArgs,
     ) -> miette::Result<McapRecorder> {
         let options = record.log_options()?;
-        McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
+        let mut log = McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
             .into_diagnostic()
-            .wrap_err_with(|| format!("creating the log {}", path.display()))
+            .wrap_err_with(|| format!("creating the log {}", path.display()))?;
+        log.wait_started().into_diagnostic().wrap_err_with(|| {
+            format!("starting the log {}: the run did not start", path.display())
+        })?;
+        Ok(log)
     }
 }
 
@@ -234,16 +240,27 @@ pub fn run_end(summary: &Summary) -> RunEnd {
 
 /// The log's end record carries no wall time, so the same mission, robot and seed give
 /// the same log bit for bit; the printed and JSON summaries carry it.
+///
+/// A log that could not be written (a full disk) does not hide the run: the summary is
+/// printed and written, then the log's error is returned (a non-zero exit).
 pub fn finish_run(
     summary: &Summary,
     log: Option<(McapRecorder, &Path)>,
     summary_json: Option<&Path>,
 ) -> miette::Result<ExitCode> {
+    let mut log_error = None;
     if let Some((log, path)) = log {
         let stats = log
             .finish(&run_end(summary))
             .into_diagnostic()
-            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
+            .wrap_err_with(|| format!("finishing the log {}", path.display()));
+        let stats = match stats {
+            Ok(stats) => stats,
+            Err(e) => {
+                log_error = Some(e);
+                Default::default()
+            }
+        };
         if stats.dropped_batches > 0 {
             // Only on the robot: the disk could not keep up and the control loop did not
             // wait for it (the log has gaps; its `draisine.end` record counts them).
@@ -261,6 +278,9 @@ pub fn finish_run(
         std::fs::write(path, text + "\n")
             .into_diagnostic()
             .wrap_err_with(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(e) = log_error {
+        return Err(e);
     }
     Ok(if summary.expected {
         ExitCode::SUCCESS
