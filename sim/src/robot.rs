@@ -252,6 +252,18 @@ pub struct Flywheel {
     pub servo_bandwidth_hz: f64,
 }
 
+/// The longest height or length of a bicycle-class robot, m (see `Robot::validate`).
+const LENGTH_M: f64 = 3.0;
+
+/// A value in a message: 1e308 reads as itself, not as 309 digits.
+fn shown(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 /// A Table 2.1 parameter whose value and whole range must lie in `(lo, hi]`
 /// (`lo_open`: exclusive lower bound).
 fn param(c: &mut Check<'_>, name: &str, p: &Param, lo: f64, hi: f64, what: &str) {
@@ -260,14 +272,7 @@ fn param(c: &mut Check<'_>, name: &str, p: &Param, lo: f64, hi: f64, what: &str)
         return;
     }
     if !(p.value > lo && p.value <= hi) {
-        // 1e308 reads as itself, not as 309 digits.
-        let v = p.value;
-        let shown = if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
-            format!("{v:e}")
-        } else {
-            v.to_string()
-        };
-        c.fail(&vpath, format!("{what}, got {shown}"));
+        c.fail(&vpath, format!("{what}, got {}", shown(p.value)));
         return;
     }
     match p.range {
@@ -323,60 +328,18 @@ impl Robot {
             problems: &mut problems,
         };
         let p = &self.params;
-        // Physically sane for a robot of this class, a bicycle with a balancer (Table 2.1:
-        // 51.2 kg, a 1.06 m wheelbase, a centre of mass at 0.42 m): generous bounds that
-        // any two-wheeler meets (a motorcycle is 150-300 kg on a 1.5 m wheelbase, its
-        // trail about 0.1 m) and that keep a typo (a 1e308 kg robot validated) out of the
-        // model, whose matrices would overflow. Each value and its whole range must lie
-        // in them.
-        const MASS: (f64, f64) = (1.0, 1000.0);
-        const LENGTH: (f64, f64) = (0.0, 3.0);
-        const INERTIA: (f64, f64) = (0.0, 100.0);
-        let sane = |what: &str, (lo, hi): (f64, f64), unit: &str| {
-            format!(
-                "{what} must lie in ({lo}, {hi}] {unit} for a bicycle-class robot \
-                 (Table 2.1's robot is well inside)"
-            )
-        };
-        param(
-            &mut c,
-            "m",
-            &p.m,
-            MASS.0,
-            MASS.1,
-            &sane("the mass", MASS, "kg"),
-        );
-        param(
-            &mut c,
-            "h",
-            &p.h,
-            LENGTH.0,
-            LENGTH.1,
-            &sane("a height", LENGTH, "m"),
-        );
-        param(
-            &mut c,
-            "l",
-            &p.l,
-            LENGTH.0,
-            LENGTH.1,
-            &sane("a height", LENGTH, "m"),
-        );
-        param(
-            &mut c,
-            "c",
-            &p.c,
-            LENGTH.0,
-            LENGTH.1,
-            &sane("a distance", LENGTH, "m"),
-        );
+        let inf = f64::INFINITY;
+        param(&mut c, "m", &p.m, 0.0, inf, "a mass must be positive");
+        param(&mut c, "h", &p.h, 0.0, inf, "a height must be positive");
+        param(&mut c, "l", &p.l, 0.0, inf, "a height must be positive");
+        param(&mut c, "c", &p.c, 0.0, inf, "a distance must be positive");
         param(
             &mut c,
             "b",
             &p.b,
-            LENGTH.0,
-            5.0,
-            &sane("the wheelbase", (LENGTH.0, 5.0), "m"),
+            0.0,
+            inf,
+            "the wheelbase must be positive",
         );
         param(
             &mut c,
@@ -391,41 +354,97 @@ impl Robot {
             "delta",
             &p.delta,
             0.0,
-            1.0,
-            &sane("the trail", (0.0, 1.0), "m"),
+            inf,
+            "the trail must be positive",
         );
         param(
             &mut c,
             "j_s",
             &p.j_s,
-            INERTIA.0,
-            INERTIA.1,
-            &sane("an inertia", INERTIA, "kg·m²"),
-        );
-        param(
-            &mut c,
-            "m_b",
-            &p.m_b,
             0.0,
-            MASS.1,
-            &sane("the balancer mass", (0.0, MASS.1), "kg"),
+            inf,
+            "an inertia must be positive",
         );
-        param(
-            &mut c,
-            "h_b",
-            &p.h_b,
-            LENGTH.0,
-            LENGTH.1,
-            &sane("a length", LENGTH, "m"),
-        );
+        param(&mut c, "m_b", &p.m_b, 0.0, inf, "a mass must be positive");
+        param(&mut c, "h_b", &p.h_b, 0.0, inf, "a length must be positive");
         param(
             &mut c,
             "i_b",
             &p.i_b,
-            INERTIA.0,
-            INERTIA.1,
-            &sane("an inertia", INERTIA, "kg·m²"),
+            0.0,
+            inf,
+            "an inertia must be positive",
         );
+        // Physically sane for a robot of this class, a bicycle with a balancer (Table 2.1:
+        // 51.2 kg, a 1.06 m wheelbase, a centre of mass at 0.42 m): generous bounds that
+        // any two-wheeler meets (a motorcycle is 150-300 kg on a 1.5 m wheelbase, its
+        // trail about 0.1 m) and that keep a typo (a 1e308 kg robot validated) out of the
+        // model, whose matrices would overflow. Each value and its whole range must lie
+        // in them; checked only where the value and range passed the checks above.
+        for (name, q, lo, hi, what) in [
+            ("m", &p.m, 1.0, 1000.0, "the mass must lie in [1, 1000] kg"),
+            ("h", &p.h, 0.0, LENGTH_M, "a height must lie in (0, 3] m"),
+            ("l", &p.l, 0.0, LENGTH_M, "a height must lie in (0, 3] m"),
+            ("c", &p.c, 0.0, LENGTH_M, "a distance must lie in (0, 3] m"),
+            ("b", &p.b, 0.0, 5.0, "the wheelbase must lie in (0, 5] m"),
+            (
+                "delta",
+                &p.delta,
+                0.0,
+                1.0,
+                "the trail must lie in (0, 1] m",
+            ),
+            (
+                "j_s",
+                &p.j_s,
+                0.0,
+                100.0,
+                "an inertia must lie in (0, 100] kg·m²",
+            ),
+            (
+                "m_b",
+                &p.m_b,
+                0.0,
+                1000.0,
+                "the balancer mass must lie in (0, 1000] kg",
+            ),
+            (
+                "h_b",
+                &p.h_b,
+                0.0,
+                LENGTH_M,
+                "a length must lie in (0, 3] m",
+            ),
+            (
+                "i_b",
+                &p.i_b,
+                0.0,
+                100.0,
+                "an inertia must lie in (0, 100] kg·m²",
+            ),
+        ] {
+            if c.problems
+                .iter()
+                .any(|pr| pr.path.starts_with(&format!("params.{name}.")))
+            {
+                continue;
+            }
+            let (a, b) = q.bounds();
+            let sane = |v: f64| v >= lo && v <= hi;
+            if !sane(q.value) {
+                c.fail(
+                    &format!("params.{name}.value"),
+                    format!("{what} for a bicycle-class robot, got {}", shown(q.value)),
+                );
+            } else if !(sane(a) && sane(b)) {
+                c.fail(
+                    &format!("params.{name}.range"),
+                    format!(
+                        "the range [{a}, {b}] leaves what a bicycle-class robot can be: {what}"
+                    ),
+                );
+            }
+        }
         if c.finite("g", self.g) && !(self.g > 0.0 && self.g < 100.0) {
             c.fail("g", format!("must be in (0, 100) m/s², got {}", self.g));
         }
@@ -454,10 +473,13 @@ impl Robot {
             e.wheel_counts_per_rev,
         );
         c.positive("sensors.encoders.wheel_radius_m", e.wheel_radius_m);
-        if e.wheel_radius_m.is_finite() && e.wheel_radius_m > LENGTH.1 / 2.0 {
+        if e.wheel_radius_m.is_finite() && e.wheel_radius_m > LENGTH_M / 2.0 {
             c.fail(
                 "sensors.encoders.wheel_radius_m",
-                sane("the wheel radius", (0.0, LENGTH.1 / 2.0), "m"),
+                format!(
+                    "the wheel radius must lie in (0, 1.5] m for a bicycle-class robot, got {}",
+                    shown(e.wheel_radius_m)
+                ),
             );
         }
         c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
