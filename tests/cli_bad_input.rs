@@ -270,18 +270,23 @@ fn a_deeply_nested_guard_is_a_located_error() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A 1e308 kg robot validated: the robot file's values are bounded to what a robot of
-/// this class can be, where the robot file is loaded (validate, sim, sweep, run).
-#[test]
-fn a_robot_file_out_of_physical_ranges_is_refused() {
-    let dir = temp_dir("insane-robot");
+/// The example robot files copied into `dir`: the robot file's path there and its text.
+fn robot_copy(dir: &Path) -> (PathBuf, String) {
     let robots = root().join("missions/robots");
     for e in std::fs::read_dir(&robots).expect("robots") {
         let e = e.expect("entry");
         std::fs::copy(e.path(), dir.join(e.file_name())).expect("copy");
     }
     let original = std::fs::read_to_string(robots.join("passol.ron")).expect("robot");
-    let robot = dir.join("passol.ron");
+    (dir.join("passol.ron"), original)
+}
+
+/// A 1e308 kg robot validated: the robot file's values are bounded to what a robot of
+/// this class can be, where the robot file is loaded (validate, sim, sweep, run).
+#[test]
+fn a_robot_file_out_of_physical_ranges_is_refused() {
+    let dir = temp_dir("insane-robot");
+    let (robot, original) = robot_copy(&dir);
     for (from, to, field) in [
         ("m: (value: 51.2,", "m: (value: 1e308,", "params.m.value"),
         ("m: (value: 51.2,", "m: (value: 0.01,", "params.m.value"),
@@ -403,6 +408,26 @@ fn on_a_full_disk_the_summary_is_printed_and_the_exit_is_non_zero() {
                 std::fs::remove_file(dir.join(f)).expect("rm");
             }
         }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `validate` checks the robot file's bus section as `run` does: a bit rate no CAN bus
+/// has passed `validate` and failed `run`.
+#[test]
+fn validate_checks_the_bus_section_as_run_does() {
+    let dir = temp_dir("bad-bus");
+    let (robot, original) = robot_copy(&dir);
+    let from = "bitrate_bps: 1000000,";
+    assert!(original.contains(from));
+    std::fs::write(&robot, original.replacen(from, "bitrate_bps: 5,", 1)).expect("write");
+    for cmd in [
+        vec!["validate", s(&standstill()), "--robot", s(&robot)],
+        vec!["run", s(&standstill()), "--emulate", "--robot", s(&robot)],
+    ] {
+        let out = draisine_within(&cmd, Duration::from_secs(60));
+        refused(&out, "bitrate_bps");
+        refused(&out, "passol.ron");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

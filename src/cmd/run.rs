@@ -85,7 +85,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             robot_path.display()
         )
     })?;
-    let bus_config = BusConfig::compile(bus_section).into_diagnostic()?;
+    let bus_config = BusConfig::compile(bus_section)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("the robot file {}", robot_path.display()))?;
     let geometry = SteeringGeometry {
         wheelbase_m: robot.params.b.value,
         head_angle_rad: robot.eta_rad(),

@@ -83,6 +83,14 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     match load(&args.mission, &overrides) {
         Ok(v) => {
+            // The bus section as `run` compiles it: a robot file `run` would refuse is
+            // not valid. (A robot file without one is: `sim` needs none, `run` says so.)
+            if let Some(bus) = &v.bus
+                && let Err(e) = draisine_drivers::BusConfig::compile(bus)
+            {
+                eprintln!("error: {}: {e}", v.robot_path.display());
+                return Ok(ExitCode::FAILURE);
+            }
             let a = &v.checked.automaton;
             println!(
                 "{}: valid: {} modes, {} transitions, {} failsafes, {} scenario items",
