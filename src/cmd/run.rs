@@ -6,7 +6,6 @@
 //! `draisine-drivers`, and the engine's runner runs the loop. Unarmed, the command brings
 //! the bus up, reports it, and refuses to move.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -63,6 +62,9 @@ const ENABLE_CYCLES: usize = 200;
 
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
+    // Every option is checked before a file is opened (the bus log is opened before the
+    // bus is brought up, the run's log once the drives are enabled).
+    args.record.log_options()?;
     let prepared = match super::setup::prepare(
         &args.mission,
         &draisine::inputs::Overrides {
@@ -83,7 +85,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             robot_path.display()
         )
     })?;
-    let bus_config = BusConfig::compile(bus_section).into_diagnostic()?;
+    let bus_config = BusConfig::compile(bus_section)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("the robot file {}", robot_path.display()))?;
     let geometry = SteeringGeometry {
         wheelbase_m: robot.params.b.value,
         head_angle_rad: robot.eta_rad(),
@@ -110,12 +114,18 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         }
     };
     let candump_path = args.log.as_ref().map(|p| p.with_extension("candump"));
+    // Written beside its name and renamed over it once whole, after an armed run
+    // (`draisine_log::partial`): an unarmed check or a failure leaves an earlier run's bus
+    // log as it was.
+    let mut bus_log = BusLog::default();
     let writer: Box<dyn Write> = match &candump_path {
-        Some(p) => Box::new(BufWriter::new(
-            File::create(p)
+        Some(p) => {
+            let (file, partial) = draisine_log::partial::create(p)
                 .into_diagnostic()
-                .wrap_err_with(|| format!("creating the bus log {}", p.display()))?,
-        )),
+                .wrap_err_with(|| format!("creating the bus log {}", p.display()))?;
+            bus_log.0 = partial;
+            Box::new(BufWriter::new(file))
+        }
         None => Box::new(std::io::sink()),
     };
     // A robot's bus log carries wall-clock times; an emulated one starts at 0 so the same
@@ -143,6 +153,8 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     apply_bus_faults(&mut plant, &prepared.inputs.checked.scenario, args.emulate)?;
     if !args.arm {
         finish_bus(plant, candump_path.as_deref())?;
+        // Nothing moved: an earlier run's bus log stays.
+        bus_log.discard();
         return Err(miette!(
             "not armed: the drives were left disabled and nothing moved. Pass --arm to run \
              the mission (on the robot: with the robot secured and the stop switch at hand)"
@@ -169,6 +181,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             .collect();
         plant.disarm();
         finish_bus(plant, candump_path.as_deref())?;
+        bus_log.commit(candump_path.as_deref())?;
         return Err(miette!(
             "the drives did not all reach \"operation enabled\" after arming ({})",
             states.join(", ")
@@ -181,7 +194,17 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     let mut log = match &args.log {
         Some(path) => {
-            Some(prepared.open_log(path, &args.mission, args.seed, plant_kind, &args.record)?)
+            match prepared.open_log(path, &args.mission, args.seed, plant_kind, &args.record) {
+                Ok(log) => Some(log),
+                Err(e) => {
+                    // A log that cannot be written stops the run before its first tick,
+                    // with the drives disabled again.
+                    stand_down(&mut plant);
+                    finish_bus(plant, candump_path.as_deref())?;
+                    bus_log.commit(candump_path.as_deref())?;
+                    return Err(e);
+                }
+            }
         }
         None => None,
     };
@@ -216,18 +239,27 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     };
     summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
     add_driver_events(&mut summary, &plant);
-    plant.disarm();
-    for _ in 0..10 {
-        plant.actuate(&draisine_engine::Command::default());
-        // Disarming cycles: the drives are told "shutdown"; a failure here changes nothing.
-        let _ = plant.advance(plant.config().sync_period_s);
-    }
-    finish_bus(plant, candump_path.as_deref())?;
-    super::setup::finish_run(
+    stand_down(&mut plant);
+    // A bus log that could not be written (a full disk) does not hide the summary.
+    let bus = finish_bus(plant, candump_path.as_deref())
+        .and_then(|()| bus_log.commit(candump_path.as_deref()));
+    let code = super::setup::finish_run(
         &summary,
         log.zip(args.log.as_deref()),
         args.summary_json.as_deref(),
-    )
+    )?;
+    bus?;
+    Ok(code)
+}
+
+/// Disarm the drives and run the disarming cycles (the drives are told "shutdown"; a
+/// failure here changes nothing).
+fn stand_down<B: CanBus>(plant: &mut RobotPlant<B>) {
+    plant.disarm();
+    for _ in 0..10 {
+        plant.actuate(&draisine_engine::Command::default());
+        let _ = plant.advance(plant.config().sync_period_s);
+    }
 }
 
 /// Apply the mission's bus and node faults on the emulated robot; on the robot, say they
@@ -304,6 +336,50 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
             kind: EventKind::Drivers,
             detail,
         });
+    }
+}
+
+/// The bus log's partial file ([`draisine_log::partial`]), discarded when dropped before
+/// it is committed: a run stopped by an error before it was armed leaves no bus log.
+#[derive(Default)]
+struct BusLog(Option<draisine_log::partial::Partial>);
+
+impl BusLog {
+    /// Give the whole bus log its name.
+    fn commit(&mut self, path: Option<&Path>) -> miette::Result<()> {
+        match self.0.take() {
+            Some(p) => p
+                .commit()
+                .map(|replaced| {
+                    if let Some(replaced) = replaced {
+                        let _ = std::fs::remove_file(replaced);
+                    }
+                })
+                .into_diagnostic()
+                .wrap_err_with(|| {
+                    format!(
+                        "renaming the bus log {} to {}",
+                        p.temp.display(),
+                        path.map_or_else(
+                            || p.target.display().to_string(),
+                            |t| t.display().to_string()
+                        )
+                    )
+                }),
+            None => Ok(()),
+        }
+    }
+
+    fn discard(&mut self) {
+        if let Some(p) = self.0.take() {
+            p.discard();
+        }
+    }
+}
+
+impl Drop for BusLog {
+    fn drop(&mut self) {
+        self.discard();
     }
 }
 

@@ -39,15 +39,55 @@ pub fn prepare(
 /// about 9-14 minutes), so 1800 s; a run that passes it is aborted.
 pub const DEFAULT_MAX_TIME_S: f64 = 1800.0;
 
+/// `--max-time`: a finite simulated time above 0 s. A NaN bound never ends a run (no time
+/// compares above it), an infinite one only at the fall or the mission's end, and 0 or
+/// less aborts it at its first tick.
+pub fn parse_max_time(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err("expected a finite time above 0 s".to_string())
+    }
+}
+
+/// Most worker threads per core `--jobs` accepts: a dry run is CPU-bound, so more threads
+/// than cores gain nothing, and 4 per core leaves room for a machine shared with others;
+/// far more (100000) only spend minutes starting threads.
+pub const MAX_JOBS_PER_CORE: usize = 4;
+
+/// `--jobs`: 0 (one per core) up to [`MAX_JOBS_PER_CORE`] times this machine's
+/// parallelism.
+pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    let v: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number of threads"))?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = cores * MAX_JOBS_PER_CORE;
+    if v <= max {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} threads: at most {max} ({MAX_JOBS_PER_CORE} per core on this machine's \
+             {cores}; 0 gives one per core)"
+        ))
+    }
+}
+
 /// How `sim` and `run` record a run in their log and show its progress.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordArgs {
     /// Write every N-th tick's numeric channels to the log (1: the full control rate).
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..))]
     pub decimation: u32,
     /// Rate of the frame transforms that move the 3D view's bicycle in the log, Hz (a
     /// display needs 30 to 50; the numeric channels keep the full rate).
-    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    #[arg(long, default_value_t = 50.0, value_name = "HZ", value_parser = parse_rate)]
     pub scene_rate: f64,
     /// Chunk compression of the log: lz4 (fast), zstd (about 15 % smaller, slower) or none.
     #[arg(long, default_value = "lz4", value_name = "KIND",
@@ -64,8 +104,18 @@ pub struct RecordArgs {
     pub progress_trace: bool,
 }
 
+/// `--scene-rate`: a finite rate above 0 Hz.
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err("expected a finite rate above 0 Hz".to_string()),
+        Err(_) => Err(format!("`{s}` is not a number of Hz")),
+    }
+}
+
 impl RecordArgs {
-    /// The log options these arguments ask for.
+    /// The log options these arguments ask for, checked: a command calls this before it
+    /// opens any file, so that a bad option leaves an earlier log as it was.
     pub fn log_options(&self) -> miette::Result<LogOptions> {
         let compression = LogCompression::from_name(&self.log_compression).ok_or_else(|| {
             miette::miette!(
@@ -73,12 +123,14 @@ impl RecordArgs {
                 self.log_compression
             )
         })?;
-        Ok(LogOptions {
+        let options = LogOptions {
             decimation: self.decimation,
             scene_rate_hz: self.scene_rate,
             compression,
             ..LogOptions::default()
-        })
+        };
+        options.check().into_diagnostic()?;
+        Ok(options)
     }
 }
 
@@ -145,7 +197,9 @@ impl Prepared {
         })
     }
 
-    /// Open the MCAP log at `path` for this run.
+    /// Open the MCAP log at `path` for this run, and wait until its start (metadata,
+    /// attachments) is written: a log that cannot be written stops the run before its
+    /// first tick.
     pub fn open_log(
         &self,
         path: &Path,
@@ -155,9 +209,13 @@ impl Prepared {
         record: &RecordArgs,
     ) -> miette::Result<McapRecorder> {
         let options = record.log_options()?;
-        McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
+        let mut log = McapRecorder::create(path, &self.run_info(mission, seed, plant)?, options)
             .into_diagnostic()
-            .wrap_err_with(|| format!("creating the log {}", path.display()))
+            .wrap_err_with(|| format!("creating the log {}", path.display()))?;
+        log.wait_started().into_diagnostic().wrap_err_with(|| {
+            format!("starting the log {}: the run did not start", path.display())
+        })?;
+        Ok(log)
     }
 }
 
@@ -182,16 +240,27 @@ pub fn run_end(summary: &Summary) -> RunEnd {
 
 /// The log's end record carries no wall time, so the same mission, robot and seed give
 /// the same log bit for bit; the printed and JSON summaries carry it.
+///
+/// A log that could not be written (a full disk) does not hide the run: the summary is
+/// printed and written, then the log's error is returned (a non-zero exit).
 pub fn finish_run(
     summary: &Summary,
     log: Option<(McapRecorder, &Path)>,
     summary_json: Option<&Path>,
 ) -> miette::Result<ExitCode> {
+    let mut log_error = None;
     if let Some((log, path)) = log {
         let stats = log
             .finish(&run_end(summary))
             .into_diagnostic()
-            .wrap_err_with(|| format!("finishing the log {}", path.display()))?;
+            .wrap_err_with(|| format!("finishing the log {}", path.display()));
+        let stats = match stats {
+            Ok(stats) => stats,
+            Err(e) => {
+                log_error = Some(e);
+                Default::default()
+            }
+        };
         if stats.dropped_batches > 0 {
             // Only on the robot: the disk could not keep up and the control loop did not
             // wait for it (the log has gaps; its `draisine.end` record counts them).
@@ -209,6 +278,9 @@ pub fn finish_run(
         std::fs::write(path, text + "\n")
             .into_diagnostic()
             .wrap_err_with(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(e) = log_error {
+        return Err(e);
     }
     Ok(if summary.expected {
         ExitCode::SUCCESS
