@@ -154,7 +154,7 @@ fn the_plant_is_told_each_mode_entered() {
     // plant hears of each mode at the tick it is entered, the initial one at the first,
     // and needs the wheelie plant exactly in the wheelie's modes.
     let text = mission(
-        r#"Balance(name: "a", duration: "1 s"),
+        r#"Balance(name: "a", duration: "1 s", balance: Flywheel),
            WheelieTurn(name: "w", angle: "90 deg", direction: Left, speed: "0.2 m/s")"#,
         "",
     )

@@ -887,7 +887,7 @@ mod tests {
             failsafes: [Failsafe(name: "tilt", when: "abs(roll) > 12 deg for 50 ms", then: SafeStop)],
             steps: [
                 Straight(name: "out", length: "6 m", speed: "1.0 m/s"),
-                Stop(name: "settle"),
+                Stop(name: "settle", balance: Flywheel),
                 WheelieTurn(name: "pivot", angle: "90 deg", direction: Left, speed: "0.2 m/s"),
                 Balance(name: "hold", duration: "2 s", balance: Flywheel),
                 Straight(name: "back", length: "4 m", speed: "0.5 m/s", balance: Cooperative(gamma: 2.0)),
@@ -919,15 +919,28 @@ mod tests {
         use PlanMarkKind::*;
         assert_eq!(
             kinds,
-            [Start, Hold, WheelieTurn, ModeChange, Hold, ModeChange, End],
+            // The settle stop draws the mass in (balancer → flywheel, a wheelie turn's
+            // lift needs it) and the turn's own balance differs again: two more changes.
+            [
+                Start,
+                ModeChange,
+                Hold,
+                ModeChange,
+                WheelieTurn,
+                ModeChange,
+                Hold,
+                ModeChange,
+                End
+            ],
             "{:#?}",
             plan.marks
         );
-        let turn = &plan.marks[2];
+        let turn = &plan.marks[4];
         assert!(turn.label.contains("90° left"), "{}", turn.label);
         // The turn is where the first segment ended.
         assert!((turn.at[0] - b[0]).hypot(turn.at[1] - b[1]) < 1e-9);
-        assert_eq!(plan.marks[3].label, "→ flywheel");
+        assert_eq!(plan.marks[1].label, "→ flywheel");
+        assert_eq!(plan.marks[5].label, "→ flywheel");
         let dir = std::env::temp_dir().join(format!("draisine-plan-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let written = write_plan(&plan, &dir.join("plan.png"), true).expect("draws");

@@ -6,11 +6,18 @@
 //! neither is an edge of the graph: the traversals add them as they go (a failsafe's
 //! target is reached from the first ordinary mode reached; a mode reaches the safe stop
 //! through a failsafe whose target reaches it, unless the target is the mode itself).
+//!
+//! A wheelie turn's lift needs the balancer's moving mass at the centre (docs/wheelie.md
+//! §3.2: the wheelie is balanced with shift 0): every mode the mission leads into a lift
+//! from must balance as a flywheel (`balance: Flywheel`, which draws the mass in), and a
+//! lift is neither the first mode (the robot starts with the mass out) nor a failsafe's
+//! target (a failsafe comes from any mode).
 
 use petgraph::graph::NodeIndex;
 use petgraph::visit::{Dfs, Reversed};
 
 use crate::automaton::{Automaton, Terminal};
+use crate::mission::spec::{BalanceKind, BehaviourSpec, WheeliePhase};
 use crate::source::Diagnostic;
 
 /// The graph's problems, each located by `at` at a mode's (or the mission's) text.
@@ -87,6 +94,59 @@ pub(crate) fn check(
     } else {
         for n in stuck {
             diags.push(at(n, format!("mode `{}` has no path to the safe stop", g[n].name), "every failsafe that could leave it leads back to it; add a transition or failsafe to the safe stop"));
+        }
+    }
+    diags.extend(wheelie_entries(a, at));
+    diags
+}
+
+/// Every way into a wheelie turn's lift comes from a mode that draws the mass in.
+fn wheelie_entries(
+    a: &Automaton,
+    at: &dyn Fn(NodeIndex, String, &str) -> Diagnostic,
+) -> Vec<Diagnostic> {
+    let g = &a.graph;
+    let help = "put `Balance(name: \"draw_in\", duration: \"12 s\", balance: Flywheel)` before the \
+                WheelieTurn: the lift needs the balancer's mass at the centre (docs/wheelie.md §3.2)";
+    let mut diags = Vec::new();
+    let lifts = g.node_indices().filter(|&n| {
+        matches!(
+            g[n].spec,
+            BehaviourSpec::Wheelie {
+                phase: WheeliePhase::Lift,
+                ..
+            }
+        )
+    });
+    for n in lifts {
+        let name = &g[n].name;
+        if n == a.initial {
+            diags.push(at(
+                n,
+                format!("wheelie turn `{name}` is the first mode: the robot starts with the balancer's mass out"),
+                help,
+            ));
+        }
+        if a.failsafes.iter().any(|f| f.target == n) {
+            diags.push(at(
+                n,
+                format!("wheelie turn `{name}` is a failsafe's target: a failsafe can come from a mode with the mass out"),
+                help,
+            ));
+        }
+        for from in g.neighbors_directed(n, petgraph::Direction::Incoming) {
+            let spec = &g[from].spec;
+            let in_wheelie = matches!(spec, BehaviourSpec::Wheelie { .. });
+            if !in_wheelie && spec.balance().kind != BalanceKind::Flywheel {
+                diags.push(at(
+                    n,
+                    format!(
+                        "wheelie turn `{name}` is entered from `{}`, which does not draw the balancer's mass to the centre",
+                        g[from].name
+                    ),
+                    help,
+                ));
+            }
         }
     }
     diags
