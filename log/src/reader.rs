@@ -371,12 +371,21 @@ const WRITER_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
 /// [`WRITER_WAIT`], then reads what there is: a writer stuck that long is not finishing).
 fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
-    use std::os::unix::io::AsRawFd;
     let start = std::time::Instant::now();
     let mut file = match std::fs::File::open(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => open_when_written(path, start)?,
         other => other?,
     };
+    wait_for_writer(&file, start);
+    let mut bytes = Vec::new();
+    file.read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+/// Wait until no writer process holds `file`'s exclusive `flock` (the file is whole), up
+/// to [`WRITER_WAIT`] since `start`; at once where the file system has no locks.
+fn wait_for_writer(file: &std::fs::File, start: std::time::Instant) {
+    use std::os::unix::io::AsRawFd;
     // SAFETY: flock on a descriptor we own; a shared lock, taken only to wait for the
     // writer's exclusive one, and released when `file` closes.
     while unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0 {
@@ -387,9 +396,6 @@ fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
-    let mut bytes = Vec::new();
-    file.read_to_end(&mut bytes)?;
-    Ok(bytes)
 }
 
 /// A log missing at `path` may still be being written as `NAME.partial-PID`
@@ -398,19 +404,12 @@ fn read_log_file(path: &Path) -> std::io::Result<Vec<u8>> {
 /// Still missing: an error that names the partial files left (a run whose writer was
 /// killed too, or stopped at an error), which `draisine review` reads as logs cut short.
 fn open_when_written(path: &Path, start: std::time::Instant) -> std::io::Result<std::fs::File> {
-    use std::os::unix::io::AsRawFd;
     let partials = crate::partial::partials_of(path);
     for p in &partials {
         let Ok(f) = std::fs::File::open(p) else {
             continue;
         };
-        // SAFETY: flock on a descriptor we own, released when `f` closes.
-        while unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0
-            && std::io::Error::last_os_error().kind() == std::io::ErrorKind::WouldBlock
-            && start.elapsed() <= WRITER_WAIT
-        {
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
+        wait_for_writer(&f, start);
     }
     match std::fs::File::open(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
