@@ -320,7 +320,7 @@ pub fn load_file(path: &std::path::Path) -> Result<Option<BusSection>, RobotErro
 pub struct BusNodes {
     /// The node ids present: bit `id % 64` of word `id / 64` (CANopen ids are 1..=127).
     pub nodes: [u64; 2],
-    /// The actuators that have a drive on the bus: bit [`Actuator`] `as u8`.
+    /// The actuators that have a drive on the bus: bit [`Actuator::index`].
     pub drives: u8,
 }
 
@@ -348,7 +348,7 @@ impl BusNodes {
             b.nodes[usize::from(id / 64)] |= 1 << (id % 64);
         }
         for a in drives {
-            b.drives |= 1 << (a as u8);
+            b.drives |= 1 << a.index();
         }
         b
     }
@@ -370,7 +370,7 @@ impl BusNodes {
 
     /// Whether `actuator` has a drive on the bus.
     pub fn has_drive(&self, actuator: Actuator) -> bool {
-        self.drives & (1 << (actuator as u8)) != 0
+        self.drives & (1 << actuator.index()) != 0
     }
 
     /// The node ids present, in increasing order.
