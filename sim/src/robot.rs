@@ -255,6 +255,22 @@ pub struct Flywheel {
 /// The longest height or length of a bicycle-class robot, m (see `Robot::validate`).
 const LENGTH_M: f64 = 3.0;
 
+/// The physically sane range of the parameter `name` for a robot of this class, and what
+/// it says ([`Robot::validate`]); `None` for the head angle, which its own check bounds.
+fn sane_range(name: &str) -> Option<(f64, f64, &'static str)> {
+    Some(match name {
+        "m" => (1.0, 1000.0, "the mass must lie in [1, 1000] kg"),
+        "h" | "l" => (0.0, LENGTH_M, "a height must lie in (0, 3] m"),
+        "c" => (0.0, LENGTH_M, "a distance must lie in (0, 3] m"),
+        "b" => (0.0, 5.0, "the wheelbase must lie in (0, 5] m"),
+        "delta" => (0.0, 1.0, "the trail must lie in (0, 1] m"),
+        "j_s" | "i_b" => (0.0, 100.0, "an inertia must lie in (0, 100] kg·m²"),
+        "m_b" => (0.0, 1000.0, "the balancer mass must lie in (0, 1000] kg"),
+        "h_b" => (0.0, LENGTH_M, "a length must lie in (0, 3] m"),
+        _ => return None,
+    })
+}
+
 /// A value in a message: 1e308 reads as itself, not as 309 digits.
 fn shown(v: f64) -> String {
     if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
@@ -381,48 +397,10 @@ impl Robot {
         // trail about 0.1 m) and that keep a typo (a 1e308 kg robot validated) out of the
         // model, whose matrices would overflow. Each value and its whole range must lie
         // in them; checked only where the value and range passed the checks above.
-        for (name, q, lo, hi, what) in [
-            ("m", &p.m, 1.0, 1000.0, "the mass must lie in [1, 1000] kg"),
-            ("h", &p.h, 0.0, LENGTH_M, "a height must lie in (0, 3] m"),
-            ("l", &p.l, 0.0, LENGTH_M, "a height must lie in (0, 3] m"),
-            ("c", &p.c, 0.0, LENGTH_M, "a distance must lie in (0, 3] m"),
-            ("b", &p.b, 0.0, 5.0, "the wheelbase must lie in (0, 5] m"),
-            (
-                "delta",
-                &p.delta,
-                0.0,
-                1.0,
-                "the trail must lie in (0, 1] m",
-            ),
-            (
-                "j_s",
-                &p.j_s,
-                0.0,
-                100.0,
-                "an inertia must lie in (0, 100] kg·m²",
-            ),
-            (
-                "m_b",
-                &p.m_b,
-                0.0,
-                1000.0,
-                "the balancer mass must lie in (0, 1000] kg",
-            ),
-            (
-                "h_b",
-                &p.h_b,
-                0.0,
-                LENGTH_M,
-                "a length must lie in (0, 3] m",
-            ),
-            (
-                "i_b",
-                &p.i_b,
-                0.0,
-                100.0,
-                "an inertia must lie in (0, 100] kg·m²",
-            ),
-        ] {
+        for (name, q) in p.fields() {
+            let Some((lo, hi, what)) = sane_range(name) else {
+                continue;
+            };
             if c.problems
                 .iter()
                 .any(|pr| pr.path.starts_with(&format!("params.{name}.")))
