@@ -114,6 +114,21 @@ impl DryRun {
         }
     }
 
+    /// The same runs with `scenario` in place of the mission's (a fault campaign's case:
+    /// the mission's own items and the fault's).
+    pub fn with_scenario(&self, scenario: Scenario) -> DryRun {
+        DryRun {
+            robot: self.robot.clone(),
+            gains: self.gains.clone(),
+            registry: self.registry.clone(),
+            automaton: self.automaton.clone(),
+            limits: self.limits,
+            scenario,
+            config: self.config,
+            wheelie: self.wheelie,
+        }
+    }
+
     /// The mission's runtime, at its initial mode.
     pub fn runtime(&self) -> Result<Runtime, DryRunError> {
         Runtime::new(
@@ -170,38 +185,43 @@ impl DryRun {
     /// Run `spec` as a sweep does, also recording into `recorder` (a log for a re-run).
     pub fn run_spec(&self, spec: &RunSpec, recorder: &mut dyn Recorder) -> RunResult {
         let dt = 1.0 / self.robot.control_rate_hz;
-        let names: Vec<String> = self
-            .automaton
-            .graph
-            .node_indices()
-            .map(|n| self.automaton.graph[n].name.clone())
-            .collect();
-        let mut segments = SegmentRecorder::new(&names, dt);
-        let summary = {
-            let mut tee = Tee(&mut segments, recorder);
-            self.simulate(spec.seed, &spec.parameters, &mut tee)
-        };
-        match summary {
-            Ok(s) => {
-                // The `done` mode only marks the end: no time is spent in it.
-                let done = &self.automaton.graph[self.automaton.done].name;
-                let mut segs = segments.finish();
-                segs.retain(|g| &g.name != done);
-                result_of(&s, segs)
-            }
-            Err(e) => RunResult {
-                outcome: "not run".into(),
-                success: false,
-                cause: e.to_string(),
-                sim_time_s: 0.0,
-                distance_m: 0.0,
-                max_abs_roll_deg: 0.0,
-                max_abs_roll_est_deg: 0.0,
-                path_error_rms_m: 0.0,
-                path_error_max_m: 0.0,
-                segments: Vec::new(),
-            },
+        spec_result(&self.automaton, dt, recorder, &mut |rec| {
+            self.simulate(spec.seed, &spec.parameters, rec)
+                .map_err(|e| e.to_string())
+        })
+    }
+}
+
+/// A sweep's result of one run of `automaton` (ticking every `dt`) that `run` carries out
+/// into the recorder it is given: the summary's figures, the per-segment statistics and
+/// the first failsafe's stop distance, also recorded into `recorder`. A run that could
+/// not be set up is a failed result with its reason.
+pub fn spec_result(
+    automaton: &Automaton,
+    dt: f64,
+    recorder: &mut dyn Recorder,
+    run: &mut dyn FnMut(&mut dyn Recorder) -> Result<Summary, String>,
+) -> RunResult {
+    let names: Vec<String> = automaton
+        .graph
+        .node_indices()
+        .map(|n| automaton.graph[n].name.clone())
+        .collect();
+    let mut segments = SegmentRecorder::new(&names, dt);
+    let summary = {
+        let mut tee = Tee(&mut segments, recorder);
+        run(&mut tee)
+    };
+    match summary {
+        Ok(s) => {
+            // The `done` mode only marks the end: no time is spent in it.
+            let done = &automaton.graph[automaton.done].name;
+            let stop = segments.stop_distance_m();
+            let mut segs = segments.finish();
+            segs.retain(|g| &g.name != done);
+            result_of(&s, segs, stop)
         }
+        Err(e) => RunResult::not_run(e),
     }
 }
 
@@ -237,7 +257,21 @@ fn cause_of(s: &Summary) -> String {
 }
 
 /// A run's result from its summary and segment statistics.
-fn result_of(s: &Summary, segments: Vec<crate::sweep::SegmentResult>) -> RunResult {
+pub(crate) fn result_of(
+    s: &Summary,
+    segments: Vec<crate::sweep::SegmentResult>,
+    stop_distance_m: Option<f64>,
+) -> RunResult {
+    let failsafe =
+        s.events
+            .iter()
+            .find(|e| e.kind.is_failsafe())
+            .map(|e| crate::sweep::FailsafeRecord {
+                name: cause_of(s),
+                t_s: e.t_s,
+                detail: e.detail.clone(),
+                stop_distance_m: stop_distance_m.unwrap_or(0.0),
+            });
     RunResult {
         outcome: s.outcome.name().to_string(),
         success: s.expected,
@@ -253,5 +287,7 @@ fn result_of(s: &Summary, segments: Vec<crate::sweep::SegmentResult>) -> RunResu
         path_error_rms_m: s.path_error_rms_m,
         path_error_max_m: s.path_error_max_m,
         segments,
+        failsafe,
+        time_limit: s.events.iter().any(|e| e.kind == EventKind::TimeLimit),
     }
 }

@@ -2,6 +2,8 @@
 //! benchmarks and tests (the binary in `src/main.rs` only parses arguments and wires).
 
 pub mod dry_run;
+pub mod emulated;
+pub mod faults;
 pub mod inputs;
 pub mod robot;
 pub mod sweep;

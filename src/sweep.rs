@@ -213,6 +213,10 @@ pub struct RunSpec {
     pub seed: u64,
     /// Parameter values by name.
     pub parameters: BTreeMap<String, f64>,
+    /// The fault campaign's case this run injects (its index in
+    /// [`SweepResults::faults`]); `None` in a sweep without `--faults`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<u32>,
 }
 
 /// Draw run `index` of the sweep with master seed `master_seed`.
@@ -232,6 +236,7 @@ pub fn draw_run(variation: &Variation, master_seed: u64, index: u64) -> RunSpec 
         index,
         seed,
         parameters,
+        fault: None,
     }
 }
 
@@ -276,6 +281,38 @@ pub fn plan(variation: &Variation, master_seed: u64, runs: u64, shard: Shard) ->
         .collect()
 }
 
+/// The specs of the runs a shard holds of a fault campaign of `cases` cases with
+/// `runs_per_case` runs each, in index order: run `i` injects case `i / runs_per_case` and
+/// is drawn as run `i % runs_per_case` of a plain sweep, so every case sees the same seeds
+/// and parameters.
+pub fn plan_cases(
+    variation: &Variation,
+    master_seed: u64,
+    runs_per_case: u64,
+    cases: u32,
+    shard: Shard,
+) -> Vec<RunSpec> {
+    let total = runs_per_case * u64::from(cases);
+    (0..total)
+        .filter(|&i| shard.holds(i))
+        .map(|i| draw_case_run(variation, master_seed, runs_per_case, i))
+        .collect()
+}
+
+/// Run `index` of a fault campaign with `runs_per_case` runs per case ([`plan_cases`]).
+pub fn draw_case_run(
+    variation: &Variation,
+    master_seed: u64,
+    runs_per_case: u64,
+    index: u64,
+) -> RunSpec {
+    let per = runs_per_case.max(1);
+    let mut spec = draw_run(variation, master_seed, index % per);
+    spec.index = index;
+    spec.fault = Some((index / per) as u32);
+    spec
+}
+
 /// What one path segment (a mode) of a run did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SegmentResult {
@@ -316,6 +353,45 @@ pub struct RunResult {
     pub path_error_max_m: f64,
     /// Per segment.
     pub segments: Vec<SegmentResult>,
+    /// The first failsafe (or failed invariant) of the run: absent when none fired.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failsafe: Option<FailsafeRecord>,
+    /// The run reached the runner's time limit (`--max-time`).
+    #[serde(default)]
+    pub time_limit: bool,
+}
+
+impl RunResult {
+    /// The result of a run that could not be set up, with the reason.
+    pub fn not_run(cause: String) -> RunResult {
+        RunResult {
+            outcome: "not run".into(),
+            success: false,
+            cause,
+            sim_time_s: 0.0,
+            distance_m: 0.0,
+            max_abs_roll_deg: 0.0,
+            max_abs_roll_est_deg: 0.0,
+            path_error_rms_m: 0.0,
+            path_error_max_m: 0.0,
+            segments: Vec::new(),
+            failsafe: None,
+            time_limit: false,
+        }
+    }
+}
+
+/// When and where a run's first failsafe fired, and how far the robot went after it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailsafeRecord {
+    /// Its name (`sensor_stale`; `invariant of approach` for an invariant).
+    pub name: String,
+    /// Time it fired, s.
+    pub t_s: f64,
+    /// What fired, as the run's events say it (`sensor_stale: drive -> safe_stop: ...`).
+    pub detail: String,
+    /// Distance travelled from its firing to the end of the run, m.
+    pub stop_distance_m: f64,
 }
 
 /// A run and what it did.
@@ -340,6 +416,9 @@ pub struct SegmentRecorder {
     acc: Vec<SegmentAcc>,
     order: Vec<usize>,
     current: usize,
+    /// Distance at the first tick a failsafe or invariant fired, m.
+    failsafe_distance: Option<f64>,
+    last_distance: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -360,7 +439,15 @@ impl SegmentRecorder {
             acc: vec![SegmentAcc::default(); n],
             order: Vec::with_capacity(n),
             current: usize::MAX,
+            failsafe_distance: None,
+            last_distance: 0.0,
         }
+    }
+
+    /// Distance travelled since the first failsafe or failed invariant, m (`None`: none
+    /// fired).
+    pub fn stop_distance_m(&self) -> Option<f64> {
+        self.failsafe_distance.map(|d| self.last_distance - d)
     }
 
     /// The segments in the order the run first entered them.
@@ -394,6 +481,10 @@ impl Recorder for SegmentRecorder {
             if self.acc[k].ticks == 0 && !self.order.contains(&k) {
                 self.order.push(k);
             }
+        }
+        self.last_distance = tick.distance_m;
+        if self.failsafe_distance.is_none() && tick.events.iter().any(|e| e.kind.is_failsafe()) {
+            self.failsafe_distance = Some(tick.distance_m);
         }
         let a = &mut self.acc[self.current];
         a.ticks += 1;
@@ -478,6 +569,21 @@ pub struct SweepResults {
     /// the safe stop): the order of the table's segments.
     #[serde(default)]
     pub modes: Vec<String>,
+    /// A fault campaign's cases, in order ([`RunSpec::fault`] indexes them); empty for a
+    /// sweep without `--faults`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
+    /// The plant the runs were carried out on: `sim` or `emulated robot`.
+    #[serde(default = "default_plant")]
+    pub plant: String,
+    /// The robot's fall angle, degrees (a fault campaign's table checks the verdicts
+    /// against it).
+    #[serde(default)]
+    pub fall_angle_deg: Option<f64>,
+}
+
+fn default_plant() -> String {
+    "sim".into()
 }
 
 impl SweepResults {
@@ -498,10 +604,12 @@ pub fn merge(parts: Vec<SweepResults>) -> Result<SweepResults, SweepError> {
         let same = part.mission == merged.mission
             && part.master_seed == merged.master_seed
             && part.runs == merged.runs
-            && part.variation == merged.variation;
+            && part.variation == merged.variation
+            && part.faults == merged.faults
+            && part.plant == merged.plant;
         if !same {
             return Err(SweepError::Merge(format!(
-                "shard {:?} is from another sweep (mission `{}`, seed {}, {} runs; expected `{}`, seed {}, {} runs, same variation)",
+                "shard {:?} is from another sweep (mission `{}`, seed {}, {} runs; expected `{}`, seed {}, {} runs, same variation, fault cases and plant)",
                 part.shards,
                 part.mission,
                 part.master_seed,
@@ -814,6 +922,8 @@ mod tests {
                         max_abs_roll_deg: m / 10.0,
                     },
                 ],
+                failsafe: None,
+                time_limit: false,
             }
         }
     }
@@ -831,6 +941,9 @@ mod tests {
             records,
             rerun: format!("draisine sweep m1.ron --runs {runs} --seed {seed}"),
             modes: vec!["straight".into(), "arc".into()],
+            faults: Vec::new(),
+            plant: "sim".into(),
+            fall_angle_deg: None,
         }
     }
 

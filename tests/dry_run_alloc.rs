@@ -39,6 +39,7 @@ fn allocations(duration: &str) -> usize {
         index: 0,
         seed: 7,
         parameters: BTreeMap::from([("m".to_string(), 51.2)]),
+        fault: None,
     };
     ALLOCATIONS.store(0, Ordering::Relaxed);
     ARMED.with(|a| a.set(true));

@@ -11,15 +11,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use super::progress::Progress;
-use draisine_behaviours::estimator::StateEstimator;
-use draisine_drivers::emulator::RobotEmulator;
-use draisine_drivers::sim_physics::SimPhysics;
+use draisine::emulated::{self, Wiring};
 use draisine_drivers::transport::candump::Recording;
-use draisine_drivers::transport::emulated::EmulatedBus;
-use draisine_drivers::{BusConfig, CanBus, RobotPlant, SteeringGeometry};
-use draisine_engine::Plant;
-use draisine_engine::record::EventKind;
-use draisine_engine::runner::{self, EventEntry, RunConfig, Summary};
+use draisine_drivers::{CanBus, RobotPlant};
+use draisine_engine::runner::RunConfig;
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 /// Arguments of `draisine run`.
@@ -57,9 +52,6 @@ pub struct Args {
     pub record: super::setup::RecordArgs,
 }
 
-/// Cycles allowed for the drives to reach "operation enabled" after arming.
-const ENABLE_CYCLES: usize = 200;
-
 /// Run the command.
 pub fn run(args: Args) -> miette::Result<ExitCode> {
     // Every option is checked before a file is opened (the bus log is opened before the
@@ -76,42 +68,17 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         Ok(p) => p?,
         Err(code) => return Ok(code),
     };
-    let robot = prepared.inputs.robot.clone();
-    let robot_path = prepared.inputs.robot_path.clone();
-    let bus_section = prepared.inputs.bus.as_ref().ok_or_else(|| {
-        miette!(
-            "the robot file {} has no `bus` section: the drivers need it to reach the robot \
-             (see missions/robots/passol-bus.md)",
-            robot_path.display()
-        )
-    })?;
-    let bus_config = BusConfig::compile(bus_section)
-        .into_diagnostic()
-        .wrap_err_with(|| format!("the robot file {}", robot_path.display()))?;
-    let geometry = SteeringGeometry {
-        wheelbase_m: robot.params.b.value,
-        head_angle_rad: robot.eta_rad(),
-        nominal_shift_m: robot.params.h_b.value,
-    };
-    let estimator = Box::new(StateEstimator::new(
-        robot.params.b.value,
-        &prepared.inputs.gains.estimator,
-    ));
-
+    let wiring = Wiring::of(&prepared.inputs).map_err(|e| miette!(e))?;
     let (bus, iface): (Box<dyn CanBus>, String) = match (&args.can, args.emulate) {
         (Some(iface), _) => (open_can(iface)?, iface.clone()),
-        (None, _) => {
-            let physics = SimPhysics::new(&robot, &prepared.inputs.checked.scenario, args.seed);
-            let emulator = RobotEmulator::new(&bus_config, geometry, physics);
-            (
-                Box::new(EmulatedBus::new(
-                    emulator,
-                    bus_config.bitrate_bps,
-                    args.seed,
-                )),
-                "emu0".to_string(),
-            )
-        }
+        (None, _) => (
+            Box::new(wiring.bus(
+                &prepared.inputs.robot,
+                &prepared.inputs.checked.scenario,
+                args.seed,
+            )),
+            "emu0".to_string(),
+        ),
     };
     let candump_path = args.log.as_ref().map(|p| p.with_extension("candump"));
     // Written beside its name and renamed over it once whole, after an armed run
@@ -140,7 +107,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     // The recording names the interface in every line; the name lives for the run.
     let iface_name: &'static str = Box::leak(iface.clone().into_boxed_str());
     let recording = Recording::new(bus, writer, iface_name, epoch);
-    let mut plant = RobotPlant::new(recording, bus_config, geometry, estimator);
+    let mut plant = wiring.plant(&prepared.inputs, recording);
     plant
         .start()
         .into_diagnostic()
@@ -160,32 +127,10 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
              the mission (on the robot: with the robot secured and the stop switch at hand)"
         ));
     }
-    plant.arm();
-    for _ in 0..ENABLE_CYCLES {
-        if plant.all_enabled() {
-            break;
-        }
-        plant.actuate(&draisine_engine::Command::default());
-        plant
-            .advance(plant.config().sync_period_s)
-            .into_diagnostic()?;
-    }
-    if !plant.all_enabled() {
-        let states: Vec<String> = draisine_engine::Actuator::ALL
-            .iter()
-            .filter_map(|a| {
-                plant
-                    .drive_state(a.index())
-                    .map(|st| format!("{}: {st:?}", a.name()))
-            })
-            .collect();
-        plant.disarm();
+    if let Err(e) = emulated::enable(&mut plant) {
         finish_bus(plant, candump_path.as_deref())?;
         bus_log.commit(candump_path.as_deref())?;
-        return Err(miette!(
-            "the drives did not all reach \"operation enabled\" after arming ({})",
-            states.join(", ")
-        ));
+        return Err(miette!(e));
     }
     let plant_kind = if args.can.is_some() {
         "robot"
@@ -199,7 +144,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
                 Err(e) => {
                     // A log that cannot be written stops the run before its first tick,
                     // with the drives disabled again.
-                    stand_down(&mut plant);
+                    emulated::stand_down(&mut plant);
                     finish_bus(plant, candump_path.as_deref())?;
                     bus_log.commit(candump_path.as_deref())?;
                     return Err(e);
@@ -220,26 +165,14 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             quiet,
             args.record.progress_trace,
         );
-        // The drivers' trouble changes go into the log as events of the ticks that see them.
-        let summary = {
-            let (mut watched, mut recorder) =
-                draisine_drivers::watch::watch(&mut plant, &mut progress);
-            // The emulated robot's physics knows the true state: the verdict, the summary
-            // and the log's /state come from it, as in `sim`; a real bus has none.
-            runner::run(
-                &mut runtime,
-                &mut watched,
-                &|w| w.truth(),
-                &mut recorder,
-                &config,
-            )
-        };
+        // The drivers' trouble changes go into the log as events of the ticks that see
+        // them; the emulated robot's physics knows the true state: the verdict, the summary
+        // and the log's /state come from it, as in `sim`; a real bus has none.
+        let summary = emulated::run_armed(&mut runtime, &mut plant, &mut progress, &config);
         progress.finish();
         summary
     };
     summary.wall_time_s = Some(wall.elapsed().as_secs_f64());
-    add_driver_events(&mut summary, &plant);
-    stand_down(&mut plant);
     // A bus log that could not be written (a full disk) does not hide the summary.
     let bus = finish_bus(plant, candump_path.as_deref())
         .and_then(|()| bus_log.commit(candump_path.as_deref()));
@@ -250,16 +183,6 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     )?;
     bus?;
     Ok(code)
-}
-
-/// Disarm the drives and run the disarming cycles (the drives are told "shutdown"; a
-/// failure here changes nothing).
-fn stand_down<B: CanBus>(plant: &mut RobotPlant<B>) {
-    plant.disarm();
-    for _ in 0..10 {
-        plant.actuate(&draisine_engine::Command::default());
-        let _ = plant.advance(plant.config().sync_period_s);
-    }
 }
 
 /// Apply the mission's bus and node faults on the emulated robot; on the robot, say they
@@ -286,57 +209,6 @@ fn apply_bus_faults<B: CanBus>(
         .wrap_err("applying the mission's bus and node faults to the emulated robot")?;
     eprintln!("emulated robot: {applied} bus/node fault(s) from the mission's scenario");
     Ok(())
-}
-
-/// The drivers' side of the run in its summary: a `drivers` event at every change of what
-/// the watchdog saw wrong (before the failsafe it caused, at the same tick), and last the
-/// cause of the first failsafe (or what was still wrong at the end), which the log's end
-/// record repeats.
-fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
-    for c in plant.trouble_log() {
-        let at = summary.events.partition_point(|e| e.t_s < c.t_s);
-        summary.events.insert(
-            at,
-            EventEntry {
-                t_s: c.t_s,
-                kind: EventKind::Drivers,
-                detail: c.describe(),
-            },
-        );
-    }
-    if plant.trouble_dropped() > 0 {
-        summary.events.push(EventEntry {
-            t_s: summary.sim_time_s,
-            kind: EventKind::Drivers,
-            detail: format!(
-                "{} later changes of the bus health not listed",
-                plant.trouble_dropped()
-            ),
-        });
-    }
-    let failsafe = summary
-        .events
-        .iter()
-        .find(|e| e.kind == EventKind::Failsafe)
-        .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
-    let last = match failsafe {
-        Some((t, name)) => plant.cause_at(t).map(|c| {
-            (
-                summary.sim_time_s,
-                format!("cause of failsafe {name} at {t:.3} s: {c}"),
-            )
-        }),
-        None => plant
-            .cause()
-            .map(|c| (summary.sim_time_s, format!("at the end: {c}"))),
-    };
-    if let Some((t_s, detail)) = last {
-        summary.events.push(EventEntry {
-            t_s,
-            kind: EventKind::Drivers,
-            detail,
-        });
-    }
 }
 
 /// The bus log's partial file ([`draisine_log::partial`]), discarded when dropped before

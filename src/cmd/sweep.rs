@@ -17,6 +17,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use draisine::dry_run::DryRun;
+use draisine::emulated::Wiring;
+use draisine::faults::{self, Campaign, CaseRunner, Target};
 use draisine::sweep::{self, RunSpec, Shard, SweepResults, SweepTable, Variation};
 use draisine_engine::runner::RunConfig;
 use draisine_engine::source::SourceFile;
@@ -38,10 +40,24 @@ pub struct Args {
     /// Number of runs in the whole sweep (over all shards).
     #[arg(long, required = true, value_name = "N")]
     pub runs: Option<u64>,
-    /// What to vary: `table` (every Table 2.1 parameter over the robot file's ranges) or a
-    /// RON file listing `(name: "m", min: 40.0, max: 60.0)` entries.
-    #[arg(long, default_value = "table", value_name = "table|FILE")]
-    pub vary: String,
+    /// What to vary: `table` (every Table 2.1 parameter over the robot file's ranges),
+    /// `none` (the nominal robot), or a RON file listing `(name: "m", min: 40.0, max:
+    /// 60.0)` entries. Default: `table`; `none` with `--faults`.
+    #[arg(long, value_name = "table|none|FILE")]
+    pub vary: Option<String>,
+    /// A fault campaign: a RON file of named fault cases (scenario items of the mission
+    /// language, see `missions/faults/campaign.ron`); each case is run `--runs N` times
+    /// (the same seeds for every case). Exit 2 when a run falls while reported upright,
+    /// falls with no failsafe fired before, or ends at the time limit.
+    #[arg(long, value_name = "FILE")]
+    pub faults: Option<PathBuf>,
+    /// Run on the emulated robot (the simulator behind emulated drives on an emulated
+    /// bus, as `draisine run --emulate`), where bus and node faults apply.
+    #[arg(long)]
+    pub emulate: bool,
+    /// Print a fault campaign's table in Markdown (as `docs/faults.md` keeps it).
+    #[arg(long, requires = "faults", conflicts_with = "json")]
+    pub markdown: bool,
     /// Master seed: run `i` draws its seed and parameters from (seed, i).
     #[arg(long, default_value_t = 0, value_name = "S")]
     pub seed: u64,
@@ -108,6 +124,9 @@ pub struct MergeArgs {
     /// How many of the worst runs the table lists.
     #[arg(long, default_value_t = 5, value_name = "K")]
     pub worst: usize,
+    /// Print a fault campaign's table in Markdown.
+    #[arg(long, conflicts_with = "json")]
+    pub markdown: bool,
 }
 
 /// Run the command.
@@ -146,40 +165,110 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         Ok(p) => p?,
         Err(code) => return Ok(code),
     };
-    let variation = if args.vary == "table" {
-        Variation::from_robot(&prepared.inputs.robot)
-    } else {
-        let loaded = SourceFile::read(&args.vary)
-            .map_err(|d| std::iter::once(d).collect())
-            .and_then(|file| Variation::from_file(&file, &prepared.inputs.robot));
-        match loaded {
-            Ok(v) => v,
-            Err(diags) => {
-                super::validate::report(&diags);
-                return Ok(ExitCode::FAILURE);
+    let vary = args.vary.clone().unwrap_or_else(|| {
+        if args.faults.is_some() {
+            "none"
+        } else {
+            "table"
+        }
+        .into()
+    });
+    let variation = match vary.as_str() {
+        "table" => Variation::from_robot(&prepared.inputs.robot),
+        "none" => Variation::default(),
+        file => {
+            let loaded = SourceFile::read(file)
+                .map_err(|d| std::iter::once(d).collect())
+                .and_then(|file| Variation::from_file(&file, &prepared.inputs.robot));
+            match loaded {
+                Ok(v) => v,
+                Err(diags) => {
+                    super::validate::report(&diags);
+                    return Ok(ExitCode::FAILURE);
+                }
             }
         }
     };
+    let campaign = match &args.faults {
+        None => None,
+        Some(path) => {
+            let loaded = SourceFile::read(path)
+                .map_err(|d| std::iter::once(d).collect())
+                .and_then(|file| Campaign::load(&file, &prepared.inputs));
+            match loaded {
+                Ok(c) => Some(c),
+                Err(diags) => {
+                    super::validate::report(&diags);
+                    return Ok(ExitCode::FAILURE);
+                }
+            }
+        }
+    };
+    if !args.emulate
+        && let Some(case) = campaign.iter().flat_map(|c| &c.cases).find(|c| c.on_bus)
+    {
+        return Err(miette!(
+            "fault `{}` injects a bus or node fault, which only the emulated robot applies: \
+             add --emulate",
+            case.name
+        ));
+    }
     variation.check().into_diagnostic()?;
     let config = RunConfig {
         max_time_s: args.max_time,
     };
-    let dry = DryRun::new(&prepared.inputs, config);
+    let scenarios: Vec<_> = match &campaign {
+        Some(c) => c.cases.iter().map(|c| c.scenario.clone()).collect(),
+        None => vec![prepared.inputs.checked.scenario.clone()],
+    };
+    let cases = u32::try_from(scenarios.len()).map_err(|_| miette!("too many fault cases"))?;
+    let total = runs
+        .checked_mul(u64::from(cases))
+        .ok_or_else(|| miette!("--runs {runs} × {cases} fault cases: too many runs"))?;
+    let target = if args.emulate {
+        Target::Emulated {
+            inputs: &prepared.inputs,
+            wiring: Wiring::of(&prepared.inputs).map_err(|e| miette!(e))?,
+            scenarios,
+            config,
+        }
+    } else {
+        let dry = DryRun::new(&prepared.inputs, config);
+        Target::Sim(
+            scenarios
+                .into_iter()
+                .map(|s| dry.with_scenario(s))
+                .collect(),
+        )
+    };
+    let runner = CaseRunner { target };
     let rerun = Rerun::new(&args, &mission, runs);
     let shard = args.shard.unwrap_or(Shard::ALL);
     let specs = match args.only {
-        Some(i) if i >= runs => {
+        Some(i) if i >= total => {
             return Err(miette!(
-                "--only {i}: the sweep has runs 0 to {} (--runs {runs})",
-                runs.saturating_sub(1)
+                "--only {i}: the sweep has runs 0 to {} (--runs {runs}{})",
+                total.saturating_sub(1),
+                if campaign.is_some() {
+                    format!(" for each of {cases} fault cases")
+                } else {
+                    String::new()
+                }
             ));
         }
+        Some(i) if campaign.is_some() => vec![sweep::draw_case_run(&variation, args.seed, runs, i)],
         Some(i) => vec![sweep::draw_run(&variation, args.seed, i)],
+        None if campaign.is_some() => sweep::plan_cases(&variation, args.seed, runs, cases, shard),
         None => sweep::plan(&variation, args.seed, runs, shard),
+    };
+    let plant_kind = if args.emulate {
+        "emulated robot"
+    } else {
+        "sim"
     };
     let wall = std::time::Instant::now();
     let records = if let (Some(path), [spec]) = (&args.log, specs.as_slice()) {
-        let result = logged_run(&dry, &prepared, &mission, spec, path, &rerun)?;
+        let result = logged_run(&runner, &prepared, &mission, spec, path, &rerun, plant_kind)?;
         eprintln!("log written: {}", path.display());
         vec![sweep::RunRecord {
             spec: spec.clone(),
@@ -188,7 +277,7 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     } else {
         let bar = progress_bar(specs.len() as u64);
         let records =
-            sweep::execute(&dry, &specs, args.jobs, &|| bar.inc(1)).map_err(|e| miette!(e))?;
+            sweep::execute(&runner, &specs, args.jobs, &|| bar.inc(1)).map_err(|e| miette!(e))?;
         bar.finish_and_clear();
         records
     };
@@ -196,20 +285,28 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let results = SweepResults {
         mission: prepared.inputs.checked.automaton.name.clone(),
         master_seed: args.seed,
-        runs,
+        runs: total,
         variation,
         shards: vec![shard],
         records,
         rerun: rerun.base.clone(),
         modes: prepared.runtime.mode_names().to_vec(),
+        faults: campaign.as_ref().map_or_else(Vec::new, Campaign::names),
+        plant: plant_kind.into(),
+        fall_angle_deg: Some(prepared.inputs.limits.fall_roll_rad.to_degrees()),
     };
     if let Some(path) = &args.out {
         write_json(path, &results)?;
     }
     let listed = args.worst.max(log_worst.as_ref().map_or(0, |(k, _)| *k));
     let table = sweep::table(&results, listed);
-    print_table(&table, args.worst, args.json, &|s| rerun.command(s, None))?;
-    if !args.json {
+    let campaign_ok = if campaign.is_some() {
+        print_fault_table(&results, args.json, args.markdown)?
+    } else {
+        print_table(&table, args.worst, args.json, &|s| rerun.command(s, None))?;
+        true
+    };
+    if !args.json && !args.markdown {
         let n = results.records.len();
         stdout(&format!(
             "{n} run{} in {wall_s:.2} s wall ({:.2} runs/s)\n",
@@ -223,7 +320,9 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
             .wrap_err_with(|| format!("creating {}", dir.display()))?;
         for r in table.worst.iter().take(k) {
             let path = dir.join(format!("run-{}.mcap", r.spec.index));
-            let again = logged_run(&dry, &prepared, &mission, &r.spec, &path, &rerun)?;
+            let again = logged_run(
+                &runner, &prepared, &mission, &r.spec, &path, &rerun, plant_kind,
+            )?;
             if again != r.result {
                 return Err(miette!(
                     "run {} gave another result when re-run for its log: the dry run is not deterministic (a bug)",
@@ -234,6 +333,10 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         }
     }
     Ok(match args.min_success {
+        _ if !campaign_ok => {
+            eprintln!("the fault campaign broke a rule (listed under the table)");
+            ExitCode::from(2)
+        }
         Some(rate) if table.success_rate < rate => {
             eprintln!(
                 "success rate {:.1} % is below --min-success {:.1} %",
@@ -248,19 +351,20 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
 
 /// Run one spec with its log written at `path`; the log names the command that re-runs it.
 fn logged_run(
-    dry: &DryRun,
+    runner: &CaseRunner<'_>,
     prepared: &Prepared,
     mission: &Path,
     spec: &RunSpec,
     path: &Path,
     rerun: &Rerun,
+    plant_kind: &str,
 ) -> miette::Result<sweep::RunResult> {
-    let mut info = prepared.run_info(mission, spec.seed, "sim")?;
+    let mut info = prepared.run_info(mission, spec.seed, plant_kind)?;
     info.command_line = rerun.command(spec, Some(path));
     let mut log = McapRecorder::create(path, &info, LogOptions::default())
         .into_diagnostic()
         .wrap_err_with(|| format!("creating the log {}", path.display()))?;
-    let result = dry.run_spec(spec, &mut log);
+    let result = runner.run_spec(spec, &mut log);
     let end = RunEnd {
         outcome: result.outcome.clone(),
         reason: result.cause.clone(),
@@ -286,8 +390,14 @@ impl Rerun {
             quote(&mission.display().to_string()),
             args.seed
         );
-        if args.vary != "table" {
-            base += &format!(" --vary {}", quote(&args.vary));
+        if let Some(v) = &args.vary {
+            base += &format!(" --vary {}", quote(v));
+        }
+        if let Some(f) = &args.faults {
+            base += &format!(" --faults {}", quote(&f.display().to_string()));
+        }
+        if args.emulate {
+            base += " --emulate";
         }
         if let Some(r) = &args.robot {
             base += &format!(" --robot {}", quote(&r.display().to_string()));
@@ -351,6 +461,20 @@ fn print_table(
     }
 }
 
+/// Print a fault campaign's table (text, Markdown or JSON); true when no run broke the
+/// campaign's rules.
+fn print_fault_table(results: &SweepResults, json: bool, markdown: bool) -> miette::Result<bool> {
+    let table = faults::table(results);
+    if json {
+        stdout(&(serde_json::to_string_pretty(&table).into_diagnostic()? + "\n"))?;
+    } else if markdown {
+        stdout(&table.to_markdown())?;
+    } else {
+        stdout(&table.to_text())?;
+    }
+    Ok(table.checks.pass())
+}
+
 /// Print to stdout; a reader that went away (`| head`) ends the output, not the sweep.
 fn stdout(text: &str) -> miette::Result<()> {
     use std::io::Write;
@@ -396,6 +520,14 @@ fn merge(args: MergeArgs) -> miette::Result<ExitCode> {
     }
     if let Some(path) = &args.out {
         write_json(path, &merged)?;
+    }
+    if !merged.faults.is_empty() {
+        let ok = print_fault_table(&merged, args.json, args.markdown)?;
+        return Ok(if ok {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(2)
+        });
     }
     let table = sweep::table(&merged, args.worst);
     let base = merged.rerun.clone();

@@ -97,6 +97,29 @@ pub fn check_with(
     })
 }
 
+/// The scenario items `decls`, written in `file` (a fault campaign's, not the mission's),
+/// resolved as the mission's own scenario is (units, times, the bus and node faults
+/// against `faults`), with every problem located in `file`.
+pub fn fault_scenario(
+    loaded: &Loaded,
+    limits: &Limits,
+    faults: &dyn FaultTarget,
+    file: &SourceFile,
+    decls: &[crate::source::Spanned<crate::mission::ast::ScenarioDecl>],
+) -> Result<Scenario, Diagnostics> {
+    let mut with = loaded.clone();
+    with.files.push(file.clone());
+    with.mission.scenario = decls.to_vec();
+    let mut ctx = Ctx::new(&with, limits, faults);
+    ctx.scenario_file = with.files.len() - 1;
+    let scenario = analyze::scenario::resolve_scenario(&mut ctx);
+    if ctx.diags.is_empty() {
+        Ok(scenario)
+    } else {
+        Err(collect(ctx.diags))
+    }
+}
+
 fn collect(diags: Vec<Diagnostic>) -> Diagnostics {
     let mut ds = Diagnostics::new();
     ds.extend(diags);

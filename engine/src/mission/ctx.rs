@@ -32,6 +32,9 @@ pub(crate) struct Ctx<'a> {
     pub(crate) subs: BTreeMap<String, (usize, &'a ast::SubDecl)>,
     pub(crate) balance: BalanceSpec,
     pub(crate) accel: f64,
+    /// The file the scenario items being resolved are in ([`Loaded::files`]): the
+    /// mission's own (0), or a fault campaign's ([`crate::mission::check::fault_scenario`]).
+    pub(crate) scenario_file: usize,
 }
 
 impl<'a> Ctx<'a> {
@@ -52,6 +55,7 @@ impl<'a> Ctx<'a> {
                 ..BalanceSpec::default()
             },
             accel: limits.default_accel_m_s2,
+            scenario_file: 0,
         }
     }
 

@@ -13,7 +13,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
     for d in &decls {
         let trig = |ctx: &mut Ctx<'_>, t: &Text| -> Option<Trigger> {
             let loc = Loc {
-                file: 0,
+                file: ctx.scenario_file,
                 span: t.span(),
             };
             match units::parse_quantity(t) {
@@ -31,7 +31,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
         };
         let opt = |ctx: &mut Ctx<'_>, t: &Option<Text>, dim: Dim, default: f64| -> Option<f64> {
             match t {
-                Some(t) => ctx.qty(0, t, dim, &none),
+                Some(t) => ctx.qty(ctx.scenario_file, t, dim, &none),
                 None => Some(default),
             }
         };
@@ -43,7 +43,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                 height,
             } => {
                 let at = trig(ctx, at);
-                let imp = ctx.qty(0, impulse, impulse_dim, &none);
+                let imp = ctx.qty(ctx.scenario_file, impulse, impulse_dim, &none);
                 let h = opt(ctx, height, Dim::LENGTH, 0.8);
                 match (at, imp, h) {
                     (Some(at), Some(impulse_n_s), Some(height_m)) => Some(ScenarioItem::Push {
@@ -60,9 +60,9 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                 from,
                 until,
             } => {
-                let mean = ctx.qty(0, mean, Dim::TORQUE, &none);
+                let mean = ctx.qty(ctx.scenario_file, mean, Dim::TORQUE, &none);
                 let gust = opt(ctx, gust, Dim::TORQUE, 0.0);
-                let from = ctx.qty(0, from, Dim::TIME, &none);
+                let from = ctx.qty(ctx.scenario_file, from, Dim::TIME, &none);
                 let until = opt(ctx, until, Dim::TIME, f64::INFINITY);
                 match (mean, gust, from, until) {
                     (Some(mean_nm), Some(gust_std_nm), Some(from_s), Some(until_s)) => {
@@ -82,16 +82,22 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                 from,
                 until,
             } => {
-                let a = ctx.qty(0, amplitude, Dim::LENGTH, &none);
-                let w = ctx.positive(0, wavelength, Dim::LENGTH, &none, "the wavelength");
-                let f = ctx.qty(0, from, Dim::LENGTH, &none);
-                let u = ctx.qty(0, until, Dim::LENGTH, &none);
+                let a = ctx.qty(ctx.scenario_file, amplitude, Dim::LENGTH, &none);
+                let w = ctx.positive(
+                    ctx.scenario_file,
+                    wavelength,
+                    Dim::LENGTH,
+                    &none,
+                    "the wavelength",
+                );
+                let f = ctx.qty(ctx.scenario_file, from, Dim::LENGTH, &none);
+                let u = ctx.qty(ctx.scenario_file, until, Dim::LENGTH, &none);
                 if let (Some(f), Some(u)) = (f, u)
                     && u <= f
                 {
                     ctx.error(
                         &Loc {
-                            file: 0,
+                            file: ctx.scenario_file,
                             span: until.span(),
                         },
                         "rough ground must end after it starts",
@@ -123,12 +129,12 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                 let fault = match fault {
                     ast::SensorFaultDecl::Dropout => Some(scenario::SensorFault::Dropout),
                     ast::SensorFaultDecl::Freeze => Some(scenario::SensorFault::Freeze),
-                    ast::SensorFaultDecl::Bias(t) => {
-                        ctx.qty(0, t, dim, &none).map(scenario::SensorFault::Bias)
-                    }
-                    ast::SensorFaultDecl::Noise(t) => {
-                        ctx.qty(0, t, dim, &none).map(scenario::SensorFault::Noise)
-                    }
+                    ast::SensorFaultDecl::Bias(t) => ctx
+                        .qty(ctx.scenario_file, t, dim, &none)
+                        .map(scenario::SensorFault::Bias),
+                    ast::SensorFaultDecl::Noise(t) => ctx
+                        .qty(ctx.scenario_file, t, dim, &none)
+                        .map(scenario::SensorFault::Noise),
                 };
                 let at = trig(ctx, at);
                 let dur = opt(ctx, duration, Dim::TIME, f64::INFINITY);
@@ -163,7 +169,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         } else {
                             ctx.error(
                                 &Loc {
-                                    file: 0,
+                                    file: ctx.scenario_file,
                                     span: k.span(),
                                 },
                                 format!("a weak actuator's factor must lie in (0, 1), found {v}"),
@@ -173,7 +179,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         }
                     }
                     ast::ActuatorFaultDecl::Saturated(t) => ctx
-                        .qty(0, t, dim, &none)
+                        .qty(ctx.scenario_file, t, dim, &none)
                         .map(scenario::ActuatorFault::Saturated),
                 };
                 let at = trig(ctx, at);
@@ -208,7 +214,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                             .map(|probability| scenario::BusFaultKind::Malformed { probability })
                     }
                     ast::BusFaultDecl::Delay { by } => ctx
-                        .positive(0, by, Dim::TIME, &none, "a bus delay")
+                        .positive(ctx.scenario_file, by, Dim::TIME, &none, "a bus delay")
                         .map(|delay_s| scenario::BusFaultKind::Delay { delay_s }),
                     ast::BusFaultDecl::BusOff => Some(scenario::BusFaultKind::BusOff),
                 };
@@ -234,7 +240,7 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                         if let Err(r) = ctx.faults.drive(*actuator) {
                             ctx.error(
                                 &Loc {
-                                    file: 0,
+                                    file: ctx.scenario_file,
                                     span: kind.span(),
                                 },
                                 r.reason,
@@ -248,7 +254,14 @@ pub(crate) fn resolve_scenario(ctx: &mut Ctx<'_>) -> Scenario {
                                 code,
                             }),
                             Err(r) => {
-                                ctx.error(&Loc { file: 0, span }, r.reason, r.help);
+                                ctx.error(
+                                    &Loc {
+                                        file: ctx.scenario_file,
+                                        span,
+                                    },
+                                    r.reason,
+                                    r.help,
+                                );
                                 None
                             }
                         }
@@ -282,7 +295,7 @@ pub(crate) fn probability_in(
     } else {
         ctx.error(
             &Loc {
-                file: 0,
+                file: ctx.scenario_file,
                 span: p.span(),
             },
             format!("the probability of {what} must lie in [0, 1], found {v}"),
@@ -304,7 +317,7 @@ pub(crate) fn node_id(ctx: &mut Ctx<'_>, n: &crate::source::Spanned<i64>) -> Opt
             };
             ctx.error(
                 &Loc {
-                    file: 0,
+                    file: ctx.scenario_file,
                     span: n.span(),
                 },
                 r.reason,
@@ -323,13 +336,13 @@ pub(crate) fn fault_window(
     until: &Option<Text>,
 ) -> Option<(f64, f64)> {
     let none = Args::new();
-    let f = ctx.qty(0, from, Dim::TIME, &none);
+    let f = ctx.qty(ctx.scenario_file, from, Dim::TIME, &none);
     if let Some(v) = f
         && v < 0.0
     {
         ctx.error(
             &Loc {
-                file: 0,
+                file: ctx.scenario_file,
                 span: from.span(),
             },
             format!("a fault starts at a time ≥ 0, found `{}`", from.get()),
@@ -339,13 +352,13 @@ pub(crate) fn fault_window(
     }
     let u = match until {
         Some(t) => {
-            let u = ctx.qty(0, t, Dim::TIME, &none)?;
+            let u = ctx.qty(ctx.scenario_file, t, Dim::TIME, &none)?;
             if let Some(f) = f
                 && u <= f
             {
                 ctx.error(
                     &Loc {
-                        file: 0,
+                        file: ctx.scenario_file,
                         span: t.span(),
                     },
                     format!(
