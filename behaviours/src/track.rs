@@ -95,7 +95,7 @@ impl Behaviour for Tracker {
         self.sigma_f = o.sigma;
         self.done = false;
     }
-    fn update(&mut self, o: &Observation, _r: &Reference, dt: f64) -> Command {
+    fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
         let g = self.gains;
         // The projection moves at most v_r dt per tick: a 0.25 m window is plenty and keeps
         // the search to ~25 samples.
@@ -108,11 +108,20 @@ impl Behaviour for Tracker {
         // The acceleration is taken as d(v²/2)/ds, not v dv/ds: from rest the profile is
         // v = sqrt(2 a s), whose v dv/ds is a everywhere but 0·∞ at s = 0, which would
         // leave a robot standing at the start of a segment with no force to start it.
-        let v_ref = self.profile.at(s);
-        let h = 0.1;
-        let (lo, hi) = ((s - h).max(0.0), s + h);
-        let (v_lo, v_hi) = (self.profile.at(lo), self.profile.at(hi));
-        let a_ff = (v_hi * v_hi - v_lo * v_lo) / (2.0 * (hi - lo));
+        let (v_ref, a_ff) = if r.ramping {
+            // Resumed after a stop: the engine's set-point ramps back to the profile at its
+            // acceleration, which is the feed-forward.
+            let a = self.profile.accel * (self.profile.at(s) - r.speed).signum();
+            (r.speed, a)
+        } else {
+            let h = 0.1;
+            let (lo, hi) = ((s - h).max(0.0), s + h);
+            let (v_lo, v_hi) = (self.profile.at(lo), self.profile.at(hi));
+            (
+                self.profile.at(s),
+                (v_hi * v_hi - v_lo * v_lo) / (2.0 * (hi - lo)),
+            )
+        };
         let f_r = self.mass_kg * (a_ff + g.k_speed * (v_ref - v));
         // Lateral: the point ahead.
         let l = g.look_ahead_m;

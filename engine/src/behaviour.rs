@@ -70,6 +70,10 @@ pub struct Reference {
     pub time_in_mode_s: f64,
     /// Speed set-point of the rear wheel, m/s (after the mission's speed profile).
     pub speed: f64,
+    /// The speed set-point is ramping back to the profile at its acceleration (a path
+    /// segment resumed with `reset: Resume`): a tracker follows `speed`, not its profile,
+    /// until this clears.
+    pub ramping: bool,
     /// Roll set-point, rad (0 for upright; a lean held by the balancer).
     pub alpha_ref: f64,
     /// Weighting gain γ between steering and balancer (CONTROL-NOTES: 0, 1, 2).

@@ -25,7 +25,9 @@
 //!    *chattering*: it is reported ([`Event::Chattering`]) and the runtime stays in the
 //!    mode it reached.
 //! 6. **Bumpless transfer.** On entry the new mode's behaviour is reset from the current
-//!    observation ([`Behaviour::reset`]) unless the transition says `Resume`. The tick
+//!    observation ([`Behaviour::reset`]) unless the transition says `Resume`; a resumed
+//!    path segment's speed set-point ramps from the speed at entry back to its profile at
+//!    the profile's acceleration (a ride resumed after a stop does not jump). The tick
 //!    that enters a mode (the initial mode at the first tick) also returns the mode's
 //!    plant configuration ([`TickOutput::entered`]), for the plant before the tick's
 //!    command ([`crate::plant::Plant::enter_mode`]).
@@ -192,6 +194,9 @@ pub struct Runtime {
     /// The failsafe or invariant whose mode is active, and the mode it fired from.
     stop_cause: Option<(Cause, u16)>,
     needs_reset: bool,
+    /// After a `Resume` entry: the speed set-point ramping (at the profile's `accel`) from
+    /// the speed at entry back to the profile's, until it reaches it.
+    resume_ramp: Option<f64>,
     /// This tick entered a mode (see [`TickOutput::entered`]).
     entered: bool,
     was_clamped: bool,
@@ -445,6 +450,7 @@ impl Runtime {
             end_cause: Outcome::Failsafe,
             stop_cause: None,
             needs_reset: true,
+            resume_ramp: None,
             entered: false,
             was_clamped: false,
             started: false,
@@ -585,6 +591,7 @@ impl Runtime {
         self.distance_at_entry = self.distance;
         self.segment_done = false;
         self.needs_reset = reset == Reset::Restart;
+        self.resume_ramp = (reset == Reset::Resume).then_some(o.v_r.abs());
         self.entered = true;
         if reset == Reset::Restart {
             self.status = BehaviourStatus::default();
@@ -702,13 +709,30 @@ impl Runtime {
         }
         let spec = &self.automaton.graph[node].spec;
         let time_in_mode = (o.t_s - self.entered_t).max(0.0);
+        let ramping = self.resume_ramp.is_some();
         let reference = Reference {
             time_in_mode_s: time_in_mode,
             speed: match spec {
-                BehaviourSpec::Track { profile, .. } => profile.at(self.status.progress_m),
+                BehaviourSpec::Track { profile, .. } => {
+                    let target = profile.at(self.status.progress_m);
+                    match self.resume_ramp {
+                        // Resumed: back to the profile within its acceleration (rule 6).
+                        // At the entry tick the status is still the left mode's: the ramp
+                        // holds the speed at entry.
+                        Some(v) if self.entered => v,
+                        Some(v) => {
+                            let step = profile.accel * self.dt;
+                            let next = v + (target - v).clamp(-step, step);
+                            self.resume_ramp = ((target - next).abs() > 1e-9).then_some(next);
+                            next
+                        }
+                        None => target,
+                    }
+                }
                 BehaviourSpec::Wheelie { speed_m_s, .. } => *speed_m_s,
                 _ => 0.0,
             },
+            ramping: ramping && matches!(spec, BehaviourSpec::Track { .. }),
             alpha_ref: 0.0,
             gamma: spec.balance().gamma,
         };
