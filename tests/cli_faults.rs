@@ -29,6 +29,14 @@ fn campaign(name: &str, cases: &[&str]) -> PathBuf {
     path
 }
 
+/// `draisine sweep missions/faults/standstill.ron --faults FILE ARGS`.
+fn standstill_campaign(file: &Path, args: &[&str]) -> (i32, String, String) {
+    let m = mission("standstill");
+    let mut all = vec!["sweep", m.as_str(), "--faults", s(file)];
+    all.extend_from_slice(args);
+    draisine(&all)
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
@@ -45,15 +53,7 @@ const ROUGH: &str = r#"Fault(name: "rough", scenario: [RoughGround(amplitude: "1
 #[test]
 fn a_campaign_runs_each_case_and_names_what_fired() {
     let file = campaign("three.ron", &[DROPOUT_80MS, DROPOUT, ROUGH]);
-    let (code, out, err) = draisine(&[
-        "sweep",
-        &mission("standstill"),
-        "--faults",
-        s(&file),
-        "--runs",
-        "2",
-        "--json",
-    ]);
+    let (code, out, err) = standstill_campaign(&file, &["--runs", "2", "--json"]);
     assert_eq!(code, 0, "{err}{out}");
     let t = json(&out);
     let rows = t["rows"].as_array().expect("rows");
@@ -104,15 +104,7 @@ fn a_campaign_runs_each_case_and_names_what_fired() {
         assert_eq!(checks[k].as_array().map(Vec::len), Some(0), "{k}: {out}");
     }
     // The text and Markdown tables say the same.
-    let (code, md, _) = draisine(&[
-        "sweep",
-        &mission("standstill"),
-        "--faults",
-        s(&file),
-        "--runs",
-        "2",
-        "--markdown",
-    ]);
+    let (code, md, _) = standstill_campaign(&file, &["--runs", "2", "--markdown"]);
     assert_eq!(code, 0);
     assert!(md.contains("| imu-lost | F F | sensor_stale |"), "{md}");
     assert!(
