@@ -211,26 +211,23 @@ impl SweepRunner for DryRun {
     }
 }
 
-/// Why a run that did not end as declared failed: the first failsafe or invariant that
-/// fired, else what the runner noted (a plant error, the time limit).
+/// Why a run that did not end as declared failed: the cause of the first failsafe,
+/// invariant or time limit that took it to its safe stop (the events' typed `cause`), else
+/// what the runner noted (a plant error).
 fn cause_of(s: &Summary) -> String {
-    let first = |kind: EventKind| s.events.iter().find(|e| e.kind == kind);
-    if let Some(e) = s.events.iter().find(|e| e.kind.is_failsafe()) {
-        return if e.kind == EventKind::Failsafe {
-            // The runtime writes `name: from -> to: guard`.
-            e.detail.split(':').next().unwrap_or_default().to_string()
-        } else {
-            e.detail
-                .split(" failed")
-                .next()
-                .unwrap_or_default()
-                .to_string()
-        };
+    let stop = s.events.iter().find(|e| {
+        matches!(
+            e.kind,
+            EventKind::Failsafe | EventKind::Invariant | EventKind::TimeLimit
+        )
+    });
+    if let Some(cause) = stop.and_then(|e| e.cause.as_deref()) {
+        return cause.to_string();
     }
-    if first(EventKind::PlantError).is_some() {
+    if s.events.iter().any(|e| e.kind == EventKind::PlantError) {
         "plant error".into()
-    } else if first(EventKind::TimeLimit).is_some() {
-        "time limit".into()
+    } else if s.events.iter().any(|e| e.kind == EventKind::TimeLimit) {
+        "time_limit".into()
     } else {
         String::new()
     }

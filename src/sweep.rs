@@ -298,8 +298,8 @@ pub struct RunResult {
     /// that expects it declares).
     pub success: bool,
     /// Why it failed: the name of the first failsafe that fired (`"tilt"`), the invariant
-    /// that failed (`"invariant of approach"`), else `"plant error"` or `"time limit"`;
-    /// empty on success. The table counts failures by `outcome: cause`.
+    /// that failed (`"invariant of approach"`), the run's time limit (`"time_limit"`),
+    /// else `"plant error"`; empty on success (the summary events' typed `cause`). The table counts failures by `outcome: cause`.
     pub cause: String,
     /// Simulated time, s.
     pub sim_time_s: f64,

@@ -123,6 +123,7 @@ impl<R: Recorder> Recorder for TroubleRecorder<R> {
             .map(|m| Event {
                 kind: EventKind::Drivers,
                 message: m,
+                cause: None,
             })
             .collect();
         events.extend_from_slice(tick.events);

@@ -43,13 +43,14 @@ struct Run {
 }
 
 impl Run {
-    /// The first failsafe's name (`"sensor_stale: checkpoint -> safe_stop"` gives
-    /// `sensor_stale`), `"none"` without one.
+    /// The first failsafe's name (the event's typed cause), `"none"` without one.
     fn failsafe_name(&self) -> &str {
-        match &self.failsafe {
-            Some((_, d)) => d.split(':').next().unwrap_or(""),
-            None => "none",
-        }
+        self.summary
+            .events
+            .iter()
+            .find(|e| e.kind == "failsafe")
+            .and_then(|e| e.cause.as_deref())
+            .unwrap_or("none")
     }
     fn cause(&self) -> &str {
         self.cause.as_deref().unwrap_or("")

@@ -26,19 +26,23 @@ pub enum Outcome {
     Aborted,
     /// The robot fell (roll beyond the robot's fall angle), or the plant failed.
     Fell,
+    /// The safe stop passed its timeout (it never stopped and held): the drives were
+    /// quick-stopped, every torque to zero and the rear wheel braked. Never expected.
+    QuickStop,
     /// The log ended before the run did (a killed run's log): only a review says this.
     Incomplete,
 }
 
 impl Outcome {
     /// The name used in summaries (`completed`, `failsafe`, `aborted`, `fell`,
-    /// `incomplete`).
+    /// `quick_stop`, `incomplete`).
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Completed => "completed",
             Outcome::Failsafe => "failsafe",
             Outcome::Aborted => "aborted",
             Outcome::Fell => "fell",
+            Outcome::QuickStop => "quick_stop",
             Outcome::Incomplete => "incomplete",
         }
     }
@@ -50,6 +54,7 @@ impl Outcome {
             Outcome::Failsafe,
             Outcome::Aborted,
             Outcome::Fell,
+            Outcome::QuickStop,
             Outcome::Incomplete,
         ]
         .into_iter()
@@ -112,6 +117,9 @@ pub struct Mode {
     pub terminal: Terminal,
     /// How long the safe stop holds before the run ends, s (safe stop only).
     pub hold_s: f64,
+    /// How long the safe stop may take before its escalation to a quick stop, s (safe
+    /// stop only; infinite elsewhere): [`crate::failsafe::Cause::SafeStopTimeout`].
+    pub timeout_s: f64,
     /// Where it was written.
     pub origin: Origin,
 }

@@ -16,6 +16,7 @@
 pub mod automaton;
 pub mod behaviour;
 pub mod estimate;
+pub mod failsafe;
 pub mod limits;
 pub mod mission;
 pub mod plant;

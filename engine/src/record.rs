@@ -131,8 +131,13 @@ impl serde::Serialize for EventKind {
 pub struct Event<'a> {
     /// What kind of event.
     pub kind: EventKind,
-    /// What happened, for a person: a failsafe's cause, the guard that fired.
+    /// What happened, for a person: a failsafe's cause, the guard that fired, the values
+    /// that fired it.
     pub message: &'a str,
+    /// The name of its cause, typed data beside the text: a failsafe event's failsafe
+    /// (`sensor_stale`), `invariant of MODE`, `time_limit`; for a run's end in a safe stop
+    /// (`fell`, `quick_stop`) the cause that led there. `None` for every other event.
+    pub cause: Option<&'a str>,
 }
 
 /// Everything one tick of a run leaves in the log.

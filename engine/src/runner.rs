@@ -4,8 +4,11 @@
 //! Each step of the loop observes the plant, ticks the runtime (which records), tells the
 //! plant the configuration of a mode the tick entered, applies the clamped command and
 //! advances the plant by the tick period. A run ends when the runtime says so; a plant
-//! failure ends it as `fell`. Past `max_time_s` the runner asks for an abort (the robot
-//! safe-stops, outcome `aborted`), and gives up `ABORT_GRACE_S` later.
+//! failure ends it as `fell`. Past `max_time_s` the runtime's failsafe policy takes the
+//! robot to its safe stop (outcome `aborted`), which ends within its timeout, in a quick
+//! stop if need be (outcome `quick_stop`, whose command the plant is given last); the
+//! runner gives up only past the time limit, the safe stop's timeout and
+//! `ABORT_GRACE_S`, which a run cannot reach.
 //!
 //! The runner never reads a clock: the summary's `wall_time_s` is left empty for the
 //! caller (the CLI) to fill, so two runs of the same inputs give byte-identical
@@ -17,7 +20,8 @@ use crate::plant::{Plant, PlantError};
 use crate::record::{EventKind, Recorder};
 use crate::runtime::{Event, Runtime};
 
-/// Time given to the safe stop after a time-limit abort, s.
+/// Time given to the safe stop after a time-limit abort beyond its own timeout, s (the
+/// runner's last resort: the safe stop's timeout ends a run before).
 pub const ABORT_GRACE_S: f64 = 30.0;
 
 /// `t_s` at the resolution of a log's timestamps (MCAP nanoseconds, as `draisine-log`
@@ -71,6 +75,12 @@ pub struct EventEntry {
     pub kind: EventKind,
     /// What happened, for a person: the text the log carries.
     pub detail: String,
+    /// The name of its cause (typed data, not parsed from `detail`): a failsafe event's
+    /// failsafe, `invariant of MODE` or `time_limit`; for a run that ended `fell` or
+    /// `quick_stop` in a safe stop, the cause that led there ([`crate::record::Event::cause`]).
+    /// Absent from the JSON when there is none (and from the events of older logs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cause: Option<String>,
 }
 
 /// The outcome summary of a run (the keys of `draisine sim --summary-json`).
@@ -139,9 +149,14 @@ impl SummaryBuilder {
         }
     }
 
-    fn event(&mut self, t_s: f64, kind: EventKind, detail: String) {
+    fn event(&mut self, t_s: f64, kind: EventKind, detail: String, cause: Option<String>) {
         let t_s = log_time(t_s);
-        self.summary.events.push(EventEntry { t_s, kind, detail });
+        self.summary.events.push(EventEntry {
+            t_s,
+            kind,
+            detail,
+            cause,
+        });
     }
 
     fn mode_name(&self, m: u16) -> String {
@@ -153,7 +168,7 @@ impl SummaryBuilder {
 
     /// Note something the runner saw (time limit, plant error).
     pub fn note(&mut self, t_s: f64, kind: EventKind, detail: String) {
-        self.event(t_s, kind, detail);
+        self.event(t_s, kind, detail, None);
     }
 
     /// Fold in the tick the runtime just did on `obs` (`truth`: the plant's true state,
@@ -208,8 +223,13 @@ impl SummaryBuilder {
                     exit_s: t,
                 });
             }
-            let (kind, text) = runtime.describe(ev);
-            self.event(t, kind, text.to_string());
+            let e = runtime.describe(ev);
+            self.event(
+                t,
+                e.kind,
+                e.message.to_string(),
+                e.cause.map(str::to_string),
+            );
         }
     }
 
@@ -251,7 +271,10 @@ pub fn run<P: Plant + ?Sized>(
     let dt = runtime.dt();
     let expect = runtime.automaton().expect_safe_stop;
     let mut sum = SummaryBuilder::new(runtime);
-    let mut aborted_for_time = false;
+    runtime.set_time_limit(config.max_time_s);
+    let timeout = runtime.policy().safe_stop_timeout_s();
+    let give_up_s =
+        config.max_time_s + if timeout.is_finite() { timeout } else { 0.0 } + ABORT_GRACE_S;
     let outcome;
     loop {
         let obs = plant.observe();
@@ -259,19 +282,14 @@ pub fn run<P: Plant + ?Sized>(
         let out = runtime.tick(&obs, true_state, recorder);
         sum.update(&obs, true_state.as_ref(), runtime);
         if let Some(o) = out.finished {
+            if o == Outcome::QuickStop {
+                // The drives' quick stop: the plant stops applying torque.
+                plant.actuate(&out.command);
+            }
             outcome = o;
             break;
         }
-        if obs.t_s > config.max_time_s && !aborted_for_time {
-            aborted_for_time = true;
-            sum.note(
-                obs.t_s,
-                EventKind::TimeLimit,
-                format!("the run passed {} s: aborting", config.max_time_s),
-            );
-            runtime.request_abort();
-        }
-        if obs.t_s > config.max_time_s + ABORT_GRACE_S {
+        if obs.t_s > give_up_s {
             sum.note(
                 obs.t_s,
                 EventKind::TimeLimit,

@@ -10,11 +10,14 @@
 //!    `front_contact` between two ticks; `segment_done` is latched from the behaviour's
 //!    status until the mode is left; `abort` is latched once [`Runtime::request_abort`]
 //!    is called.
-//! 3. **Order.** At each tick: the failsafes first, in the order written (a failsafe never
-//!    fires in its own target mode, and none fire in a terminal mode); then the active
-//!    mode's invariant (a failed invariant takes the robot to the safe stop: it is a
-//!    failsafe); then the mode's transitions by priority (lower first, ties in the order
-//!    written). The first guard that holds (for its dwell) is taken.
+//! 3. **Order.** At each decision step the failsafe policy decides first
+//!    ([`crate::failsafe::Policy::update`]: the mission's failsafes, the active mode's
+//!    invariant, the time limit, the safe stop's timeout and the fall, the most severe
+//!    action winning, ties in that order and failsafes in the order written; a failsafe
+//!    never fires in its own target mode, and none fire in a terminal mode; a failed
+//!    invariant takes the robot to the safe stop: it is a failsafe); then the mode's
+//!    transitions by priority (lower first, ties in the order written). The first guard
+//!    that holds (for its dwell) is taken.
 //! 4. **Dwell.** A guard with `for D` fires when its condition has held at every tick
 //!    for at least `D` (measured from the first tick it held). A failsafe's dwell clock
 //!    runs in every mode; a transition's clock starts when its mode is entered.
@@ -36,9 +39,12 @@
 //!    command before and after the clamp, mode, events) to the recorder (`record::Recorder`).
 //! 9. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
 //!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
-//!    (`failsafe`, or `aborted` if the abort failsafe led there). `|roll|` beyond the
-//!    robot's fall angle ends it `fell`, in any mode, the safe stop too
-//!    ([`Event::Fell`] names the failsafe or invariant whose mode was active). The roll
+//!    (`failsafe`, or `aborted` if the abort failsafe or the time limit led there); a
+//!    safe stop still running past its `timeout_s` ends the run `quick_stop`, its tick's
+//!    command every torque zero and the rear wheel braked ([`Event::QuickStop`]).
+//!    `|roll|` beyond the robot's fall angle ends it `fell`, in any mode, the safe stop
+//!    too, before any transition of its tick ([`Event::Fell`] names the failsafe,
+//!    invariant or time limit whose mode was active). The roll
 //!    judged is the **true** one where the plant knows it (the `truth` of
 //!    [`Runtime::tick`]: the simulator, the emulated robot), so a run whose estimate
 //!    stays upright while the frame falls (a frozen IMU) ends `fell`; on the robot,
@@ -46,13 +52,19 @@
 
 use petgraph::graph::NodeIndex;
 
+use std::fmt::Write as _;
+
 use crate::automaton::{Automaton, Outcome, Reset, Terminal};
 use crate::behaviour::{Behaviour, BehaviourStatus, Reference, merge_channels};
+use crate::failsafe::{Action, Policy, State};
 use crate::limits::Limits;
-use crate::mission::signals::{Signal, SignalValues};
+use crate::mission::signals::{Signal, SignalKind, SignalValues};
 use crate::mission::spec::BehaviourSpec;
+use crate::mission::units::Dim;
 use crate::plant::{Command, Observation, PlantConfig};
 use crate::record::{self, EventKind, Recorder, TickRecord};
+
+pub use crate::failsafe::Cause;
 use crate::registry::{BehaviourRegistry, BuildContext};
 
 /// Most transitions taken in one tick before the runtime reports chattering.
@@ -92,30 +104,26 @@ pub enum Event {
     },
     /// The clamp changed the command (first tick of a run of clamped ticks).
     Clamped,
-    /// The run ended.
+    /// The run ended (`completed`, `failsafe`, `aborted`).
     Finished(Outcome),
+    /// The run ended `quick_stop`: the safe stop passed its timeout.
+    QuickStop {
+        /// The failsafe, invariant or time limit that led to the safe stop.
+        during: Option<Cause>,
+        /// The mode it fired from.
+        from: u16,
+    },
     /// The run ended `fell`: |roll| passed the fall angle (the true roll where the plant
     /// knows it, `truth`; else the estimate's).
     Fell {
         /// The true state judged the fall (else the estimate).
         truth: bool,
-        /// The failsafe or invariant whose mode was active (`None`: no failsafe had fired,
-        /// or a mission transition left its mode).
+        /// The failsafe, invariant or time limit whose mode was active (`None`: none had
+        /// fired, or a mission transition left its mode).
         during: Option<Cause>,
         /// The mode that failsafe or invariant fired from.
         from: u16,
     },
-}
-
-/// Why a mode was entered.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Cause {
-    /// A transition of the mode (its edge index).
-    Transition(u16),
-    /// A failsafe (its index in [`Automaton::failsafes`]).
-    Failsafe(u16),
-    /// The mode's invariant failed.
-    Invariant,
 }
 
 /// What one tick returns.
@@ -176,8 +184,10 @@ pub struct Runtime {
     out: Vec<Vec<(u16, u16)>>,
     /// Transition dwell clocks (time the condition began to hold; NaN if not holding).
     since_transition: Vec<f64>,
-    since_failsafe: Vec<f64>,
-    failsafe_targets: Vec<u16>,
+    /// The failsafe policy: failsafes, invariants, time limit, safe stop timeout, fall.
+    policy: Policy,
+    /// This tick ended the run in a quick stop: its command is the quick stop's.
+    quick_stop: bool,
     limits: Limits,
     dt: f64,
     mode: u16,
@@ -204,92 +214,228 @@ pub struct Runtime {
     messages: Messages,
 }
 
-/// The text of every event the runtime can report, written once at construction: the log,
-/// the run's summary and the review all show these.
+/// The text of every event the runtime can report, written once at construction (a
+/// failsafe's and an invariant's into a buffer sized then, at the tick it fires, with the
+/// values that fired it): the log, the run's summary and the review all show these.
 struct Messages {
     transition: Vec<String>,
-    /// Per failsafe, per mode it can fire from.
-    failsafe: Vec<Vec<String>>,
+    /// Per failsafe, the text of its last firing (written by [`Messages::fired`]).
+    failsafe: Vec<String>,
+    /// Per mode, the text of its invariant's last failure.
     invariant: Vec<String>,
+    /// Per mode, the time limit's text.
+    time_limit: Vec<String>,
     segment_done: Vec<String>,
     chattering: Vec<String>,
-    finished: [String; 4],
-    /// `fell` texts: by judge (estimate, truth), then none / per failsafe / per invariant
-    /// (mode) (see [`Messages::fell_index`]).
-    fell: [Vec<String>; 2],
+    finished: [String; 3],
+    /// Ends during a safe stop: by kind (fell on the estimate, fell on the truth, quick
+    /// stop), then none / per failsafe / per invariant (mode) / time limit (see
+    /// [`Messages::end_index`]).
+    ends: [Vec<String>; 3],
+    /// The causes' names: per failsafe, then per mode (`invariant of MODE`).
+    failsafe_names: Vec<String>,
+    invariant_names: Vec<String>,
+    /// Per failsafe, then per mode's invariant: the signals its guard reads and how each
+    /// is shown (scale from SI, unit).
+    failsafe_values: Vec<Vec<Shown>>,
+    invariant_values: Vec<Vec<Shown>>,
     failsafes: usize,
 }
 
+/// A signal as a cause text shows it.
+struct Shown {
+    signal: Signal,
+    scale: f64,
+    unit: String,
+}
+
+impl Shown {
+    /// The signals of `guard`, each with the unit a person reads (degrees for angles).
+    fn of(guard: &crate::mission::guard::Guard) -> Vec<Shown> {
+        guard
+            .signals()
+            .into_iter()
+            .map(|signal| {
+                let (scale, unit) = match signal.kind() {
+                    SignalKind::Number(d) if d == Dim::ANGLE => (1f64.to_degrees(), "deg".into()),
+                    SignalKind::Number(d) if d == Dim::ANGULAR_RATE => {
+                        (1f64.to_degrees(), "deg/s".into())
+                    }
+                    SignalKind::Number(d) if d == Dim::NONE => (1.0, String::new()),
+                    SignalKind::Number(d) => (1.0, d.si_unit()),
+                    SignalKind::Flag | SignalKind::Event => (1.0, String::new()),
+                };
+                Shown {
+                    signal,
+                    scale,
+                    unit,
+                }
+            })
+            .collect()
+    }
+
+    /// Room for the values' text of these signals.
+    fn room(v: &[Shown]) -> usize {
+        v.iter()
+            .map(|s| s.signal.name().len() + s.unit.len() + 32)
+            .sum::<usize>()
+            + 48
+    }
+}
+
+/// Append to `buf`, after its head of `head_len` bytes, the values that fired a guard,
+/// within the buffer's capacity (so it allocates nothing): ` (name = value unit, ...;
+/// held D ms)`.
+fn append_values(
+    buf: &mut String,
+    head_len: usize,
+    shown: &[Shown],
+    v: &SignalValues,
+    held_s: f64,
+) {
+    buf.truncate(head_len);
+    let room = buf.capacity();
+    if buf.len() + 2 > room {
+        return;
+    }
+    buf.push_str(" (");
+    for (k, s) in shown.iter().enumerate() {
+        if buf.len() + s.signal.name().len() + s.unit.len() + 30 > room {
+            break;
+        }
+        let x = v.get(s.signal);
+        let sep = if k == 0 { "" } else { ", " };
+        let name = s.signal.name();
+        let y = x * s.scale;
+        let _ = if s.signal.is_boolean() {
+            write!(buf, "{sep}{name} = {}", x != 0.0)
+        } else if y.abs() >= 1e9 || y.is_nan() {
+            write!(
+                buf,
+                "{sep}{name} = {y:.3e}{}{}",
+                if s.unit.is_empty() { "" } else { " " },
+                s.unit
+            )
+        } else if s.unit.is_empty() {
+            write!(buf, "{sep}{name} = {y}")
+        } else {
+            write!(buf, "{sep}{name} = {y:.3} {}", s.unit)
+        };
+    }
+    if held_s.is_finite() && buf.len() + 24 <= room {
+        let sep = if shown.is_empty() { "" } else { "; " };
+        let _ = write!(buf, "{sep}held {:.0} ms", held_s * 1e3);
+    }
+    if buf.len() < room {
+        buf.push(')');
+    }
+}
+
 impl Messages {
-    /// Where the `fell` text of a fall `during` a failsafe's or invariant's mode is.
-    fn fell_index(&self, during: Option<Cause>, from: u16) -> usize {
+    /// Where the text of an end `during` a failsafe's, invariant's or time limit's mode is.
+    fn end_index(&self, during: Option<Cause>, from: u16, modes: usize) -> usize {
         match during {
             Some(Cause::Failsafe(i)) => 1 + i as usize,
             Some(Cause::Invariant) => 1 + self.failsafes + from as usize,
+            Some(Cause::TimeLimit) => 1 + self.failsafes + modes,
             _ => 0,
         }
     }
 
-    fn of(&self, e: &Event) -> (EventKind, &str) {
+    /// The name of an end's or a mode change's cause, as [`record::Event::cause`] gives it.
+    fn cause_name(&self, during: Option<Cause>, from: u16) -> Option<&str> {
+        match during? {
+            Cause::Failsafe(i) => self.failsafe_names.get(i as usize).map(String::as_str),
+            Cause::Invariant => self.invariant_names.get(from as usize).map(String::as_str),
+            c @ (Cause::TimeLimit | Cause::SafeStopTimeout | Cause::Fall | Cause::Watchdog) => {
+                Some(c.name())
+            }
+            Cause::Transition(_) => None,
+        }
+    }
+
+    fn of(&self, e: &Event) -> record::Event<'_> {
         let pick =
             |v: &'_ [String], i: u16| -> usize { (i as usize).min(v.len().saturating_sub(1)) };
+        let ev = |kind, message| record::Event {
+            kind,
+            message,
+            cause: None,
+        };
+        let modes = self.segment_done.len();
         match *e {
             Event::ModeChange {
                 via: Cause::Transition(i),
                 ..
-            } => (
+            } => ev(
                 EventKind::Transition,
                 &self.transition[pick(&self.transition, i)],
             ),
-            Event::ModeChange {
-                from,
-                via: Cause::Failsafe(i),
-                ..
-            } => (
-                EventKind::Failsafe,
-                self.failsafe
-                    .get(i as usize)
-                    .and_then(|of| of.get(from as usize))
-                    .map_or("failsafe", String::as_str),
-            ),
-            Event::ModeChange {
-                from,
-                via: Cause::Invariant,
-                ..
-            } => (
-                EventKind::Invariant,
-                &self.invariant[pick(&self.invariant, from)],
-            ),
-            Event::SegmentDone { mode } => (
+            Event::ModeChange { from, via, .. } => {
+                let (kind, message) = match via {
+                    Cause::Failsafe(i) => (
+                        EventKind::Failsafe,
+                        self.failsafe
+                            .get(i as usize)
+                            .map_or("failsafe", String::as_str),
+                    ),
+                    Cause::TimeLimit => (
+                        EventKind::TimeLimit,
+                        self.time_limit
+                            .get(from as usize)
+                            .map_or("time limit", String::as_str),
+                    ),
+                    _ => (
+                        EventKind::Invariant,
+                        self.invariant
+                            .get(from as usize)
+                            .map_or("invariant", String::as_str),
+                    ),
+                };
+                record::Event {
+                    kind,
+                    message,
+                    cause: self.cause_name(Some(via), from),
+                }
+            }
+            Event::SegmentDone { mode } => ev(
                 EventKind::SegmentDone,
                 &self.segment_done[pick(&self.segment_done, mode)],
             ),
-            Event::FrontWheelLifted => (EventKind::FrontWheelLifted, "front wheel lifted"),
-            Event::Landed => (EventKind::Landed, "landed"),
-            Event::AbortRequested => (EventKind::Abort, "abort requested"),
-            Event::Chattering { mode } => (
+            Event::FrontWheelLifted => ev(EventKind::FrontWheelLifted, "front wheel lifted"),
+            Event::Landed => ev(EventKind::Landed, "landed"),
+            Event::AbortRequested => ev(EventKind::Abort, "abort requested"),
+            Event::Chattering { mode } => ev(
                 EventKind::Chattering,
                 &self.chattering[pick(&self.chattering, mode)],
             ),
-            Event::Clamped => (EventKind::Clamped, "command clamped to the robot's limits"),
+            Event::Clamped => ev(EventKind::Clamped, "command clamped to the robot's limits"),
             Event::Fell {
                 truth,
                 during,
                 from,
             } => {
-                let v = &self.fell[usize::from(truth)];
-                (
-                    EventKind::Finished,
-                    &v[self.fell_index(during, from).min(v.len() - 1)],
-                )
+                let v = &self.ends[usize::from(truth)];
+                record::Event {
+                    kind: EventKind::Finished,
+                    message: &v[self.end_index(during, from, modes).min(v.len() - 1)],
+                    cause: self.cause_name(during, from),
+                }
             }
-            Event::Finished(o) => (
+            Event::QuickStop { during, from } => {
+                let v = &self.ends[2];
+                record::Event {
+                    kind: EventKind::Finished,
+                    message: &v[self.end_index(during, from, modes).min(v.len() - 1)],
+                    cause: self.cause_name(during, from),
+                }
+            }
+            Event::Finished(o) => ev(
                 EventKind::Finished,
                 &self.finished[match o {
                     Outcome::Completed => 0,
                     Outcome::Failsafe => 1,
-                    Outcome::Aborted => 2,
-                    Outcome::Fell | Outcome::Incomplete => 3,
+                    _ => 2,
                 }],
             ),
         }
@@ -349,29 +495,52 @@ impl Runtime {
                 format!("{} -> {}: {}", g[a].name, g[b].name, g[e].guard.guard.text)
             })
             .collect();
+        // A failsafe's text head (`name: from -> to: guard`) is the same from every mode
+        // but `from`; its buffer holds the longest, with the values' room.
+        let longest_name = names.iter().map(String::len).max().unwrap_or(0);
+        let failsafe_values: Vec<Vec<Shown>> = automaton
+            .failsafes
+            .iter()
+            .map(|f| Shown::of(&f.guard.guard))
+            .collect();
         let failsafe = automaton
             .failsafes
             .iter()
-            .map(|f| {
-                names
-                    .iter()
-                    .map(|from| {
-                        format!(
-                            "{}: {from} -> {}: {}",
-                            f.name, g[f.target].name, f.guard.guard.text
-                        )
-                    })
-                    .collect()
+            .zip(&failsafe_values)
+            .map(|(f, v)| {
+                String::with_capacity(
+                    f.name.len()
+                        + longest_name
+                        + g[f.target].name.len()
+                        + f.guard.guard.text.len()
+                        + Shown::room(v),
+                )
+            })
+            .collect();
+        let invariant_values: Vec<Vec<Shown>> = g
+            .node_indices()
+            .map(|n| {
+                g[n].invariant
+                    .as_ref()
+                    .map_or_else(Vec::new, |i| Shown::of(&i.guard))
             })
             .collect();
         let invariant = g
             .node_indices()
-            .map(|n| {
+            .zip(&invariant_values)
+            .map(|(n, v)| {
                 let text = g[n]
                     .invariant
                     .as_ref()
                     .map_or("", |i| i.guard.text.as_str());
-                format!("invariant of {} failed: {} -> safe_stop", g[n].name, text)
+                let mut s =
+                    String::with_capacity(64 + g[n].name.len() + text.len() + Shown::room(v));
+                let _ = write!(
+                    s,
+                    "invariant of {} failed: {} -> safe_stop",
+                    g[n].name, text
+                );
+                s
             })
             .collect();
         let segment_done = names.iter().map(|n| format!("{n}: segment done")).collect();
@@ -383,19 +552,23 @@ impl Runtime {
                 )
             })
             .collect();
-        let finished = [
-            Outcome::Completed,
-            Outcome::Failsafe,
-            Outcome::Aborted,
-            Outcome::Fell,
-        ]
-        .map(|o| o.name().to_string());
+        let finished =
+            [Outcome::Completed, Outcome::Failsafe, Outcome::Aborted].map(|o| o.name().to_string());
         let fall_deg = limits.fall_roll_rad.to_degrees();
-        let fell = [false, true].map(|truth| {
-            let judge = if truth { "true" } else { "estimated" };
-            let head =
-                format!("fell: the {judge} |roll| passed the fall angle ({fall_deg:.0} deg)");
-            let mut v = Vec::with_capacity(1 + automaton.failsafes.len() + names.len());
+        let stop = &g[automaton.safe_stop];
+        let timeout_s = stop.timeout_s;
+        let ends = [0, 1, 2].map(|k| {
+            let head = match k {
+                0 | 1 => {
+                    let judge = if k == 1 { "true" } else { "estimated" };
+                    format!("fell: the {judge} |roll| passed the fall angle ({fall_deg:.0} deg)")
+                }
+                _ => format!(
+                    "quick_stop: {} passed its timeout ({timeout_s:.1} s) without stopping and holding; drives quick-stopped",
+                    stop.name
+                ),
+            };
+            let mut v = Vec::with_capacity(2 + automaton.failsafes.len() + names.len());
             v.push(head.clone());
             for f in &automaton.failsafes {
                 v.push(format!(
@@ -406,30 +579,31 @@ impl Runtime {
             for n in &names {
                 v.push(format!(
                     "{head} in {} after the invariant of {n} failed",
-                    g[automaton.safe_stop].name
+                    stop.name
                 ));
             }
+            v.push(format!("{head} in {} after the time limit", stop.name));
             v
         });
         let messages = Messages {
             transition,
             failsafe,
             invariant,
+            time_limit: Vec::new(),
             segment_done,
             chattering,
             finished,
-            fell,
+            ends,
+            failsafe_names: automaton.failsafes.iter().map(|f| f.name.clone()).collect(),
+            invariant_names: names.iter().map(|n| format!("invariant of {n}")).collect(),
+            failsafe_values,
+            invariant_values,
             failsafes: automaton.failsafes.len(),
         };
-        let failsafe_targets = automaton
-            .failsafes
-            .iter()
-            .map(|f| f.target.index() as u16)
-            .collect();
+        let policy = Policy::new(&automaton, limits.fall_roll_rad);
         Ok(Runtime {
             since_transition: vec![f64::NAN; g.edge_count()],
-            since_failsafe: vec![f64::NAN; automaton.failsafes.len()],
-            failsafe_targets,
+            policy,
             mode: automaton.initial.index() as u16,
             behaviours,
             out,
@@ -446,6 +620,7 @@ impl Runtime {
             stop_cause: None,
             needs_reset: true,
             entered: false,
+            quick_stop: false,
             was_clamped: false,
             started: false,
             finished: None,
@@ -511,6 +686,27 @@ impl Runtime {
         self.finished = Some(Outcome::Fell);
     }
 
+    /// Past `t_s` the run leaves any mode that is not terminal for the safe stop (outcome
+    /// `aborted`; [`Cause::TimeLimit`]).
+    pub fn set_time_limit(&mut self, t_s: f64) {
+        self.policy.set_time_limit(t_s);
+        self.messages.time_limit = self
+            .names
+            .iter()
+            .map(|n| {
+                format!(
+                    "time limit: {n} -> {}: the run passed {t_s} s",
+                    self.names[self.automaton.safe_stop.index()]
+                )
+            })
+            .collect();
+    }
+
+    /// The failsafe policy the runtime asks at every decision step.
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
     fn compute_signals(&mut self, o: &Observation) {
         let v = &mut self.signals;
         let h = &o.health;
@@ -558,18 +754,6 @@ impl Runtime {
         v.set_bool(Signal::Abort, self.abort);
     }
 
-    /// Dwell: has the condition held for its dwell? Updates the clock.
-    fn dwell(since: &mut f64, holds: bool, t: f64, dwell_s: f64) -> bool {
-        if !holds {
-            *since = f64::NAN;
-            return false;
-        }
-        if since.is_nan() {
-            *since = t;
-        }
-        t - *since >= dwell_s - 1e-9
-    }
-
     fn enter(&mut self, to: u16, via: Cause, reset: Reset, o: &Observation) {
         let from = self.mode;
         // Clear the dwell clocks of the mode being left.
@@ -578,8 +762,8 @@ impl Runtime {
         }
         self.mode = to;
         self.stop_cause = match via {
-            Cause::Failsafe(_) | Cause::Invariant => Some((via, from)),
             Cause::Transition(_) => None,
+            _ => Some((via, from)),
         };
         self.entered_t = o.t_s;
         self.distance_at_entry = self.distance;
@@ -599,38 +783,102 @@ impl Runtime {
         }
     }
 
+    /// The end of the run this tick, by the policy: a fall or a quick stop.
+    fn end(&mut self, action: Action, truth: bool) {
+        let (during, from) = self.stop_cause.map_or((None, 0), |(c, f)| (Some(c), f));
+        if action == Action::QuickStop {
+            self.finished = Some(Outcome::QuickStop);
+            self.quick_stop = true;
+            self.events.push(Event::QuickStop { during, from });
+        } else {
+            self.finished = Some(Outcome::Fell);
+            self.events.push(Event::Fell {
+                truth,
+                during,
+                from,
+            });
+        }
+    }
+
+    /// Write the text of failsafe `i`'s (or, `None`, the invariant's) firing from `from`,
+    /// with the values that fired it.
+    fn write_fired(&mut self, failsafe: Option<usize>, from: u16, t: f64) {
+        let m = &mut self.messages;
+        match failsafe {
+            Some(i) => {
+                let f = &self.automaton.failsafes[i];
+                let g = &self.automaton.graph;
+                let held = t - self.policy.holding_since(i);
+                // The head goes first into the buffer, the values after it.
+                let buf = &mut m.failsafe[i];
+                buf.clear();
+                let _ = write!(
+                    buf,
+                    "{}: {} -> {}: {}",
+                    f.name, self.names[from as usize], g[f.target].name, f.guard.guard.text
+                );
+                let head_len = buf.len();
+                append_values(buf, head_len, &m.failsafe_values[i], &self.signals, held);
+            }
+            None => {
+                let n = &self.automaton.graph[NodeIndex::new(from as usize)];
+                let text = n.invariant.as_ref().map_or("", |i| i.guard.text.as_str());
+                let buf = &mut m.invariant[from as usize];
+                buf.clear();
+                let _ = write!(buf, "invariant of {} failed: {text} -> safe_stop", n.name);
+                let head_len = buf.len();
+                append_values(
+                    buf,
+                    head_len,
+                    &m.invariant_values[from as usize],
+                    &self.signals,
+                    f64::NAN,
+                );
+            }
+        }
+    }
+
     /// One decision step; returns true if a transition was taken.
-    fn step(&mut self, o: &Observation) -> bool {
+    fn step(&mut self, o: &Observation, roll_rad: f64, truth: bool) -> bool {
         let t = o.t_s;
         let node = NodeIndex::new(self.mode as usize);
         let terminal = self.automaton.graph[node].terminal;
-        if terminal != Terminal::No {
-            return false;
-        }
-        for i in 0..self.automaton.failsafes.len() {
-            let f = &self.automaton.failsafes[i];
-            let holds = f.guard.code.holds(&self.signals);
-            let (dwell_s, is_abort) = (f.guard.code.dwell_s, f.is_abort);
-            let fire = Self::dwell(&mut self.since_failsafe[i], holds, t, dwell_s);
-            let target = self.failsafe_targets[i];
-            if fire && target != self.mode {
-                if is_abort {
-                    self.end_cause = Outcome::Aborted;
-                } else if target as usize == self.automaton.safe_stop.index() {
-                    self.end_cause = Outcome::Failsafe;
+        let state = State {
+            mode: self.mode,
+            terminal,
+            time_in_mode_s: (t - self.entered_t).max(0.0),
+            roll_rad,
+        };
+        let d = self.policy.update(t, &o.health, &self.signals, &state);
+        match (d.action, d.cause, d.target) {
+            (Action::Disarm | Action::QuickStop, _, _) => {
+                self.end(d.action, truth);
+                return false;
+            }
+            (Action::Hold | Action::SafeStop, Some(cause), Some(target)) => {
+                let from = self.mode;
+                match cause {
+                    Cause::Failsafe(i) => {
+                        if self.automaton.failsafes[i as usize].is_abort {
+                            self.end_cause = Outcome::Aborted;
+                        } else if target as usize == self.automaton.safe_stop.index() {
+                            self.end_cause = Outcome::Failsafe;
+                        }
+                        self.write_fired(Some(i as usize), from, t);
+                    }
+                    Cause::Invariant => {
+                        self.end_cause = Outcome::Failsafe;
+                        self.write_fired(None, from, t);
+                    }
+                    _ => self.end_cause = Outcome::Aborted,
                 }
-                self.enter(target, Cause::Failsafe(i as u16), Reset::Restart, o);
+                self.enter(target, cause, Reset::Restart, o);
                 return true;
             }
+            _ => {}
         }
-        let m = &self.automaton.graph[node];
-        if let Some(inv) = &m.invariant
-            && !inv.code.holds(&self.signals)
-        {
-            self.end_cause = Outcome::Failsafe;
-            let to = self.automaton.safe_stop.index() as u16;
-            self.enter(to, Cause::Invariant, Reset::Restart, o);
-            return true;
+        if terminal != Terminal::No {
+            return false;
         }
         let mode = self.mode as usize;
         for k in 0..self.out[mode].len() {
@@ -638,7 +886,7 @@ impl Runtime {
             let tr = &self.automaton.graph[petgraph::graph::EdgeIndex::new(e as usize)];
             let holds = tr.guard.code.holds(&self.signals);
             let (dwell_s, reset) = (tr.guard.code.dwell_s, tr.reset);
-            if Self::dwell(&mut self.since_transition[e as usize], holds, t, dwell_s) {
+            if crate::failsafe::dwell(&mut self.since_transition[e as usize], holds, t, dwell_s) {
                 if to as usize == self.automaton.safe_stop.index() {
                     self.end_cause = Outcome::Failsafe;
                 }
@@ -649,7 +897,7 @@ impl Runtime {
         false
     }
 
-    /// One tick: signals, failsafes, invariant, transitions, the behaviour, the clamp, the
+    /// One tick: signals, the failsafe policy, transitions, the behaviour, the clamp, the
     /// recorder. Does not allocate, block or read a clock.
     ///
     /// `truth` is the plant's true state when it knows it (the simulator), for the log and
@@ -683,8 +931,9 @@ impl Runtime {
         self.front_contact_prev = Some(o.front_contact);
 
         if self.finished.is_none() {
+            let roll = truth.as_ref().map_or(o.alpha, |t| t.alpha);
             let mut taken = 0;
-            while self.step(o) {
+            while self.step(o, roll, truth.is_some()) {
                 taken += 1;
                 if taken >= MAX_TRANSITIONS_PER_TICK {
                     self.events.push(Event::Chattering { mode: self.mode });
@@ -715,7 +964,10 @@ impl Runtime {
         let raw = b.update(o, &reference, self.dt);
         let mut owned = Command::default();
         merge_channels(&mut owned, &raw, b.drives());
-        let (command, clamped) = self.limits.clamp(&owned);
+        let (mut command, clamped) = self.limits.clamp(&owned);
+        if self.quick_stop {
+            command = Action::quick_stop_command();
+        }
         if clamped && !self.was_clamped {
             self.events.push(Event::Clamped);
         }
@@ -726,39 +978,28 @@ impl Runtime {
             self.events.push(Event::SegmentDone { mode: self.mode });
         }
 
+        // The fall and the quick stop ended the run in the decision steps (the policy).
         if self.finished.is_none() {
             let m = &self.automaton.graph[node];
-            let alpha = truth.as_ref().map_or(o.alpha, |t| t.alpha);
-            if alpha.abs() > self.limits.fall_roll_rad || !alpha.is_finite() {
-                self.finished = Some(Outcome::Fell);
-                let (during, from) = self.stop_cause.map_or((None, 0), |(c, f)| (Some(c), f));
-                self.events.push(Event::Fell {
-                    truth: truth.is_some(),
-                    during,
-                    from,
-                });
-            } else {
-                match m.terminal {
-                    Terminal::Done => self.finished = Some(Outcome::Completed),
-                    Terminal::SafeStop if self.segment_done && time_in_mode >= m.hold_s => {
-                        self.finished = Some(self.end_cause);
-                    }
-                    _ => {}
+            match m.terminal {
+                Terminal::Done => self.finished = Some(Outcome::Completed),
+                Terminal::SafeStop if self.segment_done && time_in_mode >= m.hold_s => {
+                    self.finished = Some(self.end_cause);
                 }
+                _ => {}
             }
-            match self.finished {
-                Some(Outcome::Fell) | None => {}
-                Some(outcome) => self.events.push(Event::Finished(outcome)),
+            if let Some(outcome) = self.finished {
+                self.events.push(Event::Finished(outcome));
             }
         }
 
         let mut logged = [record::Event {
             kind: EventKind::Finished,
             message: "",
+            cause: None,
         }; MAX_EVENTS_PER_TICK];
         for (slot, e) in logged.iter_mut().zip(&self.events.items[..self.events.len]) {
-            let (kind, message) = self.messages.of(e);
-            *slot = record::Event { kind, message };
+            *slot = self.messages.of(e);
         }
         recorder.record(&TickRecord {
             t_s: o.t_s,
@@ -790,9 +1031,10 @@ impl Runtime {
         &self.events.items[..self.events.len]
     }
 
-    /// The kind and text of `event` (one of [`Runtime::events`]), as the log, the summary
-    /// and the review show it.
-    pub fn describe(&self, event: &Event) -> (EventKind, &str) {
+    /// `event` (one of [`Runtime::events`]) as the log, the summary and the review show
+    /// it: its kind, its text and its cause's name. A failsafe's or invariant's text holds
+    /// the values that fired it until the same one fires again.
+    pub fn describe(&self, event: &Event) -> record::Event<'_> {
         self.messages.of(event)
     }
 }

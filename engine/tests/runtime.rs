@@ -454,3 +454,109 @@ fn a_fall_in_the_safe_stop_names_the_failsafe_that_led_there() {
         end.detail
     );
 }
+
+/// The toy plant whose rear wheel keeps rolling at 1 m/s whatever it is told (a rear
+/// drive that runs away): its safe stop never stops.
+struct Runaway(ToyPlant);
+
+impl Plant for Runaway {
+    fn observe(&mut self) -> draisine_engine::plant::Observation {
+        self.0.o.v_r = 1.0;
+        self.0.observe()
+    }
+    fn enter_mode(&mut self, config: &draisine_engine::plant::PlantConfig) {
+        self.0.enter_mode(config);
+    }
+    fn actuate(&mut self, c: &draisine_engine::plant::Command) {
+        self.0.actuate(c);
+    }
+    fn advance(&mut self, dt: f64) -> Result<(), draisine_engine::plant::PlantError> {
+        self.0.advance(dt)
+    }
+}
+
+#[test]
+fn a_safe_stop_past_its_timeout_ends_in_a_quick_stop() {
+    // The abort at the start takes the robot to the safe stop at once; it never stops, so
+    // 3 s later (its timeout) the drives are quick-stopped: no torque, the wheel braked.
+    let text = mission(
+        r#"Balance(duration: "10 s")"#,
+        r#"safe_stop: SafeStop(timeout: "3 s"),"#,
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    rt.request_abort();
+    let mut plant = Runaway(ToyPlant::new());
+    let s = runner::run(
+        &mut rt,
+        &mut plant,
+        &|_| None,
+        &mut NullRecorder,
+        &RunConfig { max_time_s: 60.0 },
+    );
+    assert_eq!(s.outcome, Outcome::QuickStop, "{}", s.to_text());
+    assert!(!s.expected);
+    assert!((3.0..3.01).contains(&s.sim_time_s), "{}", s.sim_time_s);
+    let end = s.events.last().expect("events");
+    assert_eq!(end.kind, EventKind::Finished);
+    assert!(
+        end.detail
+            .starts_with("quick_stop: safe_stop passed its timeout (3.0 s)"),
+        "{}",
+        end.detail
+    );
+    assert_eq!(end.cause.as_deref(), Some("abort"), "{end:?}");
+    // The plant's last command: the quick stop's.
+    assert_eq!(
+        plant.0.cmd,
+        draisine_engine::failsafe::Action::quick_stop_command()
+    );
+}
+
+#[test]
+fn the_time_limit_takes_the_robot_to_its_safe_stop() {
+    let text = mission(r#"Balance(duration: "100 s")"#, "");
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let s = runner::run(
+        &mut rt,
+        &mut ToyPlant::new(),
+        &|_| None,
+        &mut NullRecorder,
+        &RunConfig { max_time_s: 2.0 },
+    );
+    assert_eq!(s.outcome, Outcome::Aborted, "{}", s.to_text());
+    let e = s
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::TimeLimit)
+        .expect("a time-limit event");
+    assert_eq!(e.cause.as_deref(), Some("time_limit"));
+    assert!(e.t_s > 2.0 && e.t_s < 2.002, "{}", e.t_s);
+    assert_eq!(entered(&s, "safe_stop"), e.t_s);
+}
+
+#[test]
+fn a_failsafe_event_names_its_failsafe_and_the_values_that_fired_it() {
+    // The toy's IMU goes stale at 1 s: `sensor_age > 50 ms` fires at the first tick past
+    // 50 ms of age, with no dwell.
+    let text = mission(r#"Balance(name: "stand", duration: "5 s")"#, "").replace(
+        "failsafes: [",
+        r#"failsafes: [Failsafe(name: "sensor_stale", when: "sensor_age > 50 ms", then: SafeStop), "#,
+    );
+    let mut rt = runtime_for(&text, &TestRegistry::default());
+    let mut plant = ToyPlant::new();
+    plant.stale_from = Some(1.0);
+    let s = run(&mut rt, &mut plant);
+    let e = s
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Failsafe)
+        .expect("the failsafe fired");
+    assert_eq!(e.cause.as_deref(), Some("sensor_stale"), "{e:?}");
+    assert!(
+        e.detail
+            .starts_with("sensor_stale: stand -> safe_stop: sensor_age > 50 ms (sensor_age = 0.05"),
+        "{}",
+        e.detail
+    );
+    assert!(e.detail.ends_with("; held 0 ms)"), "{}", e.detail);
+}

@@ -52,6 +52,8 @@ pub(crate) struct TickCopy {
 pub(crate) struct EventCopy {
     pub kind: EventKind,
     pub message: (u32, u32),
+    /// The cause's name (an empty span: none).
+    pub cause: (u32, u32),
 }
 
 /// What the writer does with a slot once its ticks are written.
@@ -405,18 +407,28 @@ impl Ring {
 
     /// Add an event to the slot `fill` fills (dropped when it has no room for more
     /// events: more than [`SLOT_EVENTS`] in one tick).
-    pub fn push_event(&self, fill: &mut Filling, kind: EventKind, message: &str) {
+    pub fn push_event(&self, fill: &mut Filling, kind: EventKind, message: &str, cause: &str) {
         if fill.events as usize >= SLOT_EVENTS {
             return;
         }
         let message = self
             .push_text(fill, message)
             .unwrap_or((fill.text, fill.text));
+        let cause = if cause.is_empty() {
+            (fill.text, fill.text)
+        } else {
+            self.push_text(fill, cause)
+                .unwrap_or((fill.text, fill.text))
+        };
         // SAFETY: the slot is the recorder's; `events < SLOT_EVENTS`.
         unsafe {
             self.events_ptr(fill.place)
                 .add(fill.events as usize)
-                .write(EventCopy { kind, message });
+                .write(EventCopy {
+                    kind,
+                    message,
+                    cause,
+                });
         }
         fill.events += 1;
     }
@@ -640,7 +652,7 @@ mod tests {
             for j in 0..3 {
                 ring.push_tick(&mut fill, tick(b as f64 * 10.0 + j as f64));
             }
-            ring.push_event(&mut fill, EventKind::Info, &b.to_string());
+            ring.push_event(&mut fill, EventKind::Info, &b.to_string(), "");
             // The recorder's wait before it publishes (`McapRecorder::hand_over`): fewer
             // than `slots - 1` batches are the writer's, so that the next has a slot.
             let keep = lag(b).min(slots as u64 - 2);

@@ -19,10 +19,12 @@ pub fn synthetic_run<R: Recorder>(recorder: &mut R, seconds: f64, rate_hz: f64) 
     let failsafe = [Event {
         kind: EventKind::Failsafe,
         message: "abs(roll) > 8 deg for 50 ms",
+        cause: Some("tilt"),
     }];
     let transition = [Event {
         kind: EventKind::Transition,
         message: "time_in_mode > 1 s",
+        cause: None,
     }];
     for i in 0..n {
         let t = i as f64 * dt;

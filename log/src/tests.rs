@@ -112,6 +112,9 @@ fn every_channel_reads_back_with_its_schema_and_count() {
     assert_eq!(events.len(), 2);
     assert_eq!(events[1].name, "failsafe");
     assert_eq!(events[1].message, "abs(roll) > 8 deg for 50 ms");
+    // The cause's name is a field of its own (`file`); an event without a cause has none.
+    assert_eq!(events[1].file, "tilt");
+    assert_eq!(events[0].file, "");
     // Transforms at 50 Hz for 5 s: 250, each world→body, body→steering, body→balancer.
     let tf = log.raw(TF_TOPIC);
     assert_eq!(tf.len(), 250);

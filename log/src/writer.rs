@@ -4,7 +4,9 @@
 //! What goes in (topics, schemas): the numeric groups of [`crate::signals`]
 //! (`/state`, `/estimate`, `/reference`, `/tracking`, `/command`, `/limits`, `/health`,
 //! protobuf, one message per recorded tick), `/mode` (`draisine.Mode`, at each change and at
-//! the end, for the State Transitions panel), `/events` (`foxglove.Log`), `/tf`
+//! the end, for the State Transitions panel), `/events` (`foxglove.Log`: `name` the event's
+//! kind, `message` its text, `file` the name of its cause where it has one — a failsafe's
+//! name, `invariant of MODE`, `time_limit` — empty otherwise and in older logs), `/tf`
 //! (`foxglove.FrameTransforms`, at [`LogOptions::scene_rate_hz`], 50 Hz by default: a 3D
 //! view needs no more), `/scene/planned_path`, `/scene/driven_path` and `/scene/bicycle`
 //! (`foxglove.SceneUpdate`). The mission source and the robot file are attachments; the
@@ -959,7 +961,11 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
             tick.mode.len()
         } else {
             0
-        } + tick.events.iter().map(|e| e.message.len()).sum::<usize>();
+        } + tick
+            .events
+            .iter()
+            .map(|e| e.message.len() + e.cause.map_or(0, str::len))
+            .sum::<usize>();
         if !self.ring.has_room(&self.fill, tick.events.len(), text) && self.fill.ticks() > 0 {
             // A full slot (a long flush interval, or a burst of events) closes its chunk
             // early; the chunks still depend on the ticks only.
@@ -979,7 +985,7 @@ impl<W: Write + Send + 'static> McapRecorder<W> {
         };
         let first_event = fill.events();
         for event in tick.events {
-            ring.push_event(fill, event.kind, event.message);
+            ring.push_event(fill, event.kind, event.message, event.cause.unwrap_or(""));
         }
         let groups = self
             .stats
@@ -1383,7 +1389,8 @@ impl<W: Write> Sink<W> {
                 level: event_level(event.kind) as i32,
                 message: batch.text(event.message).to_string(),
                 name: event.kind.name().to_string(),
-                file: String::new(),
+                // The cause's name, typed beside the text (`draisine_engine::record::Event`).
+                file: batch.text(event.cause).to_string(),
                 line: 0,
             };
             encode("event", &log, &mut self.buf)?;

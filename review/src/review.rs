@@ -121,7 +121,7 @@ pub fn mode_spans(modes: &[(f64, String)], end_s: f64) -> Vec<ModeSpan> {
 }
 
 /// The events of the log, decoded (an event whose kind this version does not know is
-/// shown as `info`, with its text).
+/// shown as `info`, with its text; an older log's events have no `cause`).
 pub fn events(log: &LogReader) -> Vec<EventEntry> {
     log.raw(EVENTS_TOPIC)
         .iter()
@@ -131,6 +131,8 @@ pub fn events(log: &LogReader) -> Vec<EventEntry> {
                 t_s: m.log_time as f64 * 1e-9,
                 kind: EventKind::from_name(&l.name).unwrap_or(EventKind::Info),
                 detail: l.message,
+                // The cause's name, where the writer put it (empty in older logs).
+                cause: (!l.file.is_empty()).then_some(l.file),
             })
         })
         .collect()

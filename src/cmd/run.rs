@@ -301,6 +301,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
                 t_s: c.t_s,
                 kind: EventKind::Drivers,
                 detail: c.describe(),
+                cause: None,
             },
         );
     }
@@ -312,13 +313,14 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
                 "{} later changes of the bus health not listed",
                 plant.trouble_dropped()
             ),
+            cause: None,
         });
     }
     let failsafe = summary
         .events
         .iter()
         .find(|e| e.kind == EventKind::Failsafe)
-        .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
+        .map(|e| (e.t_s, e.cause.clone().unwrap_or_default()));
     let last = match failsafe {
         Some((t, name)) => plant.cause_at(t).map(|c| {
             (
@@ -335,6 +337,7 @@ fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>) {
             t_s,
             kind: EventKind::Drivers,
             detail,
+            cause: None,
         });
     }
 }

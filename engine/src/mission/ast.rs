@@ -132,6 +132,12 @@ pub struct SafeStopDecl {
     /// How long to hold balance once stopped before the run ends (default `1 s`).
     #[serde(default)]
     pub hold: Option<Text>,
+    /// How long the safe stop may take, from its entry to the end of its hold, before the
+    /// drives are quick-stopped (outcome `quick_stop`). Default
+    /// [`crate::mission::analyze::default_safe_stop_timeout_s`]: twice the stop from the
+    /// robot's top speed at the deceleration, the hold, and 5 s.
+    #[serde(default)]
+    pub timeout: Option<Text>,
 }
 
 /// A transition written by the author.

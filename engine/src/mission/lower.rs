@@ -34,6 +34,7 @@ pub fn lower(plan: &Plan, files: &[SourceFile]) -> Automaton {
                 invariant: m.invariant.clone(),
                 terminal: m.terminal,
                 hold_s: m.hold_s,
+                timeout_s: m.timeout_s,
                 origin: origin(&m.loc),
             })
         })

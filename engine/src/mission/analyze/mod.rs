@@ -67,6 +67,14 @@ pub struct PlanEdge {
     pub loc: Loc,
 }
 
+/// The safe stop's timeout when the mission gives none, s: twice the time to stop from
+/// the robot's top speed `v_max_m_s` at `decel_m_s2` (the rear force's clamp and the
+/// balancing lean make a real stop slower than the ideal ramp), then the `hold_s`, then
+/// 5 s to settle. The thesis robot (5 m/s, 1.5 m/s², 1 s): 12.7 s.
+pub fn default_safe_stop_timeout_s(v_max_m_s: f64, decel_m_s2: f64, hold_s: f64) -> f64 {
+    2.0 * v_max_m_s / decel_m_s2 + hold_s + 5.0
+}
+
 /// A mode of the plan.
 #[derive(Debug, Clone)]
 pub struct PlanMode {
@@ -82,6 +90,8 @@ pub struct PlanMode {
     pub terminal: Terminal,
     /// Hold time (safe stop).
     pub hold_s: f64,
+    /// Timeout (safe stop; infinite elsewhere).
+    pub timeout_s: f64,
     /// Where it was written.
     pub loc: Loc,
 }
@@ -193,7 +203,7 @@ pub(crate) fn analyze(ctx: &mut Ctx<'_>, expanded: &Expanded<'_>) -> Plan {
     // (expand pushes the sequence first).
 
     // The ends.
-    let (decel, hold_s) = safe_stop_params(ctx);
+    let (decel, hold_s, timeout_s) = safe_stop_params(ctx);
     let balance = ctx.balance;
     modes.push(PlanMode {
         name: "done".into(),
@@ -202,6 +212,7 @@ pub(crate) fn analyze(ctx: &mut Ctx<'_>, expanded: &Expanded<'_>) -> Plan {
         edges: Vec::new(),
         terminal: Terminal::Done,
         hold_s: 0.0,
+        timeout_s: f64::INFINITY,
         loc: Loc {
             file: 0,
             span: m.steps.span(),
@@ -217,6 +228,7 @@ pub(crate) fn analyze(ctx: &mut Ctx<'_>, expanded: &Expanded<'_>) -> Plan {
         edges: Vec::new(),
         terminal: Terminal::SafeStop,
         hold_s,
+        timeout_s,
         loc: Loc {
             file: 0,
             span: m.name.span(),

@@ -18,6 +18,7 @@ pub(crate) fn mode_shell(r: &Raw<'_>, spec: BehaviourSpec) -> PlanMode {
         edges: Vec::new(),
         terminal: Terminal::No,
         hold_s: 0.0,
+        timeout_s: f64::INFINITY,
         loc: r.name_loc.clone(),
     }
 }

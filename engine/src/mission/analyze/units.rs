@@ -126,7 +126,8 @@ pub(crate) fn subst_quiet(t: &Text, a: &Args) -> String {
     s
 }
 
-pub(crate) fn safe_stop_params(ctx: &mut Ctx<'_>) -> (f64, f64) {
+/// The safe stop's deceleration, hold and timeout, s.
+pub(crate) fn safe_stop_params(ctx: &mut Ctx<'_>) -> (f64, f64, f64) {
     let none = Args::new();
     let mut decel = ctx.limits.max_accel_m_s2;
     let mut hold = 1.0;
@@ -165,5 +166,22 @@ pub(crate) fn safe_stop_params(ctx: &mut Ctx<'_>) -> (f64, f64) {
             hold = x.max(0.0);
         }
     }
-    (decel, hold)
+    let mut timeout = super::default_safe_stop_timeout_s(ctx.limits.max_speed_m_s, decel, hold);
+    if let Some(s) = &ctx.loaded.mission.safe_stop
+        && let Some(t) = &s.timeout
+        && let Some(x) = ctx.positive(0, t, Dim::TIME, &none, "the safe stop's timeout")
+    {
+        if x <= hold {
+            ctx.error(
+                &Loc {
+                    file: 0,
+                    span: t.span(),
+                },
+                format!("the safe stop's timeout ({x} s) must be longer than its hold ({hold} s)"),
+                "the timeout counts from the safe stop's entry to the end of its hold",
+            );
+        }
+        timeout = x;
+    }
+    (decel, hold, timeout)
 }
