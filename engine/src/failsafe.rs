@@ -42,8 +42,11 @@ pub enum Action {
     Hold,
     /// Stop and balance in the safe stop; the run ends once stopped and held.
     SafeStop,
-    /// The safe stop did not end: every torque to zero, the rear wheel braked (the drives'
-    /// quick stop); the run ends at once, outcome `quick_stop`.
+    /// The safe stop did not end: every torque to zero, the rear wheel braked
+    /// ([`Action::quick_stop_command`]); the run ends at once, outcome `quick_stop`. The
+    /// runner hands the plant this last command: on the robot the brake is the rear
+    /// drive's CiA 402 quick stop (`draisine-drivers`), and `draisine run` then disarms
+    /// every drive; the simulator is not advanced past it.
     QuickStop,
     /// The robot fell: the run ends at once, outcome `fell`.
     Disarm,
