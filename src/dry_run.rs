@@ -215,12 +215,7 @@ impl SweepRunner for DryRun {
 /// invariant or time limit that took it to its safe stop (the events' typed `cause`), else
 /// what the runner noted (a plant error).
 fn cause_of(s: &Summary) -> String {
-    let stop = s.events.iter().find(|e| {
-        matches!(
-            e.kind,
-            EventKind::Failsafe | EventKind::Invariant | EventKind::TimeLimit
-        )
-    });
+    let stop = s.events.iter().find(|e| e.kind.is_failsafe());
     if let Some(cause) = stop.and_then(|e| e.cause.as_deref()) {
         return cause.to_string();
     }

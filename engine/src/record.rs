@@ -33,7 +33,8 @@ pub enum EventKind {
     Clamped,
     /// The run ended (the message names the outcome).
     Finished,
-    /// The run passed its time limit.
+    /// The run passed its time limit: the failsafe policy takes the robot to its safe stop
+    /// (the message names the mode left; the cause is `time_limit`).
     TimeLimit,
     /// The plant failed (the simulation diverged, the bus failed).
     PlantError,
@@ -100,10 +101,13 @@ impl EventKind {
         EventKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// A failsafe of the mission or a mode's invariant: what brings the robot to its safe
-    /// stop.
+    /// A failsafe of the mission, a mode's invariant or the run's time limit: what the
+    /// failsafe policy brings the robot to its safe stop (or a recovery mode) for.
     pub const fn is_failsafe(self) -> bool {
-        matches!(self, EventKind::Failsafe | EventKind::Invariant)
+        matches!(
+            self,
+            EventKind::Failsafe | EventKind::Invariant | EventKind::TimeLimit
+        )
     }
 }
 

@@ -84,7 +84,7 @@ pub struct Review {
     pub seed: Option<u64>,
     /// Why the run ended, when the log says.
     pub reason: String,
-    /// Failsafe and invariant events only (with their causes).
+    /// Failsafe, invariant and time-limit events only (with their causes).
     pub failsafes: Vec<EventEntry>,
     /// Peaks and time at the limits per command channel.
     pub actuators: Vec<ActuatorSummary>,
