@@ -181,6 +181,7 @@ pub fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>
                 t_s: c.t_s,
                 kind: EventKind::Drivers,
                 detail: c.describe(),
+                cause: None,
             },
         );
     }
@@ -192,13 +193,14 @@ pub fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>
                 "{} later changes of the bus health not listed",
                 plant.trouble_dropped()
             ),
+            cause: None,
         });
     }
     let failsafe = summary
         .events
         .iter()
         .find(|e| e.kind == EventKind::Failsafe)
-        .map(|e| (e.t_s, e.detail.split(':').next().unwrap_or("").to_string()));
+        .map(|e| (e.t_s, e.cause.clone().unwrap_or_default()));
     let last = match failsafe {
         Some((t, name)) => plant.cause_at(t).map(|c| {
             (
@@ -215,6 +217,7 @@ pub fn add_driver_events<B: CanBus>(summary: &mut Summary, plant: &RobotPlant<B>
             t_s,
             kind: EventKind::Drivers,
             detail,
+            cause: None,
         });
     }
 }

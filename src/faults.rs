@@ -272,13 +272,15 @@ pub struct FaultTable {
 }
 
 /// A run's outcome in one letter: `C` completed, `S` a held safe stop (`failsafe`), `A`
-/// aborted, `F` fell, `N` not run.
+/// aborted, `Q` a safe stop past its timeout, escalated to a quick stop (`quick_stop`),
+/// `F` fell, `N` not run.
 pub fn outcome_code(outcome: &str) -> &'static str {
     match outcome {
         "completed" => "C",
         "failsafe" => "S",
         "aborted" => "A",
         "fell" => "F",
+        "quick_stop" => "Q",
         _ => "N",
     }
 }
@@ -389,7 +391,7 @@ impl FaultTable {
     /// The table as people read it in a terminal.
     pub fn to_text(&self) -> String {
         let mut s = format!(
-            "fault campaign {} on the {} (seed {}): outcome per run (C completed, S safe stop, A aborted, F fell, N not run)\n",
+            "fault campaign {} on the {} (seed {}): outcome per run (C completed, S safe stop, A aborted, Q quick stop, F fell, N not run)\n",
             self.mission, self.plant, self.master_seed
         );
         let w = self.rows.iter().map(|r| r.name.len()).max().unwrap_or(5);
