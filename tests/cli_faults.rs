@@ -74,13 +74,10 @@ fn a_campaign_runs_each_case_and_names_what_fired() {
     assert_eq!(outcomes(0), ["S", "S"], "{out}");
     assert_eq!(outcomes(1), ["F", "F"], "{out}");
     assert_eq!(outcomes(2), ["C", "C"], "{out}");
-    for i in 0..2 {
-        assert_eq!(rows[i]["first_failsafes"][0], "sensor_stale", "{out}");
+    for row in &rows[..2] {
+        assert_eq!(row["first_failsafes"][0], "sensor_stale", "{out}");
         assert!(
-            rows[i]["cause"]
-                .as_str()
-                .unwrap()
-                .starts_with("sensor_stale"),
+            row["cause"].as_str().unwrap().starts_with("sensor_stale"),
             "{out}"
         );
     }
