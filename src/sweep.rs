@@ -1142,6 +1142,7 @@ mod tests {
                     ..BehaviourStatus::default()
                 },
                 distance_m: 0.0,
+                truth_track: None,
                 events: &[],
             };
             rec.record(&tick);

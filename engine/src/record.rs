@@ -144,6 +144,18 @@ pub struct Event<'a> {
     pub cause: Option<&'a str>,
 }
 
+/// What the plant's true state says of a run's distance and path error (the simulator,
+/// the emulated robot): the figures of its summary, the estimate's beside them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TruthTrack {
+    /// Distance travelled by the true rear contact since the start, m.
+    pub distance_m: f64,
+    /// The active mode tracks a path.
+    pub tracks_path: bool,
+    /// Signed distance of the true rear contact from that path, m (0 when not tracking).
+    pub lateral_error_m: f64,
+}
+
 /// Everything one tick of a run leaves in the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickRecord<'a> {
@@ -163,8 +175,11 @@ pub struct TickRecord<'a> {
     pub command_applied: Command,
     /// The active path behaviour's status (progress, lateral error, segment done).
     pub status: BehaviourStatus,
-    /// Distance travelled by the rear contact since the start, m.
+    /// Distance travelled by the rear contact since the start, m (from the estimate's speed,
+    /// as the guards see it).
     pub distance_m: f64,
+    /// The distance and path error of the true state, where the plant knows it.
+    pub truth_track: Option<TruthTrack>,
     /// Events of this tick (transitions, failsafes, ...), in the order they happened.
     pub events: &'a [Event<'a>],
 }

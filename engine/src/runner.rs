@@ -98,29 +98,62 @@ pub struct Summary {
     /// Wall time, s (filled by the caller; none from the engine, nor from a log whose
     /// end record does not carry it).
     pub wall_time_s: Option<f64>,
-    /// Distance travelled by the rear contact, m.
+    /// Distance travelled by the rear contact, m: the true contact's where the plant knows
+    /// it, else the estimate's.
     pub distance_m: f64,
+    /// Distance travelled by the estimate's rear contact (what `distance` guards saw), m.
+    pub distance_est_m: f64,
     /// Largest |roll|, degrees: the true roll where the plant knows it (the simulator, the
     /// emulated robot), else the estimate's.
     pub max_abs_roll_deg: f64,
     /// Largest |roll| of the estimate the behaviours used, degrees.
     pub max_abs_roll_est_deg: f64,
-    /// RMS of the path error over ticks that track a path, m.
+    /// RMS of the path error over ticks that track a path, m: the true contact's distance
+    /// from the path where the plant knows it, else the estimate's.
     pub path_error_rms_m: f64,
-    /// Largest path error, m.
+    /// Largest path error, m (as `path_error_rms_m`).
     pub path_error_max_m: f64,
+    /// RMS of the estimate's path error (what the tracker and `path_error` guards saw), m.
+    pub path_error_rms_est_m: f64,
+    /// Largest path error of the estimate, m.
+    pub path_error_max_est_m: f64,
     /// Modes in the order entered.
     pub modes: Vec<ModeSpan>,
     /// Events in order.
     pub events: Vec<EventEntry>,
 }
 
+/// RMS and largest path error over the ticks that track a path.
+#[derive(Debug, Clone, Copy, Default)]
+struct PathError {
+    sq_sum: f64,
+    ticks: u64,
+    max: f64,
+}
+
+impl PathError {
+    fn add(&mut self, e: f64) {
+        let e = e.abs();
+        self.sq_sum += e * e;
+        self.ticks += 1;
+        self.max = self.max.max(e);
+    }
+
+    fn rms(&self) -> f64 {
+        if self.ticks > 0 {
+            (self.sq_sum / self.ticks as f64).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Builds a [`Summary`] from the runtime after each tick.
 pub struct SummaryBuilder {
     modes: Vec<String>,
     summary: Summary,
-    sq_sum: f64,
-    tracked: u64,
+    /// Path error of the truth (else the estimate) and of the estimate.
+    path_error: [PathError; 2],
     last_t: f64,
 }
 
@@ -136,15 +169,17 @@ impl SummaryBuilder {
                 sim_time_s: 0.0,
                 wall_time_s: None,
                 distance_m: 0.0,
+                distance_est_m: 0.0,
                 max_abs_roll_deg: 0.0,
                 max_abs_roll_est_deg: 0.0,
                 path_error_rms_m: 0.0,
                 path_error_max_m: 0.0,
+                path_error_rms_est_m: 0.0,
+                path_error_max_est_m: 0.0,
                 modes: Vec::with_capacity(64),
                 events: Vec::with_capacity(256),
             },
-            sq_sum: 0.0,
-            tracked: 0,
+            path_error: [PathError::default(); 2],
             last_t: 0.0,
         }
     }
@@ -204,12 +239,13 @@ impl SummaryBuilder {
         }
         let status = runtime.status();
         if status.tracks_path {
-            let e = status.lateral_error_m.abs();
-            self.sq_sum += e * e;
-            self.tracked += 1;
-            if e > self.summary.path_error_max_m {
-                self.summary.path_error_max_m = e;
-            }
+            self.path_error[1].add(status.lateral_error_m);
+        }
+        match runtime.truth_track() {
+            Some(t) if t.tracks_path => self.path_error[0].add(t.lateral_error_m),
+            Some(_) => {}
+            None if status.tracks_path => self.path_error[0].add(status.lateral_error_m),
+            None => {}
         }
         for ev in events {
             if let Event::ModeChange { to, .. } = *ev {
@@ -233,8 +269,13 @@ impl SummaryBuilder {
         }
     }
 
-    /// The finished summary.
-    pub fn finish(mut self, outcome: Outcome, expect_safe_stop: bool, distance_m: f64) -> Summary {
+    /// The finished summary of the run `runtime` ended.
+    pub fn finish(
+        mut self,
+        outcome: Outcome,
+        expect_safe_stop: bool,
+        runtime: &Runtime,
+    ) -> Summary {
         let s = &mut self.summary;
         s.outcome = outcome;
         // A mission that declares its safe stop as its end (fault injection) has not met
@@ -245,12 +286,13 @@ impl SummaryBuilder {
             outcome == Outcome::Completed
         };
         s.sim_time_s = self.last_t;
-        s.distance_m = distance_m;
-        s.path_error_rms_m = if self.tracked > 0 {
-            (self.sq_sum / self.tracked as f64).sqrt()
-        } else {
-            0.0
-        };
+        s.distance_est_m = runtime.distance();
+        s.distance_m = runtime
+            .truth_track()
+            .map_or(s.distance_est_m, |t| t.distance_m);
+        let [truth, est] = self.path_error;
+        (s.path_error_rms_m, s.path_error_max_m) = (truth.rms(), truth.max);
+        (s.path_error_rms_est_m, s.path_error_max_est_m) = (est.rms(), est.max);
         if let Some(m) = s.modes.last_mut() {
             m.exit_s = self.last_t;
         }
@@ -314,14 +356,14 @@ pub fn run<P: Plant + ?Sized>(
             break;
         }
     }
-    sum.finish(outcome, expect, runtime.distance())
+    sum.finish(outcome, expect, runtime)
 }
 
 impl Summary {
     /// The summary as people read it.
     pub fn to_text(&self) -> String {
         let mut s = format!(
-            "mission {}: {}{}\n  simulated {:.3} s{}\n  distance {:.2} m, max |roll| {:.2} deg (estimate {:.2} deg)\n  path error rms {:.3} m, max {:.3} m\n  modes:\n",
+            "mission {}: {}{}\n  simulated {:.3} s{}\n  distance {:.2} m (estimate {:.2} m), max |roll| {:.2} deg (estimate {:.2} deg)\n  path error rms {:.3} m, max {:.3} m (estimate {:.3} m, {:.3} m)\n  modes:\n",
             self.mission,
             self.outcome.name(),
             if self.expected && self.outcome != Outcome::Completed {
@@ -334,10 +376,13 @@ impl Summary {
                 .map(|w| format!(" in {w:.3} s wall"))
                 .unwrap_or_default(),
             self.distance_m,
+            self.distance_est_m,
             self.max_abs_roll_deg,
             self.max_abs_roll_est_deg,
             self.path_error_rms_m,
-            self.path_error_max_m
+            self.path_error_max_m,
+            self.path_error_rms_est_m,
+            self.path_error_max_est_m
         );
         for m in &self.modes {
             s.push_str(&format!(

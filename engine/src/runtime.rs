@@ -207,6 +207,12 @@ pub struct Runtime {
     /// After a `Resume` entry: the speed set-point ramping (at the profile's `accel`) from
     /// the speed at entry back to the profile's, until it reaches it.
     resume_ramp: Option<f64>,
+    /// The true state's distance and path error ([`record::TruthTrack`]).
+    truth_track: Option<record::TruthTrack>,
+    /// Progress of the true rear contact along the active path, m (the projection's hint).
+    truth_s: f64,
+    /// The true contact must be projected on the whole path (a mode entered afresh).
+    truth_fresh: bool,
     /// This tick entered a mode (see [`TickOutput::entered`]).
     entered: bool,
     was_clamped: bool,
@@ -625,6 +631,9 @@ impl Runtime {
             stop_cause: None,
             needs_reset: true,
             resume_ramp: None,
+            truth_track: None,
+            truth_s: 0.0,
+            truth_fresh: true,
             entered: false,
             quick_stop: false,
             was_clamped: false,
@@ -667,9 +676,15 @@ impl Runtime {
         self.mode
     }
 
-    /// The distance travelled so far, m.
+    /// The distance travelled so far, m (from the estimate's speed, as the guards see it).
     pub fn distance(&self) -> f64 {
         self.distance
+    }
+
+    /// The true state's distance and path error as of the last tick, where the plant knows
+    /// its true state.
+    pub fn truth_track(&self) -> Option<record::TruthTrack> {
+        self.truth_track
     }
 
     /// Set when the run has ended.
@@ -955,6 +970,7 @@ impl Runtime {
         if self.needs_reset {
             b.reset(o);
             self.needs_reset = false;
+            self.truth_fresh = true;
         }
         let spec = &self.automaton.graph[node].spec;
         let time_in_mode = (o.t_s - self.entered_t).max(0.0);
@@ -997,6 +1013,33 @@ impl Runtime {
         }
         self.was_clamped = clamped;
         self.status = b.status();
+        if let Some(t) = &truth {
+            // The true contact on the active path, as the tracker projects the estimate.
+            let prev = self.truth_track.map_or(0.0, |k| k.distance_m);
+            let distance_m = if self.truth_track.is_some() {
+                prev + t.v_r.abs() * self.dt
+            } else {
+                0.0
+            };
+            let lateral = match spec {
+                BehaviourSpec::Track { path, .. } if self.status.tracks_path => {
+                    let (s, lat) = if self.truth_fresh {
+                        path.project(t.x, t.y, 0.0, 5.0)
+                    } else {
+                        path.project(t.x, t.y, self.truth_s, 0.25)
+                    };
+                    self.truth_s = s;
+                    self.truth_fresh = false;
+                    Some(lat)
+                }
+                _ => None,
+            };
+            self.truth_track = Some(record::TruthTrack {
+                distance_m,
+                tracks_path: lateral.is_some(),
+                lateral_error_m: lateral.unwrap_or(0.0),
+            });
+        }
         if self.status.segment_done && !self.segment_done {
             self.segment_done = true;
             self.events.push(Event::SegmentDone { mode: self.mode });
@@ -1035,6 +1078,7 @@ impl Runtime {
             command_applied: command,
             status: self.status,
             distance_m: self.distance,
+            truth_track: self.truth_track,
             events: &logged[..self.events.len],
         });
         TickOutput {

@@ -615,6 +615,7 @@ mod tests {
                 command_applied: Command::default(),
                 status: BehaviourStatus::default(),
                 distance_m: 0.0,
+                truth_track: None,
                 events: &[],
             },
             mode: None,

@@ -57,6 +57,8 @@ pub enum GroupKind {
     Reference,
     /// Path tracking.
     Tracking,
+    /// The true state's distance and path error.
+    StateTracking,
     /// Commands, applied and requested.
     Command,
     /// Where the limits clamped.
@@ -131,6 +133,17 @@ pub const TRACKING: SignalGroup = SignalGroup {
     on_change: false,
 };
 
+/// The true state's distance and path error (simulator and emulated robot only): the
+/// run's summary figures, beside the estimate's in `/tracking`.
+pub const STATE_TRACKING: SignalGroup = SignalGroup {
+    topic: "/state/tracking",
+    schema_name: "draisine.StateTracking",
+    fields: &["lateral_error_m", "distance_m", "tracks_path"],
+    description: "the true rear contact's distance from the active path and distance travelled (m)",
+    kind: GroupKind::StateTracking,
+    on_change: false,
+};
+
 /// Commands after the limits (what the plant got) and before them (what was asked).
 pub const COMMAND: SignalGroup = SignalGroup {
     topic: "/command",
@@ -188,8 +201,15 @@ pub const HEALTH: SignalGroup = SignalGroup {
 };
 
 /// Every numeric group, in the order they are written each tick.
-pub const GROUPS: [SignalGroup; 7] = [
-    STATE, ESTIMATE, REFERENCE, TRACKING, COMMAND, LIMITS, HEALTH,
+pub const GROUPS: [SignalGroup; 8] = [
+    STATE,
+    ESTIMATE,
+    REFERENCE,
+    TRACKING,
+    STATE_TRACKING,
+    COMMAND,
+    LIMITS,
+    HEALTH,
 ];
 
 /// Topic of the mode channel (`draisine.Mode`), for Foxglove's State Transitions panel.
@@ -515,6 +535,10 @@ pub fn group_values(
                 bool01(s.segment_done),
                 bool01(s.tracks_path),
             ]);
+        }
+        GroupKind::StateTracking => {
+            let t = tick.truth_track.as_ref()?;
+            out[..n].copy_from_slice(&[t.lateral_error_m, t.distance_m, bool01(t.tracks_path)]);
         }
         GroupKind::Command => {
             out[..6].copy_from_slice(&command_values(&tick.command_applied));

@@ -82,6 +82,11 @@ pub fn synthetic_run<R: Recorder>(recorder: &mut R, seconds: f64, rate_hz: f64) 
                 segment_done: false,
             },
             distance_m: 2.0 * t,
+            truth_track: Some(draisine_engine::record::TruthTrack {
+                distance_m: 2.0 * t,
+                tracks_path: mode == "track",
+                lateral_error_m: 0.04 * (t).sin(),
+            }),
             events,
         });
     }

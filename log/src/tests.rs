@@ -634,6 +634,7 @@ fn a_group_written_on_change_draws_steps_and_keeps_keyframes() {
         command_applied: Default::default(),
         status: Default::default(),
         distance_m: 0.0,
+        truth_track: None,
         events: &[],
     };
     for i in 0..3500 {

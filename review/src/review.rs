@@ -12,7 +12,7 @@ use draisine_engine::automaton::Outcome;
 use draisine_engine::record::EventKind;
 use draisine_engine::runner::{EventEntry, ModeSpan, Summary};
 use draisine_log::reader::{ChannelData, LogReader, SignalTable};
-use draisine_log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, TRACKING};
+use draisine_log::signals::{COMMAND, ESTIMATE, LIMITS, STATE, STATE_TRACKING, TRACKING};
 use draisine_log::writer::{
     END_METADATA, EVENTS_TOPIC, LogError, PLANNED_PATH_TOPIC, RUN_METADATA, TF_TOPIC,
 };
@@ -236,9 +236,13 @@ impl Review {
         };
         let max_abs_roll_deg = roll_of(roll_source);
         let max_abs_roll_est_deg = roll_of(estimate);
-        let (mut sum_sq, mut n, mut err_max) = (0.0, 0usize, 0.0f64);
-        let mut distance_m = 0.0;
-        if let Some(t) = tracking {
+        // As the run's summary: distance and path error of the true contact where the log
+        // has them (`/state/tracking`), the estimate's (`/tracking`) beside them.
+        let path_of = |t: Option<&SignalTable>| -> (f64, f64, f64) {
+            let Some(t) = t else {
+                return (0.0, 0.0, 0.0);
+            };
+            let (mut sum_sq, mut n, mut err_max) = (0.0, 0usize, 0.0f64);
             if let (Some(e), Some(on)) = (t.column("lateral_error_m"), t.column("tracks_path")) {
                 for (e, on) in e.iter().zip(on) {
                     if *on != 0.0 {
@@ -248,11 +252,23 @@ impl Review {
                     }
                 }
             }
-            distance_m = t
+            let rms = if n > 0 {
+                (sum_sq / n as f64).sqrt()
+            } else {
+                0.0
+            };
+            let distance = t
                 .column("distance_m")
                 .and_then(|d| d.last().copied())
                 .unwrap_or(0.0);
-        }
+            (rms, err_max, distance)
+        };
+        let (rms_est, max_est, distance_est_m) = path_of(tracking);
+        let true_tracking = log.signals(STATE_TRACKING.topic).filter(|s| !s.is_empty());
+        let (path_error_rms_m, path_error_max_m, distance_m) = match true_tracking {
+            Some(t) => path_of(Some(t)),
+            None => (rms_est, max_est, distance_est_m),
+        };
         let events = events(log);
         let failsafes = events
             .iter()
@@ -285,14 +301,13 @@ impl Review {
                     .and_then(|m| m.get("wall_time_s"))
                     .and_then(|w| w.parse().ok()),
                 distance_m,
+                distance_est_m,
                 max_abs_roll_deg,
                 max_abs_roll_est_deg,
-                path_error_rms_m: if n > 0 {
-                    (sum_sq / n as f64).sqrt()
-                } else {
-                    0.0
-                },
-                path_error_max_m: err_max,
+                path_error_rms_m,
+                path_error_max_m,
+                path_error_rms_est_m: rms_est,
+                path_error_max_est_m: max_est,
                 modes: mode_spans(log.modes(), end_s),
                 events,
             },
@@ -350,14 +365,20 @@ impl Review {
             "duration  {:.3} s simulated{wall}",
             self.run.sim_time_s
         ));
-        line(format!("distance  {:.2} m", self.run.distance_m));
+        line(format!(
+            "distance  {:.2} m (estimate {:.2} m)",
+            self.run.distance_m, self.run.distance_est_m
+        ));
         line(format!(
             "max |roll| {:.2} deg (estimate {:.2} deg)",
             self.run.max_abs_roll_deg, self.run.max_abs_roll_est_deg
         ));
         line(format!(
-            "path error rms {:.3} m, max {:.3} m",
-            self.run.path_error_rms_m, self.run.path_error_max_m
+            "path error rms {:.3} m, max {:.3} m (estimate {:.3} m, {:.3} m)",
+            self.run.path_error_rms_m,
+            self.run.path_error_max_m,
+            self.run.path_error_rms_est_m,
+            self.run.path_error_max_est_m
         ));
         line(format!("log       {}", self.log.description));
         line("modes".to_string());

@@ -40,8 +40,11 @@ fn summary_of_the_synthetic_run() {
     );
     // Distance 2 m/s for 4.999 s.
     assert!((s.run.distance_m - 9.998).abs() < 1e-9);
-    // Lateral error 0.05 sin(t) tracked in [1, 3): max at t = π/2, 0.05 m.
-    assert!((s.run.path_error_max_m - 0.05).abs() < 1e-6);
+    // Lateral error of the estimate 0.05 sin(t), of the true contact 0.04 sin(t), tracked
+    // in [1, 3): max at t = π/2, 0.05 m and 0.04 m; the true one is the run's figure.
+    assert!((s.run.path_error_max_est_m - 0.05).abs() < 1e-6);
+    assert!((s.run.path_error_max_m - 0.04).abs() < 1e-6);
+    assert!((s.run.distance_est_m - 9.998).abs() < 1e-9);
     let names: Vec<&str> = s.run.modes.iter().map(|m| m.name.as_str()).collect();
     assert_eq!(names, ["balance", "track", "stop"]);
     assert!((s.run.modes[1].duration_s() - 2.0).abs() < 1e-9);
