@@ -317,3 +317,54 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
         "{review}"
     );
 }
+
+#[test]
+fn an_encoder_dropout_ages_sensor_age_in_sim() {
+    // Issue 18: a dropout of any encoder ages `sensor_age` (before, only the IMU's did and
+    // the robot ran away to 4.4 m/s). sensor-fault.ron's own fault (6 s, 80 ms) on each
+    // encoder in turn fires its `sensor_stale` failsafe (`sensor_age > 50 ms`) at 6.05 s
+    // and a tick, as the IMU's does in `run --emulate`.
+    let text = std::fs::read_to_string(common::root().join("missions/sensor-fault.ron"))
+        .unwrap()
+        .replace(
+            "robots/passol.ron",
+            &common::root()
+                .join("missions/robots/passol.ron")
+                .display()
+                .to_string(),
+        );
+    for encoder in ["BalancerEncoder", "SteeringEncoder", "WheelEncoder"] {
+        let mission = scratch(&format!("{encoder}.ron"));
+        std::fs::write(
+            &mission,
+            text.replace("sensor: Imu", &format!("sensor: {encoder}")),
+        )
+        .unwrap();
+        let json = scratch(&format!("{encoder}.json"));
+        let (_, out, err) = draisine(&[
+            "sim",
+            mission.to_str().unwrap(),
+            "--seed",
+            "1",
+            "-q",
+            "--summary-json",
+            json.to_str().unwrap(),
+        ]);
+        let s = summary(&json);
+        let failsafe = s["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["kind"] == "failsafe")
+            .unwrap_or_else(|| panic!("{encoder}: no failsafe: {out}{err}"));
+        assert!(
+            failsafe["detail"]
+                .as_str()
+                .unwrap()
+                .starts_with("sensor_stale"),
+            "{encoder}: {failsafe}"
+        );
+        let t = failsafe["t_s"].as_f64().unwrap();
+        assert!((6.05..=6.052).contains(&t), "{encoder}: {failsafe}");
+    }
+}

@@ -59,7 +59,8 @@ pub const SYNC_LOSS_PERIODS: f64 = 10.0;
 /// simulated IMU's newest sample is older than this many SYNC periods (a dropout or a
 /// freeze in the scenario), its frames stop, as a real IMU's do. A healthy IMU's age is
 /// its latency plus at most one sample period (2 + 2 ms for passol.ron's 500 Hz IMU
-/// against a 2 ms SYNC), so 5 periods never withholds a sample that was taken.
+/// against a 2 ms SYNC), so 5 periods never withholds a sample that was taken. The
+/// encoders (1 kHz in passol.ron) are withheld by the same bound.
 pub const IMU_STALE_PERIODS: f64 = 5.0;
 /// Braking gain of the rear drive's quick stop, N·m per rad/s of wheel speed (up to
 /// its torque limit): a quick stop that stops a 60 kg robot from 3 m/s in about 1 s.
@@ -835,6 +836,13 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
         let psi_dot = self.psi_dot();
         let truth = self.truth;
         let r = self.rear_radius().unwrap_or(1.0);
+        // A dropped or frozen encoder (the simulator's sensor fault) sends no new sample,
+        // as the IMU below: its drive's TPDOs (a joint encoder) or its node's frames (the
+        // wheel encoder) stop, so the computer's per-stream age grows as in `sim`.
+        let stale_s = IMU_STALE_PERIODS * self.sync_period_s;
+        let balancer_stale = truth.health.balancer_encoder_age_s > stale_s;
+        let steering_stale = truth.health.steering_encoder_age_s > stale_s;
+        let wheel_stale = truth.health.wheel_encoder_age_s > stale_s;
         for i in 0..self.drives.len() {
             let node = self.drives[i].common.node;
             let silent = self.silent(node, t);
@@ -855,11 +863,16 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
                 }
             };
             d.sample(pos, vel);
-            if !silent {
+            let stale = match d.actuator {
+                Actuator::Balancer | Actuator::BalancerPitch => balancer_stale,
+                Actuator::Steering => steering_stale,
+                _ => false,
+            };
+            if !silent && !stale {
                 d.send_tpdos(t, out);
             }
         }
-        let imu_stale = truth.health.imu_age_s > IMU_STALE_PERIODS * self.sync_period_s;
+        let imu_stale = truth.health.imu_age_s > stale_s;
         for i in 0..self.sensors.len() {
             let node = self.sensors[i].common.node;
             if self.sensors[i].common.nmt != NmtState::Operational || self.silent(node, t) {
@@ -867,7 +880,11 @@ impl<P: EmulatedPhysics> RobotEmulator<P> {
             }
             for f in &self.sensors[i].layout.frames {
                 let imu_frame = f.fields.iter().any(|x| x.signal.is_imu());
-                if imu_frame && imu_stale {
+                let wheel_frame = f
+                    .fields
+                    .iter()
+                    .any(|x| x.signal == SensorSignal::WheelSpeed);
+                if (imu_frame && imu_stale) || (wheel_frame && wheel_stale) {
                     continue;
                 }
                 let mut data = [0u8; 8];

@@ -1284,7 +1284,15 @@ impl<B: CanBus> RobotPlant<B> {
         self.diag.heartbeat_losses = losses;
         let age = |t: Option<f64>| t.map_or(f64::INFINITY, |t| (now - t).max(0.0));
         let imu_age_s = age(self.imu_times.oldest());
-        let mut encoder_age_s = age(self.encoder_times.oldest());
+        let wheel_encoder_age_s = age(self.encoder_times.oldest());
+        let mut encoder_age_s = wheel_encoder_age_s;
+        // A joint encoder reports through its drive's TPDOs (slot 0 balancer, 1 steering).
+        let joint_age = |slot: usize| {
+            let d = &self.drives[slot];
+            if d.present { age(d.feedback_t) } else { 0.0 }
+        };
+        let balancer_encoder_age_s = joint_age(0);
+        let steering_encoder_age_s = joint_age(1);
         for slot in [0usize, 1, 3, 4] {
             let d = &self.drives[slot];
             if d.present {
@@ -1306,6 +1314,9 @@ impl<B: CanBus> RobotPlant<B> {
         Health {
             imu_age_s,
             encoder_age_s,
+            balancer_encoder_age_s,
+            steering_encoder_age_s,
+            wheel_encoder_age_s,
             drives,
             heartbeat_lost: lost,
             bus_errors: self.diag.bus_errors,

@@ -358,3 +358,44 @@ fn an_imu_dropout_on_the_emulated_robot_ends_in_sensor_stale() {
     let (t, _) = r.failsafe.clone().unwrap_or_default();
     assert!(t > 6.0 && t <= 6.0 + 0.060 + 0.002, "{}", r.text());
 }
+
+/// Issue 18: a dropout of any encoder ages `sensor_age` on the emulated robot as in
+/// `sim`: the emulator stops that encoder's frames (a joint encoder's drive TPDOs, the
+/// wheel encoder node's frame) while the simulated stream takes no sample, the drivers'
+/// per-stream age grows and sensor-fault.ron's `sensor_age > 50 ms` fires. Before, the
+/// emulator kept sending the held values and the encoders never aged. The fault is
+/// sensor-fault.ron's own, at 6 s for 80 ms, with the encoder in place of the IMU; the
+/// bound is the IMU test's: 50 ms, the 10 ms the emulator waits, a 2 ms cycle.
+#[test]
+fn an_encoder_dropout_on_the_emulated_robot_ends_in_sensor_stale() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = std::env::temp_dir().join(format!("draisine-encoder-dropout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for encoder in ["BalancerEncoder", "SteeringEncoder", "WheelEncoder"] {
+        let text = std::fs::read_to_string(root.join("missions/sensor-fault.ron"))
+            .unwrap()
+            .replace(
+                "robots/passol.ron",
+                &root
+                    .join("missions/robots/passol.ron")
+                    .display()
+                    .to_string(),
+            )
+            .replace("sensor: Imu", &format!("sensor: {encoder}"));
+        let path = dir.join(format!("{encoder}.ron"));
+        std::fs::write(&path, text).unwrap();
+        let r = run_mission_file(&path, vec![], 1);
+        assert_eq!(r.failsafe_name(), "sensor_stale", "{encoder}: {}", r.text());
+        assert!(
+            r.cause().contains("encoders stale"),
+            "{encoder}: {}",
+            r.text()
+        );
+        let (t, _) = r.failsafe.clone().unwrap_or_default();
+        assert!(
+            t > 6.0 && t <= 6.0 + 0.060 + 0.002,
+            "{encoder}: {}",
+            r.text()
+        );
+    }
+}

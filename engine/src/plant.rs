@@ -81,6 +81,12 @@ pub struct Health {
     pub imu_age_s: f64,
     /// Age of the oldest encoder stream (balancer, steering, wheel) at the observation time, s.
     pub encoder_age_s: f64,
+    /// Age of the newest balancer joint encoder sample, s (a frozen stream ages too).
+    pub balancer_encoder_age_s: f64,
+    /// Age of the newest steering encoder sample, s.
+    pub steering_encoder_age_s: f64,
+    /// Age of the newest rear wheel encoder sample, s.
+    pub wheel_encoder_age_s: f64,
     /// Drive states, indexed by [`Actuator::index`].
     pub drives: [DriveState; Actuator::COUNT],
     /// A heartbeat from a bus node was missed (robot only).

@@ -546,6 +546,9 @@ impl Runtime {
         v.set(Signal::SensorAge, h.imu_age_s.max(h.encoder_age_s));
         v.set(Signal::ImuAge, h.imu_age_s);
         v.set(Signal::EncoderAge, h.encoder_age_s);
+        v.set(Signal::BalancerEncoderAge, h.balancer_encoder_age_s);
+        v.set(Signal::SteeringEncoderAge, h.steering_encoder_age_s);
+        v.set(Signal::WheelEncoderAge, h.wheel_encoder_age_s);
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
         v.set(Signal::BusErrors, f64::from(h.bus_errors));

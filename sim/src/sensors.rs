@@ -227,6 +227,9 @@ impl SensorModel {
             .iter()
             .fold(f64::INFINITY, |a, &b| a.min(b));
         m.health.encoder_age_s = t - oldest;
+        m.health.balancer_encoder_age_s = t - self.enc_stamp_s[0];
+        m.health.steering_encoder_age_s = t - self.enc_stamp_s[1];
+        m.health.wheel_encoder_age_s = t - self.enc_stamp_s[2];
         m.front_contact = truth.front_contact;
         m
     }

@@ -402,6 +402,59 @@ fn frozen_imu_and_one_dropped_encoder_age() {
     }
 }
 
+/// Issue 18: each encoder has its own stream age, a guard signal
+/// (`balancer_encoder_age`, `steering_encoder_age`, `wheel_encoder_age`). A dropout of one
+/// encoder ages its own stream and the oldest-encoder age, and leaves the other two fresh
+/// (at most one 1 ms sample period of passol.ron's 1 kHz encoders).
+#[test]
+fn each_encoder_dropout_ages_its_own_stream() {
+    for (k, sensor) in [
+        Sensor::BalancerEncoder,
+        Sensor::SteeringEncoder,
+        Sensor::WheelEncoder,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let items = vec![ScenarioItem::Sensor {
+            sensor,
+            fault: SensorFault::Dropout,
+            at: Trigger::AtTime(0.05),
+            duration_s: 0.05,
+        }];
+        let mut p = plant(Configuration::BalancerOnly, items, 0);
+        hanging(&mut p);
+        let mut worst = [0.0f64; 3];
+        for step in 1..=150 {
+            p.advance(1e-3).unwrap();
+            let h = p.measurement().health;
+            let ages = [
+                h.balancer_encoder_age_s,
+                h.steering_encoder_age_s,
+                h.wheel_encoder_age_s,
+            ];
+            assert!(h.encoder_age_s >= ages[k] - 1e-12, "{sensor:?}");
+            let t = step as f64 * 1e-3;
+            if (0.052..0.1).contains(&t) {
+                for (w, a) in worst.iter_mut().zip(ages) {
+                    *w = w.max(a);
+                }
+            }
+            if t > 0.104 {
+                assert!(ages[k] < 0.002, "{sensor:?} recovered at {t}: {}", ages[k]);
+            }
+        }
+        for (j, w) in worst.iter().enumerate() {
+            if j == k {
+                // 50 ms without a sample, less one 1 ms sample period.
+                assert!(*w > 0.045, "{sensor:?}: worst age {w}");
+            } else {
+                assert!(*w < 0.0015, "{sensor:?}: stream {j} aged {w}");
+            }
+        }
+    }
+}
+
 #[test]
 fn actuator_faults() {
     let fault = |f| {

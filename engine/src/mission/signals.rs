@@ -88,6 +88,9 @@ signals! {
     SensorAge = "sensor_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the oldest sensor stream (IMU, encoders), s.";
     ImuAge = "imu_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest IMU sample (a frozen stream, whose sample counter repeats, ages as a dropped one), s.";
     EncoderAge = "encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the oldest encoder stream (balancer, steering, wheel), s.";
+    BalancerEncoderAge = "balancer_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest balancer joint encoder sample, s.";
+    SteeringEncoderAge = "steering_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest steering encoder sample, s.";
+    WheelEncoderAge = "wheel_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest rear wheel encoder sample, s.";
     DriveFault = "drive_fault", SignalKind::Flag, [0.0, 1.0], "Some drive reports a fault.";
     HeartbeatLost = "heartbeat_lost", SignalKind::Flag, [0.0, 1.0], "A bus node missed its heartbeat (robot only).";
     FrontContact = "front_contact", SignalKind::Flag, [0.0, 1.0], "The front wheel touches the ground.";
