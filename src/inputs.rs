@@ -121,7 +121,8 @@ impl Inputs {
             TurnEnvelope::TESTED
         };
         let registry = Registry::new(&robot, gains.clone()).checking_wheelies(wheelie, turns);
-        let limits = Limits::from_section(&robot.limits).within(&registry.envelope());
+        let mut limits = Limits::from_section(&robot.limits).within(&registry.envelope());
+        limits.residual = robot.residual_model();
         let checked = file
             .check(&loaded, &limits, &registry)
             .map_err(LoadError::Check)?;

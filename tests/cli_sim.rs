@@ -318,53 +318,111 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
     );
 }
 
+/// The mission `missions/NAME.ron` with `edit` applied to its text, its robot path made
+/// absolute, written to the scratch directory as `as_name.ron`.
+fn mission_copy(name: &str, as_name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join(format!("missions/{name}.ron")))
+        .unwrap()
+        .replace(
+            "robots/passol.ron",
+            &root
+                .join("missions/robots/passol.ron")
+                .display()
+                .to_string(),
+        );
+    let path = scratch(&format!("{as_name}.ron"));
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+/// `draisine sim MISSION -q` (seed 1): the first failsafe event's detail and time.
+fn first_failsafe(mission: &std::path::Path) -> (String, f64) {
+    let json = scratch("first-failsafe.json");
+    let (_, out, err) = draisine(&[
+        "sim",
+        mission.to_str().unwrap(),
+        "--seed",
+        "1",
+        "-q",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    let s = summary(&json);
+    let e = s["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "failsafe")
+        .unwrap_or_else(|| panic!("{}: no failsafe: {out}{err}", mission.display()));
+    (
+        e["detail"].as_str().unwrap().to_string(),
+        e["t_s"].as_f64().unwrap(),
+    )
+}
+
 #[test]
 fn an_encoder_dropout_ages_sensor_age_in_sim() {
     // Issue 18: a dropout of any encoder ages `sensor_age` (before, only the IMU's did and
     // the robot ran away to 4.4 m/s). sensor-fault.ron's own fault (6 s, 80 ms) on each
     // encoder in turn fires its `sensor_stale` failsafe (`sensor_age > 50 ms`) at 6.05 s
     // and a tick, as the IMU's does in `run --emulate`.
-    let text = std::fs::read_to_string(common::root().join("missions/sensor-fault.ron"))
-        .unwrap()
-        .replace(
-            "robots/passol.ron",
-            &common::root()
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string(),
-        );
     for encoder in ["BalancerEncoder", "SteeringEncoder", "WheelEncoder"] {
-        let mission = scratch(&format!("{encoder}.ron"));
-        std::fs::write(
-            &mission,
-            text.replace("sensor: Imu", &format!("sensor: {encoder}")),
-        )
-        .unwrap();
-        let json = scratch(&format!("{encoder}.json"));
-        let (_, out, err) = draisine(&[
-            "sim",
-            mission.to_str().unwrap(),
-            "--seed",
-            "1",
-            "-q",
-            "--summary-json",
-            json.to_str().unwrap(),
-        ]);
-        let s = summary(&json);
-        let failsafe = s["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["kind"] == "failsafe")
-            .unwrap_or_else(|| panic!("{encoder}: no failsafe: {out}{err}"));
-        assert!(
-            failsafe["detail"]
-                .as_str()
-                .unwrap()
-                .starts_with("sensor_stale"),
-            "{encoder}: {failsafe}"
+        let mission = mission_copy("sensor-fault", encoder, |t| {
+            t.replace("sensor: Imu", &format!("sensor: {encoder}"))
+        });
+        let (detail, t) = first_failsafe(&mission);
+        assert!(detail.starts_with("sensor_stale"), "{encoder}: {detail}");
+        assert!((6.05..=6.052).contains(&t), "{encoder}: {detail} at {t}");
+    }
+}
+
+#[test]
+fn weak_stuck_and_saturated_balancer_drives_fire_the_residual() {
+    // Issue 18: an actuator fault is seen from command against response. The balancer
+    // fails at 2 s and a push (disaster-area.ron's, 3 N s at 0.8 m) at 3 s asks it for
+    // about 20 N m; standstill.ron's `actuator` failsafe (`actuator_residual > 1 for
+    // 100 ms`: passol.ron's 6 N m) fires, first of all failsafes, within 0.7 s of the
+    // push (seed 1: Weak(0.5) at 3.61 s, the latest) or, where the fault shows alone,
+    // before it.
+    for fault in [
+        "Weak(0.3)",
+        "Weak(0.5)",
+        "Stuck",
+        "Saturated(\"3 N*m\")",
+        "Saturated(\"10 N*m\")",
+    ] {
+        let scenario = format!(
+            "    ],\n    scenario: [\n        \
+             ActuatorFault(actuator: Balancer, fault: {fault}, at: \"2 s\"),\n        \
+             Push(at: \"3 s\", impulse: \"3 N*s\", height: \"0.8 m\"),\n    ],\n)"
         );
-        let t = failsafe["t_s"].as_f64().unwrap();
-        assert!((6.05..=6.052).contains(&t), "{encoder}: {failsafe}");
+        let mission = mission_copy("standstill", "actuator", |t| {
+            t.replace("    ],\n)", &scenario)
+        });
+        let (detail, t) = first_failsafe(&mission);
+        assert!(detail.starts_with("actuator"), "{fault}: {detail}");
+        assert!(t > 2.0 && t < 3.7, "{fault}: {detail} at {t}");
+    }
+}
+
+#[test]
+fn the_nominal_missions_never_fire_the_actuator_residual() {
+    // Issue 18: false positive rate 0 over seeds 0-9 of the three missions whose
+    // residuals set passol.ron's threshold (largest 2.27 N m against 6 N m), in `sim` and
+    // in `run --emulate` (whose bus delays each command by a SYNC period).
+    for mission in ["standstill", "path-tour", "disaster-area"] {
+        let path = format!("missions/{mission}.ron");
+        for seed in 0..10 {
+            let seed = seed.to_string();
+            for args in [
+                &["sim", &path, "--seed", &seed, "-q"][..],
+                &["run", &path, "--emulate", "--arm", "--seed", &seed, "-q"][..],
+            ] {
+                let (code, out, err) = draisine(args);
+                assert_eq!(code, 0, "{args:?}: {out}{err}");
+                assert!(out.contains(": completed"), "{args:?}: {out}");
+            }
+        }
     }
 }

@@ -21,6 +21,7 @@ pub mod mission;
 pub mod plant;
 pub mod record;
 pub mod registry;
+pub mod residual;
 pub mod robot;
 pub mod runner;
 pub mod runtime;

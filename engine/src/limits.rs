@@ -6,6 +6,7 @@
 //! behaviours registry says its controllers handle).
 
 use crate::plant::Command;
+use crate::residual::ResidualModel;
 
 /// The robot's and the controllers' limits, SI units.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -48,6 +49,9 @@ pub struct Limits {
     pub max_tau_b2_nm: f64,
     /// Linear motor range, m from the balancer joint.
     pub shift_range_m: (f64, f64),
+    /// The actuator residuals' model and thresholds (the robot file's `monitor` section;
+    /// [`ResidualModel::default`], no residuals, when none is given).
+    pub residual: ResidualModel,
 }
 
 impl Default for Limits {
@@ -73,6 +77,7 @@ impl Default for Limits {
             max_f_r_n: 60.0,
             max_tau_b2_nm: 40.0,
             shift_range_m: (0.0, 0.3),
+            residual: ResidualModel::default(),
         }
     }
 }

@@ -54,6 +54,7 @@ use crate::mission::spec::BehaviourSpec;
 use crate::plant::{Command, Observation, PlantConfig};
 use crate::record::{self, EventKind, Recorder, TickRecord};
 use crate::registry::{BehaviourRegistry, BuildContext};
+use crate::residual::Residuals;
 
 /// Most transitions taken in one tick before the runtime reports chattering.
 pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
@@ -199,6 +200,8 @@ pub struct Runtime {
     finished: Option<Outcome>,
     status: BehaviourStatus,
     signals: SignalValues,
+    /// The actuator residual observers (`balancer_residual`, `actuator_residual`).
+    residuals: Residuals,
     events: EventBuf,
     names: Vec<String>,
     messages: Messages,
@@ -451,6 +454,7 @@ impl Runtime {
             finished: None,
             status: BehaviourStatus::default(),
             signals: SignalValues::default(),
+            residuals: Residuals::new(limits.residual),
             events: EventBuf {
                 items: [Event::Clamped; MAX_EVENTS_PER_TICK],
                 len: 0,
@@ -549,6 +553,15 @@ impl Runtime {
         v.set(Signal::BalancerEncoderAge, h.balancer_encoder_age_s);
         v.set(Signal::SteeringEncoderAge, h.steering_encoder_age_s);
         v.set(Signal::WheelEncoderAge, h.wheel_encoder_age_s);
+        // The command of the last tick acted until this observation; a wheelie's plant
+        // has another balancer row (crate::residual).
+        let wheelie = self.automaton.graph[NodeIndex::new(self.mode as usize)]
+            .plant
+            .wheelie;
+        self.residuals
+            .update(o, self.dt, !wheelie && o.front_contact);
+        v.set(Signal::BalancerResidual, self.residuals.balancer_nm().abs());
+        v.set(Signal::ActuatorResidual, self.residuals.normalized());
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
         v.set(Signal::BusErrors, f64::from(h.bus_errors));
@@ -719,6 +732,7 @@ impl Runtime {
         let mut owned = Command::default();
         merge_channels(&mut owned, &raw, b.drives());
         let (command, clamped) = self.limits.clamp(&owned);
+        self.residuals.commanded(command.tau_b);
         if clamped && !self.was_clamped {
             self.events.push(Event::Clamped);
         }

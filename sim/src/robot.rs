@@ -49,6 +49,10 @@ pub struct Robot {
     pub flywheel: Flywheel,
     /// Rate of the control loop (the runtime's tick), Hz. The thesis robot ran at 1 kHz.
     pub control_rate_hz: f64,
+    /// The robot's own fault checks: the actuator residuals' time constant and thresholds
+    /// ([`Monitor::default`] when the file has none).
+    #[serde(default)]
+    pub monitor: Monitor,
     /// How the drives and sensors sit on the CAN bus: `draisine_drivers::bus` reads and
     /// checks it; the simulator skips it.
     #[serde(default, skip_serializing)]
@@ -250,6 +254,27 @@ pub struct Flywheel {
     pub shift_out_m: f64,
     /// Natural frequency of the linear motor's position servo, Hz (critically damped).
     pub servo_bandwidth_hz: f64,
+}
+
+/// The robot's own fault checks (`draisine_engine::residual`): command against response.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Monitor {
+    /// Time constant of the residual observers, s.
+    pub residual_time_constant_s: f64,
+    /// Balancer residual (torque at the joint beyond the commanded one) at which
+    /// `actuator_residual` reaches 1, N·m.
+    pub balancer_residual_max_nm: f64,
+}
+
+impl Default for Monitor {
+    /// passol.ron's values, with their sources there.
+    fn default() -> Self {
+        Monitor {
+            residual_time_constant_s: 0.05,
+            balancer_residual_max_nm: 6.0,
+        }
+    }
 }
 
 /// The longest height or length of a bicycle-class robot, m (see `Robot::validate`).
@@ -461,6 +486,14 @@ impl Robot {
             );
         }
         c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
+        c.positive(
+            "monitor.residual_time_constant_s",
+            self.monitor.residual_time_constant_s,
+        );
+        c.positive(
+            "monitor.balancer_residual_max_nm",
+            self.monitor.balancer_residual_max_nm,
+        );
         let f = &self.flywheel;
         c.positive("flywheel.moving_mass_kg", f.moving_mass_kg);
         if f.moving_mass_kg.is_finite() && f.moving_mass_kg > p.m_b.value {
@@ -508,6 +541,30 @@ impl Robot {
     /// Head angle `eta`, rad.
     pub fn eta_rad(&self) -> f64 {
         self.params.eta_deg.value.to_radians()
+    }
+
+    /// The actuator residuals' model for the engine's runtime: the balancer row of (2.26)
+    /// at the nominal parameters, split into the linear motor's moving mass and the fixed
+    /// part as [`crate::flywheel::ShiftParams`], with the `monitor` section's thresholds.
+    /// The controllers' view: designed for the nominal robot, as on the real one.
+    pub fn residual_model(&self) -> draisine_engine::residual::ResidualModel {
+        let p = crate::params::ModelParams::from_robot(self);
+        let sp = crate::flywheel::ShiftParams::from_robot(self, &p);
+        draisine_engine::residual::ResidualModel {
+            balancer: Some(draisine_engine::residual::BalancerRow {
+                s0_kg_m: sp.s0,
+                j0_kg_m2: sp.j0,
+                moving_mass_kg: sp.m_s,
+                m_b_kg: p.m_b,
+                l_m: p.l,
+                g_m_s2: p.g,
+                stop_rad: self.limits.beta_max_deg.to_radians(),
+                stops_from_shift_m: sp.r_centre
+                    + crate::plant::STOP_CLEAR_FRACTION * (sp.r_out - sp.r_centre),
+            }),
+            time_constant_s: self.monitor.residual_time_constant_s,
+            balancer_max_nm: self.monitor.balancer_residual_max_nm,
+        }
     }
 }
 

@@ -91,6 +91,8 @@ signals! {
     BalancerEncoderAge = "balancer_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest balancer joint encoder sample, s.";
     SteeringEncoderAge = "steering_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest steering encoder sample, s.";
     WheelEncoderAge = "wheel_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest rear wheel encoder sample, s.";
+    BalancerResidual = "balancer_residual", SignalKind::Number(Dim::TORQUE), [0.0, INF], "Balancer torque beyond the commanded one, from command against response (a weak, stuck or saturated drive), |N m|, filtered.";
+    ActuatorResidual = "actuator_residual", SignalKind::Number(Dim::NONE), [0.0, INF], "The largest actuator residual over its threshold in the robot file's `monitor` section (1 at the threshold).";
     DriveFault = "drive_fault", SignalKind::Flag, [0.0, 1.0], "Some drive reports a fault.";
     HeartbeatLost = "heartbeat_lost", SignalKind::Flag, [0.0, 1.0], "A bus node missed its heartbeat (robot only).";
     FrontContact = "front_contact", SignalKind::Flag, [0.0, 1.0], "The front wheel touches the ground.";
