@@ -36,6 +36,7 @@ use draisine_engine::mission::path::Turn;
 use draisine_engine::mission::spec::{
     BalanceKind, BalanceSpec, BehaviourSpec, Controller, WheeliePhase,
 };
+use draisine_engine::plant::{Actuator, DriveState};
 use draisine_engine::registry::{BehaviourRegistry, BuildContext, CheckContext, Finding};
 use draisine_engine::{Behaviour, BehaviourStatus, Channels, Command, Observation, Reference};
 use draisine_sim::params::ModelParams;
@@ -143,6 +144,9 @@ impl BehaviourRegistry for Registry {
                     mass_kg: self.params.m + self.params.m_b,
                     decel_m_s2: *decel_m_s2,
                     stopped: false,
+                    braking: false,
+                    v0_m_s: 0.0,
+                    t_s: 0.0,
                 }),
             ))),
             BehaviourSpec::Track {
@@ -170,14 +174,21 @@ impl BehaviourRegistry for Registry {
                     self.geometry.shift_out,
                 )
                 .map_err(|e| format!("cooperative balance: {e}"))?;
-                Ok(Box::new(Tracker::new(
-                    path.clone(),
-                    *profile,
-                    coop,
-                    &g.tracker,
-                    balance.gamma,
-                    self.params.m + self.params.m_b,
-                )))
+                Ok(Box::new(
+                    Tracker::new(
+                        path.clone(),
+                        *profile,
+                        coop,
+                        &g.tracker,
+                        balance.gamma,
+                        self.params.m + self.params.m_b,
+                    )
+                    .with_rolling_resistance(
+                        self.robot.wheels.rolling_resistance
+                            * (self.params.m + self.params.m_b)
+                            * self.robot.g,
+                    ),
+                ))
             }
             BehaviourSpec::Wheelie {
                 phase,
@@ -367,13 +378,23 @@ impl Behaviour for WheelHold {
 /// Below this rear speed the robot counts as stopped, m/s.
 pub const STOPPED_SPEED_M_S: f64 = 0.05;
 
+/// How far the rear speed may lag the stop's ramp before the brake takes over, m/s:
+/// four times [`STOPPED_SPEED_M_S`], beyond what the speed loop's lag and the push of a
+/// rough patch leave (a ramp of 1 m/s² is followed within a few cm/s).
+pub const BRAKE_LAG_M_S: f64 = 0.2;
+
 /// Decelerate the rear wheel at a set rate, then hold it braked, while the balance
-/// behaviour keeps the robot up. `segment_done` once stopped.
+/// behaviour keeps the robot up. `segment_done` once stopped. When the rear drive cannot
+/// slow the robot (it reports a fault, or the speed lags the ramp by more than
+/// [`BRAKE_LAG_M_S`]: a stuck, weak or saturated drive), the brake stops it.
 pub struct StopAndBalance {
     balance: Box<dyn Behaviour>,
     mass_kg: f64,
     decel_m_s2: f64,
     stopped: bool,
+    braking: bool,
+    v0_m_s: f64,
+    t_s: f64,
 }
 
 impl Behaviour for StopAndBalance {
@@ -385,6 +406,9 @@ impl Behaviour for StopAndBalance {
     }
     fn reset(&mut self, o: &Observation) {
         self.stopped = o.v_r.abs() < STOPPED_SPEED_M_S;
+        self.braking = false;
+        self.v0_m_s = o.v_r.abs();
+        self.t_s = 0.0;
         self.balance.reset(o);
     }
     fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
@@ -397,7 +421,13 @@ impl Behaviour for StopAndBalance {
         if o.v_r.abs() < STOPPED_SPEED_M_S {
             self.stopped = true;
         }
-        if self.stopped {
+        self.t_s += dt;
+        let ramp = (self.v0_m_s - self.decel_m_s2 * self.t_s).max(0.0);
+        let faulted = o.health.drive(Actuator::RearWheel) == DriveState::Fault;
+        if faulted || o.v_r.abs() > ramp + BRAKE_LAG_M_S {
+            self.braking = true;
+        }
+        if self.stopped || self.braking {
             c.f_r = 0.0;
             c.brake = true;
         } else {

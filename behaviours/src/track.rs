@@ -44,6 +44,7 @@ pub struct Tracker {
     gains: TrackerGains,
     gamma: f64,
     mass_kg: f64,
+    rolling_n: f64,
     s: f64,
     sigma_f: f64,
     lateral: f64,
@@ -67,11 +68,20 @@ impl Tracker {
             gains: *gains,
             gamma,
             mass_kg,
+            rolling_n: 0.0,
             s: 0.0,
             sigma_f: 0.0,
             lateral: 0.0,
             done: false,
         }
+    }
+
+    /// The same tracker with the rolling resistance `c_rr (m + m_b) g` of the nominal
+    /// robot (N) as a feed-forward: without it the speed loop (`k_speed`, 2 1/s) lags the
+    /// profile by `c_rr g / k_speed`, 0.05 m/s at passol.ron's `c_rr` = 0.010.
+    pub fn with_rolling_resistance(mut self, rolling_n: f64) -> Tracker {
+        self.rolling_n = rolling_n;
+        self
     }
 
     /// The filtered curvature command of the last update, 1/m.
@@ -113,7 +123,11 @@ impl Behaviour for Tracker {
         let (lo, hi) = ((s - h).max(0.0), s + h);
         let (v_lo, v_hi) = (self.profile.at(lo), self.profile.at(hi));
         let a_ff = (v_hi * v_hi - v_lo * v_lo) / (2.0 * (hi - lo));
-        let f_r = self.mass_kg * (a_ff + g.k_speed * (v_ref - v));
+        // The rolling resistance against the profile's direction (the plant's law, at the
+        // reference speed: sim/src/plant.rs's 0.05 m/s ramp).
+        let rolling =
+            self.rolling_n * (v_ref / draisine_sim::plant::BRAKE_SPEED_M_S).clamp(-1.0, 1.0);
+        let f_r = self.mass_kg * (a_ff + g.k_speed * (v_ref - v)) + rolling;
         // Lateral: the point ahead.
         let l = g.look_ahead_m;
         let (ct, st) = (o.theta.cos(), o.theta.sin());

@@ -25,7 +25,7 @@
 //! the stop's torque is nobody's command. The observer restarts (from zero) once the
 //! balancer is off the stop, both wheels are down and no wheelie mode is active.
 
-use crate::plant::Observation;
+use crate::plant::{Command, Observation};
 
 /// How near its end stop the balancer counts as on it, rad: 1°, ten times the 0.1° a
 /// stop lets the arm pass (`sim/src/plant.rs`'s `STOP_OMEGA` stops a joint within a few
@@ -57,6 +57,19 @@ pub struct BalancerRow {
     pub stops_from_shift_m: f64,
 }
 
+/// The rear wheel's row of (2.26) on a straight (`m22 v_r' = F_r` less the rolling
+/// resistance; the row's products of `sigma`, `alpha'` and `sigma'` are left out: under
+/// 1 % of `m22` at the missions' curvatures), from the robot file.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DriveRow {
+    /// The robot's mass `m + m_b`, kg.
+    pub mass_kg: f64,
+    /// The rolling resistance `c_rr (m + m_b) g`, N.
+    pub rolling_n: f64,
+    /// The speed below which the rolling resistance falls linearly to zero, m/s.
+    pub rolling_speed_m_s: f64,
+}
+
 /// What the residuals need: the model rows and the robot file's thresholds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ResidualModel {
@@ -66,6 +79,12 @@ pub struct ResidualModel {
     pub time_constant_s: f64,
     /// The balancer residual at which `actuator_residual` reaches 1, N·m.
     pub balancer_max_nm: f64,
+    /// The rear wheel's row; `None`: no drive residual.
+    pub drive: Option<DriveRow>,
+    /// The drive observer's time constant, s.
+    pub drive_time_constant_s: f64,
+    /// The drive residual at which `actuator_residual` reaches 1, N.
+    pub drive_max_n: f64,
 }
 
 impl Default for ResidualModel {
@@ -75,6 +94,9 @@ impl Default for ResidualModel {
             balancer: None,
             time_constant_s: 0.05,
             balancer_max_nm: f64::INFINITY,
+            drive: None,
+            drive_time_constant_s: 0.5,
+            drive_max_n: f64::INFINITY,
         }
     }
 }
@@ -113,6 +135,40 @@ pub struct Residuals {
     /// `r` through one more `K / (s + K)`, N·m: what the signal reads.
     balancer_filtered_nm: f64,
     tau_b_cmd: f64,
+    drive: Momentum,
+    f_r_cmd: f64,
+    brake: bool,
+}
+
+/// A one-row momentum observer and its output filter.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Momentum {
+    started: bool,
+    p0: f64,
+    integral: f64,
+    r: f64,
+    filtered: f64,
+}
+
+impl Momentum {
+    fn stop(&mut self) {
+        *self = Momentum::default();
+    }
+    /// One tick: momentum `p` now, `force` (commanded plus modelled) over the tick.
+    fn step(&mut self, p: f64, force: f64, dt: f64, tc: f64) {
+        if !self.started {
+            *self = Momentum {
+                started: true,
+                p0: p,
+                ..Momentum::default()
+            };
+            return;
+        }
+        let k = 1.0 / tc;
+        self.integral += (force + self.r) * dt;
+        self.r = k * (p - self.p0 - self.integral);
+        self.filtered += (self.r - self.filtered) * (k * dt).min(1.0);
+    }
 }
 
 impl Residuals {
@@ -128,17 +184,23 @@ impl Residuals {
             observer_nm: 0.0,
             balancer_filtered_nm: 0.0,
             tau_b_cmd: 0.0,
+            drive: Momentum::default(),
+            f_r_cmd: 0.0,
+            brake: false,
         }
     }
 
     /// The command sent this tick (after the limits): it acts until the next observation.
-    pub fn commanded(&mut self, tau_b_nm: f64) {
-        self.tau_b_cmd = tau_b_nm;
+    pub fn commanded(&mut self, c: &Command) {
+        self.tau_b_cmd = c.tau_b;
+        self.f_r_cmd = c.f_r;
+        self.brake = c.brake;
     }
 
     /// Update at observation `o`, `dt` after the last one; `observable` false (a wheelie)
     /// stops the observers and zeroes them, and they restart from the next observable one.
     pub fn update(&mut self, o: &Observation, dt: f64, observable: bool) {
+        self.update_drive(o, dt, observable);
         let Some(b) = self.model.balancer else {
             return;
         };
@@ -178,6 +240,30 @@ impl Residuals {
         self.prev_row = row;
     }
 
+    /// The drive's observer: not while braking (the brake's force is no drive command;
+    /// on the robot it is the rear drive's quick stop, with its own law).
+    fn update_drive(&mut self, o: &Observation, dt: f64, observable: bool) {
+        let Some(d) = self.model.drive else {
+            return;
+        };
+        if !observable || self.brake || !o.v_r.is_finite() {
+            self.drive.stop();
+            return;
+        }
+        let rolling = -d.rolling_n * (o.v_r / d.rolling_speed_m_s).clamp(-1.0, 1.0);
+        self.drive.step(
+            d.mass_kg * o.v_r,
+            self.f_r_cmd + rolling,
+            dt,
+            self.model.drive_time_constant_s,
+        );
+    }
+
+    /// The drive residual: force at the rear contact beyond the commanded one, N.
+    pub fn drive_n(&self) -> f64 {
+        self.drive.filtered
+    }
+
     /// The balancer residual: torque at the joint beyond the commanded one, N·m.
     pub fn balancer_nm(&self) -> f64 {
         self.balancer_filtered_nm
@@ -185,7 +271,8 @@ impl Residuals {
 
     /// The largest residual as a fraction of its robot-file threshold (1 at the threshold).
     pub fn normalized(&self) -> f64 {
-        self.balancer_filtered_nm.abs() / self.model.balancer_max_nm
+        (self.balancer_filtered_nm.abs() / self.model.balancer_max_nm)
+            .max(self.drive.filtered.abs() / self.model.drive_max_n)
     }
 }
 
@@ -212,6 +299,7 @@ mod tests {
             balancer: Some(row),
             time_constant_s: 0.05,
             balancer_max_nm: 6.0,
+            ..ResidualModel::default()
         });
         let dt = 1e-3;
         let mut o = Observation {
@@ -221,7 +309,10 @@ mod tests {
         };
         for _ in 0..(seconds / dt) as usize {
             r.update(&o, dt, true);
-            r.commanded(tau_cmd);
+            r.commanded(&Command {
+                tau_b: tau_cmd,
+                ..Command::default()
+            });
             let acc = (row.s0_kg_m * row.g_m_s2 * o.beta.sin() + actual(tau_cmd)) / row.j0_kg_m2;
             o.beta_dot += acc * dt;
             o.beta += o.beta_dot * dt;
@@ -252,6 +343,44 @@ mod tests {
             capped.balancer_nm()
         );
         assert!((capped.normalized() - 2.0 / 6.0).abs() < 0.02);
+    }
+
+    /// The drive's row: `M v_r' = F_r - c_rr W`; a drive stuck at 20 N while the command
+    /// is 50 N shows 30 N missing after ten time constants (e^-10 of the step); braking,
+    /// it is not observed.
+    #[test]
+    fn the_drive_residual_is_the_force_the_drive_did_not_give() {
+        let row = DriveRow {
+            mass_kg: 61.59,
+            rolling_n: 6.04,
+            rolling_speed_m_s: 0.05,
+        };
+        let mut r = Residuals::new(ResidualModel {
+            drive: Some(row),
+            drive_time_constant_s: 0.5,
+            drive_max_n: 10.0,
+            ..ResidualModel::default()
+        });
+        let dt = 1e-3;
+        let mut o = Observation {
+            v_r: 1.0,
+            front_contact: true,
+            ..Observation::default()
+        };
+        let cmd = Command {
+            f_r: 50.0,
+            ..Command::default()
+        };
+        for _ in 0..5000 {
+            r.update(&o, dt, true);
+            r.commanded(&cmd);
+            o.v_r += (20.0 - row.rolling_n) / row.mass_kg * dt;
+        }
+        assert!((r.drive_n() + 30.0).abs() < 0.3, "{}", r.drive_n());
+        assert!((r.normalized() - 3.0).abs() < 0.03);
+        r.commanded(&Command { brake: true, ..cmd });
+        r.update(&o, dt, true);
+        assert_eq!(r.drive_n(), 0.0);
     }
 
     /// At the end stop, or in a wheelie, the observer reads zero and starts afresh.

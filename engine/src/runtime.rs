@@ -561,6 +561,7 @@ impl Runtime {
         self.residuals
             .update(o, self.dt, !wheelie && o.front_contact);
         v.set(Signal::BalancerResidual, self.residuals.balancer_nm().abs());
+        v.set(Signal::DriveResidual, self.residuals.drive_n().abs());
         v.set(Signal::ActuatorResidual, self.residuals.normalized());
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
@@ -732,7 +733,7 @@ impl Runtime {
         let mut owned = Command::default();
         merge_channels(&mut owned, &raw, b.drives());
         let (command, clamped) = self.limits.clamp(&owned);
-        self.residuals.commanded(command.tau_b);
+        self.residuals.commanded(&command);
         if clamped && !self.was_clamped {
             self.events.push(Event::Clamped);
         }

@@ -4,8 +4,12 @@
 //! 1. the scenario's effects for the tick (pushes, wind, rough ground, faults);
 //! 2. the held [`Command`] through the actuator models: saturation at the robot's
 //!    [`LimitsSection`], then faults (drive fault: zero; stuck: the output of the fault's start;
-//!    weak: scaled; saturated: capped); the brake is a rear-wheel force opposing the
-//!    motion, `-F_r_max clamp(v_r / 0.05 m/s, ±1)`;
+//!    weak: scaled; saturated: capped); the brake is a force on the rear wheel beside
+//!    the drive (a drive fault leaves it), opposing the motion,
+//!    `-F_brake clamp(v_r / 0.05 m/s, ±1)` with the robot file's `wheels.brake_force_max_n`;
+//!    the drive is asked for nothing while it brakes; in the full model, rolling
+//!    resistance `-c_rr (m + m_b) g clamp(v_r / 0.05 m/s, ±1)` (`wheels.rolling_resistance`;
+//!    not in the wheelie plant, whose tyre model is its own);
 //!    the steering motor gives no torque that would drive it past its speed limit
 //!    (`phi_dot_max`), and the end stops ([`STOP_OMEGA`]) push back beyond `phi_max` and,
 //!    while the balancer's mass is out (not drawn in to the flywheel's centre: see
@@ -63,7 +67,7 @@
 //! shift sets `h_b` and `I_b` at each tick (quasi-static: the shift's own reaction forces
 //! are left out there).
 
-use crate::robot::{LimitsSection, Robot};
+use crate::robot::{LimitsSection, Robot, Wheels};
 use draisine_engine::plant::{Actuator, DriveState, Health};
 use draisine_engine::scenario::Scenario;
 use draisine_engine::{
@@ -98,6 +102,11 @@ fn wrap_angle(angle: f64) -> f64 {
 /// the mass out (the balancer mode's travel) and let it turn freely with the mass at the
 /// centre (the flywheel mode); halfway is where neither mode's operating point is.
 pub const STOP_CLEAR_FRACTION: f64 = 0.5;
+
+/// Speed below which the brake's and the rolling resistance's force fall linearly to
+/// zero, m/s: a friction force against the motion that does not chatter at a standstill
+/// (at 1 ms ticks the brake's 480 N on 61.6 kg takes 0.156 of this speed a tick: stable).
+pub const BRAKE_SPEED_M_S: f64 = 0.05;
 
 /// Natural frequency of the mechanical end stops (steering at `phi_max`, balancer at
 /// `beta_max` outside flywheel mode), rad/s: a critically damped spring-damper scaled by
@@ -182,6 +191,7 @@ pub struct SimPlant {
     p0: ModelParams,
     shift_p: ShiftParams,
     limits: LimitsSection,
+    wheels: Wheels,
     options: SimOptions,
     t: f64,
     x: [f64; 10],
@@ -262,6 +272,7 @@ impl SimPlant {
             p0,
             shift_p,
             limits: robot.limits,
+            wheels: robot.wheels,
             options,
             t: 0.0,
             x: [0.0; 10],
@@ -788,6 +799,16 @@ impl SimPlant {
         self.shift[0] > sp.r_centre + STOP_CLEAR_FRACTION * (sp.r_out - sp.r_centre)
     }
 
+    /// Rolling resistance of the tyres at rear speed `v`: `c_rr (m + m_b) g` against the
+    /// motion (the whole weight, on one wheel or two), N.
+    fn rolling_resistance(&self, v: f64) -> f64 {
+        let p = &self.p0;
+        -self.wheels.rolling_resistance
+            * (p.m + p.m_b)
+            * p.g
+            * (v / BRAKE_SPEED_M_S).clamp(-1.0, 1.0)
+    }
+
     /// The actuator model: limits, then faults, for channel `i` of value `v` (limit `max`).
     fn actuator(&mut self, a: Actuator, v: f64, max: f64) -> f64 {
         let i = a.index();
@@ -831,12 +852,19 @@ impl Plant for SimPlant {
         let v = self.x[ix::V_R];
         let tau_b = self.actuator(Actuator::Balancer, c.tau_b, lim.tau_b_max);
         let tau_sigma = self.actuator(Actuator::Steering, c.tau_sigma, lim.tau_sigma_max);
-        let f_r_cmd = if c.brake {
-            -lim.f_r_max * (v / 0.05).clamp(-1.0, 1.0)
+        // The brake acts on the wheel, beside the rear drive (whose faults leave it be);
+        // braking, the drive is asked for nothing.
+        let brake = if c.brake {
+            -self.wheels.brake_force_max_n * (v / BRAKE_SPEED_M_S).clamp(-1.0, 1.0)
         } else {
-            c.f_r
+            0.0
         };
-        let f_r = self.actuator(Actuator::RearWheel, f_r_cmd, lim.f_r_max);
+        let f_drive = self.actuator(
+            Actuator::RearWheel,
+            if c.brake { 0.0 } else { c.f_r },
+            lim.f_r_max,
+        );
+        let f_r = f_drive + brake;
         let shift = self.effects.actuators[Actuator::Shift.index()];
         let shift_target = if shift.drive_fault || shift.stuck {
             self.shift[0]
@@ -913,7 +941,7 @@ impl Plant for SimPlant {
             Configuration::Full(locks) => {
                 let mut sys = FullModel::new(p).with_locks(locks);
                 sys.u = FullInput {
-                    f_r,
+                    f_r: f_r + self.rolling_resistance(v),
                     tau_b,
                     tau_sigma,
                     tau_alpha,

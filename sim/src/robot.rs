@@ -49,6 +49,10 @@ pub struct Robot {
     pub flywheel: Flywheel,
     /// Rate of the control loop (the runtime's tick), Hz. The thesis robot ran at 1 kHz.
     pub control_rate_hz: f64,
+    /// The wheels on the ground: rolling resistance and the brake ([`Wheels::default`]
+    /// when the file has none).
+    #[serde(default)]
+    pub wheels: Wheels,
     /// The robot's own fault checks: the actuator residuals' time constant and thresholds
     /// ([`Monitor::default`] when the file has none).
     #[serde(default)]
@@ -256,6 +260,28 @@ pub struct Flywheel {
     pub servo_bandwidth_hz: f64,
 }
 
+/// The wheels on the ground: what resists rolling and what stops it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Wheels {
+    /// Rolling resistance coefficient `c_rr` of the tyres: the force opposing the motion
+    /// is `c_rr (m + m_b) g`, over both wheels.
+    pub rolling_resistance: f64,
+    /// The brake's largest force at the rear contact, N. It acts on the wheel, not through
+    /// the rear drive: a faulted or stuck drive still brakes.
+    pub brake_force_max_n: f64,
+}
+
+impl Default for Wheels {
+    /// passol.ron's values, with their sources there.
+    fn default() -> Self {
+        Wheels {
+            rolling_resistance: 0.010,
+            brake_force_max_n: 480.0,
+        }
+    }
+}
+
 /// The robot's own fault checks (`draisine_engine::residual`): command against response.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -265,6 +291,11 @@ pub struct Monitor {
     /// Balancer residual (torque at the joint beyond the commanded one) at which
     /// `actuator_residual` reaches 1, N·m.
     pub balancer_residual_max_nm: f64,
+    /// Time constant of the rear drive's observer, s.
+    pub drive_time_constant_s: f64,
+    /// Drive residual (force at the rear contact beyond the commanded one) at which
+    /// `actuator_residual` reaches 1, N.
+    pub drive_residual_max_n: f64,
 }
 
 impl Default for Monitor {
@@ -273,6 +304,8 @@ impl Default for Monitor {
         Monitor {
             residual_time_constant_s: 0.05,
             balancer_residual_max_nm: 6.0,
+            drive_time_constant_s: 0.5,
+            drive_residual_max_n: 10.0,
         }
     }
 }
@@ -486,6 +519,19 @@ impl Robot {
             );
         }
         c.positive("sensors.encoders.shift_resolution_m", e.shift_resolution_m);
+        let w = &self.wheels;
+        if c.finite("wheels.rolling_resistance", w.rolling_resistance)
+            && !(0.0..=0.5).contains(&w.rolling_resistance)
+        {
+            c.fail(
+                "wheels.rolling_resistance",
+                format!(
+                    "a tyre's rolling resistance lies in [0, 0.5] (0.4 is a car tyre in loose sand), got {}",
+                    shown(w.rolling_resistance)
+                ),
+            );
+        }
+        c.positive("wheels.brake_force_max_n", w.brake_force_max_n);
         c.positive(
             "monitor.residual_time_constant_s",
             self.monitor.residual_time_constant_s,
@@ -564,6 +610,13 @@ impl Robot {
             }),
             time_constant_s: self.monitor.residual_time_constant_s,
             balancer_max_nm: self.monitor.balancer_residual_max_nm,
+            drive: Some(draisine_engine::residual::DriveRow {
+                mass_kg: p.m + p.m_b,
+                rolling_n: self.wheels.rolling_resistance * (p.m + p.m_b) * p.g,
+                rolling_speed_m_s: crate::plant::BRAKE_SPEED_M_S,
+            }),
+            drive_time_constant_s: self.monitor.drive_time_constant_s,
+            drive_max_n: self.monitor.drive_residual_max_n,
         }
     }
 }

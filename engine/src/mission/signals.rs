@@ -92,6 +92,7 @@ signals! {
     SteeringEncoderAge = "steering_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest steering encoder sample, s.";
     WheelEncoderAge = "wheel_encoder_age", SignalKind::Number(Dim::TIME), [0.0, INF], "Age of the newest rear wheel encoder sample, s.";
     BalancerResidual = "balancer_residual", SignalKind::Number(Dim::TORQUE), [0.0, INF], "Balancer torque beyond the commanded one, from command against response (a weak, stuck or saturated drive), |N m|, filtered.";
+    DriveResidual = "drive_residual", SignalKind::Number(Dim::FORCE), [0.0, INF], "Rear wheel force beyond the commanded one, from command against response (not while braking), |N|, filtered.";
     ActuatorResidual = "actuator_residual", SignalKind::Number(Dim::NONE), [0.0, INF], "The largest actuator residual over its threshold in the robot file's `monitor` section (1 at the threshold).";
     DriveFault = "drive_fault", SignalKind::Flag, [0.0, 1.0], "Some drive reports a fault.";
     HeartbeatLost = "heartbeat_lost", SignalKind::Flag, [0.0, 1.0], "A bus node missed its heartbeat (robot only).";
