@@ -41,8 +41,19 @@ fn riding(v: f64, seed: u64, wheelie: bool) -> SimPlant {
 
 /// [`riding`] with these scenario items.
 fn riding_in(v: f64, seed: u64, wheelie: bool, items: Vec<ScenarioItem>) -> SimPlant {
+    riding_robot(&passol(), v, seed, wheelie, items)
+}
+
+/// [`riding_in`] on another robot.
+fn riding_robot(
+    robot: &Robot,
+    v: f64,
+    seed: u64,
+    wheelie: bool,
+    items: Vec<ScenarioItem>,
+) -> SimPlant {
     let p = SimPlant::new(
-        &passol(),
+        robot,
         &Scenario { items },
         SimOptions {
             seed,
@@ -111,7 +122,11 @@ fn wheelie_energy(p: &SimPlant) -> (f64, f64) {
 #[test]
 fn riding_in_and_out_is_continuous_and_only_the_wheel_spin_energy_changes() {
     let v = 1.0;
-    let mut p = riding(v, 1, true);
+    // Frictionless, for the energy: passol.ron's rolling resistance would take
+    // c_rr g = 0.098 m/s² off the coast on both wheels.
+    let mut robot = passol();
+    robot.wheels.rolling_resistance = 0.0;
+    let mut p = riding_robot(&robot, v, 1, true, Vec::new());
     let before = p.truth();
     let t_full = full_kinetic(&p);
     // (2.26) with the steering straight and everything upright at rest: ½ (m + m_b) v².
