@@ -68,6 +68,7 @@ use crate::record::{self, EventKind, Recorder, TickRecord};
 
 pub use crate::failsafe::Cause;
 use crate::registry::{BehaviourRegistry, BuildContext};
+use crate::residual::Residuals;
 
 /// Most transitions taken in one tick before the runtime reports chattering.
 pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
@@ -220,6 +221,8 @@ pub struct Runtime {
     finished: Option<Outcome>,
     status: BehaviourStatus,
     signals: SignalValues,
+    /// The actuator residual observers (`balancer_residual`, `actuator_residual`).
+    residuals: Residuals,
     events: EventBuf,
     names: Vec<String>,
     messages: Messages,
@@ -641,6 +644,7 @@ impl Runtime {
             finished: None,
             status: BehaviourStatus::default(),
             signals: SignalValues::default(),
+            residuals: Residuals::new(limits.residual),
             events: EventBuf {
                 items: [Event::Clamped; MAX_EVENTS_PER_TICK],
                 len: 0,
@@ -763,6 +767,19 @@ impl Runtime {
         v.set(Signal::SensorAge, h.imu_age_s.max(h.encoder_age_s));
         v.set(Signal::ImuAge, h.imu_age_s);
         v.set(Signal::EncoderAge, h.encoder_age_s);
+        v.set(Signal::BalancerEncoderAge, h.balancer_encoder_age_s);
+        v.set(Signal::SteeringEncoderAge, h.steering_encoder_age_s);
+        v.set(Signal::WheelEncoderAge, h.wheel_encoder_age_s);
+        // The command of the last tick acted until this observation; a wheelie's plant
+        // has another balancer row (crate::residual).
+        let wheelie = self.automaton.graph[NodeIndex::new(self.mode as usize)]
+            .plant
+            .wheelie;
+        self.residuals
+            .update(o, self.dt, !wheelie && o.front_contact);
+        v.set(Signal::BalancerResidual, self.residuals.balancer_nm().abs());
+        v.set(Signal::DriveResidual, self.residuals.drive_n().abs());
+        v.set(Signal::ActuatorResidual, self.residuals.normalized());
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
         v.set(Signal::BusErrors, f64::from(h.bus_errors));
@@ -1008,6 +1025,7 @@ impl Runtime {
         if self.quick_stop {
             command = Action::quick_stop_command();
         }
+        self.residuals.commanded(&command);
         if clamped && !self.was_clamped {
             self.events.push(Event::Clamped);
         }
