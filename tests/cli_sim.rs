@@ -340,8 +340,8 @@ fn an_untested_wheelie_turn_runs_only_when_asked_for() {
 #[test]
 fn a_safe_stop_that_cannot_stop_ends_in_a_quick_stop_not_at_the_time_limit() {
     // Issue 18 item 4: tests/missions/safe-stop-timeout.ron's safe stop, entered at 7 s
-    // by the `late` failsafe, cannot brake a stuck rear drive; its 17 s timeout ends the
-    // run at 24 s `quick_stop`, exit 1, long before the 600 s time limit. The summary and
+    // by the `late` failsafe, needs 8 s to stop at its 0.1 m/s²; its 3 s timeout ends the
+    // run at 10 s `quick_stop`, exit 1, long before the 600 s time limit. The summary and
     // the review of its log agree, the cause of the safe stop named as data.
     let json = scratch("safe-stop-timeout.json");
     let log = scratch("safe-stop-timeout.mcap");
@@ -359,7 +359,7 @@ fn a_safe_stop_that_cannot_stop_ends_in_a_quick_stop_not_at_the_time_limit() {
     assert_eq!(s["outcome"], "quick_stop", "{out}");
     assert_eq!(s["expected"], false, "{out}");
     let t = s["sim_time_s"].as_f64().unwrap();
-    assert!((23.99..24.01).contains(&t), "{t}");
+    assert!((9.99..10.01).contains(&t), "{t}");
     let events = s["events"].as_array().unwrap();
     let failsafe = events.iter().find(|e| e["kind"] == "failsafe").unwrap();
     assert_eq!(failsafe["cause"], "late");
@@ -376,7 +376,7 @@ fn a_safe_stop_that_cannot_stop_ends_in_a_quick_stop_not_at_the_time_limit() {
         end["detail"]
             .as_str()
             .unwrap()
-            .starts_with("quick_stop: safe_stop passed its timeout (17.0 s)"),
+            .starts_with("quick_stop: safe_stop passed its timeout (3.0 s)"),
         "{end}"
     );
     let (code, review, err) = draisine(&["review", log.to_str().unwrap(), "--json"]);
