@@ -430,8 +430,17 @@ impl FaultTable {
             }
         };
         let c = &self.checks;
+        let runs: usize = self.rows.iter().map(|r| r.outcomes.len()).sum();
+        let falls: usize = self
+            .rows
+            .iter()
+            .map(|r| r.outcomes.iter().filter(|o| *o == "F").count())
+            .sum();
+        let fired: u64 = self.rows.iter().map(|r| r.failsafes_fired).sum();
+        let fell_after: u64 = self.rows.iter().map(|r| r.fell_after_failsafe).sum();
         let mut s = format!(
-            "- falls reported `completed` or as a held safe stop: {}\n\
+            "- {runs} runs, {falls} fell; a failsafe fired in {fired}, of which {fell_after} then fell\n\
+             - falls reported `completed` or as a held safe stop: {}\n\
              - falls with no failsafe fired before: {}\n\
              - runs ended at the time limit: {}\n",
             list(&c.fell_reported_upright),

@@ -25,8 +25,8 @@
 //!   bias left in: 0.2°/s against the wheelie's 3° pitch tolerance), the second balancer
 //!   axis from its encoder with its rate low-passed as the first's (`rate_filter_s`), the
 //!   front contact from its switch.
-//! - A sample older than `stale_after_s` (health) is not folded in: the estimate coasts on
-//!   its last rates.
+//! - A sample older than `stale_after_s` (health; each encoder stream by its own age) is not
+//!   folded in: the estimate coasts on that stream's last rates.
 
 use crate::gains::EstimatorGains;
 use draisine_engine::{Estimator, Measurement, Observation};
@@ -141,7 +141,12 @@ impl Estimator for StateEstimator {
         let g = self.gains;
         self.since_reset_s += dt;
         let imu_fresh = m.health.imu_age_s <= g.stale_after_s;
-        let enc_fresh = m.health.encoder_age_s <= g.stale_after_s;
+        // Each encoder stream on its own: a lost steering or wheel encoder must not freeze
+        // the balancer's rate (the balance would run on a stale beta_dot and fall).
+        let h = &m.health;
+        let balancer_fresh = h.balancer_encoder_age_s <= g.stale_after_s;
+        let steering_fresh = h.steering_encoder_age_s <= g.stale_after_s;
+        let wheel_fresh = h.wheel_encoder_age_s <= g.stale_after_s;
         if imu_fresh {
             let wc = 1.0 / g.roll_tc_s;
             let err = m.imu_roll - self.alpha;
@@ -152,11 +157,15 @@ impl Estimator for StateEstimator {
         } else {
             self.alpha += dt * self.alpha_dot;
         }
-        if enc_fresh {
+        if balancer_fresh {
             self.beta_dot = low_pass(self.beta_dot, m.beta_dot, g.rate_filter_s, dt);
             self.beta2_dot = low_pass(self.beta2_dot, m.beta2_dot, g.rate_filter_s, dt);
+        }
+        if steering_fresh {
             let (_, ds) = self.sigma_of(m.phi);
             self.sigma_dot = low_pass(self.sigma_dot, m.phi_dot * ds, g.rate_filter_s, dt);
+        }
+        if wheel_fresh {
             // Until one time constant has passed, the filter is the running mean of the
             // samples since the reset (it does not start from a stale zero).
             let tc = g.speed_filter_s.min(self.since_reset_s);
@@ -164,7 +173,7 @@ impl Estimator for StateEstimator {
         }
         let (sigma, _) = self.sigma_of(m.phi);
         let kinematic = self.v_r * sigma;
-        let standing = self.v_r.abs() < 0.02 && enc_fresh && m.front_contact;
+        let standing = self.v_r.abs() < 0.02 && wheel_fresh && m.front_contact;
         if standing && imu_fresh {
             // Standing still on both wheels the true yaw rate is zero: what the gyro reads
             // is its bias (not on the rear wheel alone: a wheelie turns on the spot).
