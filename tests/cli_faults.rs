@@ -274,3 +274,34 @@ fn bad_campaign_files_are_located_errors() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn a_lost_encoder_while_riding_ends_in_a_held_safe_stop() {
+    // Issue 18: the estimator froze every encoder rate when any encoder stream was stale
+    // (a lost steering encoder left the balancer on a frozen beta_dot: the safe stop fell),
+    // and a stop with a lost wheel encoder waited for a speed that never changed (it ended
+    // only at its timeout, `quick_stop`). Both now hold, judged on the simulator's truth.
+    let file = campaign(
+        "riding-encoders.ron",
+        &[
+            r#"Fault(name: "steering", scenario: [SensorFault(sensor: SteeringEncoder, fault: Dropout, at: "4 s")])"#,
+            r#"Fault(name: "wheel", scenario: [SensorFault(sensor: WheelEncoder, fault: Dropout, at: "4 s")])"#,
+        ],
+    );
+    let (code, out, err) = draisine(&[
+        "sweep",
+        &mission("riding"),
+        "--faults",
+        s(&file),
+        "--runs",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}{out}");
+    let t = json(&out);
+    for row in t["rows"].as_array().expect("rows") {
+        assert_eq!(row["outcomes"], serde_json::json!(["S", "S"]), "{out}");
+        assert_eq!(row["first_failsafes"][0], "sensor_stale", "{out}");
+        assert!(row["max_abs_roll_deg"].as_f64().unwrap() < 5.0, "{out}");
+    }
+}

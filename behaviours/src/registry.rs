@@ -147,6 +147,7 @@ impl BehaviourRegistry for Registry {
                     braking: false,
                     v0_m_s: 0.0,
                     t_s: 0.0,
+                    wheel_lost_at_s: None,
                 }),
             ))),
             BehaviourSpec::Track {
@@ -383,10 +384,17 @@ pub const STOPPED_SPEED_M_S: f64 = 0.05;
 /// rough patch leave (a ramp of 1 m/s² is followed within a few cm/s).
 pub const BRAKE_LAG_M_S: f64 = 0.2;
 
+/// The wheel encoder's stream counts as lost past this age, s: 50 ms, the bundled
+/// missions' `sensor_age` failsafe bound (25 samples of the encoder's 2 ms period).
+pub const WHEEL_LOST_S: f64 = 0.05;
+
 /// Decelerate the rear wheel at a set rate, then hold it braked, while the balance
 /// behaviour keeps the robot up. `segment_done` once stopped. When the rear drive cannot
 /// slow the robot (it reports a fault, or the speed lags the ramp by more than
-/// [`BRAKE_LAG_M_S`]: a stuck, weak or saturated drive), the brake stops it.
+/// [`BRAKE_LAG_M_S`]: a stuck, weak or saturated drive), the brake stops it. With the wheel
+/// encoder lost ([`WHEEL_LOST_S`]) the speed read is stale: the brake stops the wheel,
+/// and the robot counts as stopped once the last speed read would have ramped to rest at
+/// `decel` (the brake decelerates faster), plus a second.
 pub struct StopAndBalance {
     balance: Box<dyn Behaviour>,
     mass_kg: f64,
@@ -395,6 +403,8 @@ pub struct StopAndBalance {
     braking: bool,
     v0_m_s: f64,
     t_s: f64,
+    /// Time at which the wheel encoder was found lost, s (`None`: it is not).
+    wheel_lost_at_s: Option<f64>,
 }
 
 impl Behaviour for StopAndBalance {
@@ -409,6 +419,7 @@ impl Behaviour for StopAndBalance {
         self.braking = false;
         self.v0_m_s = o.v_r.abs();
         self.t_s = 0.0;
+        self.wheel_lost_at_s = None;
         self.balance.reset(o);
     }
     fn update(&mut self, o: &Observation, r: &Reference, dt: f64) -> Command {
@@ -426,6 +437,13 @@ impl Behaviour for StopAndBalance {
         let faulted = o.health.drive(Actuator::RearWheel) == DriveState::Fault;
         if faulted || o.v_r.abs() > ramp + BRAKE_LAG_M_S {
             self.braking = true;
+        }
+        if o.health.wheel_encoder_age_s > WHEEL_LOST_S {
+            self.braking = true;
+            let since = *self.wheel_lost_at_s.get_or_insert(self.t_s);
+            if self.t_s - since >= o.v_r.abs() / self.decel_m_s2 + 1.0 {
+                self.stopped = true;
+            }
         }
         if self.stopped || self.braking {
             c.f_r = 0.0;
