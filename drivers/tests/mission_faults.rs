@@ -271,12 +271,17 @@ fn a_lost_imu_heartbeat_ends_in_the_heartbeat_failsafe() {
 fn heavy_loss_of_the_imu_frames_ends_in_the_sensor_stale_failsafe() {
     // 95% of the frames the IMU (node 10) sends lost: from any cycle, one of its frames is
     // lost 25 cycles running (the 50 ms bound) with probability 0.95^25 = 0.28, so the
-    // stale bound is crossed within a few tenths of a second.
+    // stale bound is crossed within a few tenths of a second. The safe stop then balances
+    // on a roll estimate that 5 % of the IMU's frames barely correct, and the emulated
+    // frame falls (judged on its true roll; issue 18: it used to be reported held after
+    // its `hold` while toppling).
     let r = run_standstill(bus(BusFaultKind::LossFrom {
         probability: 0.95,
         node: 10,
     }));
-    assert_failsafe(&r, "sensor_stale", "IMU stale");
+    assert_eq!(r.failsafe_name(), "sensor_stale", "{}", r.text());
+    assert_eq!(r.summary.outcome, Outcome::Fell, "{}", r.text());
+    assert!(r.cause().contains("IMU stale"), "{}", r.text());
 }
 
 #[test]

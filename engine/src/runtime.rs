@@ -40,7 +40,8 @@
 //! 8. **Recording.** Each tick ends by handing a [`TickRecord`] (observation, reference,
 //!    command before and after the clamp, mode, events) to the recorder (`record::Recorder`).
 //! 9. **Ends.** Entering the `done` mode ends the run `completed`. In the safe stop the
-//!    run ends once the stop behaviour reports `segment_done` and `hold_s` has passed
+//!    run ends once the stop behaviour reports `segment_done`, `hold_s` has passed and
+//!    the judged roll is upright and still ([`HELD_ROLL_RAD`], [`HELD_ROLL_RATE_RAD_S`])
 //!    (`failsafe`, or `aborted` if the abort failsafe or the time limit led there); a
 //!    safe stop still running past its `timeout_s` ends the run `quick_stop`, its tick's
 //!    command every torque zero and the rear wheel braked ([`Event::QuickStop`]).
@@ -74,6 +75,13 @@ use crate::residual::Residuals;
 pub const MAX_TRANSITIONS_PER_TICK: usize = 4;
 /// Most events one tick can report.
 pub const MAX_EVENTS_PER_TICK: usize = 16;
+/// A safe stop holds only with the judged |roll| (the true one where the plant knows it)
+/// within this, rad: 5°, a third of the bundled missions' 12–15° `tilt` failsafes; a
+/// nominal hold stays within 1.5° (docs/faults.md's tables).
+pub const HELD_ROLL_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
+/// A safe stop holds only with the judged roll rate within this, rad/s (10°/s: a frame toppling from 5° passes
+/// it within a fraction of a second).
+pub const HELD_ROLL_RATE_RAD_S: f64 = 10.0 * std::f64::consts::PI / 180.0;
 
 /// Something that happened at a tick. Mode numbers index [`Runtime::mode_names`].
 /// The recorder receives each as a [`record::Event`] with a message written once, when
@@ -1068,8 +1076,17 @@ impl Runtime {
             let m = &self.automaton.graph[node];
             match m.terminal {
                 Terminal::Done => self.finished = Some(Outcome::Completed),
+                // Stopped, held for `hold`, and upright: judged on the true state where
+                // the plant knows it, so a safe stop balancing blind on a lost IMU is not
+                // reported held while its frame topples (it goes on to `fell` or to its
+                // timeout).
                 Terminal::SafeStop if self.segment_done && time_in_mode >= m.hold_s => {
-                    self.finished = Some(self.end_cause);
+                    let judged = truth.as_ref().unwrap_or(o);
+                    if judged.alpha.abs() <= HELD_ROLL_RAD
+                        && judged.alpha_dot.abs() <= HELD_ROLL_RATE_RAD_S
+                    {
+                        self.finished = Some(self.end_cause);
+                    }
                 }
                 _ => {}
             }
