@@ -305,3 +305,30 @@ fn a_lost_encoder_while_riding_ends_in_a_held_safe_stop() {
         assert!(row["max_abs_roll_deg"].as_f64().unwrap() < 5.0, "{out}");
     }
 }
+
+#[test]
+fn an_imu_bias_is_seen_by_the_gyro_against_angle_check() {
+    // Issue 18 item 3: the estimator learns the roll gyro's bias against the IMU's angle;
+    // `gyro_bias` reads it (the campaign missions' `imu_bias` failsafe at 0.5 deg/s, 2.5
+    // times the robot file's IMU bias of 0.2 deg/s; no nominal run passes 0.3 deg/s). A 2
+    // deg IMU bias (2 deg/s on the gyro) fires it before the tilt failsafe.
+    let file = campaign(
+        "imu-bias.ron",
+        &[
+            r#"Fault(name: "bias", scenario: [SensorFault(sensor: Imu, fault: Bias("2 deg"), at: "4 s")])"#,
+        ],
+    );
+    let (code, out, err) = standstill_campaign(&file, &["--runs", "2", "--json"]);
+    assert_eq!(code, 0, "{err}{out}");
+    let t = json(&out);
+    let row = &t["rows"][0];
+    assert_eq!(
+        row["first_failsafes"],
+        serde_json::json!(["imu_bias"]),
+        "{out}"
+    );
+    assert!(
+        row["cause"].as_str().unwrap().contains("gyro_bias = "),
+        "{out}"
+    );
+}

@@ -118,7 +118,10 @@ impl StateEstimator {
             beta2_dot: self.beta2_dot,
             shift: m.shift,
             front_contact: m.front_contact,
-            health: m.health,
+            health: draisine_engine::plant::Health {
+                imu_gyro_bias_rad_s: self.gyro_bias,
+                ..m.health
+            },
         }
     }
 }

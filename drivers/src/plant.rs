@@ -1321,13 +1321,18 @@ impl<B: CanBus> RobotPlant<B> {
             heartbeat_lost: lost,
             bus_errors: self.diag.bus_errors,
             malformed_frames: self.diag.malformed_frames,
+            imu_gyro_bias_rad_s: 0.0,
         }
     }
 
     fn estimate(&mut self, dt: f64) -> Observation {
         let mut o = self.estimator.update(&self.measurement, dt);
         o.t_s = self.measurement.t_s;
-        o.health = self.measurement.health;
+        // The plant's health, with what the estimator learnt of the IMU.
+        o.health = draisine_engine::Health {
+            imu_gyro_bias_rad_s: o.health.imu_gyro_bias_rad_s,
+            ..self.measurement.health
+        };
         o
     }
 }

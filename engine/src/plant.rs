@@ -95,6 +95,10 @@ pub struct Health {
     pub bus_errors: u32,
     /// Malformed frames counted and ignored since the start.
     pub malformed_frames: u32,
+    /// The roll gyro's bias the state estimator has learnt against the IMU's angle, rad/s
+    /// (0 where no estimator runs): the gyro-against-angle consistency check (an IMU bias
+    /// fault shifts it; the robot file's IMU has 0.2°/s).
+    pub imu_gyro_bias_rad_s: f64,
 }
 
 impl Health {

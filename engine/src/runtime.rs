@@ -788,6 +788,7 @@ impl Runtime {
         v.set(Signal::BalancerResidual, self.residuals.balancer_nm().abs());
         v.set(Signal::DriveResidual, self.residuals.drive_n().abs());
         v.set(Signal::ActuatorResidual, self.residuals.normalized());
+        v.set(Signal::GyroBias, h.imu_gyro_bias_rad_s.abs());
         v.set_bool(Signal::DriveFault, h.any_drive_fault());
         v.set_bool(Signal::HeartbeatLost, h.heartbeat_lost);
         v.set(Signal::BusErrors, f64::from(h.bus_errors));

@@ -94,6 +94,7 @@ signals! {
     BalancerResidual = "balancer_residual", SignalKind::Number(Dim::TORQUE), [0.0, INF], "Balancer torque beyond the commanded one, from command against response (a weak, stuck or saturated drive), |N m|, filtered.";
     DriveResidual = "drive_residual", SignalKind::Number(Dim::FORCE), [0.0, INF], "Rear wheel force beyond the commanded one, from command against response (not while braking), |N|, filtered.";
     ActuatorResidual = "actuator_residual", SignalKind::Number(Dim::NONE), [0.0, INF], "The largest actuator residual over its threshold in the robot file's `monitor` section (1 at the threshold).";
+    GyroBias = "gyro_bias", SignalKind::Number(Dim::ANGULAR_RATE), [0.0, INF], "The roll gyro's bias the estimator has learnt against the IMU's angle, |rad/s|: the gyro-against-angle consistency check (the robot file's IMU has 0.2 deg/s; an IMU bias fault shifts it).";
     DriveFault = "drive_fault", SignalKind::Flag, [0.0, 1.0], "Some drive reports a fault.";
     HeartbeatLost = "heartbeat_lost", SignalKind::Flag, [0.0, 1.0], "A bus node missed its heartbeat (robot only).";
     FrontContact = "front_contact", SignalKind::Flag, [0.0, 1.0], "The front wheel touches the ground.";
