@@ -114,21 +114,6 @@ impl DryRun {
         }
     }
 
-    /// The same runs with `scenario` in place of the mission's (a fault campaign's case:
-    /// the mission's own items and the fault's).
-    pub fn with_scenario(&self, scenario: Scenario) -> DryRun {
-        DryRun {
-            robot: self.robot.clone(),
-            gains: self.gains.clone(),
-            registry: self.registry.clone(),
-            automaton: self.automaton.clone(),
-            limits: self.limits,
-            scenario,
-            config: self.config,
-            wheelie: self.wheelie,
-        }
-    }
-
     /// The mission's runtime, at its initial mode.
     pub fn runtime(&self) -> Result<Runtime, DryRunError> {
         Runtime::new(
@@ -146,11 +131,21 @@ impl DryRun {
         seed: u64,
         overrides: &BTreeMap<String, f64>,
     ) -> Result<SimPlant, DryRunError> {
+        self.plant_in(&self.scenario, seed, overrides)
+    }
+
+    /// [`DryRun::plant`] with `scenario` in place of the mission's.
+    fn plant_in(
+        &self,
+        scenario: &Scenario,
+        seed: u64,
+        overrides: &BTreeMap<String, f64>,
+    ) -> Result<SimPlant, DryRunError> {
         let params = model_params(&self.robot, overrides)?;
         Ok(plant(
             &self.robot,
             &self.gains,
-            &self.scenario,
+            scenario,
             seed,
             params,
             self.wheelie.as_ref(),
@@ -170,8 +165,20 @@ impl DryRun {
         overrides: &BTreeMap<String, f64>,
         recorder: &mut dyn Recorder,
     ) -> Result<Summary, DryRunError> {
+        self.simulate_in(&self.scenario, seed, overrides, recorder)
+    }
+
+    /// [`DryRun::simulate`] with `scenario` in place of the mission's (a fault
+    /// campaign's case: the mission's own items and the fault's).
+    pub fn simulate_in(
+        &self,
+        scenario: &Scenario,
+        seed: u64,
+        overrides: &BTreeMap<String, f64>,
+        recorder: &mut dyn Recorder,
+    ) -> Result<Summary, DryRunError> {
         let mut runtime = self.runtime()?;
-        let mut plant = self.plant(seed, overrides)?;
+        let mut plant = self.plant_in(scenario, seed, overrides)?;
         let truth = |p: &SimPlant| Some(p.truth());
         Ok(runner::run(
             &mut runtime,
@@ -184,9 +191,19 @@ impl DryRun {
 
     /// Run `spec` as a sweep does, also recording into `recorder` (a log for a re-run).
     pub fn run_spec(&self, spec: &RunSpec, recorder: &mut dyn Recorder) -> RunResult {
+        self.run_spec_in(&self.scenario, spec, recorder)
+    }
+
+    /// [`DryRun::run_spec`] with `scenario` in place of the mission's.
+    pub fn run_spec_in(
+        &self,
+        scenario: &Scenario,
+        spec: &RunSpec,
+        recorder: &mut dyn Recorder,
+    ) -> RunResult {
         let dt = 1.0 / self.robot.control_rate_hz;
         spec_result(&self.automaton, dt, recorder, &mut |rec| {
-            self.simulate(spec.seed, &spec.parameters, rec)
+            self.simulate_in(scenario, spec.seed, &spec.parameters, rec)
                 .map_err(|e| e.to_string())
         })
     }

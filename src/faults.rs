@@ -133,17 +133,15 @@ impl Campaign {
 
 /// Where a sweep's runs are carried out.
 pub enum Target<'a> {
-    /// The simulator (`draisine sim`'s plant): one dry run per case.
-    Sim(Vec<crate::dry_run::DryRun>),
+    /// The simulator (`draisine sim`'s plant).
+    Sim(Box<crate::dry_run::DryRun>),
     /// The emulated robot (`draisine run --emulate`'s plant), where bus and node faults
-    /// apply: one scenario per case.
+    /// apply.
     Emulated {
         /// The checked mission and its robot.
         inputs: &'a Inputs,
         /// The robot's bus.
         wiring: crate::emulated::Wiring,
-        /// Each case's scenario.
-        scenarios: Vec<Scenario>,
         /// The runner's settings.
         config: draisine_engine::runner::RunConfig,
     },
@@ -154,6 +152,8 @@ pub enum Target<'a> {
 pub struct CaseRunner<'a> {
     /// Where.
     pub target: Target<'a>,
+    /// Each case's scenario, by case index.
+    pub scenarios: Vec<Scenario>,
 }
 
 impl CaseRunner<'_> {
@@ -164,37 +164,31 @@ impl CaseRunner<'_> {
         recorder: &mut dyn draisine_engine::record::Recorder,
     ) -> crate::sweep::RunResult {
         let case = spec.fault.unwrap_or(0) as usize;
+        let Some(scenario) = self.scenarios.get(case) else {
+            return not_run(case);
+        };
         match &self.target {
-            Target::Sim(runs) => match runs.get(case) {
-                Some(dry) => dry.run_spec(spec, recorder),
-                None => not_run(case),
-            },
+            Target::Sim(dry) => dry.run_spec_in(scenario, spec, recorder),
             Target::Emulated {
                 inputs,
                 wiring,
-                scenarios,
                 config,
-            } => {
-                let Some(scenario) = scenarios.get(case) else {
-                    return not_run(case);
-                };
-                crate::dry_run::spec_result(
-                    &inputs.checked.automaton,
-                    inputs.dt(),
-                    recorder,
-                    &mut |rec| {
-                        crate::emulated::simulate(
-                            inputs,
-                            wiring,
-                            scenario,
-                            spec.seed,
-                            &spec.parameters,
-                            rec,
-                            config,
-                        )
-                    },
-                )
-            }
+            } => crate::dry_run::spec_result(
+                &inputs.checked.automaton,
+                inputs.dt(),
+                recorder,
+                &mut |rec| {
+                    crate::emulated::simulate(
+                        inputs,
+                        wiring,
+                        scenario,
+                        spec.seed,
+                        &spec.parameters,
+                        rec,
+                        config,
+                    )
+                },
+            ),
         }
     }
 }

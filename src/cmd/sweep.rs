@@ -229,19 +229,12 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         Target::Emulated {
             inputs: &prepared.inputs,
             wiring: Wiring::of(&prepared.inputs).map_err(|e| miette!(e))?,
-            scenarios,
             config,
         }
     } else {
-        let dry = DryRun::new(&prepared.inputs, config);
-        Target::Sim(
-            scenarios
-                .into_iter()
-                .map(|s| dry.with_scenario(s))
-                .collect(),
-        )
+        Target::Sim(Box::new(DryRun::new(&prepared.inputs, config)))
     };
-    let runner = CaseRunner { target };
+    let runner = CaseRunner { target, scenarios };
     let rerun = Rerun::new(&args, &mission, runs);
     let shard = args.shard.unwrap_or(Shard::ALL);
     let specs = match args.only {
