@@ -176,33 +176,19 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
     let variation = match vary.as_str() {
         "table" => Variation::from_robot(&prepared.inputs.robot),
         "none" => Variation::default(),
-        file => {
-            let loaded = SourceFile::read(file)
-                .map_err(|d| std::iter::once(d).collect())
-                .and_then(|file| Variation::from_file(&file, &prepared.inputs.robot));
-            match loaded {
-                Ok(v) => v,
-                Err(diags) => {
-                    super::validate::report(&diags);
-                    return Ok(ExitCode::FAILURE);
-                }
-            }
-        }
+        file => match read_located(Path::new(file), |f| {
+            Variation::from_file(f, &prepared.inputs.robot)
+        }) {
+            Some(v) => v,
+            None => return Ok(ExitCode::FAILURE),
+        },
     };
     let campaign = match &args.faults {
         None => None,
-        Some(path) => {
-            let loaded = SourceFile::read(path)
-                .map_err(|d| std::iter::once(d).collect())
-                .and_then(|file| Campaign::load(&file, &prepared.inputs));
-            match loaded {
-                Ok(c) => Some(c),
-                Err(diags) => {
-                    super::validate::report(&diags);
-                    return Ok(ExitCode::FAILURE);
-                }
-            }
-        }
+        Some(path) => match read_located(path, |f| Campaign::load(f, &prepared.inputs)) {
+            Some(c) => Some(c),
+            None => return Ok(ExitCode::FAILURE),
+        },
     };
     if !args.emulate
         && let Some(case) = campaign.iter().flat_map(|c| &c.cases).find(|c| c.on_bus)
@@ -340,6 +326,24 @@ pub fn run(args: Args) -> miette::Result<ExitCode> {
         }
         _ => ExitCode::SUCCESS,
     })
+}
+
+/// Read the file at `path` and parse it with `parse`; `None` once the problems, located
+/// in the file, have been reported.
+fn read_located<T>(
+    path: &Path,
+    parse: impl FnOnce(&SourceFile) -> Result<T, draisine_engine::source::Diagnostics>,
+) -> Option<T> {
+    let loaded = SourceFile::read(path)
+        .map_err(|d| std::iter::once(d).collect())
+        .and_then(|file| parse(&file));
+    match loaded {
+        Ok(v) => Some(v),
+        Err(diags) => {
+            super::validate::report(&diags);
+            None
+        }
+    }
 }
 
 /// Run one spec with its log written at `path`; the log names the command that re-runs it.
