@@ -42,14 +42,31 @@ pub fn model_params(
     robot: &Robot,
     overrides: &BTreeMap<String, f64>,
 ) -> Result<ModelParams, DryRunError> {
-    let mut params = robot.params;
+    let params = params_with(robot.params, overrides)?;
+    Ok(ModelParams::from_params(&params, robot.g))
+}
+
+/// The robot file with `overrides` (robot-file names and units) put in place of the
+/// nominal values of its model parameters.
+pub fn robot_with(robot: &Robot, overrides: &BTreeMap<String, f64>) -> Result<Robot, DryRunError> {
+    let params = params_with(robot.params, overrides)?;
+    Ok(Robot {
+        params,
+        ..robot.clone()
+    })
+}
+
+fn params_with(
+    mut params: Params,
+    overrides: &BTreeMap<String, f64>,
+) -> Result<Params, DryRunError> {
     for (name, &v) in overrides {
         let p = params
             .get_mut(name)
             .ok_or_else(|| DryRunError::UnknownParameter(name.clone()))?;
         p.value = v;
     }
-    Ok(ModelParams::from_params(&params, robot.g))
+    Ok(params)
 }
 
 /// The simulated robot of a dry run: model parameters `params` (the robot file's limits,

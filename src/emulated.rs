@@ -148,14 +148,7 @@ pub fn simulate(
     recorder: &mut dyn Recorder,
     config: &RunConfig,
 ) -> Result<Summary, String> {
-    let mut robot = inputs.robot.clone();
-    for (name, &v) in overrides {
-        let p = robot
-            .params
-            .get_mut(name)
-            .ok_or_else(|| format!("`{name}` is not a model parameter"))?;
-        p.value = v;
-    }
+    let robot = crate::dry_run::robot_with(&inputs.robot, overrides).map_err(|e| e.to_string())?;
     let mut plant = wiring.plant(inputs, wiring.bus(&robot, scenario, seed));
     plant
         .start()
