@@ -283,7 +283,7 @@ fn cause_of(s: &Summary) -> String {
 }
 
 /// A run's result from its summary and segment statistics.
-pub(crate) fn result_of(
+fn result_of(
     s: &Summary,
     segments: Vec<crate::sweep::SegmentResult>,
     stop_distance_m: Option<f64>,
@@ -293,7 +293,7 @@ pub(crate) fn result_of(
             .iter()
             .find(|e| e.kind.is_failsafe())
             .map(|e| crate::sweep::FailsafeRecord {
-                name: cause_of(s),
+                name: e.cause.clone().unwrap_or_else(|| cause_of(s)),
                 t_s: e.t_s,
                 detail: e.detail.clone(),
                 stop_distance_m: stop_distance_m.unwrap_or(0.0),
