@@ -43,14 +43,15 @@ pub const DEFAULT_MAX_TIME_S: f64 = 1800.0;
 /// compares above it), an infinite one only at the fall or the mission's end, and 0 or
 /// less aborts it at its first tick.
 pub fn parse_max_time(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err("expected a finite time above 0 s".to_string())
+    finite_above_zero(s, "time", "seconds", "s")
+}
+
+/// A finite number above 0 (a `what` in `unit`, written `unit_name` in the message).
+fn finite_above_zero(s: &str, what: &str, unit_name: &str, unit: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err(format!("expected a finite {what} above 0 {unit}")),
+        Err(_) => Err(format!("`{s}` is not a number of {unit_name}")),
     }
 }
 
@@ -106,11 +107,7 @@ pub struct RecordArgs {
 
 /// `--scene-rate`: a finite rate above 0 Hz.
 fn parse_rate(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        Ok(_) => Err("expected a finite rate above 0 Hz".to_string()),
-        Err(_) => Err(format!("`{s}` is not a number of Hz")),
-    }
+    finite_above_zero(s, "rate", "Hz", "Hz")
 }
 
 impl RecordArgs {
