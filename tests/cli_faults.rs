@@ -114,24 +114,13 @@ fn a_campaign_runs_each_case_and_names_what_fired() {
 fn a_fall_with_no_failsafe_breaks_the_campaign() {
     // The standstill without its failsafes (one that cannot fire, so the safe stop stays
     // reachable): a hard push fells it and nothing fired.
-    let text =
-        std::fs::read_to_string(common::root().join(mission("standstill"))).expect("mission");
+    let text = common::example_mission_text("faults/standstill.ron");
     let start = text.find("    failsafes: [").expect("failsafes");
     let end = start + text[start..].find("    ],\n").expect("end") + "    ],\n".len();
     let bare = format!(
         "{}    failsafes: [Failsafe(name: \"late\", when: \"time > 1000 s\", then: SafeStop)],\n{}",
         &text[..start],
         &text[end..]
-    )
-    .replace(
-        "\"../robots/passol.ron\"",
-        &format!(
-            "{:?}",
-            common::root()
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string()
-        ),
     );
     let path = scratch("no-failsafes.ron");
     std::fs::write(&path, bare).expect("writes");

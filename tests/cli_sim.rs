@@ -389,16 +389,7 @@ fn a_safe_stop_that_cannot_stop_ends_in_a_quick_stop_not_at_the_time_limit() {
 /// The mission `missions/NAME.ron` with `edit` applied to its text, its robot path made
 /// absolute, written to the scratch directory as `as_name.ron`.
 fn mission_copy(name: &str, as_name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
-    let root = common::root();
-    let text = std::fs::read_to_string(root.join(format!("missions/{name}.ron")))
-        .unwrap()
-        .replace(
-            "robots/passol.ron",
-            &root
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string(),
-        );
+    let text = common::example_mission_text(&format!("{name}.ron"));
     let path = scratch(&format!("{as_name}.ron"));
     std::fs::write(&path, edit(text)).unwrap();
     path

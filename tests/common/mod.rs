@@ -62,16 +62,16 @@ pub fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// The text of the example mission `missions/NAME` with its robot path made absolute, so
-/// a variant of it can be written anywhere.
+/// The text of the example mission `missions/NAME` (`standstill.ron`,
+/// `faults/riding.ron`) with its `robot` path made absolute, so a variant of it can be
+/// written anywhere.
 pub fn example_mission_text(name: &str) -> String {
-    std::fs::read_to_string(root().join("missions").join(name))
-        .expect("the example mission reads")
-        .replace(
-            "robots/passol.ron",
-            &root()
-                .join("missions/robots/passol.ron")
-                .display()
-                .to_string(),
-        )
+    let path = root().join("missions").join(name);
+    let text = std::fs::read_to_string(&path).expect("the example mission reads");
+    let field = "robot: \"";
+    let start = text.find(field).expect("the mission names its robot") + field.len();
+    let end = start + text[start..].find('"').expect("the robot path ends");
+    let robot = path.parent().expect("a directory").join(&text[start..end]);
+    let robot = std::fs::canonicalize(&robot).expect("the robot file exists");
+    format!("{}{}{}", &text[..start], robot.display(), &text[end..])
 }
